@@ -1,0 +1,3 @@
+# Everything in the calling process.
+kind: serial
+chunk_size: 4

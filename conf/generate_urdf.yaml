@@ -1,0 +1,4 @@
+# scripts/generate_urdf.py: render urdf/<robot.name>.urdf; `+all=true` renders every preset.
+defaults:
+  - robot: normal
+  - _self_

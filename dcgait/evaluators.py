@@ -1,0 +1,211 @@
+"""Evaluate many (parameter vector, seed) rollouts of one (morphology, terrain): serially, in a
+process pool, or on Ray actors — one interface, identical results.
+
+The CPG trajectories of a whole batch are integrated in the caller in one batched call
+(:func:`dcgait.sim.cpg_targets`); workers only run physics. Each worker owns one PyBullet
+DIRECT client per (morphology, terrain) it has seen and restores the saved state for every
+rollout, so a result depends only on its own inputs and never on the worker that ran it.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+
+import numpy as np
+import torch
+
+from .robot import Morphology
+from .sim import RolloutResult, SimConfig, Terrain, World, cpg_targets
+
+# One world per (morphology, terrain, config) in this process, created on first use (never
+# before a fork, which would share a PyBullet client between processes).
+_WORLDS: dict[tuple, World] = {}
+_MAX_WORLDS = 8
+
+
+def _world(morphology: Morphology, terrain: Terrain, config: SimConfig) -> World:
+    key = (morphology, terrain, config)
+    if key not in _WORLDS:
+        if len(_WORLDS) >= _MAX_WORLDS:  # memory grows with every loaded world
+            _WORLDS.pop(next(iter(_WORLDS))).close()
+        _WORLDS[key] = World(morphology, terrain, config)
+    return _WORLDS[key]
+
+
+def run_chunk(morphology: Morphology, terrain: Terrain, config: SimConfig,
+              targets: np.ndarray, seeds: list[int]) -> list[RolloutResult]:
+    """Run rollouts of precomputed targets (``n x (steps + 1) x 18``) in this process."""
+    world = _world(morphology, terrain, config)
+    return [world.run(t, s) for t, s in zip(targets, seeds)]
+
+
+def _init_worker() -> None:
+    # One simulator per core: torch's intra-op threads would only fight over it.
+    torch.set_num_threads(1)
+
+
+class Evaluator:
+    """Evaluate ``N`` (parameter vector, seed) pairs; subclasses choose where physics runs.
+
+    Args:
+        config: rollout settings shared by every evaluation.
+        chunk_size: rollouts per task sent to a worker (small for load balance).
+    """
+
+    def __init__(self, config: SimConfig | None = None, chunk_size: int = 4) -> None:
+        self.config = config or SimConfig()
+        self.chunk_size = max(1, int(chunk_size))
+
+    def evaluate(self, morphology: Morphology, terrain: Terrain, params: torch.Tensor,
+                 seeds: list[int]) -> list[RolloutResult]:
+        """Roll out ``params`` (``N x 48``) under ``seeds`` (``N``); results in input order."""
+        params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, 48)
+        seeds = [int(s) for s in seeds]
+        if len(seeds) != params.shape[0]:
+            raise ValueError(f"got {params.shape[0]} parameter vectors but {len(seeds)} seeds")
+        if not seeds:
+            return []
+        targets = cpg_targets(params, seeds, morphology, terrain, self.config)
+        chunks = [(targets[i:i + self.chunk_size], seeds[i:i + self.chunk_size])
+                  for i in range(0, len(seeds), self.chunk_size)]
+        results = self._run(morphology, terrain, chunks)
+        return [r for chunk in results for r in chunk]
+
+    def _run(self, morphology, terrain, chunks) -> list[list[RolloutResult]]:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        """Release workers (a no-op where there are none)."""
+
+    def __enter__(self) -> Evaluator:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
+class SerialEvaluator(Evaluator):
+    """Everything in this process."""
+
+    def _run(self, morphology, terrain, chunks):
+        return [run_chunk(morphology, terrain, self.config, t, s) for t, s in chunks]
+
+
+class ProcessPoolEvaluator(Evaluator):
+    """A pool of worker processes, each with its own simulator.
+
+    Args:
+        workers: processes (default: the CPU count).
+        recycle_after: tasks a worker runs before it is replaced, which bounds the memory
+            PyBullet accumulates over many loads.
+        max_retries: how many times a batch is resubmitted after workers died.
+
+    A worker that dies (e.g. SIGKILL) breaks the pool; the pool is rebuilt and every chunk
+    that had not returned is resubmitted. Rollouts are deterministic, so the batch completes
+    with the same results as if nothing had happened.
+    """
+
+    def __init__(self, config: SimConfig | None = None, workers: int | None = None,
+                 chunk_size: int = 4, recycle_after: int = 200, max_retries: int = 3) -> None:
+        super().__init__(config, chunk_size)
+        self.workers = int(workers or os.cpu_count() or 1)
+        self.recycle_after = int(recycle_after)
+        self.max_retries = int(max_retries)
+        self._pool: ProcessPoolExecutor | None = None
+
+    def _executor(self) -> ProcessPoolExecutor:
+        if self._pool is None:
+            import multiprocessing as mp
+
+            self._pool = ProcessPoolExecutor(
+                self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
+                max_tasks_per_child=self.recycle_after)
+        return self._pool
+
+    def worker_pids(self) -> list[int]:
+        """PIDs of the live workers (for monitoring, and for the recovery test)."""
+        return [] if self._pool is None else list(self._pool._processes or {})
+
+    def _run(self, morphology, terrain, chunks):
+        results: list[list[RolloutResult] | None] = [None] * len(chunks)
+        for _attempt in range(self.max_retries + 1):
+            pending = [i for i, r in enumerate(results) if r is None]
+            if not pending:
+                break
+            pool = self._executor()
+            futures = {pool.submit(run_chunk, morphology, terrain, self.config, *chunks[i]): i
+                       for i in pending}
+            wait(futures)
+            broken = False
+            for future, i in futures.items():
+                try:
+                    results[i] = future.result()
+                except BrokenProcessPool:
+                    broken = True
+            if broken:
+                self._pool.shutdown(wait=False, cancel_futures=True)
+                self._pool = None
+        missing = [i for i, r in enumerate(results) if r is None]
+        if missing:
+            raise RuntimeError(f"{len(missing)} chunks failed after {self.max_retries} retries "
+                               f"of a broken process pool")
+        return results
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class RayEvaluator(Evaluator):
+    """Ray actors, each owning a simulator; chunks are load-balanced with ``ActorPool``.
+
+    Args:
+        workers: actors (default: the CPUs Ray reports).
+        address: ``None`` starts (or joins) a local Ray instance; ``"auto"`` or
+            ``"ray://host:port"`` joins a cluster.
+    """
+
+    def __init__(self, config: SimConfig | None = None, workers: int | None = None,
+                 chunk_size: int = 4, address: str | None = None) -> None:
+        super().__init__(config, chunk_size)
+        import ray
+
+        if not ray.is_initialized():
+            kwargs = {"address": address} if address else {"num_cpus": workers or os.cpu_count()}
+            ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+        self.workers = int(workers or ray.cluster_resources().get("CPU", 1))
+
+        @ray.remote(num_cpus=1)
+        class _Simulator:
+            def __init__(self):
+                _init_worker()
+
+            def run(self, morphology, terrain, config, targets, seeds):
+                return run_chunk(morphology, terrain, config, targets, seeds)
+
+        self._actors = [_Simulator.remote() for _ in range(self.workers)]
+
+    def _run(self, morphology, terrain, chunks):
+        from ray.util import ActorPool
+
+        pool = ActorPool(self._actors)
+        return list(pool.map(lambda actor, c: actor.run.remote(morphology, terrain, self.config,
+                                                               *c), chunks))
+
+    def close(self) -> None:
+        import ray
+
+        for actor in self._actors:
+            ray.kill(actor)
+        self._actors = []
+
+
+def make_evaluator(kind: str, config: SimConfig | None = None, **kwargs) -> Evaluator:
+    """``serial``, ``pool`` or ``ray`` (Hydra's ``evaluator=…`` group)."""
+    kinds = {"serial": SerialEvaluator, "pool": ProcessPoolEvaluator, "ray": RayEvaluator}
+    if kind not in kinds:
+        raise ValueError(f"evaluator={kind!r}: choose one of {sorted(kinds)}")
+    return kinds[kind](config, **kwargs)

@@ -1,0 +1,479 @@
+r"""The factor graph over CPG parameters: log-linear factors, training and checkpoints.
+
+Under DCG's conditional independence (eq. 7) every parameter :math:`p` at level :math:`l`
+has its own factor over the correspondence :math:`\phi`, a log-linear model of the features
+of :mod:`dcgait.features` (eq. 8):
+
+.. math::
+
+    s(\phi, p, l, x) = \sum_v \sum_c g_v(p, l)\, W_{\phi, v, p, c}\, h_c(x), \qquad
+    \log p(\phi \mid p, l, x) = s(\phi, p, l, x) - \log \sum_{\phi'} e^{s(\phi', p, l, x)},
+
+where :math:`g_v(p, l)` are the value features (``48 x 21 x V``), :math:`h_c(x)` the context
+features (``C``) and the parameter feature :math:`[p_i = p]` selects the slice
+:math:`W_{\cdot, \cdot, p, \cdot}` — the weights of the Cartesian-product features
+:math:`(\phi, v, p, c)` stored factorized as ``W[2, V, P, C]``. The score is a sum over the
+active features, computed by contracting the groups one at a time, never by forming a
+``2 V P C`` feature vector. For inference only the difference of the two scores matters,
+
+.. math::
+
+    \log p(\phi = \text{true} \mid p, l, x) = -\operatorname{softplus}(-(G x)_{p, l}),
+    \quad G_{p, l, c} = \sum_v g_v(p, l) (W_{1, v, p, c} - W_{0, v, p, c}),
+
+which :class:`Scorer` evaluates with one ``48·21 x C`` matrix product.
+
+Training maximizes the labelled correspondences' likelihood with an L2 penalty, as h2sl,
+scaled by the total example weight :math:`N` so the learning rate does not depend on the
+size of the library:
+
+.. math::
+
+    \mathcal{L}(W) = \frac{1}{N} \sum_r w_r\, \omega_{y_r}\, (-\log p(\phi = y_r \mid p_r,
+    l_r, x_r)) + \frac{\lambda}{2} \lVert W \rVert^2 .
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+import time
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import torch
+import torch.nn.functional as F
+from torch import Tensor
+
+from .cpg import param_kinds
+from .features import KINDS, Discretization, FeatureSpec, LabelledSet
+from .library import BehaviorLibrary, Example
+
+CHECKPOINT_FORMAT = "dcgait.factor_graph"
+CHECKPOINT_VERSION = 1
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that is missing, unreadable or does not match this code or config."""
+
+
+class FactorGraph(torch.nn.Module):
+    """Log-linear correspondence factors of the 48 CPG parameters at every level.
+
+    Args:
+        spec: the feature groups; ``W`` has shape ``spec.counts`` = ``2 x V x P x C``.
+        dtype: of ``W`` and the value-feature table.
+
+    Attributes:
+        W: ``2 x V x P x C`` weights, index ``[phi, value feature, parameter, context
+            feature]``, zero at initialisation (as h2sl).
+        value_features: ``48 x levels x V`` buffer of 0/1, ``spec.value_features()``.
+    """
+
+    def __init__(self, spec: FeatureSpec, dtype: torch.dtype = torch.float32) -> None:
+        super().__init__()
+        self.spec = spec
+        self.W = torch.nn.Parameter(torch.zeros(spec.counts, dtype=dtype))
+        self.register_buffer("value_features", spec.value_features(dtype))
+
+    def scores(self, context: Tensor) -> Tensor:
+        r"""Summed active weights :math:`s(\phi, p, l, x)` of a batch of contexts.
+
+        Args:
+            context: ``B x C`` context features (0/1).
+
+        Returns:
+            ``B x 2 x 48 x levels``.
+        """
+        two, v, p, c = self.W.shape
+        b = context.shape[0]
+        levels = self.value_features.shape[1]
+        # Contract the smaller side first: context-first costs ~2VPC per context, folding the
+        # value features first costs 2VPCL once plus 2PLC per context (cheaper for B > ~20).
+        if b * (c + levels) * v < levels * c * (v + b):
+            wx = (self.W.reshape(-1, c) @ context.T).reshape(two, v, p, b)
+            wx = wx.permute(2, 3, 0, 1).reshape(p, b * two, v)
+            s = torch.bmm(wx, self.value_features.transpose(1, 2))
+            return s.reshape(p, b, two, levels).permute(1, 2, 0, 3)
+        folded = torch.einsum("plv,fvpc->fplc", self.value_features, self.W)
+        return torch.einsum("fplc,bc->bfpl", folded, context)
+
+    def log_p(self, context: Tensor) -> Tensor:
+        r""":math:`\log p(\phi \mid p, l, x)`.
+
+        Args:
+            context: ``B x C``.
+
+        Returns:
+            ``B x 2 x 48 x levels``; index 1 of dim 1 is :math:`\phi` = true.
+        """
+        return self.scores(context).log_softmax(dim=1)
+
+    def log_p_true(self, context: Tensor) -> Tensor:
+        r""":math:`\log p(\phi = \text{true} \mid p, l, x)`, what beam search maximizes.
+
+        Args:
+            context: ``B x C``.
+
+        Returns:
+            ``B x 48 x levels``.
+        """
+        return self.log_p(context)[:, 1]
+
+    @torch.no_grad()
+    def scoring_table(self) -> Tensor:
+        r"""The value features folded into the weights' true-minus-false difference.
+
+        Returns:
+            ``48 x levels x C`` table :math:`G` with
+            ``log_p_true(x) == -softplus(-(G @ x))``.
+        """
+        return torch.einsum("plv,vpc->plc", self.value_features, self.W[1] - self.W[0])
+
+    def scorer(self) -> Scorer:
+        """A :class:`Scorer` of the current weights (a snapshot; retraining does not move it)."""
+        return Scorer(self.scoring_table())
+
+    def weight_norms(self) -> dict[str, float]:
+        """L2 norms of ``W`` by feature group: ``value_<kind>`` over the value features of a
+        kind, ``context_<group>`` over each group of :meth:`FeatureSpec.context_groups`, and
+        ``all``."""
+        with torch.no_grad():
+            kinds = self.spec.value_feature_kinds()
+            norms = {f"value_{k}": self.W[:, [i for i, kk in enumerate(kinds) if kk == k]]
+                     .norm().item() for k in KINDS}
+            norms.update({f"context_{name}": self.W[..., idx].norm().item()
+                          for name, idx in self.spec.context_groups().items() if idx})
+            norms["all"] = self.W.norm().item()
+        return norms
+
+    def factor_weights(self) -> dict[str, Tensor]:
+        """The weights of the factors of each parameter kind: ``W[:, v, p, :]`` for value
+        features ``v`` and parameters ``p`` of that kind (the rest never become active)."""
+        kinds = self.spec.value_feature_kinds()
+        params = param_kinds()
+        out = {}
+        for i, kind in enumerate(KINDS):
+            v = [j for j, k in enumerate(kinds) if k == kind]
+            p = [j for j, k in enumerate(params) if k == i]
+            out[kind] = self.W.detach()[:, v][:, :, p].flatten()
+        return out
+
+
+class Scorer(torch.nn.Module):
+    r"""Fast, scriptable :math:`\log p(\phi = \text{true} \mid p, l, x)` from a folded table.
+
+    Args:
+        table: ``48 x levels x C``, :meth:`FactorGraph.scoring_table`.
+    """
+
+    def __init__(self, table: Tensor) -> None:
+        super().__init__()
+        self.register_buffer("table", table.detach().clone())
+
+    def forward(self, context: Tensor) -> Tensor:
+        """Args:
+            context: ``B x C`` context features.
+
+        Returns:
+            ``B x 48 x levels`` log-probabilities of a true correspondence.
+        """
+        logit = torch.einsum("plc,bc->bpl", self.table, context.to(self.table.dtype))
+        return -F.softplus(-logit)
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Settings of :func:`train` (``conf/train/default.yaml``).
+
+    Attributes:
+        optimizer: ``adam`` or ``sgd`` (with Nesterov momentum ``momentum``).
+        lr: learning rate.
+        momentum: SGD momentum (ignored by Adam).
+        batch_size: rows per minibatch; 0 = all rows. Rows stay grouped by context (contexts
+            are shuffled, not rows), so a minibatch scores only the few contexts it holds.
+        epochs: maximum passes over the rows.
+        l2: :math:`\\lambda` of the penalty :math:`\\frac{\\lambda}{2}\\lVert W\\rVert^2` on
+            the mean objective (module docstring).
+        true_class_weight: :math:`\\omega_1`, the weight of the rare true rows (1 of 21) relative
+            to false rows.
+        tol: stop when an epoch's loss changes by less than ``tol`` relative to the previous.
+        dtype: ``float32`` or ``float64`` of the weights while training.
+        log_every: epochs between TensorBoard scalars (and the accuracy evaluation).
+        histogram_every: epochs between weight histograms.
+    """
+
+    optimizer: str = "adam"
+    lr: float = 0.05
+    momentum: float = 0.9
+    batch_size: int = 0
+    epochs: int = 300
+    l2: float = 0.001
+    true_class_weight: float = 1.0
+    tol: float = 1e-4
+    dtype: str = "float32"
+    log_every: int = 1
+    histogram_every: int = 25
+
+    def __post_init__(self) -> None:
+        checks = {
+            "optimizer": self.optimizer in ("adam", "sgd"),
+            "lr": self.lr > 0, "momentum": 0 <= self.momentum < 1,
+            "batch_size": isinstance(self.batch_size, int) and self.batch_size >= 0,
+            "epochs": isinstance(self.epochs, int) and self.epochs >= 1,
+            "l2": self.l2 >= 0, "true_class_weight": self.true_class_weight > 0,
+            "tol": self.tol >= 0, "dtype": self.dtype in ("float32", "float64"),
+            "log_every": self.log_every >= 1, "histogram_every": self.histogram_every >= 1,
+        }
+        for key, ok in checks.items():
+            if not ok:
+                raise ValueError(f"train.{key}={getattr(self, key)!r} is not valid "
+                                 f"(see dcgait.factor_graph.TrainConfig)")
+
+    @classmethod
+    def from_mapping(cls, cfg: TrainConfig | Mapping | None) -> TrainConfig:
+        """From a dict or ``DictConfig``; unknown keys are an error."""
+        if cfg is None or isinstance(cfg, TrainConfig):
+            return cfg or cls()
+        known = {f.name for f in fields(cls)}
+        unknown = set(cfg) - known
+        if unknown:
+            raise ValueError(f"train: unknown setting(s) {sorted(unknown)}; known: "
+                             f"{sorted(known)}")
+        return cls(**{k: cfg[k] for k in cfg})
+
+
+def train(model: FactorGraph, labelled_set: LabelledSet,
+          cfg: TrainConfig | Mapping | None = None, log_dir: str | Path | None = None,
+          seed: int = 0) -> tuple[FactorGraph, dict]:
+    """Fit the factor weights to a labelled set by minibatch gradient descent.
+
+    Deterministic on CPU for a given seed (minibatch order comes from a seeded generator).
+
+    Args:
+        model: the factor graph to train in place (cast to ``cfg.dtype``).
+        labelled_set: encoded with the same feature spec as ``model``.
+        cfg: :class:`TrainConfig` or a mapping of its fields.
+        log_dir: TensorBoard directory; scalars ``train/loss``,
+            ``train/nearest_level_accuracy``, ``weights/norm_<group>``, histograms
+            ``factor/<kind>`` and the hparams. ``None`` writes nothing.
+        seed: of the minibatch order.
+
+    Returns:
+        ``(model, metrics)`` with metrics ``loss`` (last epoch's objective),
+        ``nearest_level_accuracy``, ``epochs``, ``converged`` and ``seconds``.
+    """
+    cfg = TrainConfig.from_mapping(cfg)
+    if model.spec != labelled_set.spec:
+        raise ValueError(f"train: the labelled set was encoded with {labelled_set.spec}, the "
+                         f"model has {model.spec}")
+    dtype = getattr(torch, cfg.dtype)
+    model.to(dtype)
+    data = _TrainingData(labelled_set, cfg.true_class_weight, dtype)
+    generator = torch.Generator().manual_seed(seed)
+    if cfg.optimizer == "adam":
+        optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+    else:
+        optimizer = torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=cfg.momentum,
+                                    nesterov=cfg.momentum > 0)
+    writer = _writer(log_dir)
+    start = time.perf_counter()
+    previous, converged, accuracy = math.inf, False, float("nan")
+    for epoch in range(1, cfg.epochs + 1):
+        loss = 0.0
+        for rows in data.minibatches(cfg.batch_size, generator):
+            optimizer.zero_grad(set_to_none=True)
+            batch_loss = data.loss(model, rows, cfg.l2)
+            batch_loss.backward()
+            optimizer.step()
+            loss += batch_loss.item() * data.row_weight[rows].sum().item() / data.total_weight
+        converged = math.isfinite(previous) and abs(previous - loss) <= cfg.tol * previous
+        last = converged or epoch == cfg.epochs
+        if writer is not None and (epoch % cfg.log_every == 0 or last):
+            accuracy = nearest_level_accuracy(model, labelled_set)
+            _log_scalars(writer, model, epoch, loss, accuracy)
+        if writer is not None and (epoch % cfg.histogram_every == 0 or last):
+            for kind, w in model.factor_weights().items():
+                writer.add_histogram(f"factor/{kind}", w, epoch)
+        previous = loss
+        if converged:
+            break
+    seconds = time.perf_counter() - start
+    metrics = {"loss": loss, "nearest_level_accuracy": nearest_level_accuracy(model,
+               labelled_set), "epochs": epoch, "converged": converged, "seconds": seconds}
+    if writer is not None:
+        hparams = {k: v for k, v in asdict(cfg).items()} | {"seed": seed}
+        writer.add_hparams(hparams, {"hparam/loss": loss, "hparam/nearest_level_accuracy":
+                                     metrics["nearest_level_accuracy"]}, run_name=".")
+        writer.close()
+    return model, metrics
+
+
+class _TrainingData:
+    """The labelled rows as tensors of the training dtype, with per-context row ranges."""
+
+    def __init__(self, labelled_set: LabelledSet, true_class_weight: float,
+                 dtype: torch.dtype) -> None:
+        self.contexts = labelled_set.contexts.to(dtype)
+        self.context, self.parameter = labelled_set.context, labelled_set.parameter
+        self.level, self.label = labelled_set.level, labelled_set.label
+        class_weight = torch.where(self.label == 1, true_class_weight, 1.0)
+        self.row_weight = (labelled_set.weight * class_weight).to(dtype)
+        self.total_weight = self.row_weight.sum().item()
+        # Rows are sorted by context (LabelledSet), so each context owns one slice.
+        counts = torch.bincount(self.context, minlength=len(self.contexts))
+        self.bounds = torch.cat([torch.zeros(1, dtype=torch.long), counts.cumsum(0)])
+
+    def minibatches(self, batch_size: int, generator: torch.Generator):
+        """Row-index tensors, contexts in a random order, ``batch_size`` rows each."""
+        order = torch.randperm(len(self.contexts), generator=generator)
+        rows = torch.cat([torch.arange(self.bounds[c], self.bounds[c + 1]) for c in order])
+        yield from rows.split(batch_size or len(rows))
+
+    def loss(self, model: FactorGraph, rows: Tensor, l2: float) -> Tensor:
+        """Minibatch estimate of the objective (module docstring)."""
+        present, where = torch.unique(self.context[rows], return_inverse=True)
+        log_p = model.log_p(self.contexts[present])
+        nll = -log_p[where, self.label[rows], self.parameter[rows], self.level[rows]]
+        weight = self.row_weight[rows]
+        return (weight * nll).sum() / weight.sum() + 0.5 * l2 * model.W.square().sum()
+
+
+@torch.no_grad()
+def nearest_level_accuracy(model: FactorGraph, labelled_set: LabelledSet) -> float:
+    """Fraction of (example, parameter) whose most likely level is the labelled one,
+    weighted by how many library examples each merged example stands for."""
+    log_p = model.log_p_true(labelled_set.contexts.to(model.W.dtype))
+    best = log_p[labelled_set.example_context].argmax(dim=-1)
+    hits = (best == labelled_set.example_levels).to(torch.float64).mean(dim=1)
+    weight = labelled_set.example_weight
+    return float((hits * weight).sum() / weight.sum())
+
+
+def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
+                  discretization: Discretization, cfg: TrainConfig | Mapping | None = None,
+                  seed: int = 0) -> dict:
+    """Train on all examples but one, score the held-out one; for every example.
+
+    Returns:
+        ``accuracy`` (mean held-out nearest-level accuracy) and ``per_example``
+        (``{id: accuracy}``).
+    """
+    examples = list(library.examples if isinstance(library, BehaviorLibrary) else library)
+    if len(examples) < 2:
+        raise ValueError("leave_one_out: needs at least two examples")
+    per_example = {}
+    for i, held_out in enumerate(examples):
+        rest = examples[:i] + examples[i + 1:]
+        model, _ = train(FactorGraph(spec), LabelledSet.from_library(rest, spec, discretization),
+                         cfg, seed=seed)
+        test = LabelledSet.from_library([held_out], spec, discretization)
+        per_example[held_out.id] = nearest_level_accuracy(model, test)
+    return {"accuracy": sum(per_example.values()) / len(per_example),
+            "per_example": per_example}
+
+
+def save_checkpoint(path: str | Path, model: FactorGraph, discretization: Discretization,
+                    provenance: dict) -> Path:
+    """Write ``{state_dict, spec, discretization, provenance}`` atomically (temp + rename).
+
+    Args:
+        provenance: plain data (dicts, lists, strings, numbers), e.g. the config as
+            ``OmegaConf.to_container``, seed, git revision, date.
+    """
+    try:
+        json.dumps(provenance)
+    except TypeError as e:
+        raise ValueError(f"checkpoint provenance must be plain data (dict/list/str/number): "
+                         f"{e}") from None
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    payload = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
+               "state_dict": model.state_dict(), "spec": model.spec.to_dict(),
+               "discretization": discretization.to_dict(), "provenance": provenance}
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            torch.save(payload, f)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_checkpoint(path: str | Path, spec: FeatureSpec | None = None,
+                    ) -> tuple[FactorGraph, Discretization, dict]:
+    """Read a :func:`save_checkpoint` file (``torch.load(weights_only=True)``).
+
+    Args:
+        path: the checkpoint.
+        spec: if given, the features the caller's config expects; a checkpoint trained with
+            other features is an error.
+
+    Returns:
+        ``(model, discretization, provenance)``; the model in the stored dtype.
+
+    Raises:
+        CheckpointError: one line, when the file is missing or not a dcgait checkpoint, or
+            its features or weights do not match this code or ``spec``.
+    """
+    path = Path(path)
+    retrain = "retrain with scripts/train.py"
+    if not path.is_file():
+        raise CheckpointError(f"checkpoint {path}: no such file ({retrain})")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises many types for foreign files; all mean "not ours"
+        raise CheckpointError(f"checkpoint {path}: not a readable torch checkpoint "
+                              f"({type(e).__name__}); {retrain}") from None
+    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
+        raise CheckpointError(f"checkpoint {path}: not a dcgait factor-graph checkpoint")
+    if payload.get("version") != CHECKPOINT_VERSION:
+        raise CheckpointError(f"checkpoint {path}: version {payload.get('version')!r} is not "
+                              f"{CHECKPOINT_VERSION}; {retrain}")
+    try:
+        stored = FeatureSpec.from_dict(payload["spec"])
+        discretization = Discretization.from_dict(payload["discretization"])
+    except (KeyError, ValueError) as e:
+        raise CheckpointError(f"checkpoint {path}: {e}; {retrain}") from None
+    if spec is not None and stored != spec:
+        raise CheckpointError(f"checkpoint {path}: trained with {stored}, the config asks for "
+                              f"{spec} (features differ); {retrain}")
+    if discretization.levels != stored.levels:
+        raise CheckpointError(f"checkpoint {path}: discretization has {discretization.levels} "
+                              f"levels, its features {stored.levels}; {retrain}")
+    state = payload.get("state_dict")
+    w = state.get("W") if isinstance(state, dict) else None
+    if not isinstance(w, Tensor) or tuple(w.shape) != stored.counts:
+        shape = tuple(w.shape) if isinstance(w, Tensor) else None
+        raise CheckpointError(f"checkpoint {path}: weights W have shape {shape}, its features "
+                              f"{stored.counts}; {retrain}")
+    model = FactorGraph(stored, dtype=w.dtype)
+    if set(state) != set(model.state_dict()):
+        raise CheckpointError(f"checkpoint {path}: state dict keys {sorted(state)} are not "
+                              f"{sorted(model.state_dict())}; {retrain}")
+    if not torch.equal(state["value_features"], model.value_features):
+        raise CheckpointError(f"checkpoint {path}: its value-feature table differs from what "
+                              f"this code computes for its features; {retrain}")
+    model.load_state_dict(state)
+    provenance = payload.get("provenance", {})
+    return model, discretization, provenance
+
+
+def _writer(log_dir: str | Path | None):
+    if log_dir is None:
+        return None
+    from torch.utils.tensorboard import SummaryWriter
+
+    return SummaryWriter(log_dir=str(log_dir))
+
+
+def _log_scalars(writer, model: FactorGraph, epoch: int, loss: float, accuracy: float) -> None:
+    writer.add_scalar("train/loss", loss, epoch)
+    writer.add_scalar("train/nearest_level_accuracy", accuracy, epoch)
+    for name, norm in model.weight_norms().items():
+        writer.add_scalar(f"weights/norm_{name}", norm, epoch)

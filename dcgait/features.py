@@ -1,0 +1,548 @@
+r"""Discretization, the four feature groups of the factor graph, and the labelled dataset.
+
+Each factor of the graph (eqs. 7–8) scores one correspondence :math:`\phi_i` between a CPG
+parameter :math:`p_i` at one of its 21 discrete levels and the context — behavior
+:math:`\mathcal{B}`, environment :math:`\mathcal{E}` and model :math:`\mathcal{M}`. As in DCG
+(h2sl), its features are the Cartesian product of four groups of boolean features,
+
+.. math::
+
+    f_{(j, v, p, c)}(\phi, p_i, l, x) = [\phi = j]\ g_v(\mathrm{kind}(p_i), l)\
+        [p_i = p]\ h_c(x),
+
+- correspondence :math:`j \in \{\text{false}, \text{true}\}` (2),
+- CPG-parameter-value features :math:`g_v` of the parameter's kind and level (:math:`V`),
+- CPG-parameter features :math:`[p_i = p]`, one per parameter (:math:`P = 48`),
+- model-and-environment features :math:`h_c` of the context (:math:`C`),
+
+so the weight space has :math:`2 \cdot V \cdot P \cdot C` entries — 2 x 180 x 48 x 132 =
+2,280,960 for the paper's features (``conf/features/paper.yaml``). The factor graph never
+forms these product vectors; it keeps the groups apart (:mod:`dcgait.factor_graph`).
+
+Labelling (Sec. IV): for each example of the behavior library and each parameter, the level
+nearest to the GA's value is a "true" correspondence and the other 20 are "false".
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import torch
+from torch import Tensor
+
+from .cpg import PARAM_RANGES, param_kinds, param_names
+from .library import BEHAVIORS, MAX_OBSTACLE_HEIGHT, BehaviorLibrary, Example
+from .robot import (
+    LEG_FEATURE_NAMES,
+    LEG_NAMES,
+    LINKS,
+    MAX_LENGTH,
+    MIN_LENGTH,
+    Morphology,
+    analytic_leg_features,
+)
+
+KINDS: tuple[str, ...] = tuple(PARAM_RANGES)
+GROUPS: tuple[str, ...] = ("correspondence", "value", "parameter", "context")
+#: Value-feature tests on a level ``l`` against the feature's level ``t``.
+VALUE_TESTS: dict[str, str] = {
+    "equal": "level == {t}",
+    "at_least": "level >= {t}",
+    "near": "|level - {t}| <= 1",
+}
+#: Context thresholds are ``x >= t - THRESHOLD_TOLERANCE`` (metres) so that a height or
+#: length written as 0.01, computed as 0.1 * 0.1 or passed in float32 meets ``t = 0.01``.
+THRESHOLD_TOLERANCE = 1e-6
+
+
+class Discretization(torch.nn.Module):
+    """Uniform levels of each CPG parameter across its range (:data:`dcgait.cpg.PARAM_RANGES`).
+
+    Args:
+        levels: levels per parameter, ``torch.linspace(lo, hi, levels)`` of its kind's range.
+        dtype: dtype of :attr:`values`.
+
+    Attributes:
+        values: ``48 x levels`` buffer, the value of every level of every parameter.
+
+    >>> Discretization().values[0, [0, 10, 20]].tolist()  # a0 ranges over [0, 4.5]
+    [0.0, 2.25, 4.5]
+    """
+
+    def __init__(self, levels: int = 21, dtype: torch.dtype = torch.float64) -> None:
+        super().__init__()
+        if isinstance(levels, bool) or not isinstance(levels, int) or levels < 2:
+            raise ValueError(f"discretization: levels={levels!r} must be an integer >= 2")
+        self.levels = levels
+        per_kind = torch.stack(
+            [torch.linspace(lo, hi, levels, dtype=torch.float64) for lo, hi in
+             PARAM_RANGES.values()]
+        )
+        self.register_buffer("values", per_kind[param_kinds()].to(dtype))
+
+    def to_levels(self, params: Tensor) -> Tensor:
+        """The nearest level of each parameter (ties go to the lower level).
+
+        Args:
+            params: ``... x 48`` parameter values; values outside the range map to the end
+                levels.
+
+        Returns:
+            ``... x 48`` long tensor of levels in ``[0, levels)``.
+        """
+        params = torch.as_tensor(params)
+        if params.shape[-1:] != (48,):
+            raise ValueError(f"params: expected shape ... x 48, got {tuple(params.shape)}")
+        if not bool(torch.isfinite(params).all()):
+            raise ValueError("params: not all finite, so they have no nearest level")
+        distance = (params.to(self.values.dtype).unsqueeze(-1) - self.values).abs()
+        return distance.argmin(dim=-1)
+
+    def to_values(self, levels: Tensor) -> Tensor:
+        """The value of each parameter's level.
+
+        Args:
+            levels: ``... x 48`` integer levels in ``[0, levels)``.
+
+        Returns:
+            ``... x 48`` values, dtype of :attr:`values`.
+        """
+        levels = torch.as_tensor(levels)
+        if levels.shape[-1:] != (48,) or levels.is_floating_point():
+            raise ValueError(f"levels: expected an integer tensor ... x 48, got "
+                             f"{levels.dtype} {tuple(levels.shape)}")
+        if bool((levels < 0).any()) or bool((levels >= self.levels).any()):
+            raise ValueError(f"levels: expected values in [0, {self.levels - 1}]")
+        table = self.values.expand(*levels.shape, self.levels)
+        return table.gather(-1, levels.unsqueeze(-1)).squeeze(-1)
+
+    def to_dict(self) -> dict:
+        return {"levels": self.levels,
+                "ranges": {kind: list(bounds) for kind, bounds in PARAM_RANGES.items()}}
+
+    @classmethod
+    def from_dict(cls, doc: Mapping) -> Discretization:
+        """Inverse of :meth:`to_dict`; the ranges must be this code's :data:`PARAM_RANGES`."""
+        if not isinstance(doc, Mapping) or set(doc) != {"levels", "ranges"}:
+            raise ValueError(f"discretization: expected keys levels, ranges, got {doc!r}")
+        ranges = {k: tuple(v) for k, v in dict(doc["ranges"]).items()}
+        if ranges != PARAM_RANGES:
+            raise ValueError(f"discretization: ranges {ranges} differ from this code's "
+                             f"PARAM_RANGES {PARAM_RANGES}")
+        return cls(doc["levels"])
+
+
+@dataclass(frozen=True)
+class Feature:
+    """One boolean feature of a group: a short name and what it tests."""
+
+    name: str
+    description: str
+
+
+class FeatureSpec:
+    """The four feature groups whose Cartesian product is the factor graph's weight space.
+
+    Build it from a config mapping (``conf/features/*.yaml``)::
+
+        levels: 21
+        value:                        # per kind (a, b, k), on the parameter's level
+          equal: [0, 1, ..., 20]      # "level == t"
+          at_least: [1, ..., 20]      # "level >= t"
+          near: [1, ..., 19]          # "|level - t| <= 1"
+        context:
+          behaviors: [walk]           # one-hot; with one behavior it is the bias
+          obstacle_height: [0.005, ...]   # "obstacle_height >= t" (metres)
+          leg:                        # per leg, on dcgait.robot.analytic_leg_features
+            coxa: [0.0625, ...]       # "<leg> coxa >= t" (metres)
+            ...
+
+    A value feature of kind ``a`` is false for parameters of kind ``b`` and ``k``. Context
+    features are ordered behaviors, obstacle heights, then leg by leg (LF, LM, LB, RF, RM, RB)
+    each leg's thresholds in ``leg`` order.
+
+    Args:
+        config: the mapping above (a ``DictConfig`` converted with ``OmegaConf.to_container``
+            or a plain dict).
+
+    Raises:
+        ValueError: one line naming the first bad key or value.
+    """
+
+    def __init__(self, config: Mapping) -> None:
+        self._config = _parse_config(config)
+        self.levels: int = self._config["levels"]
+        self.behaviors: tuple[str, ...] = tuple(self._config["context"]["behaviors"])
+        self.obstacle_heights: tuple[float, ...] = tuple(
+            self._config["context"]["obstacle_height"])
+        self.leg_thresholds: dict[str, tuple[float, ...]] = {
+            column: tuple(t) for column, t in self._config["context"]["leg"].items()}
+        self._value_tests = [(kind, test, t) for kind in KINDS
+                             for test in VALUE_TESTS for t in self._config["value"][test]]
+        self._encoder = self.encoder()
+        self.features: dict[str, tuple[Feature, ...]] = {
+            "correspondence": (Feature("phi=false", "the correspondence is false"),
+                               Feature("phi=true", "the correspondence is true")),
+            "value": tuple(self._value_feature(*v) for v in self._value_tests),
+            "parameter": tuple(
+                Feature(f"param={name}", f"this is parameter {name} (leg {LEG_NAMES[i // 8]})")
+                for i, name in enumerate(param_names())),
+            "context": self._context_features(),
+        }
+
+    @classmethod
+    def from_dict(cls, config: Mapping) -> FeatureSpec:
+        return cls(config)
+
+    def to_dict(self) -> dict:
+        """The canonical config; ``FeatureSpec.from_dict(spec.to_dict()) == spec``."""
+        return {"levels": self.levels,
+                "value": {test: list(ts) for test, ts in self._config["value"].items()},
+                "context": {"behaviors": list(self.behaviors),
+                            "obstacle_height": list(self.obstacle_heights),
+                            "leg": {c: list(t) for c, t in self.leg_thresholds.items()}}}
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, FeatureSpec) and self.to_dict() == other.to_dict()
+
+    def __hash__(self) -> int:
+        return hash(repr(self.to_dict()))
+
+    def __repr__(self) -> str:
+        two, v, p, c = self.counts
+        return f"FeatureSpec({two} x {v} x {p} x {c} = {self.num_weights:,} weights)"
+
+    @property
+    def counts(self) -> tuple[int, int, int, int]:
+        """Sizes of the groups (correspondence, value, parameter, context)."""
+        return tuple(len(self.features[g]) for g in GROUPS)
+
+    @property
+    def num_weights(self) -> int:
+        return math.prod(self.counts)
+
+    def describe(self) -> str:
+        """Every feature of every group, one per line: ``group[index] name: description``."""
+        lines = [repr(self)]
+        for group in GROUPS:
+            lines.append(f"{group} ({len(self.features[group])}):")
+            lines += [f"  {group}[{i}] {f.name}: {f.description}"
+                      for i, f in enumerate(self.features[group])]
+        return "\n".join(lines)
+
+    def value_features(self, dtype: torch.dtype = torch.float64) -> Tensor:
+        """Which value features hold for each parameter at each level.
+
+        Returns:
+            ``48 x levels x V`` table of 0/1: entry ``[p, l, v]`` is :math:`g_v(kind(p), l)`.
+        """
+        kinds = torch.tensor(param_kinds())
+        level = torch.arange(self.levels)
+        table = torch.zeros(48, self.levels, len(self._value_tests), dtype=torch.bool)
+        for v, (kind, test, t) in enumerate(self._value_tests):
+            holds = {"equal": level == t, "at_least": level >= t,
+                     "near": (level - t).abs() <= 1}[test]
+            table[:, :, v] = (kinds == KINDS.index(kind)).unsqueeze(1) & holds
+        return table.to(dtype)
+
+    def value_feature_kinds(self) -> list[str]:
+        """The kind (``a``, ``b`` or ``k``) of each of the ``V`` value features."""
+        return [kind for kind, _, _ in self._value_tests]
+
+    def context_groups(self) -> dict[str, list[int]]:
+        """Indices of the context features by group: ``behavior``, ``obstacle_height`` and
+        ``leg_<column>`` for each leg-feature column (all legs together)."""
+        nb, nh = len(self.behaviors), len(self.obstacle_heights)
+        groups = {"behavior": list(range(nb)), "obstacle_height": list(range(nb, nb + nh))}
+        per_leg = sum(len(t) for t in self.leg_thresholds.values())
+        offset = nb + nh
+        for column, thresholds in self.leg_thresholds.items():
+            groups[f"leg_{column}"] = [offset + leg * per_leg + j for leg in range(6)
+                                       for j in range(len(thresholds))]
+            offset += len(thresholds)
+        return groups
+
+    def encoder(self) -> ContextEncoder:
+        """A fresh :class:`ContextEncoder` (TorchScript-able) computing this spec's ``C``
+        context features."""
+        columns = [LEG_FEATURE_NAMES.index(c) for c, ts in self.leg_thresholds.items()
+                   for _ in ts]
+        thresholds = [t for ts in self.leg_thresholds.values() for t in ts]
+        return ContextEncoder(len(self.behaviors),
+                              torch.tensor(self.obstacle_heights, dtype=torch.float64),
+                              torch.tensor(columns, dtype=torch.long),
+                              torch.tensor(thresholds, dtype=torch.float64))
+
+    def context_features(self, morphology: Morphology | Tensor, obstacle_height: float,
+                         behavior: str, dtype: torch.dtype = torch.float64) -> Tensor:
+        """Validate one context and encode it.
+
+        Args:
+            morphology: a :class:`~dcgait.robot.Morphology` or its ``6 x 3`` leg lengths
+                (coxa, femur, tibia per leg; metres).
+            obstacle_height: metres, in ``[0, MAX_OBSTACLE_HEIGHT]``.
+            behavior: one of :attr:`behaviors`.
+            dtype: of the result.
+
+        Returns:
+            ``C`` tensor of 0/1.
+
+        Raises:
+            ValueError: one line naming the field outside the spec's domain, e.g.
+                ``context: obstacle_height=-0.01 is outside [0, 0.1] m``.
+        """
+        lengths = _validate_lengths(morphology)
+        height = _validate_height(obstacle_height)
+        if behavior not in self.behaviors:
+            raise ValueError(f"context: behavior={behavior!r} is not one of "
+                             f"{list(self.behaviors)}")
+        x = self._encoder(lengths.unsqueeze(0), torch.tensor([height], dtype=torch.float64),
+                          torch.tensor([self.behaviors.index(behavior)]))
+        return x[0].to(dtype)
+
+    def example_context(self, example: Example, dtype: torch.dtype = torch.float64) -> Tensor:
+        """:meth:`context_features` of a library example; ``C``."""
+        return self.context_features(example.morphology, example.obstacle_height,
+                                     example.behavior, dtype)
+
+    def _value_feature(self, kind: str, test: str, t: int) -> Feature:
+        lo, hi = PARAM_RANGES[kind]
+        step = (hi - lo) / (self.levels - 1)
+        meaning = {"equal": f"value {lo + t * step:.4g}",
+                   "at_least": f"value >= {lo + t * step:.4g}",
+                   "near": f"value within one step ({step:.4g}) of {lo + t * step:.4g}"}[test]
+        return Feature(f"{kind}: {VALUE_TESTS[test].format(t=t)}",
+                       f"a parameter of kind {kind} at {meaning}; false for other kinds")
+
+    def _context_features(self) -> tuple[Feature, ...]:
+        features = [Feature(f"behavior={b}", f"the behavior is {b!r}") for b in self.behaviors]
+        features += [Feature(f"obstacle_height>={t:g}",
+                             f"the terrain's obstacle height is at least {t:g} m")
+                     for t in self.obstacle_heights]
+        for leg in LEG_NAMES:
+            for column, thresholds in self.leg_thresholds.items():
+                features += [Feature(f"{leg}.{column}>={t:g}",
+                                     f"leg {leg}'s {column} (analytic_leg_features) is at "
+                                     f"least {t:g} m") for t in thresholds]
+        return tuple(features)
+
+
+class ContextEncoder(torch.nn.Module):
+    r"""The model-and-environment features :math:`h_c` of a batch of contexts.
+
+    Made by :meth:`FeatureSpec.encoder`; no validation here (that is
+    :meth:`FeatureSpec.context_features`), so it scripts and runs on the robot.
+    Thresholds hold at ``x >= t - 1e-6`` (:data:`THRESHOLD_TOLERANCE`).
+
+    Args:
+        num_behaviors: size of the behavior one-hot.
+        height_thresholds: ``H`` obstacle-height thresholds (metres).
+        leg_columns: ``T`` columns of :func:`~dcgait.robot.analytic_leg_features`.
+        leg_thresholds: ``T`` thresholds on those columns (metres), applied to every leg.
+    """
+
+    def __init__(self, num_behaviors: int, height_thresholds: Tensor, leg_columns: Tensor,
+                 leg_thresholds: Tensor) -> None:
+        super().__init__()
+        self.tolerance = THRESHOLD_TOLERANCE
+        self.register_buffer("behavior_index", torch.arange(num_behaviors))
+        self.register_buffer("height_thresholds", height_thresholds)
+        self.register_buffer("leg_columns", leg_columns)
+        self.register_buffer("leg_thresholds", leg_thresholds)
+
+    def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor) -> Tensor:
+        """Encode contexts.
+
+        Args:
+            lengths: ``B x 6 x 3`` leg lengths (coxa, femur, tibia), metres.
+            obstacle_height: ``B`` metres.
+            behavior: ``B`` long, index into the spec's behaviors.
+
+        Returns:
+            ``B x C`` of 0/1, dtype of ``lengths``: behavior one-hot, height thresholds, then
+            each leg's thresholds.
+        """
+        dtype = self.leg_thresholds.dtype
+        legs = analytic_leg_features(lengths.to(dtype))
+        leg = legs[:, :, self.leg_columns] >= self.leg_thresholds - self.tolerance
+        height = (obstacle_height.to(dtype).unsqueeze(1)
+                  >= self.height_thresholds - self.tolerance)
+        onehot = behavior.unsqueeze(1) == self.behavior_index
+        return torch.cat([onehot, height, leg.flatten(1)], dim=1).to(lengths.dtype)
+
+
+@dataclass
+class LabelledSet:
+    """Labelled correspondences of a behavior library, stored compactly.
+
+    Each example yields ``48 x levels`` rows ``(context, parameter, level, label)``, label 1
+    (true) at the parameter's nearest level and 0 elsewhere. Contexts are stored once
+    (``E x C``). Examples with the same context *and* the same levels are merged into one
+    with ``weight`` = their count, so the training objective equals that of the unmerged data
+    (h2sl drops such duplicates instead, which would let the library's sampling of contexts
+    decide nothing). Rows are sorted by context.
+
+    Attributes:
+        spec: the features the contexts were encoded with.
+        contexts: ``E x C`` unique context feature vectors (float64, 0/1).
+        example_context: ``G`` long, the context of each merged example.
+        example_levels: ``G x 48`` long, its true levels.
+        example_weight: ``G`` float64, how many library examples it stands for.
+        example_ids: ``G`` tuples of the library ids merged into each.
+        context, parameter, level, label: ``R`` long, ``R = G * 48 * levels``.
+        weight: ``R`` float64, the row's example weight.
+    """
+
+    spec: FeatureSpec
+    contexts: Tensor
+    example_context: Tensor
+    example_levels: Tensor
+    example_weight: Tensor
+    example_ids: list[tuple[str, ...]]
+    context: Tensor
+    parameter: Tensor
+    level: Tensor
+    label: Tensor
+    weight: Tensor
+
+    def __len__(self) -> int:
+        return self.context.numel()
+
+    @classmethod
+    def from_library(cls, library: BehaviorLibrary | Iterable[Example], spec: FeatureSpec,
+                     discretization: Discretization) -> LabelledSet:
+        """Discretize and label every example.
+
+        Raises:
+            ValueError: no examples, a discretization whose level count differs from the
+                spec's, or an example outside the spec's domain.
+        """
+        examples = list(library.examples if isinstance(library, BehaviorLibrary) else library)
+        if not examples:
+            raise ValueError("labelled set: the library has no examples")
+        if discretization.levels != spec.levels:
+            raise ValueError(f"labelled set: discretization has {discretization.levels} levels "
+                             f"but the feature spec expects {spec.levels}")
+        contexts: dict[tuple, int] = {}
+        merged: dict[tuple, list[str]] = {}
+        for ex in examples:
+            try:
+                x = spec.example_context(ex)
+            except ValueError as e:
+                raise ValueError(f"labelled set: example {ex.id}: {e}") from None
+            c = contexts.setdefault(tuple(x.tolist()), len(contexts))
+            levels = tuple(discretization.to_levels(ex.params_tensor()).tolist())
+            merged.setdefault((c, levels), []).append(ex.id)
+        # Sorting by context keeps each context's rows contiguous for minibatching.
+        keys = sorted(merged, key=lambda k: k[0])
+        example_context = torch.tensor([c for c, _ in keys])
+        example_levels = torch.tensor([lv for _, lv in keys])
+        example_weight = torch.tensor([float(len(merged[k])) for k in keys],
+                                      dtype=torch.float64)
+        g, p, l = torch.meshgrid(torch.arange(len(keys)), torch.arange(48),
+                                 torch.arange(spec.levels), indexing="ij")
+        g, p, l = g.flatten(), p.flatten(), l.flatten()
+        return cls(
+            spec=spec,
+            contexts=torch.tensor(list(contexts), dtype=torch.float64),
+            example_context=example_context,
+            example_levels=example_levels,
+            example_weight=example_weight,
+            example_ids=[tuple(merged[k]) for k in keys],
+            context=example_context[g],
+            parameter=p,
+            level=l,
+            label=(example_levels[g, p] == l).long(),
+            weight=example_weight[g],
+        )
+
+
+def _validate_lengths(morphology: Morphology | Tensor) -> Tensor:
+    if isinstance(morphology, Morphology):
+        return morphology.lengths()
+    lengths = torch.as_tensor(morphology, dtype=torch.float64)
+    if lengths.shape != (6, 3):
+        raise ValueError(f"context: lengths have shape {tuple(lengths.shape)}, expected 6 x 3 "
+                         f"(legs {', '.join(LEG_NAMES)} x {', '.join(LINKS)})")
+    bad = ~(torch.isfinite(lengths) & (lengths >= MIN_LENGTH) & (lengths <= MAX_LENGTH))
+    if bool(bad.any()):
+        leg, link = (int(i) for i in bad.nonzero()[0])
+        raise ValueError(f"context: lengths[{leg}, {link}] ({LEG_NAMES[leg]} {LINKS[link]})="
+                         f"{float(lengths[leg, link])!r} is outside [{MIN_LENGTH}, "
+                         f"{MAX_LENGTH}] m")
+    return lengths
+
+
+def _validate_height(obstacle_height: float) -> float:
+    try:
+        height = float(obstacle_height)
+    except (TypeError, ValueError, RuntimeError):
+        raise ValueError(f"context: obstacle_height={obstacle_height!r} is not a number "
+                         f"(metres)") from None
+    if not (math.isfinite(height) and 0.0 <= height <= MAX_OBSTACLE_HEIGHT):
+        raise ValueError(f"context: obstacle_height={height!r} is outside "
+                         f"[0, {MAX_OBSTACLE_HEIGHT}] m")
+    return height
+
+
+def _parse_config(config: Mapping) -> dict:
+    """Check a features config and return it with plain types (see :class:`FeatureSpec`)."""
+    if not isinstance(config, Mapping):
+        raise ValueError(f"features: expected a mapping, got {type(config).__name__}")
+    _check_keys("features", config, {"levels", "value", "context"})
+    levels = config["levels"]
+    if isinstance(levels, bool) or not isinstance(levels, int) or levels < 2:
+        raise ValueError(f"features.levels: {levels!r} must be an integer >= 2")
+    value = config["value"]
+    if not isinstance(value, Mapping):
+        raise ValueError("features.value: expected a mapping of tests to level lists")
+    unknown = set(value) - set(VALUE_TESTS)
+    if unknown:
+        raise ValueError(f"features.value: unknown test(s) {sorted(unknown)}; "
+                         f"use {list(VALUE_TESTS)}")
+    parsed_value = {}
+    for test in VALUE_TESTS:
+        ts = list(value.get(test, []))
+        for t in ts:
+            if isinstance(t, bool) or not isinstance(t, int) or not 0 <= t < levels:
+                raise ValueError(f"features.value.{test}: {t!r} is not a level in "
+                                 f"[0, {levels - 1}]")
+        if len(set(ts)) != len(ts):
+            raise ValueError(f"features.value.{test}: repeated levels {ts}")
+        parsed_value[test] = ts
+    if not any(parsed_value.values()):
+        raise ValueError("features.value: no value features")
+    context = config["context"]
+    if not isinstance(context, Mapping):
+        raise ValueError("features.context: expected a mapping")
+    _check_keys("features.context", context, {"behaviors", "obstacle_height", "leg"})
+    behaviors = list(context["behaviors"])
+    if not behaviors or any(b not in BEHAVIORS for b in behaviors) or \
+            len(set(behaviors)) != len(behaviors):
+        raise ValueError(f"features.context.behaviors: {behaviors!r} must be distinct names "
+                         f"from {list(BEHAVIORS)}")
+    heights = _thresholds("features.context.obstacle_height", context["obstacle_height"])
+    leg = context["leg"]
+    if not isinstance(leg, Mapping) or set(leg) - set(LEG_FEATURE_NAMES):
+        raise ValueError(f"features.context.leg: expected a mapping with keys from "
+                         f"{list(LEG_FEATURE_NAMES)}, got {leg!r}")
+    return {"levels": levels, "value": parsed_value,
+            "context": {"behaviors": behaviors, "obstacle_height": heights,
+                        "leg": {c: _thresholds(f"features.context.leg.{c}", leg[c])
+                                for c in LEG_FEATURE_NAMES if c in leg}}}
+
+
+def _check_keys(where: str, mapping: Mapping, keys: set[str]) -> None:
+    if set(mapping) != keys:
+        raise ValueError(f"{where}: expected keys {sorted(keys)}, got {sorted(mapping)}")
+
+
+def _thresholds(where: str, values) -> list[float]:
+    out = []
+    for t in values:
+        if isinstance(t, bool) or not isinstance(t, (int, float)) or not math.isfinite(t):
+            raise ValueError(f"{where}: {t!r} is not a finite number (metres)")
+        out.append(float(t))
+    return out

@@ -1,0 +1,240 @@
+"""A steady-state genetic algorithm over the 48 CPG parameters (the paper's offline learner).
+
+Each step breeds ``offspring`` children and lets each one replace the current worst member
+of the population if it is fitter — so the best individual is never lost (elitism) and
+the population improves monotonically. A *generation* is ``population`` evaluations, as in
+the paper's "population sizes 50–100, 10–40 generations".
+
+Operators (all inside the paper's ranges, :data:`dcgait.cpg.PARAM_RANGES`):
+
+- **selection**: two parents, each the fittest of ``tournament`` members drawn uniformly;
+- **crossover**: uniform, per leg: each leg's 8 genes (a_i, b_i, K[i, :]) come from either
+  parent with probability 1/2, which keeps one leg's oscillator settings together;
+- **mutation**: each gene, with probability ``mutation_rate``, gets Gaussian noise of std
+  ``mutation_scale`` times its range, then is clipped to the range;
+- **replacement**: the child replaces the worst member if strictly fitter.
+
+The initial population is uniform in the ranges, plus :func:`dcgait.cpg.tripod_params` when
+``include_tripod`` (a hand-designed gait every run can start from). Fitness is any callable
+``N x 48 -> N``; :class:`RolloutFitness` is the median eq.-4 reward over seeded rollouts,
+the same seeds for every candidate (common random numbers make candidates comparable).
+
+A run checkpoints atomically after every generation (population, fitness, RNG state,
+history); resuming from a checkpoint continues exactly where the run stopped, so an
+interrupted-and-resumed run ends with the same result as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from .cpg import param_bounds, param_kinds, tripod_params
+from .evaluators import Evaluator
+from .robot import Morphology
+from .sim import Terrain
+
+CHECKPOINT_FORMAT = "dcgait.ga_checkpoint"
+
+
+@dataclass(frozen=True)
+class GAConfig:
+    """Settings of :class:`SteadyStateGA` (``conf/ga/default.yaml``)."""
+
+    population: int = 50
+    generations: int = 10
+    offspring: int = 10
+    tournament: int = 3
+    mutation_rate: float = 0.15
+    mutation_scale: float = 0.1
+    include_tripod: bool = True
+    rollouts: int = 3
+
+    def __post_init__(self) -> None:
+        if not 2 <= self.population:
+            raise ValueError(f"ga.population={self.population}: expected >= 2")
+        if self.generations < 0:
+            raise ValueError(f"ga.generations={self.generations}: expected >= 0")
+        if not 1 <= self.offspring <= self.population:
+            raise ValueError(f"ga.offspring={self.offspring}: expected in [1, population]")
+        if self.population % self.offspring:
+            raise ValueError(f"ga.offspring={self.offspring} must divide ga.population="
+                             f"{self.population} (a generation is whole steps)")
+        if not 1 <= self.tournament <= self.population:
+            raise ValueError(f"ga.tournament={self.tournament}: expected in [1, population]")
+        if not 0 <= self.mutation_rate <= 1 or self.mutation_scale < 0:
+            raise ValueError("ga.mutation_rate must be in [0, 1] and ga.mutation_scale >= 0")
+        if self.rollouts < 1:
+            raise ValueError(f"ga.rollouts={self.rollouts}: expected >= 1")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class RolloutFitness:
+    """Median eq.-4 reward of each candidate over ``len(seeds)`` seeded rollouts.
+
+    Args:
+        evaluator: where the rollouts run.
+        morphology, terrain: the world.
+        seeds: the rollout seeds, shared by every candidate.
+    """
+
+    def __init__(self, evaluator: Evaluator, morphology: Morphology, terrain: Terrain,
+                 seeds: list[int]) -> None:
+        self.evaluator, self.morphology, self.terrain = evaluator, morphology, terrain
+        self.seeds = [int(s) for s in seeds]
+
+    def __call__(self, params: torch.Tensor) -> torch.Tensor:
+        n, r = params.shape[0], len(self.seeds)
+        results = self.evaluator.evaluate(self.morphology, self.terrain,
+                                          params.repeat_interleave(r, dim=0), self.seeds * n)
+        rewards = np.array([res.reward for res in results]).reshape(n, r)
+        return torch.from_numpy(np.median(rewards, axis=1))
+
+
+class SteadyStateGA:
+    """Steady-state GA with checkpoint and resume.
+
+    Args:
+        fitness: ``N x 48 -> N`` (float64), higher is better.
+        config: GA settings.
+        seed: seeds every random draw of the GA.
+        checkpoint: file written after every generation and resumed from if present.
+        log_dir: TensorBoard directory (best / median fitness, parameter histograms).
+    """
+
+    def __init__(self, fitness: Callable[[torch.Tensor], torch.Tensor], config: GAConfig,
+                 seed: int = 0, checkpoint: Path | str | None = None,
+                 log_dir: Path | str | None = None) -> None:
+        self.fitness, self.config, self.seed = fitness, config, int(seed)
+        self.checkpoint = Path(checkpoint) if checkpoint else None
+        self.log_dir = log_dir
+        self.lo, self.hi = param_bounds(torch.float64)
+        self.kinds = torch.tensor(param_kinds())
+        self.generator = torch.Generator().manual_seed(self.seed)
+        self.population = torch.empty(0, 48, dtype=torch.float64)
+        self.scores = torch.empty(0, dtype=torch.float64)
+        self.generation = 0
+        self.history: list[dict] = []
+        self._writer = None
+
+    # -- state ---------------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        return {"format": CHECKPOINT_FORMAT, "config": self.config.to_dict(), "seed": self.seed,
+                "population": self.population, "scores": self.scores,
+                "generation": self.generation, "rng": self.generator.get_state(),
+                "history": self.history}
+
+    def load_state_dict(self, state: dict) -> None:
+        if state.get("format") != CHECKPOINT_FORMAT:
+            raise ValueError("GA checkpoint: not a dcgait GA checkpoint")
+        if state["config"] != self.config.to_dict() or state["seed"] != self.seed:
+            raise ValueError("GA checkpoint: it was written with other GA settings or seed; "
+                             "delete it or use the settings it was made with")
+        self.population, self.scores = state["population"], state["scores"]
+        self.generation, self.history = int(state["generation"]), list(state["history"])
+        self.generator.set_state(state["rng"])
+
+    def _save(self) -> None:
+        if self.checkpoint is None:
+            return
+        self.checkpoint.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=self.checkpoint.parent, suffix=".tmp")
+        os.close(fd)
+        torch.save(self.state_dict(), tmp)
+        os.replace(tmp, self.checkpoint)
+
+    def _resume(self) -> bool:
+        if self.checkpoint is None or not self.checkpoint.exists():
+            return False
+        try:
+            state = torch.load(self.checkpoint, weights_only=True)
+        except Exception as e:  # a truncated or foreign file: say which and how to fix it
+            raise ValueError(f"GA checkpoint {self.checkpoint}: unreadable ({e}); delete it "
+                             f"to start over") from None
+        self.load_state_dict(state)
+        return True
+
+    # -- operators -----------------------------------------------------------------------
+    def _uniform(self, n: int) -> torch.Tensor:
+        u = torch.rand(n, 48, generator=self.generator, dtype=torch.float64)
+        return self.lo + u * (self.hi - self.lo)
+
+    def _tournament(self) -> int:
+        cfg = self.config
+        picks = torch.randint(0, self.population.shape[0], (cfg.tournament,),
+                              generator=self.generator)
+        return int(picks[torch.argmax(self.scores[picks])])
+
+    def _child(self) -> torch.Tensor:
+        cfg = self.config
+        mother, father = self.population[self._tournament()], self.population[self._tournament()]
+        from_father = (torch.rand(6, generator=self.generator) < 0.5).repeat_interleave(8)
+        child = torch.where(from_father, father, mother)
+        mutate = torch.rand(48, generator=self.generator) < cfg.mutation_rate
+        noise = torch.randn(48, generator=self.generator, dtype=torch.float64)
+        child = child + mutate * noise * cfg.mutation_scale * (self.hi - self.lo)
+        return torch.minimum(torch.maximum(child, self.lo), self.hi)
+
+    # -- run -----------------------------------------------------------------------------
+    def run(self, progress: bool = True) -> tuple[torch.Tensor, float]:
+        """Run (or resume) to ``config.generations``; returns the best ``48`` and its fitness."""
+        cfg = self.config
+        if self.log_dir is not None:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._writer = SummaryWriter(str(self.log_dir))
+        if not self._resume():
+            population = self._uniform(cfg.population)
+            if cfg.include_tripod:
+                population[0] = tripod_params()
+            self.population = population
+            self.scores = self._evaluate(population)
+            self._log()
+            self._save()
+        steps_per_generation = cfg.population // cfg.offspring
+        bar = tqdm(total=cfg.generations, initial=self.generation, disable=not progress,
+                   desc="GA generations", leave=False)
+        while self.generation < cfg.generations:
+            for _ in range(steps_per_generation):
+                children = torch.stack([self._child() for _ in range(cfg.offspring)])
+                for child, score in zip(children, self._evaluate(children)):
+                    worst = int(torch.argmin(self.scores))
+                    if score > self.scores[worst]:
+                        self.population[worst], self.scores[worst] = child, score
+            self.generation += 1
+            self._log()
+            self._save()
+            bar.update(1)
+            bar.set_postfix(best=f"{self.scores.max():.3f}")
+        bar.close()
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None
+        best = int(torch.argmax(self.scores))
+        return self.population[best].clone(), float(self.scores[best])
+
+    def _evaluate(self, params: torch.Tensor) -> torch.Tensor:
+        scores = torch.as_tensor(self.fitness(params), dtype=torch.float64)
+        # A NaN would never be replaced and would poison every comparison.
+        return torch.nan_to_num(scores, nan=-torch.inf)
+
+    def _log(self) -> None:
+        entry = {"generation": self.generation, "best": float(self.scores.max()),
+                 "median": float(self.scores.median())}
+        self.history.append(entry)
+        if self._writer is None:
+            return
+        self._writer.add_scalar("ga/best_fitness", entry["best"], self.generation)
+        self._writer.add_scalar("ga/median_fitness", entry["median"], self.generation)
+        for k, name in enumerate(("a", "b", "k")):
+            self._writer.add_histogram(f"params/{name}", self.population[:, self.kinds == k],
+                                       self.generation)

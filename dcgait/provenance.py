@@ -1,0 +1,32 @@
+"""Provenance that travels inside every artifact dcgait writes: config, seed, code revision."""
+
+from __future__ import annotations
+
+import datetime as _dt
+import subprocess
+from pathlib import Path
+
+_REPO = Path(__file__).resolve().parent.parent
+
+
+def git_revision() -> str:
+    """``git describe``-style revision of the code (``<sha>`` plus ``-dirty`` if modified)."""
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=_REPO, capture_output=True,
+                             text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               cwd=_REPO, capture_output=True, text=True, timeout=10).stdout
+        return sha + ("-dirty" if dirty.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+def provenance(config: dict | None = None, seed: int | None = None, **extra) -> dict:
+    """A JSON-able record: the resolved config, the seed, the git revision and the UTC date."""
+    record = {"git_revision": git_revision(),
+              "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+              "config": config or {}}
+    if seed is not None:
+        record["seed"] = int(seed)
+    record.update(extra)
+    return record

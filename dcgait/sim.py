@@ -1,0 +1,342 @@
+r"""PyBullet rollouts of a CPG gait over obstacle terrain, scored by the paper's eq. 4.
+
+A rollout places the robot at the origin in its nominal posture, lets it settle for
+``settle`` seconds holding the CPG's first targets, then plays the CPG's joint targets by
+position control for ``duration`` seconds and measures the body's displacement in the world
+frame:
+
+.. math:: \mathrm{Reward}(x_{dist}, y_{dist}) = y_{dist} - 0.5\sqrt{|x_{dist}|} \qquad (4)
+
+The CPG is open loop, so its whole trajectory is integrated before the physics starts, in one
+batched call for many rollouts at once (:func:`cpg_targets`); the per-step work left to the
+controller is one motor command per control period.
+
+The paper's "8 simulations" of one parameter set differ only by their seed, which draws
+(:func:`perturbation`): a phase offset of each oscillator's initial state (normal, std
+``phase_noise`` rad), a shift of every obstacle row along +Y (uniform within ``±jitter`` m)
+and the ground's friction coefficient (uniform in ``[friction - friction_band, friction]``).
+
+A rollout in which the body tips by more than 60 degrees, leaves the finite range or produces
+non-finite state is stopped and marked ``fell=True`` with reward :data:`FELL_REWARD`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .cpg import CPG
+from .robot import JOINT_EFFORT, JOINT_LIMITS, JOINT_VELOCITY, LINKS, Morphology, joint_names, nominal_posture
+from .robot import render_urdf
+
+#: Reward given to a rollout that fell, flipped or went non-finite: below anything a walking
+#: gait scores in a default rollout and finite, so that medians and GA ranks stay defined.
+FELL_REWARD = -1.0
+#: Tip limit: the body's up axis must keep a world-z component of at least cos(60 deg).
+MIN_UPRIGHT = 0.5
+MAX_OBSTACLE_HEIGHT = 0.1
+
+
+def reward(x_dist: float, y_dist: float) -> float:
+    """Eq. 4: forward progress along +Y minus half the square root of the sideways drift."""
+    return y_dist - 0.5 * math.sqrt(abs(x_dist))
+
+
+@dataclass(frozen=True)
+class Terrain:
+    """Flat ground with rows of box obstacles across the walking direction.
+
+    Args:
+        obstacle_height: height of every row, metres in ``[0, 0.1]``; 0 is flat ground.
+        first_row: +Y position of the first row's near edge, metres (the robot starts at 0).
+        spacing: distance between consecutive rows' near edges, metres.
+        depth: extent of a row along +Y, metres.
+        width: extent of a row along X, metres (wide enough that the robot cannot walk round).
+        rows: number of rows.
+        friction: ground and obstacle friction coefficient (the top of the seeded band).
+        friction_band: the seeded friction is uniform in ``[friction - band, friction]``.
+        jitter: each row's seeded shift along +Y is uniform in ``[-jitter, jitter]`` m.
+        phase_noise: std of the seeded phase offset of each oscillator's start, radians.
+    """
+
+    obstacle_height: float = 0.0
+    first_row: float = 0.2
+    spacing: float = 0.25
+    depth: float = 0.05
+    width: float = 2.0
+    rows: int = 8
+    friction: float = 1.0
+    friction_band: float = 0.2
+    jitter: float = 0.02
+    phase_noise: float = 0.2
+
+    def __post_init__(self) -> None:
+        h = self.obstacle_height
+        if not (isinstance(h, (int, float)) and math.isfinite(h) and 0 <= h <= MAX_OBSTACLE_HEIGHT):
+            raise ValueError(f"terrain.obstacle_height={h!r}: expected metres in "
+                             f"[0, {MAX_OBSTACLE_HEIGHT}]")
+        for name in ("first_row", "spacing", "depth", "width", "friction"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"terrain.{name}={getattr(self, name)!r}: expected > 0")
+        if not 0 <= self.friction_band < self.friction:
+            raise ValueError(f"terrain.friction_band={self.friction_band!r}: expected in "
+                             f"[0, friction)")
+        if self.rows < 0 or self.jitter < 0 or self.phase_noise < 0:
+            raise ValueError("terrain.rows, jitter and phase_noise must be >= 0")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Rollout settings (``conf/sim/default.yaml``).
+
+    Args:
+        duration: seconds of gait after settling.
+        settle: seconds holding the first targets before the gait starts.
+        control_hz: CPG and motor-command rate.
+        physics_hz: PyBullet step rate (a multiple of ``control_hz``).
+        solver_iterations: PyBullet's constraint-solver iterations per step.
+        position_gain: PyBullet's position-control gain of every joint.
+        cpg: keyword arguments of :class:`dcgait.cpg.CPG`.
+    """
+
+    duration: float = 4.0
+    settle: float = 0.25
+    control_hz: int = 120
+    physics_hz: int = 240
+    solver_iterations: int = 20
+    position_gain: float = 0.5
+    cpg: tuple = ()
+
+    def __post_init__(self) -> None:
+        if self.physics_hz % self.control_hz:
+            raise ValueError(f"sim.physics_hz={self.physics_hz} must be a multiple of "
+                             f"sim.control_hz={self.control_hz}")
+        if not self.duration > 0 or self.settle < 0:
+            raise ValueError("sim.duration must be > 0 and sim.settle >= 0")
+        object.__setattr__(self, "cpg", tuple(sorted(dict(self.cpg).items())))
+
+    @property
+    def steps(self) -> int:
+        """Control steps of the gait."""
+        return int(round(self.duration * self.control_hz))
+
+    def make_cpg(self) -> CPG:
+        return CPG(**dict(self.cpg))
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """The seeded differences between the simulations of one parameter set."""
+
+    phase: tuple[float, ...]
+    row_shift: tuple[float, ...]
+    friction: float
+
+
+def perturbation(seed: int, terrain: Terrain) -> Perturbation:
+    """Draw the perturbation of rollout ``seed`` (independent of everything else)."""
+    rng = np.random.default_rng(seed)
+    phase = rng.normal(0.0, terrain.phase_noise, size=6) if terrain.phase_noise else np.zeros(6)
+    shift = rng.uniform(-terrain.jitter, terrain.jitter, size=terrain.rows)
+    friction = terrain.friction - rng.uniform(0.0, terrain.friction_band)
+    return Perturbation(tuple(phase.tolist()), tuple(shift.tolist()), float(friction))
+
+
+@dataclass(frozen=True)
+class RolloutResult:
+    """Outcome of one rollout.
+
+    Attributes:
+        x_dist, y_dist: body displacement in the world frame, metres (until the fall, if any).
+        reward: eq. 4, or :data:`FELL_REWARD` if ``fell``.
+        fell: the body tipped past 60 degrees or the state went non-finite.
+        seed: the rollout's seed.
+        time: simulated seconds of gait before the end or the fall.
+    """
+
+    x_dist: float
+    y_dist: float
+    reward: float
+    fell: bool
+    seed: int
+    time: float
+
+
+def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
+                terrain: Terrain, config: SimConfig) -> np.ndarray:
+    """Joint targets of many rollouts in one batched CPG integration.
+
+    Args:
+        params: ``N x 48`` parameter vectors.
+        seeds: ``N`` rollout seeds (they set the initial CPG phases).
+
+    Returns:
+        ``N x (steps + 1) x 18`` float64 radians, nominal posture included, clipped to limits.
+    """
+    params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, 48)
+    if len(seeds) != params.shape[0]:
+        raise ValueError(f"got {params.shape[0]} parameter vectors but {len(seeds)} seeds")
+    cpg = config.make_cpg()
+    phases = torch.tensor([perturbation(s, terrain).phase for s in seeds], dtype=torch.float64)
+    theta = phases + 2.0 * math.pi * torch.arange(6, dtype=torch.float64) / 6.0
+    a = params[:, 0::8].clamp(min=cpg.min_axis)
+    b = params[:, 1::8].clamp(min=cpg.min_axis)
+    x0, y0 = cpg.cx + a * torch.cos(theta), cpg.cy + b * torch.sin(theta)
+    with torch.no_grad():
+        x, y = cpg.integrate(params, config.steps, 1.0 / config.control_hz, x0, y0)
+        targets = cpg.joint_targets(x, y)
+        targets = targets + nominal_posture(morphology.lengths()).reshape(18)
+        lo = torch.tensor([JOINT_LIMITS[link][0] for link in LINKS] * 6, dtype=torch.float64)
+        hi = torch.tensor([JOINT_LIMITS[link][1] for link in LINKS] * 6, dtype=torch.float64)
+        targets = torch.minimum(torch.maximum(targets, lo), hi)
+        targets = slew_limit(targets, JOINT_VELOCITY / config.control_hz)
+    return targets.numpy()
+
+
+def slew_limit(targets: torch.Tensor, max_step: float) -> torch.Tensor:
+    """Limit how far each joint target moves per control step (``N x T x 18``).
+
+    The joints' velocity limit (the URDF's ``velocity``) applied to the commands: strongly
+    coupled CPGs can switch their outputs between extremes at the control rate, and position
+    control would follow with unbounded joint speeds, letting the robot skate on impulsive
+    friction — a simulator exploit, not a gait.
+    """
+    out = [targets[:, 0]]
+    for k in range(1, targets.shape[1]):
+        out.append(out[-1] + torch.clamp(targets[:, k] - out[-1], -max_step, max_step))
+    return torch.stack(out, dim=1)
+
+
+def urdf_path(morphology: Morphology, directory: Path | None = None) -> Path:
+    """A cached URDF file for ``morphology``, named by its content.
+
+    PyBullet caches files by path, so each distinct robot must get a distinct path.
+    """
+    import tempfile
+
+    text = render_urdf(morphology)
+    digest = hashlib.sha1(text.encode()).hexdigest()[:16]
+    directory = Path(directory or Path(tempfile.gettempdir()) / "dcgait_urdf")
+    directory.mkdir(parents=True, exist_ok=True)
+    path = directory / f"{morphology.name}_{digest}.urdf"
+    if not path.exists():
+        tmp = path.with_suffix(f".{digest}.tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+    return path
+
+
+class World:
+    """One PyBullet DIRECT client holding one robot on one terrain.
+
+    The world is loaded once; every rollout restores the saved initial state, applies its
+    perturbation and re-issues the motor commands, so a rollout's result depends only on its
+    inputs, not on what ran before in this world.
+    """
+
+    def __init__(self, morphology: Morphology, terrain: Terrain, config: SimConfig) -> None:
+        import pybullet as p
+
+        self.p, self.morphology, self.terrain, self.config = p, morphology, terrain, config
+        self.client = p.connect(p.DIRECT)
+        c = self.client
+        p.setPhysicsEngineParameter(fixedTimeStep=1.0 / config.physics_hz,
+                                    numSolverIterations=config.solver_iterations,
+                                    deterministicOverlappingPairs=1, physicsClientId=c)
+        p.setGravity(0, 0, -9.81, physicsClientId=c)
+        self.ground = p.createMultiBody(0, p.createCollisionShape(p.GEOM_PLANE, physicsClientId=c),
+                                        physicsClientId=c)
+        self.rows: list[int] = []
+        if terrain.obstacle_height > 0:
+            half = [terrain.width / 2, terrain.depth / 2, terrain.obstacle_height / 2]
+            shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
+            for k in range(terrain.rows):
+                self.rows.append(p.createMultiBody(0, shape, basePosition=self._row_position(k, 0.0),
+                                                   physicsClientId=c))
+        lengths = morphology.lengths()
+        depth = float((lengths[:, 2] * torch.cos(nominal_posture(lengths)[:, 2])).max())
+        self.robot = p.loadURDF(str(urdf_path(morphology)), [0, 0, depth + 0.002],
+                                flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
+        index = {p.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
+                 for j in range(p.getNumJoints(self.robot, physicsClientId=c))}
+        self.joints = [index[name] for name in joint_names()]
+        self.feet = [index[f"leg{i}_foot_joint"] for i in range(6)]
+        p.changeDynamics(self.robot, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
+                         physicsClientId=c)
+        for j, q in zip(self.joints, nominal_posture(lengths).reshape(18).tolist()):
+            p.resetJointState(self.robot, j, q, physicsClientId=c)
+        self.state = p.saveState(physicsClientId=c)
+        self.forces = [JOINT_EFFORT] * 18
+        self.gains = [config.position_gain] * 18
+
+    def _row_position(self, k: int, shift: float) -> list[float]:
+        t = self.terrain
+        return [0.0, t.first_row + k * t.spacing + t.depth / 2 + shift, t.obstacle_height / 2]
+
+    def close(self) -> None:
+        if self.client is not None:
+            self.p.disconnect(physicsClientId=self.client)
+            self.client = None
+
+    def command(self, targets) -> None:
+        self.p.setJointMotorControlArray(self.robot, self.joints, self.p.POSITION_CONTROL,
+                                         targetPositions=targets, forces=self.forces,
+                                         positionGains=self.gains, physicsClientId=self.client)
+
+    def reset(self, perturb: Perturbation) -> None:
+        p, c = self.p, self.client
+        p.restoreState(self.state, physicsClientId=c)
+        for k, body in enumerate(self.rows):
+            p.resetBasePositionAndOrientation(body, self._row_position(k, perturb.row_shift[k]),
+                                              [0, 0, 0, 1], physicsClientId=c)
+        for body in [self.ground, *self.rows]:
+            p.changeDynamics(body, -1, lateralFriction=perturb.friction, physicsClientId=c)
+
+    def run(self, targets: np.ndarray, seed: int) -> RolloutResult:
+        """Play ``targets`` (``(steps + 1) x 18``) from the initial state under ``seed``."""
+        p, c, cfg = self.p, self.client, self.config
+        self.reset(perturbation(seed, self.terrain))
+        substeps = cfg.physics_hz // cfg.control_hz
+        first = targets[0].tolist()
+        for _ in range(int(round(cfg.settle * cfg.physics_hz))):
+            self.command(first)
+            p.stepSimulation(physicsClientId=c)
+        start = p.getBasePositionAndOrientation(self.robot, physicsClientId=c)[0]
+        fell, time = False, 0.0
+        for k in range(1, targets.shape[0]):
+            self.command(targets[k].tolist())
+            for _ in range(substeps):
+                p.stepSimulation(physicsClientId=c)
+            pos, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=c)
+            time = k / cfg.control_hz
+            upright = 1.0 - 2.0 * (orn[0] * orn[0] + orn[1] * orn[1])
+            if not (upright >= MIN_UPRIGHT and all(map(math.isfinite, pos))
+                    and abs(pos[2]) < 10.0):
+                fell = True
+                break
+        x_dist, y_dist = pos[0] - start[0], pos[1] - start[1]
+        if not (math.isfinite(x_dist) and math.isfinite(y_dist)):
+            x_dist, y_dist, fell = 0.0, 0.0, True
+        score = FELL_REWARD if fell else reward(x_dist, y_dist)
+        return RolloutResult(float(x_dist), float(y_dist), float(score), fell, int(seed), time)
+
+
+def rollout(morphology: Morphology, terrain: Terrain, params, seed: int = 0,
+            config: SimConfig | None = None) -> RolloutResult:
+    """Simulate one parameter set (``48``) under one seed in a fresh world."""
+    config = config or SimConfig()
+    targets = cpg_targets(torch.as_tensor(params, dtype=torch.float64).reshape(1, 48), [seed],
+                          morphology, terrain, config)
+    world = World(morphology, terrain, config)
+    try:
+        return world.run(targets[0], seed)
+    finally:
+        world.close()

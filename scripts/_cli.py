@@ -1,0 +1,53 @@
+"""Shared by the scripts: turn a user error into one line on stderr and a non-zero exit."""
+
+from __future__ import annotations
+
+import functools
+import sys
+
+
+def exit_on_user_error(main):
+    """Wrap a Hydra task: ValueError/FileNotFoundError/KeyError print ``error: ...`` and exit 2.
+
+    These are the errors dcgait raises for bad input (lengths, library files, checkpoints,
+    parameters); anything else is a bug and keeps its traceback.
+    """
+
+    @functools.wraps(main)
+    def wrapped(*args, **kwargs):
+        try:
+            return main(*args, **kwargs)
+        except (ValueError, FileNotFoundError, KeyError) as e:
+            message = e.args[0] if isinstance(e, KeyError) and e.args else e
+            print(f"error: {message}", file=sys.stderr)
+            sys.exit(2)
+
+    return wrapped
+
+
+def sim_config(cfg):
+    """``SimConfig`` from the ``sim`` and ``cpg`` groups of a Hydra config."""
+    from omegaconf import OmegaConf
+
+    from dcgait.sim import SimConfig
+
+    return SimConfig(**OmegaConf.to_container(cfg.sim, resolve=True),
+                     cpg=OmegaConf.to_container(cfg.cpg, resolve=True))
+
+
+def evaluator(cfg, config):
+    """The evaluator of the ``evaluator`` group (``serial``, ``pool`` or ``ray``)."""
+    from omegaconf import OmegaConf
+
+    from dcgait.evaluators import make_evaluator
+
+    options = OmegaConf.to_container(cfg.evaluator, resolve=True)
+    return make_evaluator(options.pop("kind"), config, **options)
+
+
+def terrain(cfg, **overrides):
+    from omegaconf import OmegaConf
+
+    from dcgait.sim import Terrain
+
+    return Terrain(**{**OmegaConf.to_container(cfg.terrain, resolve=True), **overrides})

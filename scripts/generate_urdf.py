@@ -1,0 +1,36 @@
+"""Render hexapod URDFs with xacro and report each robot's leg features.
+
+    python scripts/generate_urdf.py                     # urdf/normal.urdf
+    python scripts/generate_urdf.py robot=tall          # urdf/tall.urdf
+    python scripts/generate_urdf.py +all=true           # every preset
+    python scripts/generate_urdf.py 'robot.tibia=[0.1,0.12,0.12,0.12,0.12,0.12]' robot.name=mine
+"""
+
+from __future__ import annotations
+
+import hydra
+from _cli import exit_on_user_error
+from omegaconf import DictConfig, OmegaConf
+
+from dcgait.robot import LEG_FEATURE_NAMES, LEG_NAMES, PRESETS, Morphology, leg_features, write_urdf
+
+
+@hydra.main(config_path="../conf", config_name="generate_urdf", version_base=None)
+@exit_on_user_error
+def main(cfg: DictConfig) -> None:
+    if cfg.get("all", False):
+        robots = list(PRESETS.values())
+    else:
+        robots = [Morphology(**OmegaConf.to_container(cfg.robot, resolve=True))]
+    # Validate everything before writing anything.
+    features = [leg_features(m) for m in robots]
+    for morphology, feats in zip(robots, features):
+        path = write_urdf(morphology)
+        print(f"{path}")
+        print("  leg  " + "  ".join(f"{n:>7}" for n in LEG_FEATURE_NAMES) + "  (metres)")
+        for leg, row in zip(LEG_NAMES, feats.tolist()):
+            print(f"  {leg:<4} " + "  ".join(f"{v:7.4f}" for v in row))
+
+
+if __name__ == "__main__":
+    main()
