@@ -55,7 +55,7 @@ class GAConfig:
     mutation_rate: float = 0.15
     mutation_scale: float = 0.1
     include_tripod: bool = True
-    rollouts: int = 3
+    rollouts: int = 2
 
     def __post_init__(self) -> None:
         if not 2 <= self.population:

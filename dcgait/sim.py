@@ -107,7 +107,7 @@ class SimConfig:
         cpg: keyword arguments of :class:`dcgait.cpg.CPG`.
     """
 
-    duration: float = 4.0
+    duration: float = 3.0
     settle: float = 0.25
     control_hz: int = 120
     physics_hz: int = 240
