@@ -228,6 +228,18 @@ def limit_cycle_period(
     return 2.0 * a * b * unit_area / (n * omega)
 
 
+def cycle_point(theta: float, n: int) -> tuple[float, float]:
+    """The point of phase ``theta`` on the unit super-ellipse :math:`|u|^n + |v|^n = 1`.
+
+    ``(u, v) = (cos θ, sin θ) / r`` with :math:`r = (|\\cos θ|^n + |\\sin θ|^n)^{1/n}`, so that
+    ``atan2(v, u) = θ``. Scalar math, so the result never depends on how a batch is laid out;
+    the simulator starts each oscillator at ``c + axis * cycle_point(θ_i + noise, n)``.
+    """
+    cos, sin = math.cos(theta), math.sin(theta)
+    radius = (abs(cos) ** n + abs(sin) ** n) ** (1.0 / n)
+    return cos / radius, sin / radius
+
+
 def _abs_pow(u: Tensor, k: int) -> Tensor:
     """:math:`|u|^k` by repeated multiplication (``pow`` kernels round by batch layout)."""
     m = u.abs()

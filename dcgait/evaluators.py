@@ -113,6 +113,7 @@ class ProcessPoolEvaluator(Evaluator):
         self.workers = int(workers or os.cpu_count() or 1)
         self.recycle_after = int(recycle_after)
         self.max_retries = int(max_retries)
+        self.restarts = 0  # pools rebuilt after a worker died
         self._pool: ProcessPoolExecutor | None = None
 
     def _executor(self) -> ProcessPoolExecutor:
@@ -147,6 +148,7 @@ class ProcessPoolEvaluator(Evaluator):
             if broken:
                 self._pool.shutdown(wait=False, cancel_futures=True)
                 self._pool = None
+                self.restarts += 1
         missing = [i for i, r in enumerate(results) if r is None]
         if missing:
             raise RuntimeError(f"{len(missing)} chunks failed after {self.max_retries} retries "

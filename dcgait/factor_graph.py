@@ -200,20 +200,24 @@ class TrainConfig:
             the mean objective (module docstring).
         true_class_weight: :math:`\\omega_1`, the weight of the rare true rows (1 of 21) relative
             to false rows.
-        tol: stop when an epoch's loss changes by less than ``tol`` relative to the previous.
+        tol: converged when the epoch loss changes by less than ``tol`` relative to the
+            previous epoch's, ``patience`` epochs in a row (Adam's early overshoot can make one
+            flat epoch on the way).
+        patience: see ``tol``.
         dtype: ``float32`` or ``float64`` of the weights while training.
         log_every: epochs between TensorBoard scalars (and the accuracy evaluation).
         histogram_every: epochs between weight histograms.
     """
 
     optimizer: str = "adam"
-    lr: float = 0.05
+    lr: float = 0.02
     momentum: float = 0.9
     batch_size: int = 0
-    epochs: int = 300
-    l2: float = 0.001
+    epochs: int = 1000
+    l2: float = 1e-4
     true_class_weight: float = 1.0
     tol: float = 1e-4
+    patience: int = 3
     dtype: str = "float32"
     log_every: int = 1
     histogram_every: int = 25
@@ -225,7 +229,8 @@ class TrainConfig:
             "batch_size": isinstance(self.batch_size, int) and self.batch_size >= 0,
             "epochs": isinstance(self.epochs, int) and self.epochs >= 1,
             "l2": self.l2 >= 0, "true_class_weight": self.true_class_weight > 0,
-            "tol": self.tol >= 0, "dtype": self.dtype in ("float32", "float64"),
+            "tol": self.tol >= 0, "patience": isinstance(self.patience, int) and self.patience >= 1,
+            "dtype": self.dtype in ("float32", "float64"),
             "log_every": self.log_every >= 1, "histogram_every": self.histogram_every >= 1,
         }
         for key, ok in checks.items():
@@ -274,27 +279,32 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
     model.to(dtype)
     data = _TrainingData(labelled_set, cfg.true_class_weight, dtype)
     generator = torch.Generator().manual_seed(seed)
+    # weight_decay adds l2 * W to the gradient: the penalty's gradient, without autograd
+    # spending two passes over the 2.28M weights on it.
     if cfg.optimizer == "adam":
-        optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr)
+        optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.l2,
+                                     fused=True)
     else:
         optimizer = torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=cfg.momentum,
-                                    nesterov=cfg.momentum > 0)
+                                    nesterov=cfg.momentum > 0, weight_decay=cfg.l2)
     writer = _writer(log_dir)
     start = time.perf_counter()
-    previous, converged, accuracy = math.inf, False, float("nan")
+    previous, flat, converged = math.inf, 0, False
     for epoch in range(1, cfg.epochs + 1):
-        loss = 0.0
+        nll = 0.0
         for rows in data.minibatches(cfg.batch_size, generator):
             optimizer.zero_grad(set_to_none=True)
-            batch_loss = data.loss(model, rows, cfg.l2)
-            batch_loss.backward()
+            batch_nll, batch_weight = data.nll(model, rows)
+            batch_nll.backward()
             optimizer.step()
-            loss += batch_loss.item() * data.row_weight[rows].sum().item() / data.total_weight
-        converged = math.isfinite(previous) and abs(previous - loss) <= cfg.tol * previous
+            nll += batch_nll.item() * batch_weight / data.total_weight
+        loss = nll + 0.5 * cfg.l2 * model.W.detach().square().sum().item()
+        flat = flat + 1 if abs(previous - loss) <= cfg.tol * previous < math.inf else 0
+        converged = flat >= cfg.patience
         last = converged or epoch == cfg.epochs
         if writer is not None and (epoch % cfg.log_every == 0 or last):
-            accuracy = nearest_level_accuracy(model, labelled_set)
-            _log_scalars(writer, model, epoch, loss, accuracy)
+            _log_scalars(writer, model, epoch, loss, nll,
+                         nearest_level_accuracy(model, labelled_set))
         if writer is not None and (epoch % cfg.histogram_every == 0 or last):
             for kind, w in model.factor_weights().items():
                 writer.add_histogram(f"factor/{kind}", w, epoch)
@@ -333,13 +343,14 @@ class _TrainingData:
         rows = torch.cat([torch.arange(self.bounds[c], self.bounds[c + 1]) for c in order])
         yield from rows.split(batch_size or len(rows))
 
-    def loss(self, model: FactorGraph, rows: Tensor, l2: float) -> Tensor:
-        """Minibatch estimate of the objective (module docstring)."""
+    def nll(self, model: FactorGraph, rows: Tensor) -> tuple[Tensor, float]:
+        """Weighted mean negative log-likelihood of some rows, and their total weight."""
         present, where = torch.unique(self.context[rows], return_inverse=True)
         log_p = model.log_p(self.contexts[present])
         nll = -log_p[where, self.label[rows], self.parameter[rows], self.level[rows]]
         weight = self.row_weight[rows]
-        return (weight * nll).sum() / weight.sum() + 0.5 * l2 * model.W.square().sum()
+        total = weight.sum()
+        return (weight * nll).sum() / total, total.item()
 
 
 @torch.no_grad()
@@ -472,8 +483,10 @@ def _writer(log_dir: str | Path | None):
     return SummaryWriter(log_dir=str(log_dir))
 
 
-def _log_scalars(writer, model: FactorGraph, epoch: int, loss: float, accuracy: float) -> None:
+def _log_scalars(writer, model: FactorGraph, epoch: int, loss: float, nll: float,
+                 accuracy: float) -> None:
     writer.add_scalar("train/loss", loss, epoch)
+    writer.add_scalar("train/nll", nll, epoch)
     writer.add_scalar("train/nearest_level_accuracy", accuracy, epoch)
     for name, norm in model.weight_norms().items():
         writer.add_scalar(f"weights/norm_{name}", norm, epoch)

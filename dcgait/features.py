@@ -470,7 +470,7 @@ def _validate_lengths(morphology: Morphology | Tensor) -> Tensor:
     if bool(bad.any()):
         leg, link = (int(i) for i in bad.nonzero()[0])
         raise ValueError(f"context: lengths[{leg}, {link}] ({LEG_NAMES[leg]} {LINKS[link]})="
-                         f"{float(lengths[leg, link])!r} is outside [{MIN_LENGTH}, "
+                         f"{float(lengths[leg, link]):.6g} is outside [{MIN_LENGTH}, "
                          f"{MAX_LENGTH}] m")
     return lengths
 

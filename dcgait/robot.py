@@ -44,6 +44,7 @@ JOINT_LIMITS: dict[str, tuple[float, float]] = {
     "femur": (-1.2, 1.2),
     "tibia": (-1.6, 1.6),
 }
+_SIN_HALF_COXA_SWEEP = math.sin((JOINT_LIMITS["coxa"][1] - JOINT_LIMITS["coxa"][0]) / 2)
 JOINT_EFFORT = 3.0  # N m, each joint
 JOINT_VELOCITY = 8.0  # rad/s, each joint
 
@@ -309,16 +310,19 @@ def leg_features(morphology: Morphology, dtype: torch.dtype = torch.float64) -> 
     return torch.stack(rows)
 
 
-def analytic_leg_features(lengths: torch.Tensor) -> torch.Tensor:
+def analytic_leg_features(lengths: torch.Tensor,
+                          sin_half_sweep: float = _SIN_HALF_COXA_SWEEP) -> torch.Tensor:
     """Closed form of :func:`leg_features` for leg lengths ``... x 6 x 3``; TorchScript-able.
+
+    ``sin_half_sweep`` is :math:`\\sin` of half the coxa's range (an argument only because
+    TorchScript cannot read module-level floats).
 
     Returns:
         ``... x 6 x 6`` (coxa, femur, tibia, reach, depth, extent per leg).
     """
     coxa, femur, tibia = lengths[..., 0], lengths[..., 1], lengths[..., 2]
     splay = nominal_posture(lengths)[..., 2]
-    half_sweep = (JOINT_LIMITS["coxa"][1] - JOINT_LIMITS["coxa"][0]) / 2.0
     reach = coxa + femur + tibia
     depth = tibia * torch.cos(splay)
-    extent = 2.0 * (coxa + femur + tibia * torch.sin(splay)) * math.sin(half_sweep)
+    extent = 2.0 * (coxa + femur + tibia * torch.sin(splay)) * sin_half_sweep
     return torch.stack([coxa, femur, tibia, reach, depth, extent], dim=-1)

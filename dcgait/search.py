@@ -1,51 +1,59 @@
 """Search the factor graph's inferred distribution: exact beam search and informed sampling.
 
 The factor graph scores every parameter ``p`` at every level ``l`` with
-``log_p_true[p, l] = log p(phi_p = true | l, p, B, E, M)``. Because the correspondence
-variables are independent given the context (the paper's eq. 7), the log-likelihood of a joint
-assignment ``x = (x_1, ..., x_P)`` is a sum of independent terms::
+``log_p_true[p, l] = log p(phi_p = true | l, p, B, E, M)``. The correspondences are independent
+given the context (the paper's eq. 7), so the log-likelihood of a joint assignment
+``x = (x_1, ..., x_P)`` is a sum of independent terms::
 
     log_likelihood(x) = sum_p log_p_true[p, x_p]
 
-and it is computed as such, never as a product of raw probabilities (48 factors of small
-probabilities underflow, as h2sl's beam search does).
+computed as a sum, never as a product of raw probabilities (48 small probabilities underflow, as
+h2sl's beam search does).
 
-Assignments are ranked by a total order: higher log-likelihood first, and among equal
-log-likelihoods the lexicographically smaller level vector first (lower level of the first
-parameter first, then the second, ...). Under this order the beam search is the exact top-k,
-for two reasons.
+**Order.** Each parameter ranks its levels by ``log_p_true``, the lower level first among equal
+values; ``rank_p(l) = 0`` is the argmax. Assignments are ordered by higher log-likelihood, then
+by the lexicographically smaller rank vector ``(rank_1(x_1), ..., rank_P(x_P))``: among equal
+log-likelihoods, earlier parameters keep their better-ranked levels, and the top assignment is
+the per-parameter argmax. :func:`beam_search` returns exactly the first ``min(width, L ** P)``
+assignments of this order among those of finite log-likelihood. Rows of log-likelihood ``-inf``
+(returned only when fewer than ``width`` are finite) are distinct assignments in a deterministic
+order, not necessarily this one: a sum with ``-inf`` loses the strict inequalities the pruning below
+needs. "Exactly" is up to the rounding of the sums: exact for exactly representable sums (e.g.
+integer-valued tables); otherwise sums equal within rounding may be ordered either way.
 
-* **Pruning a factor to its own top-k is exact.** If ``x_p`` is not among the ``k`` best levels
-  of parameter ``p``, the ``k`` levels that beat it each give an assignment that beats ``x``
-  (same other levels, higher or equal score, lexicographically smaller on a tie), so ``x`` is
-  not in the joint top-k.
-* **Merging two beams is exact.** Split the parameters into a left block ``a`` and a right block
-  ``b``; ``x = (a, b)`` scores ``s(a) + s(b)``. By the same argument, ``x`` in the joint top-k
-  needs ``a`` in the left block's top-k and ``b`` in the right block's top-k, so the top-k of the
-  ``k x k`` grid of sums of the two beams is the top-k of the union of both blocks.
+**Why the pruning is exact** (``k = width``, finite log-likelihoods). Replacing part of an
+assignment by a part that comes earlier in the same order gives an earlier assignment, since
+sums keep strict inequalities and equal sums fall to the rank vector. Hence:
 
-The parameters are therefore merged pairwise in a balanced binary tree: ``ceil(log2 P)`` steps
-(6 for the paper's 48 parameters) that each merge all pairs at once, instead of ``P`` sequential
-steps. The number of factors is padded to a power of two with neutral factors (one option of
-log-likelihood 0, the others ``-inf``) placed *before* the real parameters, so that any
-assignment using a padded ``-inf`` option is lexicographically larger than every real assignment
-and never displaces one, not even a real assignment of log-likelihood ``-inf``.
+1. *Levels.* A level of rank ``>= k`` in its own parameter is not in the joint top-k: the ``k``
+   better levels of that parameter each give an earlier assignment.
+2. *Parameters.* Let ``single(p)`` be the argmax with parameter ``p`` at its rank-1 level; it
+   costs ``best_p - second_p``. An assignment that moves ``p`` off its argmax is not earlier
+   than ``single(p)``, and the singles are ordered by cost (equal costs: the later parameter
+   first, by the rank vector). If ``single(p)`` is not among the ``k`` cheapest, those ``k``
+   singles and the argmax all precede every assignment that moves ``p``. So only the ``k``
+   parameters with the cheapest single deviations are searched; the others stay at their argmax.
+3. *Merging.* Split the parameters into blocks ``a`` and ``b``; ``x = (a, b)`` scores
+   ``s(a) + s(b)``. By the argument of 1, ``x`` in the joint top-k needs ``a`` in the top-k of
+   block ``a`` and ``b`` in the top-k of block ``b``, so the top-k of the ``k x k`` grid of sums
+   of the two blocks' beams is the top-k of both blocks together.
 
-Ties are exact because every beam is kept in lexicographic order between merges: the flattened
-grid index ``i * k + j`` of a pair of beam entries is then the lexicographic order of their
-concatenation, and a stable descending sort of the grid breaks score ties by it.
+The searched parameters are merged pairwise in a balanced binary tree: ``ceil(log2(min(k, P)))``
+batched steps (3 for the paper's width 8) that each merge all pairs at once, instead of ``P``
+sequential steps. The leaves are padded to a power of two with neutral factors (one option of
+log-likelihood 0, the others ``-inf``) placed *first*, where their ``-inf`` options are
+lexicographically last, so they never displace a real assignment. Between merges every beam is
+kept in rank-lexicographic order, so the flat index ``i * k + j`` of a grid cell is the order of
+the joined rank vectors and a stable descending sort of the grid breaks equal sums exactly.
 
-A space with fewer than ``width`` assignments (``L ** P < width``) returns all of them, so the
-number of rows returned is ``min(width, L ** P)``. Log-likelihoods may be ``-inf`` (impossible
-levels); such assignments are ranked last, by the same lexicographic rule.
-
-Sampling draws each parameter independently from ``softmax(log_p_true[p] / temperature)``, the
-informed sampling distribution that replaces the uninformed uniform baseline.
+**Sampling** draws each parameter independently from ``softmax(log_p_true[p] / temperature)``,
+the informed sampling distribution (against the paper's uninformed uniform baseline).
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 
 import torch
 from torch import Tensor, nn
@@ -54,7 +62,7 @@ __all__ = ["BeamSearch", "beam_search", "sample"]
 
 
 def _beam_search(log_p_true: Tensor, width: int) -> tuple[Tensor, Tensor]:
-    """Exact top-``width`` joint assignments; TorchScript-able core without input checks.
+    """Exact top-``width`` joint assignments; the TorchScript-able core, without input checks.
 
     Args:
         log_p_true: ``B x P x L`` floating log-likelihoods without NaN or ``+inf``.
@@ -65,58 +73,99 @@ def _beam_search(log_p_true: Tensor, width: int) -> tuple[Tensor, Tensor]:
         ``R = min(width, L ** P)``.
     """
     batch, num_params, num_levels = log_p_true.shape
-    num_rows = 1
+    num_rows = 1  # min(width, L ** P) without overflow, in few steps
     for _ in range(num_params):
-        num_rows = min(width, num_rows * num_levels)
-    # Stable descending sort: equal scores keep the lower level first.
-    leaf = torch.sort(log_p_true, dim=-1, descending=True, stable=True).indices
-    leaf = leaf[:, :, : min(width, num_levels)]
-    if num_params == 1:
-        return leaf.transpose(1, 2), log_p_true.gather(-1, leaf).squeeze(1)
+        num_rows *= num_levels
+        if num_rows >= width:
+            break
+    num_rows = min(width, num_rows)
+    if num_levels == 1:
+        levels = torch.zeros((batch, 1, num_params), dtype=torch.long, device=log_p_true.device)
+        return levels, log_p_true.sum(dim=1)
 
+    # Rank each parameter's levels; stable, so equal log-likelihoods rank the lower level first.
+    ranked = torch.sort(log_p_true, dim=-1, descending=True, stable=True)
+    beam = min(width, num_levels)
+    # narrow/select rather than slicing: each `:` costs a dispatch in the hot path.
+    values = ranked.values.narrow(2, 0, beam)
+    levels = ranked.indices.narrow(2, 0, beam)
+    if num_params <= width:
+        position, log_likelihood = _merge_tree(values, width, num_rows)
+        return levels.transpose(1, 2).gather(1, position.transpose(1, 2)), log_likelihood
+
+    # Parameter pruning: only the `width` parameters whose best deviation from their argmax is
+    # cheapest can deviate in the top `width`. A parameter that is -inf everywhere costs NaN;
+    # wherever the sort puts it, the choice is exact, since then every assignment is -inf.
+    best = ranked.values.select(2, 0)
+    cost = best - ranked.values.select(2, 1)
+    # Equal costs: the later parameter first, the rank-lexicographic order of single deviations.
+    cheapest = torch.sort(cost.flip(-1), dim=-1, stable=True).indices.narrow(1, 0, width)
+    active = torch.sort(num_params - 1 - cheapest, dim=-1).values  # B x width, ascending
+    active_rows = active.unsqueeze(-1).expand(-1, -1, beam)
+    position, log_likelihood = _merge_tree(values.gather(1, active_rows), width, num_rows)
+    log_likelihood = log_likelihood + best.scatter(1, active, 0.0).sum(-1, keepdim=True)
+    active_levels = levels.gather(1, active_rows).transpose(1, 2)
+    active_levels = active_levels.gather(1, position.transpose(1, 2))  # B x R x width
+    argmax = levels.select(2, 0).unsqueeze(1).expand(-1, num_rows, -1)
+    active = active.unsqueeze(1).expand(-1, num_rows, -1)
+    return argmax.scatter(2, active, active_levels), log_likelihood
+
+
+def _merge_tree(scores: Tensor, width: int, num_rows: int) -> tuple[Tensor, Tensor]:
+    """Merge factor beams pairwise in a balanced binary tree.
+
+    Args:
+        scores: ``B x F x beam`` log-likelihoods of each factor's kept levels, in rank order.
+        width: The beam width.
+        num_rows: Rows to return, at most the number of joint assignments of the ``F`` factors.
+
+    Returns:
+        ``position`` (long, ``B x F x R``: the rank of each factor's level in each row) and
+        ``log_likelihood`` (``B x R``), best first.
+    """
+    batch, num_leaves, beam = scores.shape
     num_factors = 1
-    while num_factors < num_params:
+    while num_factors < num_leaves:
         num_factors *= 2
-    num_pad = num_factors - num_params
-    # Between merges every beam is in lexicographic order; for one factor that is level order.
-    levels = torch.sort(leaf, dim=-1).values
-    scores = log_p_true.gather(-1, levels)
+    num_pad = num_factors - num_leaves
     if num_pad > 0:
-        pad_scores = torch.full(
-            (batch, num_pad, levels.size(-1)),
-            -math.inf,
-            dtype=scores.dtype,
-            device=scores.device,
+        # Neutral factors go first, so that their -inf options sort after every real assignment.
+        pad = torch.full(
+            (batch, num_pad, beam), -math.inf, dtype=scores.dtype, device=scores.device
         )
-        pad_scores[:, :, 0] = 0.0
-        scores = torch.cat((pad_scores, scores), dim=1)
-        levels = torch.cat((torch.zeros_like(pad_scores, dtype=levels.dtype), levels), dim=1)
-    levels = levels.unsqueeze(-1)  # B x factors x beam x parameters-per-factor
+        pad.select(2, 0).fill_(0.0)
+        scores = torch.cat((pad, scores), dim=1)
 
+    pointers: list[Tensor] = []
+    beams: list[int] = []
     while num_factors > 1:
         num_factors = num_factors // 2
-        beam = scores.size(-1)
         pairs = scores.view(batch, num_factors, 2, beam)
-        grid = (pairs[:, :, 0, :, None] + pairs[:, :, 1, None, :]).flatten(-2)
-        # Flat index order is lexicographic order, so the stable sort breaks ties by it.
-        keep = torch.sort(grid, dim=-1, descending=True, stable=True).indices[:, :, :width]
+        grid = pairs.select(2, 0).unsqueeze(-1) + pairs.select(2, 1).unsqueeze(-2)
+        grid = grid.view(batch, num_factors, beam * beam)
+        # Beams are in lexicographic order, so the flat index is the lexicographic order of the
+        # pair and the stable sort breaks equal sums by it.
+        keep = torch.sort(grid, dim=-1, descending=True, stable=True).indices
+        keep = keep.narrow(2, 0, min(width, beam * beam))
         if num_factors > 1:
-            keep = torch.sort(keep, dim=-1).values
+            keep = torch.sort(keep, dim=-1).values  # back to lexicographic order
         scores = grid.gather(-1, keep)
-        # One gather picks both halves: rows [left, beam + right] of the pair's stacked beams.
-        left = torch.div(keep, beam, rounding_mode="floor")
-        halves = torch.stack((left, keep - left * beam + beam), dim=-1).flatten(-2)
-        block = levels.size(-1)
-        levels = levels.view(batch, num_factors, 2 * beam, block)
-        levels = levels.gather(2, halves.unsqueeze(-1).expand(-1, -1, -1, block))
-        levels = levels.view(batch, num_factors, keep.size(-1), 2 * block)
+        pointers.append(keep)
+        beams.append(beam)
+        beam = keep.size(-1)
 
-    levels = levels[:, 0, :num_rows, num_pad:].contiguous()
-    return levels, scores[:, 0, :num_rows]
+    # Walk back down: the flat grid index of a row splits into its ranks in the two halves.
+    position = torch.arange(num_rows, device=scores.device).expand(batch, 1, num_rows)
+    for step in range(len(pointers) - 1, -1, -1):
+        flat = pointers[step].gather(-1, position)
+        left = torch.div(flat, beams[step], rounding_mode="floor")
+        position = torch.stack((left, torch.remainder(flat, beams[step])), dim=2)
+        position = position.view(batch, 2 * flat.size(1), num_rows)
+    return position.narrow(1, num_pad, num_leaves), scores.select(1, 0).narrow(1, 0, num_rows)
 
 
 class BeamSearch(nn.Module):
-    """Scripted-friendly exact beam search over the factor graph's table.
+    """Exact beam search over the factor graph's table, as a TorchScript-able module.
 
     This is the module exported to the robot (``torch.jit.script(BeamSearch(8))``). It does not
     validate its input; :func:`beam_search` does.
@@ -125,8 +174,10 @@ class BeamSearch(nn.Module):
         width: The beam width (the paper uses 8).
 
     Example:
-        >>> search = torch.jit.script(BeamSearch(8))  # doctest: +SKIP
-        >>> levels, log_likelihood = search(log_p_true)  # B x 8 x 48, B x 8  # doctest: +SKIP
+        >>> search = BeamSearch(8)  # torch.jit.script(search) for the robot
+        >>> levels, log_likelihood = search(torch.randn(2, 48, 21).log_softmax(-1))
+        >>> levels.shape, log_likelihood.shape
+        (torch.Size([2, 8, 48]), torch.Size([2, 8]))
     """
 
     def __init__(self, width: int = 8) -> None:
@@ -154,9 +205,10 @@ class BeamSearch(nn.Module):
 def beam_search(log_p_true: Tensor, width: int = 8) -> tuple[Tensor, Tensor]:
     """The ``width`` most likely joint assignments of levels, exactly, best first.
 
-    Ties in log-likelihood are broken by the lexicographically smaller level vector (see the
-    module docstring), so the result is deterministic and the top row is the per-parameter
-    ``argmax`` (lowest level among equal maxima) whenever that row's log-likelihood is finite.
+    Equal log-likelihoods are ordered by the lexicographically smaller vector of per-parameter
+    level ranks (module docstring), so the result is deterministic and the top row is the
+    per-parameter ``argmax`` (the lowest level among equal maxima) whenever its log-likelihood
+    is finite. Rows of log-likelihood ``-inf`` come last, distinct, in a deterministic order.
 
     Args:
         log_p_true: ``P x L`` or ``B x P x L`` floating log p(phi = true | level, parameter,
@@ -167,10 +219,16 @@ def beam_search(log_p_true: Tensor, width: int = 8) -> tuple[Tensor, Tensor]:
     Returns:
         ``levels`` (long, ``R x P`` or ``B x R x P``) and ``log_likelihood`` (``R`` or
         ``B x R``) with ``R = min(width, L ** P)``; ``log_likelihood[r]`` is
-        ``sum_p log_p_true[p, levels[r, p]]``.
+        ``sum_p log_p_true[p, levels[r, p]]``, summed in tree order.
 
     Raises:
         ValueError: On a table of the wrong rank, dtype or content, or ``width < 1``.
+
+    Example:
+        >>> log_p_true = torch.tensor([[0.0, -1.0], [-2.0, -0.5]])
+        >>> levels, log_likelihood = beam_search(log_p_true, width=3)
+        >>> levels.tolist(), log_likelihood.tolist()
+        ([[0, 1], [1, 1], [0, 0]], [-0.5, -1.5, -2.0])
     """
     _check_width(width)
     batched = _check_table(log_p_true)
@@ -205,18 +263,26 @@ def sample(
 
     Raises:
         ValueError: On a bad table, ``n`` or ``temperature``.
+
+    Example:
+        >>> generator = torch.Generator().manual_seed(0)
+        >>> sample(torch.zeros(48, 21), 5, generator=generator).shape
+        torch.Size([5, 48])
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"n must be a positive int, got {n!r}")
-    if not (isinstance(temperature, (int, float)) and math.isfinite(temperature)):
-        raise ValueError(f"temperature must be a finite number > 0, got {temperature!r}")
-    if temperature <= 0:
+    if (
+        isinstance(temperature, bool)
+        or not isinstance(temperature, numbers.Real)
+        or not math.isfinite(temperature)
+        or temperature <= 0
+    ):
         raise ValueError(f"temperature must be a finite number > 0, got {temperature!r}")
     batched = _check_table(log_p_true)
     impossible = torch.isneginf(log_p_true).all(dim=-1)
     if bool(impossible.any()):
-        index = tuple(int(i) for i in impossible.nonzero()[0])
-        raise ValueError(f"log_p_true{list(index)} is -inf at every level; nothing to sample")
+        index = ", ".join(str(int(i)) for i in impossible.nonzero()[0])
+        raise ValueError(f"log_p_true[{index}] is -inf at every level; nothing to sample")
     table = log_p_true if batched else log_p_true.unsqueeze(0)
     probs = torch.softmax(table / temperature, dim=-1)
     draws = torch.multinomial(probs.flatten(0, 1), n, replacement=True, generator=generator)
@@ -244,9 +310,13 @@ def _check_table(log_p_true: Tensor) -> bool:
             f"log_p_true needs at least one parameter and one level, got shape "
             f"{tuple(log_p_true.shape)}"
         )
-    if bool(torch.isnan(log_p_true).any()):
+    if log_p_true.numel() == 0:
+        return log_p_true.ndim == 3
+    # One reduction finds both: max propagates NaN, and +inf is the only larger value.
+    peak = float(log_p_true.max())
+    if math.isnan(peak):
         raise ValueError("log_p_true contains NaN")
-    # +inf - inf is NaN: one +inf entry would make the sums undefined.
-    if bool(torch.isposinf(log_p_true).any()):
+    if peak == math.inf:
+        # +inf - inf is NaN: a single +inf would make the sums undefined.
         raise ValueError("log_p_true contains +inf; log-likelihoods must be < +inf")
     return log_p_true.ndim == 3

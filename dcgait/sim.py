@@ -30,7 +30,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .cpg import CPG
+from .cpg import CPG, cycle_point
 from .robot import JOINT_EFFORT, JOINT_LIMITS, JOINT_VELOCITY, LINKS, Morphology, joint_names, nominal_posture
 from .robot import render_urdf
 
@@ -185,11 +185,12 @@ def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
     if len(seeds) != params.shape[0]:
         raise ValueError(f"got {params.shape[0]} parameter vectors but {len(seeds)} seeds")
     cpg = config.make_cpg()
-    phases = torch.tensor([perturbation(s, terrain).phase for s in seeds], dtype=torch.float64)
-    theta = phases + 2.0 * math.pi * torch.arange(6, dtype=torch.float64) / 6.0
+    start = torch.tensor([[cycle_point(2.0 * math.pi * i / 6 + noise, cpg.n)
+                           for i, noise in enumerate(perturbation(s, terrain).phase)]
+                          for s in seeds], dtype=torch.float64)  # N x 6 x (u, v)
     a = params[:, 0::8].clamp(min=cpg.min_axis)
     b = params[:, 1::8].clamp(min=cpg.min_axis)
-    x0, y0 = cpg.cx + a * torch.cos(theta), cpg.cy + b * torch.sin(theta)
+    x0, y0 = cpg.cx + a * start[..., 0], cpg.cy + b * start[..., 1]
     with torch.no_grad():
         x, y = cpg.integrate(params, config.steps, 1.0 / config.control_hz, x0, y0)
         targets = cpg.joint_targets(x, y)

@@ -143,7 +143,7 @@ def test_tripod_coupling_and_sanity_gait():
             assert K[i, j].item() == want
     a, b, coupling = unpack_params(tripod_params(torch.float32))
     assert a.dtype == torch.float32
-    assert torch.equal(a, torch.full((6,), 3.0)) and torch.equal(b, torch.ones(6))
+    assert torch.equal(a, torch.full((6,), 3.0)) and torch.equal(b, torch.full((6,), 0.6))
     assert torch.equal(coupling, K)
 
 
@@ -222,7 +222,7 @@ def test_uncoupled_oscillators_reach_H_1_with_the_predicted_period(n, dtype):
 
 @pytest.mark.parametrize("dtype", DTYPES)
 def test_tripod_coupling_settles_into_two_antiphase_tripods(dtype):
-    """Default lam = 0.2 and n = 4, from 8 seeded random phases, after 20 s.
+    """Default lam = 0.2 and n = 4, the sanity gait from 8 seeded random phases, after 25 s.
 
     The coupling is weak at lam = 0.2 (about 0.1 rad/s per link), hence the long run.
     """
@@ -231,7 +231,7 @@ def test_tripod_coupling_settles_into_two_antiphase_tripods(dtype):
     a, b, _ = unpack_params(params)
     theta = 2 * math.pi * torch.rand(8, 6, generator=torch.Generator().manual_seed(4))
     x0, y0 = CX + a * torch.cos(theta), CY + b * torch.sin(theta)
-    x, y = cpg.integrate(params, 2400, DT, x0, y0)
+    x, y = cpg.integrate(params, 3000, DT, x0, y0)
     phase = phases(x[:, -120:], y[:, -120:], a, b).double()  # the last second
     for legs in TRIPODS:
         within = wrapped(phase[..., legs] - phase[..., legs[:1]])
@@ -286,10 +286,11 @@ def test_default_initial_state_and_override(dtype):
 
 
 @pytest.mark.parametrize("dtype", DTYPES)
-def test_one_candidate_alone_equals_it_inside_a_batch_bit_for_bit(dtype):
+@pytest.mark.parametrize("n", [4, 7])  # torch.pow's vectorized kernel differs at n = 7
+def test_one_candidate_alone_equals_it_inside_a_batch_bit_for_bit(n, dtype):
     params = random_params(37, dtype, seed=6)
     params[5, :2] = 0.0  # a = b = 0: the guards must be batch-invariant too
-    cpg = CPG(cx=CX, cy=CY)
+    cpg = CPG(n=n, cx=CX, cy=CY)
     x, y = cpg.integrate(params, 240, DT)
     for i in (0, 5, 17, 36):
         xi, yi = cpg.integrate(params[i : i + 1], 240, DT)
@@ -373,7 +374,7 @@ def test_default_config_matches_the_constructor():
 
 
 @pytest.mark.parametrize("dtype", DTYPES)
-def test_joint_targets_order_signs_and_femur_dead_band(dtype):
+def test_joint_targets_order_signs_and_lift_dead_band(dtype):
     cpg = CPG(cx=CX, cy=CY)
     # Leg i sits 0.1 (i + 1) behind the centre (positive x) and, for odd legs, above it.
     offset = 0.1 * torch.arange(1, 7, dtype=dtype)
@@ -389,7 +390,7 @@ def test_joint_targets_order_signs_and_femur_dead_band(dtype):
         # Foot behind the centre: the coxa turns it backward, i.e. SIDE_SIGN * coxa < 0.
         torch.testing.assert_close(coxa, torch.full_like(coxa, -SIDE_SIGN[i] * 0.15 * offset[i]))
         torch.testing.assert_close(femur, torch.full_like(femur, 0.4 * above[i] * offset[i]))
-        assert torch.equal(tibia, torch.zeros_like(tibia))
+        assert torch.equal(tibia, femur)  # the knee turns out by the lift angle again
         if not above[i]:
             assert torch.equal(femur, torch.zeros_like(femur))  # y <= cy never lifts
 
@@ -400,10 +401,11 @@ def test_joint_targets_are_clipped_to_the_joint_limits():
     y = torch.tensor([[[100.0, -100.0, CY, 100.0, 100.0, -100.0]]])
     q = cpg.joint_targets(x, y).view(6, 3)
     lo, hi = JOINT_LIMITS["coxa"]
-    lift = JOINT_LIMITS["femur"][1]
+    femur, tibia = JOINT_LIMITS["femur"][1], JOINT_LIMITS["tibia"][1]
     # Left legs (SIDE_SIGN -1) turn +x into a positive coxa angle, right legs into a negative.
     assert q[:, 0].tolist() == pytest.approx([hi, lo, -0.15 * CX, lo, hi, 0.15 * CX])
-    assert q[:, 1].tolist() == pytest.approx([lift, 0.0, 0.0, lift, lift, 0.0])
+    assert q[:, 1].tolist() == pytest.approx([femur, 0.0, 0.0, femur, femur, 0.0])
+    assert q[:, 2].tolist() == pytest.approx([tibia, 0.0, 0.0, tibia, tibia, 0.0])
 
 
 def test_swing_half_moves_the_foot_forward_within_the_limits():
@@ -417,6 +419,7 @@ def test_swing_half_moves_the_foot_forward_within_the_limits():
     assert q[..., 1].max().item() == pytest.approx(2.5 * 0.4, rel=1e-3)
     assert q[..., 0].abs().max() < JOINT_LIMITS["coxa"][1]
     assert q[..., 1].max() < JOINT_LIMITS["femur"][1]
+    assert torch.equal(q[..., 2], q[..., 1])  # unclipped, the tibia follows the femur
     forward = torch.tensor(SIDE_SIGN) * q[..., 0]  # foot position along +Y, up to scale
     lifted = q[1:, :, 1] > 0.05
     assert lifted.any()

@@ -1,0 +1,15 @@
+# dcgait.factor_graph.train: full-batch Adam on the labelled correspondences.
+optimizer: adam        # adam | sgd (Nesterov momentum)
+lr: 0.02
+momentum: 0.9          # sgd only
+batch_size: 0          # rows per minibatch, 0 = all; rows stay grouped by context
+epochs: 1000           # at most; training stops earlier once converged
+# L2 penalty (l2/2)||W||^2 on the *mean* objective; h2sl's lambda on its summed objective
+# is l2 * N (N = 27,216 rows for the paper's library: 1e-4 <-> 2.7).
+l2: 1.0e-4
+true_class_weight: 1.0 # weight of the 1-in-21 true rows relative to false rows
+tol: 1.0e-4            # converged: relative change of the epoch loss below tol ...
+patience: 3            # ... this many epochs in a row
+dtype: float32         # float32 | float64
+log_every: 1           # epochs between TensorBoard scalars
+histogram_every: 25    # epochs between weight histograms

@@ -1,0 +1,65 @@
+"""Train the factor graph on a behavior library.
+
+    python scripts/train.py                                  # shipped library, paper features
+    python scripts/train.py library.path=runs/library.json seed=3
+    python scripts/train.py features=small train.lr=0.05 train.epochs=200
+
+Writes ``model.pt`` (checkpoint with provenance) and TensorBoard events (``tensorboard/``) into
+the Hydra run directory (``outputs/<date>/<time>/``).
+"""
+
+from __future__ import annotations
+
+import datetime
+import subprocess
+from pathlib import Path
+
+import hydra
+from _cli import exit_on_user_error
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from dcgait.factor_graph import FactorGraph, save_checkpoint, train
+from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.library import BehaviorLibrary
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+def git_revision() -> str | None:
+    """``git rev-parse HEAD`` of the repository, or None outside a checkout / without git."""
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True,
+                             text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() if out.returncode == 0 else None
+
+
+@hydra.main(config_path="../conf", config_name="train", version_base=None)
+@exit_on_user_error
+def main(cfg: DictConfig) -> None:
+    config = OmegaConf.to_container(cfg, resolve=True)
+    spec = FeatureSpec.from_dict(config["features"])
+    discretization = Discretization(spec.levels)
+    library_path = Path(cfg.library.path)
+    library = BehaviorLibrary.load(library_path)
+    data = LabelledSet.from_library(library, spec, discretization)
+    out = Path(HydraConfig.get().runtime.output_dir)
+    print(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
+    model, metrics = train(FactorGraph(spec), data, config["train"], log_dir=out / "tensorboard",
+                           seed=cfg.seed)
+    provenance = {"config": config, "seed": cfg.seed, "library": str(library_path.resolve()),
+                  "library_provenance": library.provenance, "git_revision": git_revision(),
+                  "date": datetime.datetime.now(datetime.timezone.utc).isoformat(),
+                  "metrics": metrics}
+    path = save_checkpoint(out / "model.pt", model, discretization, provenance)
+    state = "converged" if metrics["converged"] else "not converged"
+    print(f"epochs {metrics['epochs']} ({state}, {metrics['seconds']:.1f} s): "
+          f"loss {metrics['loss']:.5f}, nearest-level accuracy "
+          f"{metrics['nearest_level_accuracy']:.4f}")
+    print(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,280 @@
+"""Tests of dcgait.factor_graph: the factorized model, its training, checkpoints and the CLI."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+from conftest import random_robots, synthetic_library
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from dcgait.cpg import param_kinds
+from dcgait.factor_graph import (
+    CheckpointError,
+    FactorGraph,
+    Scorer,
+    TrainConfig,
+    leave_one_out,
+    load_checkpoint,
+    nearest_level_accuracy,
+    save_checkpoint,
+    train,
+)
+from dcgait.features import Discretization, FeatureSpec, LabelledSet
+
+ROOT = Path(__file__).resolve().parent.parent
+
+#: 2 x 15 x 48 x 8 = 11,520 weights: small enough to build product feature vectors.
+TINY = {
+    "levels": 4,
+    "value": {"equal": [0, 3], "at_least": [1, 2], "near": [1]},
+    "context": {"behaviors": ["walk"], "obstacle_height": [0.02],
+                "leg": {"tibia": [0.18]}},
+}
+#: Quick to train: 2 x 63 x 48 x 24 weights (conf/features/small.yaml).
+SMALL = yaml.safe_load((ROOT / "conf" / "features" / "small.yaml").read_text())
+FAST = {"epochs": 30, "lr": 0.05, "log_every": 5, "histogram_every": 10}
+
+
+@pytest.fixture(scope="module")
+def paper() -> FeatureSpec:
+    return FeatureSpec.from_dict(yaml.safe_load((ROOT / "conf/features/paper.yaml").read_text()))
+
+
+@pytest.fixture(scope="module")
+def small_data() -> LabelledSet:
+    return LabelledSet.from_library(synthetic_library(12, seed=0), FeatureSpec(SMALL),
+                                    Discretization())
+
+
+def random_model(spec: FeatureSpec, dtype: torch.dtype, seed: int = 0) -> FactorGraph:
+    model = FactorGraph(spec, dtype=dtype)
+    with torch.no_grad():
+        model.W.normal_(generator=torch.Generator().manual_seed(seed))
+    return model
+
+
+def naive_scores(model: FactorGraph, context: torch.Tensor) -> torch.Tensor:
+    """Scores as h2sl forms them: a Cartesian-product feature vector per (phi, p, l, x),
+    dotted with the flat weights (index i·J·K·L + j·K·L + k·L + l)."""
+    two, v, p, c = model.spec.counts
+    levels = model.spec.levels
+    eye_phi, eye_p = torch.eye(two, dtype=context.dtype), torch.eye(p, dtype=context.dtype)
+    g = model.spec.value_features(context.dtype)
+    w = model.W.flatten()
+    out = torch.empty(context.shape[0], two, p, levels, dtype=context.dtype)
+    for b, x in enumerate(context):
+        features = torch.stack([
+            torch.kron(torch.kron(torch.kron(eye_phi[phi], g[q, l]), eye_p[q]), x)
+            for phi in range(two) for q in range(p) for l in range(levels)])
+        out[b] = (features @ w).reshape(two, p, levels)
+    return out
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+@pytest.mark.parametrize("batch", [2, 6])  # below / above the contraction-order switch
+def test_factorized_equals_cartesian_product_features(dtype, batch):
+    spec = FeatureSpec(TINY)
+    assert spec.counts == (2, 15, 48, 8)
+    model = random_model(spec, dtype)
+    g = torch.Generator().manual_seed(1)
+    context = (torch.rand(batch, 8, generator=g) < 0.5).to(dtype)
+    coefficients = torch.randn(batch, 2, 48, 4, generator=g).to(dtype)
+    tol = {"atol": 1e-6, "rtol": 1e-6} if dtype == torch.float64 else {"atol": 1e-4,
+                                                                     "rtol": 1e-5}
+
+    log_p = model.log_p(context)
+    (coefficients * log_p).sum().backward()
+    grad = model.W.grad.clone()
+    model.W.grad = None
+    reference = naive_scores(model, context).log_softmax(dim=1)
+    (coefficients * reference).sum().backward()
+
+    assert log_p.shape == (batch, 2, 48, 4)
+    torch.testing.assert_close(log_p, reference, **tol)
+    torch.testing.assert_close(grad, model.W.grad, **tol)
+    torch.testing.assert_close(model.log_p_true(context), reference[:, 1], **tol)
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_scorer_equals_log_p_true(paper, dtype):
+    model = random_model(paper, dtype)
+    context = (torch.rand(5, 132, generator=torch.Generator().manual_seed(2)) < 0.5).to(dtype)
+    scorer = model.scorer()
+    expected = model.log_p_true(context).detach()
+    tol = 1e-9 if dtype == torch.float64 else 1e-3
+    torch.testing.assert_close(scorer(context), expected, atol=tol, rtol=tol)
+    scripted = torch.jit.script(scorer)
+    torch.testing.assert_close(scripted(context), scorer(context))
+    assert isinstance(scorer, Scorer) and scorer.table.shape == (48, 21, 132)
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_scorer_equals_log_p_true_on_random_contexts(seed):
+    model = random_model(FeatureSpec(TINY), torch.float64, seed=seed % 100)
+    g = torch.Generator().manual_seed(seed)
+    context = (torch.rand(3, 8, generator=g) < 0.5).double()
+    torch.testing.assert_close(model.scorer()(context), model.log_p_true(context).detach())
+
+
+def test_zero_weights_are_uniform(paper):
+    model = FactorGraph(paper)
+    assert model.W.shape == (2, 180, 48, 132) and model.W.count_nonzero() == 0
+    log_p = model.log_p_true(torch.ones(1, 132))
+    torch.testing.assert_close(log_p, torch.full((1, 48, 21), -0.6931471805599453))
+
+
+def test_paper_spec_learns_a_rule_of_height_and_tibia(paper):
+    # Train on some (robot, height) pairs, test on pairs never seen together.
+    library = synthetic_library(40, seed=0)
+    seen = {(ex.morphology.name, ex.obstacle_height) for ex in library}
+    held_out = [ex for ex in synthetic_library(400, seed=5)
+                if (ex.morphology.name, ex.obstacle_height) not in seen]
+    discretization = Discretization()
+    model, metrics = train(FactorGraph(paper), LabelledSet.from_library(library, paper,
+                                                                        discretization))
+    test = LabelledSet.from_library(held_out, paper, discretization)
+    assert metrics["converged"] and metrics["nearest_level_accuracy"] == 1.0
+    assert len(test.example_levels) > 40
+    assert nearest_level_accuracy(model, test) >= 0.95
+    best = model.log_p_true(test.contexts)[test.example_context].argmax(-1)
+    hits = (best == test.example_levels).double()
+    kinds = torch.tensor(param_kinds())
+    # a follows the height and b the tibia, not a constant (guessing gets ~1/3, ~1/4).
+    assert hits[:, kinds == 0].mean() >= 0.8 and hits[:, kinds == 1].mean() >= 0.9
+
+
+def test_training_is_deterministic_for_a_seed(small_data):
+    cfg = FAST | {"batch_size": 3000}  # several minibatches, so the order matters
+    w1 = train(FactorGraph(small_data.spec), small_data, cfg, seed=3)[0].W
+    w2 = train(FactorGraph(small_data.spec), small_data, cfg, seed=3)[0].W
+    w3 = train(FactorGraph(small_data.spec), small_data, cfg, seed=4)[0].W
+    assert torch.equal(w1, w2)
+    assert not torch.equal(w1, w3)
+
+
+@pytest.mark.parametrize("optimizer", ["adam", "sgd"])
+def test_optimizers_reduce_the_loss(small_data, optimizer):
+    cfg = FAST | {"optimizer": optimizer, "epochs": 10, "lr": 0.05 if optimizer == "adam"
+                  else 0.02, "dtype": "float64"}
+    model, metrics = train(FactorGraph(small_data.spec), small_data, cfg)
+    assert model.W.dtype == torch.float64
+    assert metrics["loss"] < 0.6 and metrics["nearest_level_accuracy"] > 0.3
+
+
+def test_true_class_weight_raises_the_true_probabilities(small_data):
+    x = small_data.contexts.float()
+    plain = train(FactorGraph(small_data.spec), small_data, FAST)[0].log_p_true(x)
+    weighted = train(FactorGraph(small_data.spec), small_data,
+                     FAST | {"true_class_weight": 20.0})[0].log_p_true(x)
+    assert weighted.exp().mean() > 2 * plain.exp().mean()
+
+
+def test_tensorboard_events_hold_scalars_histograms_and_hparams(small_data, tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    train(FactorGraph(small_data.spec), small_data, FAST, log_dir=tmp_path)
+    events = EventAccumulator(str(tmp_path), size_guidance={"scalars": 0, "histograms": 0})
+    events.Reload()
+    tags = events.Tags()
+    for scalar in ("train/loss", "train/nll", "train/nearest_level_accuracy",
+                   "weights/norm_value_a", "weights/norm_value_b", "weights/norm_value_k",
+                   "weights/norm_context_behavior", "weights/norm_context_obstacle_height",
+                   "weights/norm_context_leg_tibia", "weights/norm_all"):
+        assert scalar in tags["scalars"], scalar
+    assert {"factor/a", "factor/b", "factor/k"} <= set(tags["histograms"])
+    loss = [e.value for e in events.Scalars("train/loss")]
+    assert len(loss) == 6 and loss[-1] < loss[0]
+    assert "_hparams_/experiment" in events.PluginTagToContent("hparams")
+
+
+def test_checkpoint_round_trip(small_data, tmp_path):
+    model = train(FactorGraph(small_data.spec), small_data, FAST | {"epochs": 3})[0]
+    discretization = Discretization()
+    provenance = {"config": {"train": {"lr": 0.05}}, "seed": 0, "git_revision": None}
+    path = save_checkpoint(tmp_path / "model.pt", model, discretization, provenance)
+    assert list(tmp_path.iterdir()) == [path]  # no temporary left behind
+    assert set(torch.load(path, weights_only=True)) >= {"state_dict", "spec", "provenance"}
+    loaded, disc, prov = load_checkpoint(path, spec=small_data.spec)
+    assert torch.equal(loaded.W, model.W) and loaded.spec == model.spec
+    assert torch.equal(disc.values, discretization.values) and prov == provenance
+    x = small_data.contexts.float()
+    assert torch.equal(loaded.log_p_true(x), model.log_p_true(x))
+
+
+def test_checkpoint_errors(small_data, paper, tmp_path):
+    model = FactorGraph(small_data.spec)
+    path = save_checkpoint(tmp_path / "model.pt", model, Discretization(), {})
+    (tmp_path / "text.pt").write_text("hello")
+    torch.save({"weights": torch.zeros(3)}, tmp_path / "other.pt")
+    for name, message in [
+        ("missing.pt", r"no such file \(retrain with scripts/train.py\)"),
+        ("text.pt", "not a readable torch checkpoint"),
+        ("other.pt", "not a dcgait factor-graph checkpoint"),
+    ]:
+        with pytest.raises(CheckpointError, match=message):
+            load_checkpoint(tmp_path / name)
+    with pytest.raises(CheckpointError, match=r"features differ\); retrain"):
+        load_checkpoint(path, spec=paper)
+    # A spec that no longer matches the stored weights (e.g. edited counts).
+    payload = torch.load(path, weights_only=True)
+    payload["spec"]["context"]["obstacle_height"].append(0.06)
+    torch.save(payload, tmp_path / "edited.pt")
+    with pytest.raises(CheckpointError, match=r"weights W have shape .*retrain"):
+        load_checkpoint(tmp_path / "edited.pt")
+    # Feature definitions that changed under a stored table.
+    payload = torch.load(path, weights_only=True)
+    payload["state_dict"]["value_features"][0, 0, 0] = 0.0
+    torch.save(payload, tmp_path / "table.pt")
+    with pytest.raises(CheckpointError, match="value-feature table differs"):
+        load_checkpoint(tmp_path / "table.pt")
+    assert issubclass(CheckpointError, ValueError)
+    with pytest.raises(ValueError, match="plain data"):
+        save_checkpoint(tmp_path / "x.pt", model, Discretization(), {"when": object()})
+
+
+def test_train_rejects_bad_settings_and_mismatched_specs(small_data, paper):
+    with pytest.raises(ValueError, match=r"unknown setting\(s\) \['learning_rate'\]"):
+        TrainConfig.from_mapping({"learning_rate": 0.1})
+    with pytest.raises(ValueError, match="train.optimizer"):
+        TrainConfig(optimizer="lbfgs")
+    with pytest.raises(ValueError, match="encoded with"):
+        train(FactorGraph(paper), small_data, FAST)
+
+
+def test_nearest_level_accuracy_and_leave_one_out(small_data):
+    # Zero weights tie every level; argmax takes level 0, the true level of no example.
+    assert nearest_level_accuracy(FactorGraph(small_data.spec), small_data) == pytest.approx(
+        float((small_data.example_levels == 0).double().mean()))
+    library = synthetic_library(4, seed=1)
+    result = leave_one_out(library, small_data.spec, Discretization(), FAST | {"epochs": 5})
+    assert set(result["per_example"]) == set(library.ids())
+    assert 0.0 <= result["accuracy"] <= 1.0
+
+
+def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
+    library = tmp_path / "library.json"
+    synthetic_library(3, seed=0, robots=tuple(random_robots(3))).save(library)
+    # An empty PATH keeps git out (provenance falls back to no revision).
+    env = {**os.environ, "PATH": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    script = [sys.executable, str(ROOT / "scripts" / "train.py"), "features=small",
+              "train.epochs=3", f"hydra.run.dir={tmp_path / 'run'}"]
+    ok = subprocess.run(script + [f"library.path={library}"], capture_output=True, text=True,
+                        env=env, cwd=tmp_path, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    assert "nearest-level accuracy" in ok.stdout
+    model, _, provenance = load_checkpoint(tmp_path / "run" / "model.pt")
+    assert provenance["config"]["train"]["epochs"] == 3 and provenance["seed"] == 0
+    assert provenance["git_revision"] is None and "date" in provenance
+    assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))
+    bad = subprocess.run(script + [f"library.path={tmp_path / 'none.json'}"],
+                         capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().startswith("error: library") and "\n" not in bad.stderr.strip()

@@ -1,0 +1,178 @@
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from dcgait.robot import (
+    LEG_NAMES,
+    PRESETS,
+    URDF_DIR,
+    Morphology,
+    analytic_leg_features,
+    foot_chains,
+    joint_names,
+    leg_features,
+    nominal_posture,
+    render_urdf,
+    write_urdf,
+)
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_committed_urdf_is_byte_identical_to_a_fresh_render(name):
+    committed = (URDF_DIR / f"{name}.urdf").read_text()
+    assert render_urdf(PRESETS[name]) == committed
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_check_urdf_accepts_every_preset(name):
+    if shutil.which("check_urdf") is None:
+        pytest.skip("check_urdf (liburdfdom-tools) is not installed")
+    out = subprocess.run(["check_urdf", str(URDF_DIR / f"{name}.urdf")], capture_output=True,
+                         text=True)
+    assert out.returncode == 0, out.stdout + out.stderr
+    assert "Successfully Parsed XML" in out.stdout
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_pybullet_loads_exactly_the_18_revolute_joints(name):
+    import pybullet as p
+
+    c = p.connect(p.DIRECT)
+    try:
+        robot = p.loadURDF(str(URDF_DIR / f"{name}.urdf"), physicsClientId=c)
+        info = [p.getJointInfo(robot, j, physicsClientId=c)
+                for j in range(p.getNumJoints(robot, physicsClientId=c))]
+        revolute = [i[1].decode() for i in info if i[2] == p.JOINT_REVOLUTE]
+        assert revolute == joint_names()
+        limits = {i[1].decode(): (i[8], i[9], i[10], i[11]) for i in info}
+        lo, hi, effort, velocity = limits["leg0_femur"]
+        assert lo < 0 < hi and effort > 0 and velocity > 0
+    finally:
+        p.disconnect(c)
+
+
+def test_pytorch_kinematics_has_six_serial_chains_to_the_feet():
+    chains = foot_chains(render_urdf(PRESETS["asymmetric"]))
+    assert len(chains) == 6
+    for i, chain in enumerate(chains):
+        assert chain.get_joint_parameter_names() == [f"leg{i}_{j}" for j in
+                                                      ("coxa", "femur", "tibia")]
+        assert chain.dtype == torch.float64
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_fk_recovers_link_lengths_and_matches_closed_form(name):
+    m = PRESETS[name]
+    fk = leg_features(m)
+    assert fk.shape == (6, 6)
+    torch.testing.assert_close(fk[:, :3], m.lengths(), atol=1e-9, rtol=0)
+    torch.testing.assert_close(fk, analytic_leg_features(m.lengths()), atol=1e-9, rtol=0)
+
+
+def test_features_tell_robots_apart_and_level_the_body():
+    normal = analytic_leg_features(PRESETS["normal"].lengths())
+    tall = analytic_leg_features(PRESETS["tall"].lengths())
+    assert (tall[:, 3] > normal[:, 3]).all() and (tall[:, 5] > normal[:, 5]).all()
+    asym = analytic_leg_features(PRESETS["asymmetric"].lengths())
+    # the long right legs splay so that every foot is at the short legs' depth
+    torch.testing.assert_close(asym[:, 4], torch.full((6,), 0.1206, dtype=torch.float64))
+    splay = nominal_posture(PRESETS["asymmetric"].lengths())[:, 2]
+    assert (splay[:3] == 0).all() and torch.allclose(splay[3:], torch.tensor(
+        math.acos(0.1206 / 0.24), dtype=torch.float64))
+
+
+def test_analytic_features_script():
+    scripted = torch.jit.script(analytic_leg_features)
+    x = PRESETS["tall_short_middle"].lengths()
+    assert torch.equal(scripted(x), analytic_leg_features(x))
+
+
+@pytest.mark.parametrize("link", ["coxa", "femur", "tibia"])
+@pytest.mark.parametrize("bad", [-0.1, 0.0, 0.6, float("nan"), float("inf")])
+def test_bad_length_names_link_and_leg(link, bad):
+    lengths = {k: [0.05] * 6 for k in ("coxa", "femur", "tibia")}
+    lengths[link][4] = bad
+    with pytest.raises(ValueError, match=f"{link} of leg {LEG_NAMES[4]}"):
+        Morphology("x", **lengths)
+
+
+def test_wrong_count_and_unknown_preset():
+    with pytest.raises(ValueError, match="robot.femur: expected 6 lengths"):
+        Morphology("x", [0.05] * 6, [0.02] * 5, [0.1] * 6)
+    with pytest.raises(ValueError, match="robot='huge' is not a preset"):
+        Morphology.preset("huge")
+    with pytest.raises(ValueError, match="robot.name"):
+        Morphology("a b", [0.05] * 6, [0.02] * 6, [0.1] * 6)
+
+
+def test_presets_have_the_papers_lengths():
+    normal, tall = (0.05, 0.0191, 0.1206), (0.1, 0.03, 0.24)
+    assert PRESETS["normal"].lengths()[0].tolist() == list(normal)
+    assert PRESETS["tall"].lengths()[3].tolist() == list(tall)
+    tsm = PRESETS["tall_short_middle"].lengths()
+    assert tsm[1].tolist() == list(normal) and tsm[0].tolist() == list(tall)
+    nlm = PRESETS["normal_long_middle"].lengths()
+    assert nlm[4].tolist() == list(tall) and nlm[5].tolist() == list(normal)
+    asym = PRESETS["asymmetric"].lengths()
+    assert asym[:3].tolist() == [list(normal)] * 3 and asym[3:].tolist() == [list(tall)] * 3
+
+
+def test_write_urdf_is_atomic_and_named(tmp_path):
+    path = write_urdf(PRESETS["tall"], tmp_path)
+    assert path == tmp_path / "tall.urdf" and path.read_text() == render_urdf(PRESETS["tall"])
+    assert [p.name for p in tmp_path.iterdir()] == ["tall.urdf"]
+
+
+def _run_script(*args, cwd=REPO):
+    return subprocess.run([sys.executable, "scripts/generate_urdf.py", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_generate_urdf_script_rejects_a_bad_tibia_and_writes_nothing(tmp_path):
+    before = {p.name: p.stat().st_mtime_ns for p in URDF_DIR.iterdir()}
+    out = _run_script("robot.name=badbot", "robot.tibia=[-0.1,0.12,0.12,0.12,0.12,0.12]",
+                      f"hydra.run.dir={tmp_path}")
+    assert out.returncode != 0
+    lines = out.stderr.strip().splitlines()
+    assert lines == ["error: robot.tibia of leg LF: -0.1 m is not a length in [0.005, 0.5] m"]
+    assert "Traceback" not in out.stderr + out.stdout
+    assert {p.name: p.stat().st_mtime_ns for p in URDF_DIR.iterdir()} == before
+
+
+def test_generate_urdf_script_reports_features(tmp_path):
+    out = _run_script("robot=tall", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr
+    assert "tall.urdf" in out.stdout and "reach" in out.stdout and "0.3700" in out.stdout
+
+
+@pytest.mark.parametrize("name", sorted(PRESETS))
+def test_nominal_posture_holds_under_gravity(name):
+    """Held by position control on flat ground for 5 s: height within 10 %, no tipping."""
+    from dcgait.sim import SimConfig, Terrain, World
+
+    world = World(PRESETS[name], Terrain(), SimConfig())
+    p, c = world.p, world.client
+    try:
+        nominal = nominal_posture(PRESETS[name].lengths()).reshape(18).tolist()
+        for _ in range(48):  # 0.2 s to settle onto the ground from the drop height
+            world.command(nominal)
+            p.stepSimulation(physicsClientId=c)
+        start = p.getBasePositionAndOrientation(world.robot, physicsClientId=c)[0][2]
+        for _ in range(5 * 240):
+            world.command(nominal)
+            p.stepSimulation(physicsClientId=c)
+            pos, orn = p.getBasePositionAndOrientation(world.robot, physicsClientId=c)
+            assert abs(pos[2] - start) <= 0.1 * start
+            roll, pitch, _ = p.getEulerFromQuaternion(orn)
+            assert abs(roll) < 0.1 and abs(pitch) < 0.1
+    finally:
+        world.close()

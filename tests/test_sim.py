@@ -1,0 +1,161 @@
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+
+from dcgait.cpg import param_bounds, tripod_params
+from dcgait.robot import HIP_MOUNTS, PRESETS
+from dcgait.sim import (
+    FELL_REWARD,
+    RolloutResult,
+    SimConfig,
+    Terrain,
+    World,
+    cpg_targets,
+    perturbation,
+    reward,
+    rollout,
+    slew_limit,
+)
+
+NORMAL = PRESETS["normal"]
+SHORT = SimConfig(duration=1.0)
+#: A higher step than the tripod's (b = 1.25 instead of 0.6, a = 4): found by a grid search
+#: over (a, b) with the tripod coupling on 0.05 m obstacles (README, "Obstacles").
+HIGH_STEP = tripod_params().clone()
+HIGH_STEP[0::8], HIGH_STEP[1::8] = 4.0, 1.25
+
+
+def test_reward_is_eq_4():
+    assert reward(0.0, 1.0) == 1.0
+    assert reward(0.04, 0.5) == pytest.approx(0.5 - 0.5 * 0.2)
+    assert reward(-0.04, 0.5) == reward(0.04, 0.5)
+    assert reward(0.0, -0.3) == -0.3
+
+
+@pytest.mark.parametrize("height", [-0.01, 0.11, float("nan")])
+def test_terrain_rejects_heights_outside_the_range(height):
+    with pytest.raises(ValueError, match="terrain.obstacle_height"):
+        Terrain(obstacle_height=height)
+
+
+def test_sim_config_checks_rates():
+    with pytest.raises(ValueError, match="multiple of"):
+        SimConfig(control_hz=100, physics_hz=240)
+
+
+def test_same_seed_is_bit_identical_and_seeds_differ():
+    terrain = Terrain(obstacle_height=0.02)
+    a = rollout(NORMAL, terrain, tripod_params(), seed=3, config=SHORT)
+    b = rollout(NORMAL, terrain, tripod_params(), seed=3, config=SHORT)
+    c = rollout(NORMAL, terrain, tripod_params(), seed=4, config=SHORT)
+    assert a == b
+    assert (c.x_dist, c.y_dist) != (a.x_dist, a.y_dist)
+
+
+def test_restored_world_equals_fresh_world():
+    terrain = Terrain(obstacle_height=0.03)
+    targets = cpg_targets(tripod_params().repeat(2, 1), [5, 6], NORMAL, terrain, SHORT)
+    world = World(NORMAL, terrain, SHORT)
+    try:
+        first = world.run(targets[0], 5)
+        world.run(targets[1], 6)
+        assert world.run(targets[0], 5) == first
+    finally:
+        world.close()
+
+
+def test_perturbations_are_seeded_and_bounded():
+    terrain = Terrain(obstacle_height=0.05)
+    assert perturbation(7, terrain) == perturbation(7, terrain)
+    draws = [perturbation(s, terrain) for s in range(50)]
+    assert all(terrain.friction - terrain.friction_band <= d.friction <= terrain.friction
+               for d in draws)
+    assert all(max(map(abs, d.row_shift)) <= terrain.jitter for d in draws)
+    assert len({d.friction for d in draws}) == 50
+
+
+def test_nan_targets_fall_with_the_penalty():
+    world = World(NORMAL, Terrain(), SHORT)
+    try:
+        targets = np.full((SHORT.steps + 1, 18), np.nan)
+        result = world.run(targets, 0)
+    finally:
+        world.close()
+    assert result.fell and result.reward == FELL_REWARD
+    assert math.isfinite(result.x_dist) and math.isfinite(result.y_dist)
+
+
+def test_flipped_robot_falls_with_the_penalty():
+    world = World(NORMAL, Terrain(), SHORT)
+    try:
+        p = world.p
+        world.reset(perturbation(0, world.terrain))
+        p.resetBasePositionAndOrientation(world.robot, [0, 0, 0.3],
+                                          p.getQuaternionFromEuler([math.pi, 0, 0]),
+                                          physicsClientId=world.client)
+        world.state = p.saveState(physicsClientId=world.client)
+        targets = cpg_targets(tripod_params().reshape(1, 48), [0], NORMAL, world.terrain, SHORT)
+        result = world.run(targets[0], 0)
+    finally:
+        world.close()
+    assert result.fell and result.reward == FELL_REWARD and result.time < SHORT.duration
+
+
+def test_extreme_parameters_never_raise():
+    lo, hi = param_bounds()
+    g = torch.Generator().manual_seed(0)
+    params = torch.cat([lo[None], hi[None], (lo + hi)[None] / 2,
+                        lo + torch.rand(3, 48, generator=g, dtype=torch.float64) * (hi - lo)])
+    from dcgait.evaluators import SerialEvaluator
+
+    results = SerialEvaluator(SHORT).evaluate(NORMAL, Terrain(obstacle_height=0.05), params,
+                                              list(range(6)))
+    assert all(isinstance(r, RolloutResult) and math.isfinite(r.reward) for r in results)
+
+
+def test_slew_limit_caps_each_step():
+    t = torch.tensor([[[0.0], [1.0], [1.0], [-1.0]]])
+    out = slew_limit(t, 0.3)
+    assert torch.allclose(out[0, :, 0], torch.tensor([0.0, 0.3, 0.6, 0.3]))
+
+
+def test_tripod_walks_forward_on_flat_ground():
+    result = rollout(NORMAL, Terrain(), tripod_params(), seed=0)
+    assert result.y_dist >= 0.3 and abs(result.x_dist) <= 0.1 and not result.fell
+
+
+def test_most_random_gaits_do_not_walk():
+    from dcgait.evaluators import SerialEvaluator
+
+    lo, hi = param_bounds()
+    g = torch.Generator().manual_seed(1)
+    params = lo + torch.rand(12, 48, generator=g, dtype=torch.float64) * (hi - lo)
+    results = SerialEvaluator().evaluate(NORMAL, Terrain(), params, list(range(12)))
+    walking = [r.y_dist >= 0.3 and abs(r.x_dist) <= 0.1 for r in results]
+    assert sum(walking) < len(walking) / 2
+
+
+def _front_feet_y(morphology):
+    # nominal +Y of the front feet relative to the body centre
+    reach = morphology.coxa[0] + morphology.femur[0]
+    return HIP_MOUNTS[0][1] + reach * math.sin(HIP_MOUNTS[3][2])
+
+
+def test_obstacles_stop_the_tripod_but_not_a_higher_step():
+    terrain = Terrain(obstacle_height=0.05)
+    seeds = [0, 1, 2]
+    from dcgait.evaluators import SerialEvaluator
+
+    ev = SerialEvaluator()
+    low = np.median([r.y_dist for r in ev.evaluate(NORMAL, terrain, tripod_params().repeat(3, 1),
+                                                   seeds)])
+    high = np.median([r.y_dist for r in ev.evaluate(NORMAL, terrain, HIGH_STEP.repeat(3, 1),
+                                                    seeds)])
+    front = _front_feet_y(NORMAL)
+    # the tripod's front feet never get onto the first row; the higher step's get past it
+    assert low + front < terrain.first_row
+    assert high + front > terrain.first_row + terrain.depth
