@@ -98,8 +98,9 @@ class ProcessPoolEvaluator(Evaluator):
 
     Args:
         workers: processes (default: the CPU count).
-        recycle_after: tasks a worker runs before it is replaced, which bounds the memory
-            PyBullet accumulates over many loads.
+        recycle_after: tasks per worker after which the pool is replaced (between batches),
+            which bounds the memory PyBullet accumulates over many loads. (Not the executor's
+            ``max_tasks_per_child``, which deadlocks on CPython 3.11.)
         max_retries: how many times a batch is resubmitted after workers died.
 
     A worker that dies (e.g. SIGKILL) breaks the pool; the pool is rebuilt and every chunk
@@ -114,15 +115,20 @@ class ProcessPoolEvaluator(Evaluator):
         self.recycle_after = int(recycle_after)
         self.max_retries = int(max_retries)
         self.restarts = 0  # pools rebuilt after a worker died
+        self.recycled = 0  # pools replaced after recycle_after tasks per worker
+        self._tasks = 0  # submitted to the current pool
         self._pool: ProcessPoolExecutor | None = None
 
     def _executor(self) -> ProcessPoolExecutor:
+        if self._pool is not None and self._tasks >= self.recycle_after * self.workers:
+            self.close()
+            self.recycled += 1
         if self._pool is None:
             import multiprocessing as mp
 
-            self._pool = ProcessPoolExecutor(
-                self.workers, mp_context=mp.get_context("spawn"), initializer=_init_worker,
-                max_tasks_per_child=self.recycle_after)
+            self._pool = ProcessPoolExecutor(self.workers, mp_context=mp.get_context("spawn"),
+                                             initializer=_init_worker)
+            self._tasks = 0
         return self._pool
 
     def worker_pids(self) -> list[int]:
@@ -138,6 +144,7 @@ class ProcessPoolEvaluator(Evaluator):
             pool = self._executor()
             futures = {pool.submit(run_chunk, morphology, terrain, self.config, *chunks[i]): i
                        for i in pending}
+            self._tasks += len(futures)
             wait(futures)
             broken = False
             for future, i in futures.items():

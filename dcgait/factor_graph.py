@@ -88,6 +88,7 @@ class FactorGraph(torch.nn.Module):
         Returns:
             ``B x 2 x 48 x levels``.
         """
+        context = context.to(self.W.dtype)
         two, v, p, c = self.W.shape
         b = context.shape[0]
         levels = self.value_features.shape[1]

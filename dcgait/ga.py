@@ -158,8 +158,9 @@ class SteadyStateGA:
         try:
             state = torch.load(self.checkpoint, weights_only=True)
         except Exception as e:  # a truncated or foreign file: say which and how to fix it
-            raise ValueError(f"GA checkpoint {self.checkpoint}: unreadable ({e}); delete it "
-                             f"to start over") from None
+            first_line = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+            raise ValueError(f"GA checkpoint {self.checkpoint}: unreadable ({first_line[:80]}); "
+                             f"delete it to start over") from None
         self.load_state_dict(state)
         return True
 

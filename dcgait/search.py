@@ -54,6 +54,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import statistics
 
 import torch
 from torch import Tensor, nn
@@ -320,3 +321,53 @@ def _check_table(log_p_true: Tensor) -> bool:
         # +inf - inf is NaN: a single +inf would make the sums undefined.
         raise ValueError("log_p_true contains +inf; log-likelihoods must be < +inf")
     return log_p_true.ndim == 3
+
+
+# -- end to end: context -> beams -> verified gait ---------------------------------------------
+
+
+def infer_beams(model, spec, discretization, morphology, obstacle_height: float,
+                behavior: str = "walk", width: int = 8) -> tuple[Tensor, Tensor, Tensor]:
+    """The ``width`` most likely CPG parameter sets for one (behavior, environment, model).
+
+    Args:
+        model: a trained :class:`dcgait.factor_graph.FactorGraph`.
+        spec, discretization: the model's :class:`~dcgait.features.FeatureSpec` and
+            :class:`~dcgait.features.Discretization`.
+        morphology: a :class:`~dcgait.robot.Morphology` (or its ``6 x 3`` lengths).
+        obstacle_height: metres.
+        behavior: one of the spec's behaviors.
+
+    Returns:
+        ``(levels, params, log_likelihood)``: ``width x 48`` long, ``width x 48`` float64
+        parameter values (the levels' values), ``width`` (eq. 7, log domain), best first.
+    """
+    context = spec.context_features(morphology, obstacle_height, behavior)
+    with torch.no_grad():
+        table = model.log_p_true(context.to(model.W.dtype).unsqueeze(0))[0]
+    levels, log_likelihood = beam_search(table.double(), width)
+    return levels, discretization.to_values(levels).double(), log_likelihood
+
+
+def verify(params: Tensor, morphology, terrain, evaluator, seeds: list[int]):
+    """The paper's verification: every candidate rolled out under every seed.
+
+    Args:
+        params: ``R x 48`` candidates.
+        seeds: ``S`` rollout seeds, the same for every candidate.
+
+    Returns:
+        ``(results, best)``: ``R`` lists of ``S`` :class:`dcgait.sim.RolloutResult`, and the
+        index of the candidate with the highest median reward (the first among equals).
+    """
+    n, s = params.shape[0], len(seeds)
+    flat = evaluator.evaluate(morphology, terrain, params.repeat_interleave(s, dim=0),
+                              list(seeds) * n)
+    results = [flat[i * s:(i + 1) * s] for i in range(n)]
+    medians = [median_reward(rs) for rs in results]
+    return results, medians.index(max(medians))
+
+
+def median_reward(results) -> float:
+    """Median eq.-4 reward of one candidate's rollouts (the mean of the middle two if even)."""
+    return float(statistics.median(r.reward for r in results))

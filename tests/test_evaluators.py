@@ -87,7 +87,11 @@ def test_killed_worker_is_replaced_and_nothing_is_lost():
 
 
 def test_pool_recycles_workers():
-    params, seeds = _batch(6, seed=2)
-    with ProcessPoolEvaluator(CONFIG, workers=1, chunk_size=1, recycle_after=2) as ev:
-        assert ev.evaluate(ROBOT, TERRAIN, params, seeds) == \
-            SerialEvaluator(CONFIG).evaluate(ROBOT, TERRAIN, params, seeds)
+    params, seeds = _batch(4, seed=2)
+    expected = SerialEvaluator(CONFIG).evaluate(ROBOT, TERRAIN, params, seeds)
+    with ProcessPoolEvaluator(CONFIG, workers=1, chunk_size=1, recycle_after=3) as ev:
+        first = ev.evaluate(ROBOT, TERRAIN, params, seeds)
+        pids = ev.worker_pids()
+        second = ev.evaluate(ROBOT, TERRAIN, params, seeds)
+        assert ev.recycled == 1 and set(ev.worker_pids()).isdisjoint(pids)
+    assert first == second == expected

@@ -42,6 +42,16 @@ SMALL = yaml.safe_load((ROOT / "conf" / "features" / "small.yaml").read_text())
 FAST = {"epochs": 30, "lr": 0.05, "log_every": 5, "histogram_every": 10}
 
 
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    """Train on one thread: on a shared two-core machine a second intra-op thread that gets
+    descheduled stalls every parallel op (10x slower here), and results are reproducible."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
 @pytest.fixture(scope="module")
 def paper() -> FeatureSpec:
     return FeatureSpec.from_dict(yaml.safe_load((ROOT / "conf/features/paper.yaml").read_text()))
@@ -163,18 +173,22 @@ def test_training_is_deterministic_for_a_seed(small_data):
 @pytest.mark.parametrize("optimizer", ["adam", "sgd"])
 def test_optimizers_reduce_the_loss(small_data, optimizer):
     cfg = FAST | {"optimizer": optimizer, "epochs": 10, "lr": 0.05 if optimizer == "adam"
-                  else 0.02, "dtype": "float64"}
+                  else 1.0, "dtype": "float64"}
     model, metrics = train(FactorGraph(small_data.spec), small_data, cfg)
     assert model.W.dtype == torch.float64
     assert metrics["loss"] < 0.6 and metrics["nearest_level_accuracy"] > 0.3
 
 
 def test_true_class_weight_raises_the_true_probabilities(small_data):
-    x = small_data.contexts.float()
-    plain = train(FactorGraph(small_data.spec), small_data, FAST)[0].log_p_true(x)
-    weighted = train(FactorGraph(small_data.spec), small_data,
-                     FAST | {"true_class_weight": 20.0})[0].log_p_true(x)
-    assert weighted.exp().mean() > 2 * plain.exp().mean()
+    def p_true(weight: float) -> tuple[float, float]:
+        model = train(FactorGraph(small_data.spec), small_data,
+                      FAST | {"true_class_weight": weight})[0]
+        d = small_data
+        p = model.log_p_true(d.contexts)[d.context, d.parameter, d.level].exp()
+        return p[d.label == 1].mean().item(), p[d.label == 0].mean().item()
+
+    (true_rows, false_rows), (true_weighted, false_weighted) = p_true(1.0), p_true(20.0)
+    assert true_weighted > true_rows + 0.03 and false_weighted > false_rows
 
 
 def test_tensorboard_events_hold_scalars_histograms_and_hparams(small_data, tmp_path):

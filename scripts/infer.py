@@ -1,0 +1,67 @@
+"""Infer gaits: factor graph -> beam search -> 8 seeded rollouts per beam -> the best median.
+
+    python scripts/infer.py                                     # normal robot, flat ground
+    python scripts/infer.py robot=tall terrain.obstacle_height=0.03
+    python scripts/infer.py checkpoint=outputs/.../model.pt evaluator=serial
+
+Writes ``beams.json`` (every beam's parameters, log-likelihood, rollout rewards and median,
+the chosen beam, provenance) into the Hydra run directory and prints a table.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import hydra
+from _cli import evaluator, exit_on_user_error, sim_config, terrain
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from dcgait.factor_graph import load_checkpoint
+from dcgait.library import atomic_write_text
+from dcgait.provenance import provenance
+from dcgait.robot import Morphology
+from dcgait.search import infer_beams, median_reward, verify
+
+
+@hydra.main(config_path="../conf", config_name="infer", version_base=None)
+@exit_on_user_error
+def main(cfg: DictConfig) -> None:
+    robot = Morphology(**OmegaConf.to_container(cfg.robot, resolve=True))
+    world = terrain(cfg)
+    model, discretization, model_provenance = load_checkpoint(cfg.checkpoint)
+    start = time.perf_counter()
+    levels, params, loglik = infer_beams(model, model.spec, discretization, robot,
+                                         world.obstacle_height, cfg.behavior,
+                                         cfg.search.width)
+    query_ms = 1e3 * (time.perf_counter() - start)
+    seeds = [cfg.search.seed + i for i in range(cfg.search.rollouts)]
+    with evaluator(cfg, sim_config(cfg)) as ev:
+        results, chosen = verify(params, robot, world, ev, seeds)
+    beams = [{"rank": i, "log_likelihood": float(loglik[i]), "levels": levels[i].tolist(),
+              "params": params[i].tolist(), "seeds": seeds,
+              "rewards": [r.reward for r in rs], "x_dist": [r.x_dist for r in rs],
+              "y_dist": [r.y_dist for r in rs], "fell": [r.fell for r in rs],
+              "median_reward": median_reward(rs)} for i, rs in enumerate(results)]
+    out = Path(HydraConfig.get().runtime.output_dir) / "beams.json"
+    doc = {"robot": robot.to_dict(), "terrain": world.to_dict(), "behavior": cfg.behavior,
+           "chosen": chosen, "query_ms": query_ms, "beams": beams,
+           "provenance": provenance(OmegaConf.to_container(cfg, resolve=True),
+                                    cfg.search.seed, checkpoint=str(cfg.checkpoint),
+                                    model=model_provenance.get("git_revision"))}
+    atomic_write_text(out, json.dumps(doc, indent=1) + "\n")
+    print(f"{robot.name} robot, obstacles {world.obstacle_height:.3f} m, behavior "
+          f"{cfg.behavior}: {len(beams)} beams in {query_ms:.2f} ms (Python, first call)")
+    print(" beam  log-lik  median reward  y_dist (median)  fell")
+    for b in beams:
+        mark = "*" if b["rank"] == chosen else " "
+        y = sorted(b["y_dist"])[len(b["y_dist"]) // 2]
+        print(f"{mark}{b['rank']:4d} {b['log_likelihood']:8.2f} {b['median_reward']:14.3f} "
+              f"{y:16.3f} {sum(b['fell']):5d}/{len(b['fell'])}")
+    print(f"chosen beam {chosen}; wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
