@@ -7,3 +7,6 @@ defaults:
   - library: paper
   - _self_
 seed: 0
+# Intra-op threads (null = torch's default). On a shared machine 1 can be ~10x faster: a
+# descheduled second thread stalls every parallel op.
+torch_threads: null

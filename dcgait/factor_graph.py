@@ -78,6 +78,18 @@ class FactorGraph(torch.nn.Module):
         self.spec = spec
         self.W = torch.nn.Parameter(torch.zeros(spec.counts, dtype=dtype))
         self.register_buffer("value_features", spec.value_features(dtype))
+        # A value feature of another kind never holds for a parameter, so only a third of W
+        # can be active: per parameter, gather the value features of its own kind (padded,
+        # for kinds with fewer, by features that are inactive for it).
+        kinds = spec.value_feature_kinds()
+        own = [[v for v, kind in enumerate(kinds) if kind == KINDS[k]] for k in param_kinds()]
+        width = max(len(o) for o in own)
+        index = torch.tensor([o + [v for v, kind in enumerate(kinds) if kind != KINDS[k]]
+                              [:width - len(o)] for o, k in zip(own, param_kinds(), strict=True)])
+        self.register_buffer("_value_index", index.T.contiguous(), persistent=False)
+        self.register_buffer("_parameter_index", torch.arange(48), persistent=False)
+        self.register_buffer("_active_values", self.value_features.gather(
+            2, index.unsqueeze(1).expand(-1, spec.levels, -1)), persistent=False)
 
     def scores(self, context: Tensor) -> Tensor:
         r"""Summed active weights :math:`s(\phi, p, l, x)` of a batch of contexts.
@@ -89,18 +101,24 @@ class FactorGraph(torch.nn.Module):
             ``B x 2 x 48 x levels``.
         """
         context = context.to(self.W.dtype)
-        two, v, p, c = self.W.shape
-        b = context.shape[0]
-        levels = self.value_features.shape[1]
+        w = self._active_weights()  # 2 x V' x 48 x C
+        g = self._active_values  # 48 x levels x V'
+        two, v, p, c = w.shape
+        b, levels = context.shape[0], g.shape[1]
         # Contract the smaller side first: context-first costs ~2VPC per context, folding the
         # value features first costs 2VPCL once plus 2PLC per context (cheaper for B > ~20).
         if b * (c + levels) * v < levels * c * (v + b):
-            wx = (self.W.reshape(-1, c) @ context.T).reshape(two, v, p, b)
+            wx = (w.reshape(-1, c) @ context.T).reshape(two, v, p, b)
             wx = wx.permute(2, 3, 0, 1).reshape(p, b * two, v)
-            s = torch.bmm(wx, self.value_features.transpose(1, 2))
+            s = torch.bmm(wx, g.transpose(1, 2))
             return s.reshape(p, b, two, levels).permute(1, 2, 0, 3)
-        folded = torch.einsum("plv,fvpc->fplc", self.value_features, self.W)
+        folded = torch.einsum("plv,fvpc->fplc", g, w)
         return torch.einsum("fplc,bc->bfpl", folded, context)
+
+    def _active_weights(self) -> Tensor:
+        """``W[:, v, p, :]`` for the value features ``v`` of each parameter's kind;
+        ``2 x V' x 48 x C``."""
+        return self.W[:, self._value_index, self._parameter_index]
 
     def log_p(self, context: Tensor) -> Tensor:
         r""":math:`\log p(\phi \mid p, l, x)`.
@@ -132,7 +150,8 @@ class FactorGraph(torch.nn.Module):
             ``48 x levels x C`` table :math:`G` with
             ``log_p_true(x) == -softplus(-(G @ x))``.
         """
-        return torch.einsum("plv,vpc->plc", self.value_features, self.W[1] - self.W[0])
+        w = self._active_weights()
+        return torch.einsum("plv,vpc->plc", self._active_values, w[1] - w[0])
 
     def scorer(self) -> Scorer:
         """A :class:`Scorer` of the current weights (a snapshot; retraining does not move it)."""
@@ -220,7 +239,7 @@ class TrainConfig:
     tol: float = 1e-4
     patience: int = 3
     dtype: str = "float32"
-    log_every: int = 1
+    log_every: int = 10
     histogram_every: int = 25
 
     def __post_init__(self) -> None:
@@ -299,7 +318,8 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
             batch_nll.backward()
             optimizer.step()
             nll += batch_nll.item() * batch_weight / data.total_weight
-        loss = nll + 0.5 * cfg.l2 * model.W.detach().square().sum().item()
+        w = model.W.detach().flatten()
+        loss = nll + 0.5 * cfg.l2 * torch.dot(w, w).item()
         flat = flat + 1 if abs(previous - loss) <= cfg.tol * previous < math.inf else 0
         converged = flat >= cfg.patience
         last = converged or epoch == cfg.epochs
@@ -331,6 +351,8 @@ class _TrainingData:
         self.contexts = labelled_set.contexts.to(dtype)
         self.context, self.parameter = labelled_set.context, labelled_set.parameter
         self.level, self.label = labelled_set.level, labelled_set.label
+        # -log p(phi = y) = softplus(sign * (s_true - s_false)), sign = -1 for y = true.
+        self.sign = (1 - 2 * self.label).to(dtype)
         class_weight = torch.where(self.label == 1, true_class_weight, 1.0)
         self.row_weight = (labelled_set.weight * class_weight).to(dtype)
         self.total_weight = self.row_weight.sum().item()
@@ -347,11 +369,20 @@ class _TrainingData:
     def nll(self, model: FactorGraph, rows: Tensor) -> tuple[Tensor, float]:
         """Weighted mean negative log-likelihood of some rows, and their total weight."""
         present, where = torch.unique(self.context[rows], return_inverse=True)
-        log_p = model.log_p(self.contexts[present])
-        nll = -log_p[where, self.label[rows], self.parameter[rows], self.level[rows]]
+        scores = model.scores(self.contexts[present])
+        margin = scores[:, 1] - scores[:, 0]
+        if margin.requires_grad:
+            margin.register_hook(_flush_subnormal)
+        nll = F.softplus(self.sign[rows] * margin[where, self.parameter[rows], self.level[rows]])
         weight = self.row_weight[rows]
         total = weight.sum()
         return (weight * nll).sum() / total, total.item()
+
+
+def _flush_subnormal(grad: Tensor) -> Tensor:
+    """Zero the gradients of rows the model is already sure of (|grad| ~ e^-90, subnormal):
+    subnormal operands make the backward matrix products several times slower on CPU."""
+    return grad.masked_fill(grad.abs() < torch.finfo(grad.dtype).tiny, 0.0)
 
 
 @torch.no_grad()

@@ -44,13 +44,34 @@ from .sim import Terrain
 CHECKPOINT_FORMAT = "dcgait.ga_checkpoint"
 
 
+def random_params(n: int, generator: torch.Generator, symmetric: bool = True,
+                  low: torch.Tensor | None = None, high: torch.Tensor | None = None,
+                  ) -> torch.Tensor:
+    """``n x 48`` parameter sets uniform in ``[low, high]`` (default: the paper's ranges).
+
+    With ``symmetric`` (the paper's random baseline, Sec. IV) the coupling matrix is made
+    symmetric with a zero diagonal: the upper triangle is drawn and mirrored.
+    """
+    lo, hi = param_bounds(torch.float64)
+    lo = lo if low is None else torch.as_tensor(low, dtype=torch.float64)
+    hi = hi if high is None else torch.as_tensor(high, dtype=torch.float64)
+    params = lo + torch.rand(n, 48, generator=generator, dtype=torch.float64) * (hi - lo)
+    if symmetric:
+        coupling = params.reshape(n, 6, 8)[:, :, 2:]
+        upper = torch.triu(coupling, diagonal=1)
+        params = params.reshape(n, 6, 8).clone()
+        params[:, :, 2:] = upper + upper.transpose(1, 2)
+        params = params.reshape(n, 48)
+    return params
+
+
 @dataclass(frozen=True)
 class GAConfig:
     """Settings of :class:`SteadyStateGA` (``conf/ga/default.yaml``)."""
 
     population: int = 50
     generations: int = 10
-    offspring: int = 10
+    offspring: int = 25
     tournament: int = 3
     mutation_rate: float = 0.15
     mutation_scale: float = 0.1

@@ -22,8 +22,10 @@ non-finite state is stopped and marked ``fell=True`` with reward :data:`FELL_REW
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
+import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -100,7 +102,9 @@ class SimConfig:
     Args:
         duration: seconds of gait after settling.
         settle: seconds holding the first targets before the gait starts.
-        control_hz: CPG and motor-command rate.
+        control_hz: motor-command rate; the CPG's targets are sampled at this rate.
+        cpg_substeps: RK4 steps of the CPG per control period (4: 480 Hz, which the CPG's
+            ``min_axis`` floor needs to follow its fastest cycles; see :mod:`dcgait.cpg`).
         physics_hz: PyBullet step rate (a multiple of ``control_hz``).
         solver_iterations: PyBullet's constraint-solver iterations per step.
         position_gain: PyBullet's position-control gain of every joint.
@@ -110,6 +114,7 @@ class SimConfig:
     duration: float = 3.0
     settle: float = 0.25
     control_hz: int = 120
+    cpg_substeps: int = 4
     physics_hz: int = 240
     solver_iterations: int = 20
     position_gain: float = 0.5
@@ -119,6 +124,8 @@ class SimConfig:
         if self.physics_hz % self.control_hz:
             raise ValueError(f"sim.physics_hz={self.physics_hz} must be a multiple of "
                              f"sim.control_hz={self.control_hz}")
+        if self.cpg_substeps < 1:
+            raise ValueError(f"sim.cpg_substeps={self.cpg_substeps}: expected >= 1")
         if not self.duration > 0 or self.settle < 0:
             raise ValueError("sim.duration must be > 0 and sim.settle >= 0")
         object.__setattr__(self, "cpg", tuple(sorted(dict(self.cpg).items())))
@@ -130,6 +137,17 @@ class SimConfig:
 
     def make_cpg(self) -> CPG:
         return CPG(**dict(self.cpg))
+
+    def scripted_cpg(self):
+        """The TorchScript CPG (about twice as fast as eager on small batches), cached."""
+        return _scripted_cpg(self.cpg)
+
+
+@functools.lru_cache(maxsize=4)
+def _scripted_cpg(constants: tuple):
+    with warnings.catch_warnings():  # TorchScript is deprecated but still the fast path here
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return torch.jit.script(CPG(**dict(constants)))
 
 
 @dataclass(frozen=True)
@@ -184,7 +202,7 @@ def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
     params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, 48)
     if len(seeds) != params.shape[0]:
         raise ValueError(f"got {params.shape[0]} parameter vectors but {len(seeds)} seeds")
-    cpg = config.make_cpg()
+    cpg = config.scripted_cpg()
     start = torch.tensor([[cycle_point(2.0 * math.pi * i / 6 + noise, cpg.n)
                            for i, noise in enumerate(perturbation(s, terrain).phase)]
                           for s in seeds], dtype=torch.float64)  # N x 6 x (u, v)
@@ -192,8 +210,9 @@ def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
     b = params[:, 1::8].clamp(min=cpg.min_axis)
     x0, y0 = cpg.cx + a * start[..., 0], cpg.cy + b * start[..., 1]
     with torch.no_grad():
-        x, y = cpg.integrate(params, config.steps, 1.0 / config.control_hz, x0, y0)
-        targets = cpg.joint_targets(x, y)
+        sub = config.cpg_substeps
+        x, y = cpg.integrate(params, config.steps * sub, 1.0 / (config.control_hz * sub), x0, y0)
+        targets = cpg.joint_targets(x[:, ::sub].contiguous(), y[:, ::sub].contiguous())
         targets = targets + nominal_posture(morphology.lengths()).reshape(18)
         lo = torch.tensor([JOINT_LIMITS[link][0] for link in LINKS] * 6, dtype=torch.float64)
         hi = torch.tensor([JOINT_LIMITS[link][1] for link in LINKS] * 6, dtype=torch.float64)

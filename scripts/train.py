@@ -15,11 +15,12 @@ import subprocess
 from pathlib import Path
 
 import hydra
+import torch
 from _cli import exit_on_user_error
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from dcgait.factor_graph import FactorGraph, save_checkpoint, train
+from dcgait.factor_graph import FactorGraph, TrainConfig, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.library import BehaviorLibrary
 
@@ -40,6 +41,9 @@ def git_revision() -> str | None:
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
     config = OmegaConf.to_container(cfg, resolve=True)
+    if cfg.torch_threads:
+        torch.set_num_threads(cfg.torch_threads)
+    train_cfg = TrainConfig.from_mapping(config["train"])
     spec = FeatureSpec.from_dict(config["features"])
     discretization = Discretization(spec.levels)
     library_path = Path(cfg.library.path)
@@ -47,7 +51,7 @@ def main(cfg: DictConfig) -> None:
     data = LabelledSet.from_library(library, spec, discretization)
     out = Path(HydraConfig.get().runtime.output_dir)
     print(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
-    model, metrics = train(FactorGraph(spec), data, config["train"], log_dir=out / "tensorboard",
+    model, metrics = train(FactorGraph(spec), data, train_cfg, log_dir=out / "tensorboard",
                            seed=cfg.seed)
     provenance = {"config": config, "seed": cfg.seed, "library": str(library_path.resolve()),
                   "library_provenance": library.provenance, "git_revision": git_revision(),

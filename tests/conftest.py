@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import torch
 
-from dcgait.cpg import PARAM_RANGES, TRIPOD_K, param_kinds
+from dcgait.cpg import TRIPOD_K, param_bounds
 from dcgait.library import BehaviorLibrary, Example
 from dcgait.robot import PRESETS, Morphology
 
@@ -67,8 +67,7 @@ def synthetic_library(n: int, seed: int = 0, robots: tuple[Morphology, ...] | No
     """
     g = torch.Generator().manual_seed(seed)
     robots = ROBOTS if robots is None else robots
-    kinds = param_kinds()
-    ranges = list(PARAM_RANGES.values())
+    low, high = param_bounds()
     examples = []
     for i in range(n):
         robot = robots[int(torch.randint(len(robots), (1,), generator=g))]
@@ -76,13 +75,9 @@ def synthetic_library(n: int, seed: int = 0, robots: tuple[Morphology, ...] | No
         height = HEIGHTS[int(torch.randint(len(HEIGHTS), (1,), generator=g))]
         levels = synthetic_levels(lengths, height)
         jitter = 0.8 * torch.rand(48, generator=g, dtype=torch.float64) - 0.4
-        params = []
-        for j, (level, u) in enumerate(zip(levels.tolist(), jitter.tolist())):
-            p_lo, p_hi = ranges[kinds[j]]
-            step = (p_hi - p_lo) / 20
-            params.append(min(p_hi, max(p_lo, p_lo + (level + u) * step)))
+        params = torch.clamp(low + (levels + jitter) * (high - low) / 20, low, high)
         examples.append(Example(f"{robot.name}_h{height:.3f}_{i}", "walk",
-                                {"obstacle_height": height}, robot, tuple(params),
+                                {"obstacle_height": height}, robot, tuple(params.tolist()),
                                 reward=0.0, seed=seed))
     return BehaviorLibrary(examples, {"generator": "tests/conftest.py synthetic_library",
                                       "n": n, "seed": seed})

@@ -12,4 +12,4 @@ cx: 0.0
 # cy: vertical centre c_y; only y above it lifts the foot.
 cy: 0.0
 # min_axis: lower clamp of a and b (H is undefined at 0; the paper's ranges include 0).
-min_axis: 0.05
+min_axis: 0.5

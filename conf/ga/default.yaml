@@ -1,7 +1,7 @@
 # Steady-state GA (dcgait.ga.GAConfig); a generation is `population` evaluations.
 population: 50
 generations: 10
-offspring: 10          # children bred and evaluated per steady-state step (divides population)
+offspring: 25          # children bred and evaluated per steady-state step (divides population)
 tournament: 3          # tournament size of parent selection
 mutation_rate: 0.15    # per-gene probability of Gaussian mutation
 mutation_scale: 0.1    # mutation std as a fraction of the parameter's range

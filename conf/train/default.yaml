@@ -11,5 +11,5 @@ true_class_weight: 1.0 # weight of the 1-in-21 true rows relative to false rows
 tol: 1.0e-4            # converged: relative change of the epoch loss below tol ...
 patience: 3            # ... this many epochs in a row
 dtype: float32         # float32 | float64
-log_every: 1           # epochs between TensorBoard scalars
+log_every: 10          # epochs between TensorBoard scalars (and accuracy evaluations)
 histogram_every: 25    # epochs between weight histograms

@@ -1,0 +1,15 @@
+# The paper's protocol (Sec. IV): normal and tall robots, seven obstacle heights, 8 candidates
+# and 8 seeded rollouts per candidate; plus sample efficiency and generalization.
+robots: [normal, tall]
+heights: [0.0, 0.005, 0.01, 0.02, 0.03, 0.04, 0.05]
+rollouts: 8
+candidates: 8
+seed: 1000000            # evaluation seeds (GA runs train on seeds below 1,000,000)
+efficiency_heights: [0.0, 0.02, 0.05]
+efficiency_budget: 64    # candidates per method
+efficiency_rollouts: 2   # rollouts per candidate
+generalization: true
+generalization_heights: [0.0, 0.02, 0.05]
+filmstrip_height: 0.05
+bootstrap_resamples: 2000
+ga: {}                   # overrides of the library's GA settings for heights it lacks

@@ -1,0 +1,14 @@
+# A smoke run of the whole pipeline in about a minute.
+robots: [normal]
+heights: [0.0, 0.05]
+rollouts: 2
+candidates: 2
+seed: 1000000
+efficiency_heights: [0.05]
+efficiency_budget: 4
+efficiency_rollouts: 1
+generalization: false
+generalization_heights: [0.0]
+filmstrip_height: 0.05
+bootstrap_resamples: 200
+ga: {population: 4, generations: 1, offspring: 2, tournament: 2, rollouts: 1}

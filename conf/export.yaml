@@ -1,0 +1,11 @@
+# scripts/export.py: the robot's artifacts from a trained checkpoint — robot_inference.pt
+# (TorchScript: context -> 8 beams), cpg.pt (TorchScript CPG: beam -> joint targets) and
+# scoring_program.pt2 (torch.export: context -> log p(phi = true)). They need torch, not dcgait.
+defaults:
+  - features: paper   # the features the checkpoint must have been trained with
+  - _self_
+# The trained model (scripts/train.py writes model.pt into its run directory).
+checkpoint: ${hydra:runtime.cwd}/dcgait/data/model.pt
+# Where the artifacts go; by default the Hydra run directory (outputs/<date>/<time>/).
+out_dir: ${hydra:runtime.output_dir}
+beam_width: 8

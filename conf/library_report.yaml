@@ -1,0 +1,11 @@
+# scripts/library_report.py: the library's GA gaits against uniformly random gaits.
+defaults:
+  - sim: default
+  - cpg: default
+  - terrain: flat
+  - evaluator: pool
+  - _self_
+library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
+random_candidates: 64  # uniform, symmetric K with zero diagonal, the paper's ranges
+rollouts: 8            # seeded rollouts of each GA gait (median)
+seed: 1000000          # first evaluation seed (GA runs train on seeds below 1,000,000)

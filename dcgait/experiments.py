@@ -1,0 +1,437 @@
+"""The paper's experiments (Sec. IV–V, Figs. 5–6), and the questions it leaves open.
+
+**Figures 5–6.** For each robot and obstacle height, four ways of choosing a gait, each judged
+by ``rollouts`` seeded simulations (eq. 4):
+
+1. ``ga``: the library's GA gait for that robot and height (the best-rewarded one when the
+   library has several); heights the library lacks are learned with the library's GA settings
+   (seed 0) and cached in a side library, never in the shipped one;
+2. ``ga_flat``: the same robot's flat-ground GA gait;
+3. ``random``: ``candidates`` parameter sets uniform in the range the GA's gaits span (per
+   parameter, over the whole library), coupling symmetric with a zero diagonal; the one with
+   the best median is kept;
+4. ``graphical_model``: the ``candidates`` beams of the factor graph; the best median is kept.
+
+Every rollout is recorded; the statistics use the kept candidate's rollouts: medians with 95 %
+bootstrap confidence intervals (scipy) and a two-way ANOVA of reward on method x height with
+interaction (statsmodels).
+
+**Sample efficiency.** The best median reward reached against rollouts spent, for sampling
+from the graphical model's distribution (its beams first), uniform random sampling, CMA-ES
+and the GA from scratch.
+
+**Generalization.** Leave one morphology out: train without any example of one robot, infer
+for it, compare with random sampling under the same protocol.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .cpg import param_bounds
+from .evaluators import Evaluator
+from .factor_graph import FactorGraph, train
+from .features import Discretization, FeatureSpec, LabelledSet
+from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
+from .library import BehaviorLibrary, Example, learn_example
+from .robot import Morphology
+from .search import infer_beams, median_reward, sample, verify
+from .sim import Terrain
+
+METHODS = ("ga", "ga_flat", "random", "graphical_model")
+LABELS = {"ga": "GA (in environment)", "ga_flat": "GA (flat ground)", "random": "random",
+          "graphical_model": "graphical model"}
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """``conf/experiment/*.yaml``."""
+
+    robots: tuple[str, ...] = ("normal", "tall")
+    heights: tuple[float, ...] = (0.0, 0.005, 0.01, 0.02, 0.03, 0.04, 0.05)
+    rollouts: int = 8
+    candidates: int = 8
+    seed: int = 1_000_000
+    efficiency_heights: tuple[float, ...] = (0.0, 0.02, 0.05)
+    efficiency_budget: int = 64       # candidates per method
+    efficiency_rollouts: int = 2      # rollouts per candidate
+    generalization: bool = True
+    generalization_heights: tuple[float, ...] = (0.0, 0.02, 0.05)
+    filmstrip_height: float = 0.05
+    bootstrap_resamples: int = 2000
+    ga: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+class Experiment:
+    """Everything one reproduction needs: the world, the library, the model, an evaluator.
+
+    Args:
+        library: the behavior library (the model was trained on it).
+        model, spec, discretization: the trained factor graph.
+        evaluator: where rollouts run.
+        config: the protocol.
+        terrain: the terrain settings other than the height.
+        cache: side library for GA gaits of heights the library lacks.
+    """
+
+    def __init__(self, library: BehaviorLibrary, model: FactorGraph, spec: FeatureSpec,
+                 discretization: Discretization, evaluator: Evaluator,
+                 config: ExperimentConfig, terrain: dict | None = None,
+                 cache: Path | None = None, train_config: dict | None = None) -> None:
+        self.library, self.model, self.spec = library, model, spec
+        self.discretization, self.evaluator, self.config = discretization, evaluator, config
+        self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
+        self.cache = cache
+        self.train_config = train_config
+        self.seeds = [config.seed + i for i in range(config.rollouts)]
+        params = torch.stack([ex.params_tensor() for ex in library])
+        # "ranges that span the values obtained by the genetic algorithm for each parameter"
+        self.random_low, self.random_high = params.min(0).values, params.max(0).values
+
+    def world(self, height: float) -> Terrain:
+        return Terrain(obstacle_height=height, **self.terrain)
+
+    # -- the four methods ------------------------------------------------------------
+    def ga_gait(self, robot: Morphology, height: float) -> Example:
+        """The library's best GA gait for (robot, height), learning and caching it if absent."""
+        found = self.library.select(robot.name, height)
+        if found:
+            return max(found, key=lambda ex: ex.reward)
+        side = BehaviorLibrary.load(self.cache) if self.cache and self.cache.exists() \
+            else BehaviorLibrary()
+        cached = side.select(robot.name, height)
+        if cached:
+            return cached[0]
+        template = self.library.select(robot.name)[0].ga
+        ga = GAConfig(**{**template, **self.config.ga})
+        example = learn_example(robot, self.world(height), ga, 0, self.evaluator,
+                                progress=False)
+        side.add(example)
+        if self.cache:
+            side.save(self.cache)
+        return example
+
+    def candidates(self, method: str, robot: Morphology, height: float,
+                   generator: torch.Generator) -> torch.Tensor:
+        """The parameter sets a method proposes, ``n x 48``."""
+        if method == "ga":
+            return self.ga_gait(robot, height).params_tensor()[None]
+        if method == "ga_flat":
+            return self.ga_gait(robot, 0.0).params_tensor()[None]
+        if method == "random":
+            return random_params(self.config.candidates, generator, symmetric=True,
+                                 low=self.random_low, high=self.random_high)
+        if method == "graphical_model":
+            return infer_beams(self.model, self.spec, self.discretization, robot, height,
+                               width=self.config.candidates)[1]
+        raise ValueError(f"method={method!r}: choose one of {list(METHODS)}")
+
+    def figure(self, robot_name: str, progress=None) -> list[dict]:
+        """Every rollout of the four methods over the heights, for one robot (Figs. 5–6)."""
+        robot = Morphology.preset(robot_name)
+        rows = []
+        for h_index, height in enumerate(self.config.heights):
+            for m_index, method in enumerate(METHODS):
+                generator = torch.Generator().manual_seed(
+                    self.config.seed + 1000 * h_index + m_index)
+                params = self.candidates(method, robot, height, generator)
+                results, best = verify(params, robot, self.world(height), self.evaluator,
+                                       self.seeds)
+                for c, rs in enumerate(results):
+                    rows += [{"method": method, "robot": robot_name, "height": height,
+                              "candidate": c, "chosen": c == best, "seed": r.seed,
+                              "x_dist": r.x_dist, "y_dist": r.y_dist, "reward": r.reward,
+                              "fell": r.fell} for r in rs]
+                if progress:
+                    progress.update(1)
+        return rows
+
+    # -- sample efficiency -----------------------------------------------------------
+    def efficiency(self, robot_name: str, height: float) -> dict[str, list[float]]:
+        """Best median reward so far after each candidate, per method (same budget)."""
+        cfg = self.config
+        robot, world = Morphology.preset(robot_name), self.world(height)
+        seeds = [cfg.seed + 500 + i for i in range(cfg.efficiency_rollouts)]
+        fitness = RolloutFitness(self.evaluator, robot, world, seeds)
+        budget, traces = cfg.efficiency_budget, {}
+        generator = torch.Generator().manual_seed(cfg.seed + 7)
+
+        context = self.spec.context_features(robot, height, "walk")
+        with torch.no_grad():
+            table = self.model.log_p_true(context.to(self.model.W.dtype)[None])[0].double()
+        beams = infer_beams(self.model, self.spec, self.discretization, robot, height,
+                            width=cfg.candidates)[1]
+        draws = self.discretization.to_values(
+            sample(table, budget - len(beams), generator=generator)).double()
+        traces["graphical_model"] = _running_best(fitness(torch.cat([beams, draws])))
+        traces["random"] = _running_best(fitness(random_params(budget, generator)))
+        traces["cma_es"] = _cma_trace(fitness, budget, cfg.seed)
+        population = max(4, min(20, budget // 4 // 2 * 2))
+        ga = GAConfig(population=population, generations=max(0, budget // population - 1),
+                      offspring=population // 2, tournament=min(3, population),
+                      rollouts=len(seeds), include_tripod=False)
+        counted = _Counting(fitness)
+        SteadyStateGA(counted, ga, seed=cfg.seed).run(progress=False)
+        traces["ga_scratch"] = _running_best(torch.tensor(counted.values[:budget]))
+        return traces
+
+    # -- generalization --------------------------------------------------------------
+    def leave_one_morphology_out(self, robot_name: str) -> list[dict]:
+        """Train without ``robot_name``'s examples, infer for it; against random sampling."""
+        rest = [ex for ex in self.library if ex.morphology.name != robot_name]
+        held = [ex for ex in self.library if ex.morphology.name == robot_name]
+        if not held or not rest:
+            return []
+        model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
+            rest, self.spec, self.discretization), self.train_config, seed=0)
+        robot = held[0].morphology
+        rows = []
+        for h_index, height in enumerate(self.config.generalization_heights):
+            generator = torch.Generator().manual_seed(self.config.seed + 77 + h_index)
+            proposals = {
+                "graphical_model": infer_beams(model, self.spec, self.discretization, robot,
+                                               height, width=self.config.candidates)[1],
+                "random": random_params(self.config.candidates, generator,
+                                        low=self.random_low, high=self.random_high)}
+            for method, params in proposals.items():
+                results, best = verify(params, robot, self.world(height), self.evaluator,
+                                       self.seeds)
+                rows.append({"robot": robot_name, "height": height, "method": method,
+                             "median_reward": median_reward(results[best])})
+        return rows
+
+
+class _Counting:
+    def __init__(self, fitness):
+        self.fitness, self.values = fitness, []
+
+    def __call__(self, params):
+        scores = self.fitness(params)
+        self.values += scores.tolist()
+        return scores
+
+
+def _running_best(scores: torch.Tensor) -> list[float]:
+    return torch.cummax(torch.as_tensor(scores, dtype=torch.float64), 0).values.tolist()
+
+
+def _cma_trace(fitness, budget: int, seed: int) -> list[float]:
+    import cma
+
+    lo, hi = (b.numpy() for b in param_bounds())
+    es = cma.CMAEvolutionStrategy(np.full(48, 0.5), 0.3, {
+        "bounds": [0, 1], "popsize": 8, "seed": seed % (2**31 - 1) + 1, "verbose": -9})
+    values: list[float] = []
+    while len(values) < budget:
+        x = np.array(es.ask())
+        scores = fitness(torch.from_numpy(lo + x * (hi - lo)))
+        values += scores.tolist()
+        es.tell(list(x), (-scores.numpy()).tolist())
+    return _running_best(torch.tensor(values[:budget]))
+
+
+def rollouts_to_reach(trace: list[float], target: float, rollouts_per_candidate: int) -> int | None:
+    """Rollouts spent before the running best first reaches ``target`` (None: never)."""
+    for i, best in enumerate(trace):
+        if best >= target:
+            return (i + 1) * rollouts_per_candidate
+    return None
+
+
+# -- statistics and plots ----------------------------------------------------------------
+
+
+def summarize(rows: list[dict], resamples: int = 2000, seed: int = 0) -> list[dict]:
+    """Median and 95 % bootstrap CI (scipy) of the kept candidate's rewards per cell."""
+    from scipy.stats import bootstrap
+
+    cells: dict[tuple, list[float]] = {}
+    for r in rows:
+        if r["chosen"]:
+            cells.setdefault((r["robot"], r["method"], r["height"]), []).append(r["reward"])
+    out = []
+    for (robot, method, height), rewards in sorted(cells.items()):
+        values = np.asarray(rewards)
+        if np.ptp(values) > 0:
+            ci = bootstrap((values,), np.median, confidence_level=0.95, n_resamples=resamples,
+                           method="percentile", random_state=seed).confidence_interval
+            low, high = float(ci.low), float(ci.high)
+        else:
+            low = high = float(values[0])
+        out.append({"robot": robot, "method": method, "height": height,
+                    "median": float(np.median(values)), "ci_low": low, "ci_high": high,
+                    "n": len(values)})
+    return out
+
+
+def anova(rows: list[dict], robot: str):
+    """Two-way ANOVA (type II) of reward on method x height with interaction (statsmodels)."""
+    import pandas as pd
+    import statsmodels.api as sm
+    from statsmodels.formula.api import ols
+
+    frame = pd.DataFrame([r for r in rows if r["chosen"] and r["robot"] == robot])
+    fit = ols("reward ~ C(method) * C(height)", data=frame).fit()
+    return sm.stats.anova_lm(fit, typ=2)
+
+
+def plot_figure(summary: list[dict], robot: str, path: Path) -> Path:
+    """Figs. 5–6: median reward with 95 % CI per method over obstacle height."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    for k, method in enumerate(METHODS):
+        cells = sorted((s for s in summary if s["robot"] == robot and s["method"] == method),
+                       key=lambda s: s["height"])
+        if not cells:
+            continue
+        h = np.array([c["height"] for c in cells]) + (k - 1.5) * 0.0006  # dodge the bars
+        med = np.array([c["median"] for c in cells])
+        err = np.array([[c["median"] - c["ci_low"] for c in cells],
+                        [c["ci_high"] - c["median"] for c in cells]])
+        ax.errorbar(h, med, yerr=err, marker="o", capsize=3, label=LABELS[method])
+    ax.set_xlabel("obstacle height (m)")
+    ax.set_ylabel("reward (eq. 4), median of 8 rollouts")
+    ax.set_title(f"{robot} hexapod: median with 95% bootstrap CI")
+    ax.axhline(0, color="grey", lw=0.5)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+def plot_efficiency(traces: dict, targets: dict, rollouts_per_candidate: int,
+                    path: Path) -> Path:
+    """Best median reward so far against rollouts spent, one panel per (robot, height)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = sorted(traces)
+    cols = min(3, len(keys))
+    rows = math.ceil(len(keys) / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.2 * rows), squeeze=False)
+    for ax, key in zip(axes.flat, keys):
+        for method, trace in traces[key].items():
+            x = rollouts_per_candidate * (np.arange(len(trace)) + 1)
+            ax.plot(x, trace, label=method)
+        ax.axhline(0.9 * targets[key], color="k", ls="--", lw=0.8, label="90% of GA")
+        ax.set_title(f"{key[0]}, {key[1]:.3f} m", fontsize=9)
+        ax.set_xscale("log")
+        ax.set_xlabel("rollouts")
+        ax.set_ylabel("best median reward")
+    axes.flat[0].legend(fontsize=7)
+    for ax in list(axes.flat)[len(keys):]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def median_of(rows: list[dict], **match) -> float:
+    values = [r["reward"] for r in rows if r["chosen"]
+              and all(r[k] == v for k, v in match.items())]
+    return float(statistics.median(values)) if values else float("nan")
+
+
+# -- pictures of the gaits (the paper's Figs. 7-9, in simulation) -------------------------
+
+
+def filmstrip(morphology: Morphology, terrain: Terrain, gaits: dict[str, torch.Tensor],
+              path: Path, config=None, seed: int = 1_000_000, frames: int = 6,
+              size: tuple[int, int] = (320, 200)) -> Path:
+    """One row of headless TinyRenderer frames per gait, evenly spaced over the rollout."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .sim import SimConfig, World, cpg_targets, perturbation
+
+    config = config or SimConfig()
+    fig, axes = plt.subplots(len(gaits), frames, figsize=(2.2 * frames, 1.6 * len(gaits)),
+                             squeeze=False)
+    world = World(morphology, terrain, config)
+    p, c = world.p, world.client
+    try:
+        for row, (name, params) in enumerate(gaits.items()):
+            targets = cpg_targets(params.reshape(1, 48), [seed], morphology, terrain, config)[0]
+            world.reset(perturbation(seed, terrain))
+            substeps = config.physics_hz // config.control_hz
+            shots = set(np.linspace(0, len(targets) - 1, frames).astype(int).tolist())
+            col = 0
+            for k, target in enumerate(targets):
+                world.command(target.tolist())
+                for _ in range(substeps):
+                    p.stepSimulation(physicsClientId=c)
+                if k in shots:
+                    body = p.getBasePositionAndOrientation(world.robot, physicsClientId=c)[0]
+                    view = p.computeViewMatrixFromYawPitchRoll(body, 0.55, 50, -25, 0, 2,
+                                                               physicsClientId=c)
+                    proj = p.computeProjectionMatrixFOV(60, size[0] / size[1], 0.01, 5,
+                                                        physicsClientId=c)
+                    image = p.getCameraImage(*size, view, proj, renderer=p.ER_TINY_RENDERER,
+                                             physicsClientId=c)[2]
+                    ax = axes[row, col]
+                    ax.imshow(np.reshape(image, (size[1], size[0], 4))[:, :, :3])
+                    ax.set_xticks([]), ax.set_yticks([])
+                    ax.set_title(f"{k / config.control_hz:.1f} s", fontsize=7)
+                    if col == 0:
+                        ax.set_ylabel(name, fontsize=8)
+                    col += 1
+    finally:
+        world.close()
+    fig.suptitle(f"{morphology.name}, {terrain.obstacle_height:.3f} m obstacles", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_limit_cycles(params: torch.Tensor, path: Path, cpg=None, seconds: float = 3.0,
+                      control_hz: int = 120) -> Path:
+    """The gait's oscillators: (x, y) limit cycles per leg and the swing phases over time."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .cpg import CPG
+    from .robot import LEG_NAMES
+
+    cpg = cpg or CPG()
+    steps = int(seconds * control_hz)
+    with torch.no_grad():
+        x, y = cpg.integrate(params.reshape(1, 48).double(), steps, 1.0 / control_hz)
+    x, y = x[0].numpy(), y[0].numpy()
+    t = np.arange(steps + 1) / control_hz
+    fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.6))
+    for i, leg in enumerate(LEG_NAMES):
+        left.plot(x[steps // 2:, i], y[steps // 2:, i], label=leg)
+        swing = y[:, i] > cpg.cy
+        right.fill_between(t, i - 0.4, i + 0.4, where=swing, step="mid")
+    left.set_xlabel("x (coxa, CPG units)"), left.set_ylabel("y (lift, CPG units)")
+    left.set_title("limit cycles (second half of the rollout)", fontsize=9)
+    left.legend(fontsize=7)
+    right.set_yticks(range(6), LEG_NAMES)
+    right.set_xlabel("time (s)")
+    right.set_title("swing phases (y > c_y: foot lifted)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,521 @@
+r"""Artifacts for the robot: the whole query as one TorchScript module, and a torch.export program.
+
+The online query (Fig. 3, blue box) maps a context — morphology :math:`\mathcal{M}` (leg
+lengths), environment :math:`\mathcal{E}` (obstacle height) and behavior :math:`\mathcal{B}` —
+to the ``width`` most likely parameter sets of eq. 7,
+
+.. math::
+
+    h = h(\mathcal{B}, \mathcal{E}, \mathcal{M}) \in \{0, 1\}^C, \qquad
+    \log p(\phi_p = \text{true} \mid p, l, h) = -\operatorname{softplus}(-(G h)_{p, l}),
+
+    \text{beams} = \operatorname{top}_k \Big\{ \textstyle\sum_p
+        \log p(\phi_p = \text{true} \mid p, l_p, h) \Big\}_{l \in \{0..L-1\}^{48}},
+
+composed of :class:`~dcgait.features.ContextEncoder` (:math:`h`),
+:class:`~dcgait.factor_graph.Scorer` (the folded table :math:`G`, ``48 x L x C``) and
+:class:`~dcgait.search.BeamSearch` (exact top-k), with each beam's levels mapped to parameter
+values by the :class:`~dcgait.features.Discretization`. Everything after the fold is fixed-shape
+tensor code, so :class:`RobotInference` scripts, and the robot needs torch but not dcgait.
+
+The artifacts compute in float64: the folded table is ``48 x 21 x 132`` (1 MB) and its cost is
+a ``1008 x 132`` matrix-vector product, so float32 would save nothing worth the rounding of a
+48-term log-likelihood sum (~1e-5) and the reordering of near-tied beams it would cause.
+
+``robot_inference.pt`` (TorchScript, deprecated since torch 2.9 but the format the robot runs)
+and ``cpg.pt`` (the scripted :class:`~dcgait.cpg.CPG`, to turn a beam into joint targets) are
+written by :func:`export_torchscript`; ``scoring_program.pt2`` (``torch.export``, the forward
+path) by :func:`export_program`. Each carries its documentation, feature spec, discretization
+and provenance as extra files.
+"""
+
+from __future__ import annotations
+
+import copy
+import datetime
+import hashlib
+import json
+import math
+import os
+import tempfile
+import warnings
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import BinaryIO
+
+import torch
+from torch import Tensor
+
+from .cpg import CPG, param_names
+from .factor_graph import CheckpointError, FactorGraph, Scorer, load_checkpoint
+from .features import ContextEncoder, Discretization, FeatureSpec
+from .library import MAX_OBSTACLE_HEIGHT
+from .robot import (
+    JOINT_LIMITS,
+    JOINT_VELOCITY,
+    LEG_NAMES,
+    LINKS,
+    MAX_LENGTH,
+    MIN_LENGTH,
+    Morphology,
+    joint_names,
+)
+from .search import BeamSearch
+
+__all__ = [
+    "ContextScorer",
+    "RobotInference",
+    "export_program",
+    "export_torchscript",
+    "infer_beams",
+]
+
+ARTIFACT_FORMAT = "dcgait.robot_inference"
+ARTIFACT_VERSION = 1
+#: Messages of torch >= 2.9's TorchScript deprecation warnings (script, save, load).
+_TORCHSCRIPT_DEPRECATED = r"`torch\.jit\.\w+` is deprecated"
+
+
+class ContextScorer(torch.nn.Module):
+    r"""Context to :math:`\log p(\phi = \text{true} \mid p, l, x)`: encoder and folded scorer.
+
+    The scoring half of :class:`RobotInference`, and what :func:`export_program` exports.
+
+    Args:
+        encoder: the feature spec's :class:`~dcgait.features.ContextEncoder`.
+        scorer: the factor graph's :class:`~dcgait.factor_graph.Scorer`.
+    """
+
+    def __init__(self, encoder: ContextEncoder, scorer: Scorer) -> None:
+        super().__init__()
+        self.encoder = encoder
+        self.scorer = scorer
+
+    @classmethod
+    def from_model(cls, model: FactorGraph) -> ContextScorer:
+        """The model's spec encoder and its weights folded in float64 (``model`` is not
+        modified; see the module docstring for why float64)."""
+        return cls(model.spec.encoder(), copy.deepcopy(model).to(torch.float64).scorer())
+
+    def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor) -> Tensor:
+        """Score every level of every parameter.
+
+        Args:
+            lengths: ``B x 6 x 3`` leg lengths (legs LF..RB x coxa, femur, tibia), metres.
+            obstacle_height: ``B`` metres.
+            behavior: ``B`` long, index into the spec's behaviors.
+
+        Returns:
+            ``B x 48 x L`` log-probabilities of a true correspondence.
+        """
+        return self.scorer(self.encoder(lengths, obstacle_height, behavior))
+
+
+class RobotInference(torch.nn.Module):
+    """The whole online query, context to beams, as one fixed-shape scriptable module.
+
+    No input validation happens here (it would not script and the robot knows its inputs);
+    :func:`infer_beams` validates before calling it.
+
+    Args:
+        model: the trained factor graph, folded by :meth:`ContextScorer.from_model`.
+        discretization: maps levels to parameter values; as many levels as the model's spec.
+        width: the beam width (the paper's 8).
+
+    Attributes:
+        scoring: :class:`ContextScorer`.
+        search: :class:`~dcgait.search.BeamSearch` of ``width``.
+        level_values: ``48 x L`` float64 buffer, the value of every level of every parameter.
+        behaviors: the spec's behavior names; ``behavior`` indexes this list.
+        param_names: the 48 parameter names in output order (``a0, b0, k0_0, …``).
+        max_obstacle_height: upper end of the obstacle-height domain, metres.
+        beam_width: ``width``.
+
+    Raises:
+        ValueError: when the discretization's levels differ from the spec's.
+
+    Example:
+        >>> from dcgait.features import FeatureSpec
+        >>> spec = FeatureSpec({"levels": 21, "value": {"equal": list(range(21))},
+        ...     "context": {"behaviors": ["walk"], "obstacle_height": [0.02], "leg": {}}})
+        >>> module = RobotInference(FactorGraph(spec), Discretization())
+        >>> params, log_likelihood = module(torch.full((2, 6, 3), 0.1), torch.zeros(2),
+        ...                                 torch.zeros(2, dtype=torch.long))
+        >>> params.shape, log_likelihood.shape
+        (torch.Size([2, 8, 48]), torch.Size([2, 8]))
+    """
+
+    def __init__(self, model: FactorGraph, discretization: Discretization,
+                 width: int = 8) -> None:
+        super().__init__()
+        spec = model.spec
+        if discretization.levels != spec.levels:
+            raise ValueError(f"robot inference: discretization has {discretization.levels} "
+                             f"levels but the features expect {spec.levels}")
+        self.scoring = ContextScorer.from_model(model)
+        self.search = BeamSearch(width)
+        values = discretization.values.to(torch.float64).contiguous()
+        self.register_buffer("level_values", values)
+        # Flat offsets of each parameter's row, so one `take` maps B x R x 48 levels to values.
+        self.register_buffer("level_offsets", torch.arange(48) * values.shape[1])
+        self.behaviors = list(spec.behaviors)
+        self.param_names = param_names()
+        self.max_obstacle_height = MAX_OBSTACLE_HEIGHT
+        self.beam_width = width
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, spec: FeatureSpec | None = None,
+                        width: int = 8) -> RobotInference:
+        """Build from a :func:`~dcgait.factor_graph.save_checkpoint` file.
+
+        Raises:
+            CheckpointError: one line, for a missing file or features other than ``spec``.
+        """
+        model, discretization, _ = load_checkpoint(path, spec)
+        return cls(model, discretization, width)
+
+    def forward(self, lengths: Tensor, obstacle_height: Tensor,
+                behavior: Tensor) -> tuple[Tensor, Tensor]:
+        """Infer the ``width`` most likely parameter sets of each context.
+
+        Args:
+            lengths: ``B x 6 x 3`` leg lengths (legs LF..RB x coxa, femur, tibia), metres.
+            obstacle_height: ``B`` metres, in ``[0, max_obstacle_height]``.
+            behavior: ``B`` long, index into :attr:`behaviors`.
+
+        Returns:
+            ``params`` (``B x width x 48`` float64, parameter values in :attr:`param_names`
+            order) and ``log_likelihood`` (``B x width`` float64), best first.
+        """
+        levels, log_likelihood = self.search(self.scoring(lengths, obstacle_height, behavior))
+        return torch.take(self.level_values, levels + self.level_offsets), log_likelihood
+
+
+def infer_beams(model_or_checkpoint: RobotInference | FactorGraph | str | Path,
+                morphology: Morphology | Tensor, obstacle_height: float,
+                behavior: str = "walk", width: int = 8) -> tuple[Tensor, Tensor]:
+    """Validate one context and infer its beams (the Python side of :class:`RobotInference`).
+
+    Args:
+        model_or_checkpoint: a :class:`RobotInference` (eager, scripted or loaded with
+            ``torch.jit.load``; its width must be ``width``), a :class:`FactorGraph`, or a
+            checkpoint path. The latter two are folded on every call: build a
+            :class:`RobotInference` once for many queries.
+        morphology: a :class:`~dcgait.robot.Morphology` or its ``6 x 3`` leg lengths
+            (coxa, femur, tibia per leg; metres).
+        obstacle_height: metres, in ``[0, 0.1]``.
+        behavior: one of the model's behaviors.
+        width: the beam width.
+
+    Returns:
+        ``params`` (``width x 48`` float64) and ``log_likelihood`` (``width``), best first.
+
+    Raises:
+        ValueError: one line, for lengths of the wrong shape or outside
+            ``[0.005, 0.5]`` m, a height outside the domain, an unknown behavior, a bad width
+            or checkpoint.
+    """
+    module = _inference_module(model_or_checkpoint, width)
+    lengths = _query_lengths(morphology)
+    height = _query_height(obstacle_height, float(module.max_obstacle_height))
+    behaviors = list(module.behaviors)
+    if behavior not in behaviors:
+        raise ValueError(f"context: behavior={behavior!r} is not one of {behaviors}")
+    with torch.no_grad():
+        params, log_likelihood = module(lengths.unsqueeze(0),
+                                        torch.tensor([height], dtype=torch.float64),
+                                        torch.tensor([behaviors.index(behavior)]))
+    return params[0], log_likelihood[0]
+
+
+def export_torchscript(checkpoint_path: str | Path, out_path: str | Path,
+                       spec: FeatureSpec | None = None, width: int = 8,
+                       provenance: Mapping | None = None) -> tuple[Path, Path]:
+    """Script the whole query and the CPG, for a robot that has torch but not dcgait.
+
+    Writes ``out_path`` (:class:`RobotInference`, extra files ``feature_spec.json``,
+    ``discretization.json``, ``provenance.json``, ``context.md``) and ``cpg.pt`` beside it
+    (the scripted :class:`~dcgait.cpg.CPG` with the constants the library's gaits were learned
+    with, from the checkpoint's provenance, else the defaults; extra files ``cpg.json``,
+    ``joint_targets.md``). Both are written atomically (temporary file, then rename).
+
+    Args:
+        checkpoint_path: a :func:`~dcgait.factor_graph.save_checkpoint` file.
+        out_path: where to write the inference module, e.g. ``robot_inference.pt``.
+        spec: the features the caller expects; a checkpoint of other features is an error.
+        width: the beam width.
+        provenance: plain data about this export run (config, code revision), stored in
+            ``provenance.json`` under ``export``.
+
+    Returns:
+        The paths of the inference module and of ``cpg.pt``.
+
+    Raises:
+        CheckpointError: one line, for a missing or foreign checkpoint or other features.
+        ValueError: for a bad width or CPG constants.
+    """
+    model, discretization, record = _load(checkpoint_path, spec, provenance)
+    module = RobotInference(model, discretization, width)
+    record["beam_width"] = width
+    constants, source = _cpg_constants(record["training"])
+    cpg = CPG(**constants)
+    out_path = Path(out_path)
+    cpg_path = out_path.with_name("cpg.pt")
+    extra = _documentation(model.spec, discretization, record, out_path.name, width)
+    cpg_extra = {
+        "cpg.json": json.dumps({"constants": constants, "source": source,
+                                "control_hz": _control_hz(record["training"]),
+                                "joints": joint_names(), "joint_limits": JOINT_LIMITS,
+                                "joint_velocity": JOINT_VELOCITY}, indent=2),
+        "joint_targets.md": _joint_targets_md(cpg, source),
+    }
+    with warnings.catch_warnings():
+        # TorchScript is deprecated since torch 2.9 and warns on every call, but it is the
+        # format the robot runs (DESIGN.md); the torch.export program is the forward path.
+        warnings.filterwarnings("ignore", _TORCHSCRIPT_DEPRECATED, DeprecationWarning)
+        scripted = torch.jit.script(module)
+        scripted_cpg = torch.jit.script(cpg)
+        _atomic_save(out_path, lambda f: torch.jit.save(scripted, f, _extra_files=extra))
+        _atomic_save(cpg_path, lambda f: torch.jit.save(scripted_cpg, f,
+                                                        _extra_files=cpg_extra))
+    return out_path, cpg_path
+
+
+def export_program(checkpoint_path: str | Path, out_path: str | Path,
+                   spec: FeatureSpec | None = None,
+                   provenance: Mapping | None = None) -> Path:
+    """Export the scoring function (:class:`ContextScorer`) as a ``torch.export`` program.
+
+    The program maps ``lengths`` (``B x 6 x 3``), ``obstacle_height`` (``B``) and ``behavior``
+    (``B`` long) to ``log_p_true`` (``B x 48 x L`` float64) with a dynamic batch size; load it
+    with ``torch.export.load(path).module()``. Beam search stays outside: it is
+    :class:`~dcgait.search.BeamSearch` (or any exact top-k) on the result. Extra files as
+    :func:`export_torchscript`'s inference module; written atomically.
+
+    Args:
+        checkpoint_path: a :func:`~dcgait.factor_graph.save_checkpoint` file.
+        out_path: e.g. ``scoring_program.pt2``.
+        spec: the features the caller expects; a checkpoint of other features is an error.
+        provenance: plain data about this export run, stored under ``export``.
+
+    Returns:
+        ``out_path``.
+
+    Raises:
+        CheckpointError: one line, for a missing or foreign checkpoint or other features.
+    """
+    model, discretization, record = _load(checkpoint_path, spec, provenance)
+    out_path = Path(out_path)
+    example = (torch.full((2, 6, 3), 0.1, dtype=torch.float64),
+               torch.zeros(2, dtype=torch.float64), torch.zeros(2, dtype=torch.long))
+    batch = torch.export.Dim("batch", min=1)
+    program = torch.export.export(ContextScorer.from_model(model), example,
+                                  dynamic_shapes=({0: batch}, {0: batch}, {0: batch}))
+    extra = _documentation(model.spec, discretization, record, out_path.name)
+    _atomic_save(out_path, lambda f: torch.export.save(program, f, extra_files=extra))
+    return out_path
+
+
+def _load(checkpoint_path: str | Path, spec: FeatureSpec | None, provenance: Mapping | None,
+          ) -> tuple[FactorGraph, Discretization, dict]:
+    """A checkpoint's model and discretization, and the provenance record of its artifacts."""
+    path = Path(checkpoint_path)
+    model, discretization, training = load_checkpoint(path, spec)
+    record = {"format": ARTIFACT_FORMAT, "version": ARTIFACT_VERSION,
+              "checkpoint": str(path.resolve()), "checkpoint_sha256": _sha256(path),
+              "torch": torch.__version__, "dtype": "float64",
+              "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+              "export": dict(provenance or {}), "training": training}
+    try:
+        json.dumps(record)
+    except TypeError as e:
+        raise ValueError(f"export provenance must be plain data: {e}") from None
+    return model, discretization, record
+
+
+def _inference_module(model_or_checkpoint, width: int) -> torch.nn.Module:
+    if isinstance(width, bool) or not isinstance(width, int) or width < 1:
+        raise ValueError(f"width must be a positive int, got {width!r}")
+    if isinstance(model_or_checkpoint, (str, os.PathLike)):
+        return RobotInference.from_checkpoint(model_or_checkpoint, width=width)
+    if isinstance(model_or_checkpoint, FactorGraph):
+        return RobotInference(model_or_checkpoint, Discretization(model_or_checkpoint.spec.levels),
+                              width)
+    module = model_or_checkpoint
+    if not all(hasattr(module, a) for a in ("behaviors", "max_obstacle_height", "beam_width")):
+        raise ValueError(f"expected a RobotInference (or its TorchScript), a FactorGraph or a "
+                         f"checkpoint path, got {type(module).__name__}")
+    if int(module.beam_width) != width:
+        raise ValueError(f"the inference module searches width {module.beam_width}, not "
+                         f"{width}; build or export one of width {width}")
+    return module
+
+
+def _query_lengths(morphology: Morphology | Tensor) -> Tensor:
+    if isinstance(morphology, Morphology):
+        return morphology.lengths()
+    try:
+        lengths = torch.as_tensor(morphology, dtype=torch.float64)
+    except (TypeError, ValueError, RuntimeError):
+        raise ValueError(f"context: lengths {morphology!r} are not a 6 x 3 array of "
+                         f"numbers (metres)") from None
+    if lengths.shape != (6, 3):
+        raise ValueError(f"context: lengths have shape {tuple(lengths.shape)}, expected 6 x 3 "
+                         f"(legs {', '.join(LEG_NAMES)} x {', '.join(LINKS)})")
+    # Morphology names the leg and link of a length outside [MIN_LENGTH, MAX_LENGTH].
+    return Morphology.from_lengths("query", lengths).lengths()
+
+
+def _query_height(obstacle_height: float, max_height: float) -> float:
+    try:
+        height = float(obstacle_height)
+    except (TypeError, ValueError, RuntimeError):
+        raise ValueError(f"context: obstacle_height={obstacle_height!r} is not a number "
+                         f"(metres)") from None
+    if not (math.isfinite(height) and 0.0 <= height <= max_height):
+        raise ValueError(f"context: obstacle_height={height!r} is outside [0, {max_height}] m")
+    return height
+
+
+def _cpg_constants(training: Mapping) -> tuple[dict, str]:
+    """The CPG constants of the checkpoint's config, else of its library's, else the defaults.
+
+    The robot must run the oscillators the GA ran when it found the library's gaits, or the
+    inferred parameters mean something else; the library's provenance records them.
+    """
+    sources = (("checkpoint config", training.get("config")),
+               ("library config", (training.get("library_provenance") or {}).get("config")))
+    for source, config in sources:
+        if isinstance(config, Mapping) and isinstance(config.get("cpg"), Mapping):
+            constants = dict(config["cpg"])
+            try:
+                CPG(**constants)
+            except TypeError as e:
+                raise CheckpointError(f"checkpoint provenance: {source} cpg {constants}: "
+                                      f"{e}") from None
+            return constants, f"{source} (checkpoint provenance)"
+    defaults = CPG()
+    names = ("omega", "gamma", "lam", "n", "cx", "cy", "min_axis")
+    return ({name: getattr(defaults, name) for name in names},
+            "dcgait.cpg.CPG defaults (the checkpoint records no cpg config)")
+
+
+def _control_hz(training: Mapping) -> int | None:
+    """The control rate the library's gaits were simulated at, if recorded."""
+    config = (training.get("library_provenance") or {}).get("config") or {}
+    return (config.get("sim") or {}).get("control_hz")
+
+
+def _documentation(spec: FeatureSpec, discretization: Discretization, record: dict,
+                   artifact: str, width: int | None = None) -> dict[str, str]:
+    """The extra files: feature spec, discretization, provenance and ``context.md``, of the
+    inference module of beam ``width`` or, with ``width=None``, of the scoring program."""
+    return {"feature_spec.json": json.dumps(spec.to_dict(), indent=2),
+            "discretization.json": json.dumps(discretization.to_dict(), indent=2),
+            "provenance.json": json.dumps(record | {"artifact": artifact}, indent=2),
+            "context.md": _context_md(spec, artifact, width)}
+
+
+def _context_md(spec: FeatureSpec, artifact: str, width: int | None) -> str:
+    num_behaviors, num_heights = len(spec.behaviors), len(spec.obstacle_heights)
+    per_leg = sum(len(t) for t in spec.leg_thresholds.values())
+    legs = "\n".join(f"   - `{column} >= t`, t in {list(thresholds)}"
+                      for column, thresholds in spec.leg_thresholds.items())
+    shape = f"B x 48 x {spec.levels}"
+    if width is None:
+        usage = (f'    program = torch.export.load("{artifact}").module()\n'
+                 f"    log_p_true = program(lengths, obstacle_height, behavior)  # {shape}")
+        outputs = (f"- `log_p_true`: {shape} float64, log p(phi = true | parameter p at level "
+                   f"l, context) (eq. 8).\n  The beams are the exact top-k joint assignments "
+                   f"of these independent factors\n  (robot_inference.pt's beam search); level "
+                   f"l of parameter p has value `linspace(lo, hi, levels)[l]`\n  of p's kind "
+                   f"(`discretization.json`).")
+    else:
+        usage = (f'    module = torch.jit.load("{artifact}")\n'
+                 f"    params, log_likelihood = module(lengths, obstacle_height, behavior)")
+        outputs = (f"- `params`: B x {width} x 48 float64, the {width} most likely parameter "
+                   f"sets (exact top-{width}), best first.\n  Per leg i: `a_i, b_i, K[i,0..5]` "
+                   f"(`module.param_names`); each value is a level of `discretization.json`.\n"
+                   f"  Run them with `cpg.pt` (its `joint_targets.md`).\n"
+                   f"- `log_likelihood`: B x {width} float64, sum over p of "
+                   f"log p(phi_p = true | p, level, context); descending.")
+    return f"""# {artifact}: context in, {"beams" if width else "factor scores"} out
+
+Needs torch only, not dcgait:
+
+{usage}
+
+## Inputs (batch B; not validated inside, so check them before calling)
+
+- `lengths`: B x 6 x 3 float, metres; rows are legs {", ".join(LEG_NAMES)}, columns
+  {", ".join(LINKS)} (the paper's L_x1, L_x2, L_x3), each in [{MIN_LENGTH}, {MAX_LENGTH}].
+- `obstacle_height`: B float, metres, in [0, {MAX_OBSTACLE_HEIGHT}].
+- `behavior`: B int64, index into the behaviors: {", ".join(
+        f"{i} = {b}" for i, b in enumerate(spec.behaviors))}.
+
+## Context features (C = {spec.counts[3]} booleans, computed inside, in this order)
+
+1. behavior one-hot ({num_behaviors})
+2. `obstacle_height >= t` ({num_heights}), t in {list(spec.obstacle_heights)} m
+3. per leg, legs {", ".join(LEG_NAMES)} in turn ({per_leg} each), on the leg's analytic
+   features (dcgait.robot.analytic_leg_features), metres:
+{legs or "   - none"}
+
+Thresholds hold within 1e-6 m. `feature_spec.json` is the full spec
+(`dcgait.features.FeatureSpec.from_dict`).
+
+## Outputs
+
+{outputs}
+"""
+
+
+def _joint_targets_md(cpg: CPG, source: str) -> str:
+    return f"""# cpg.pt: CPG parameters to joint targets (eqs. 1-3)
+
+    cpg = torch.jit.load("cpg.pt")
+    x, y = cpg.integrate(params, steps, dt)   # params B x 48 (one beam each); B x (steps+1) x 6
+    q = cpg.joint_targets(x, y)               # B x (steps+1) x 18 radians
+
+Constants ({source}): {cpg.extra_repr()}; `cpg.json` lists them and the control rate the
+gaits were learned at (use dt = 1 / control_hz, fixed-step RK4).
+
+`joint_targets` maps each leg i's oscillator to its three joints, in URDF order
+leg0_coxa, leg0_femur, leg0_tibia, leg1_coxa, ... (legs {', '.join(LEG_NAMES)}):
+
+- coxa  = -side_i * {cpg.stride_scale} * (x_i - cx), side = {cpg.side_sign} (left -1, right +1)
+- femur = {cpg.lift_scale} * (max(y_i, cy) - cy): only the upper half-cycle lifts the foot
+- tibia = femur
+
+each clipped to its joint limits (coxa {cpg.coxa_limits}, femur {cpg.femur_limits},
+tibia {cpg.tibia_limits} rad).
+
+**The robot must add its nominal posture** to these targets (as dcgait's simulator does),
+then clip to the joint limits again and limit each step to {JOINT_VELOCITY} rad/s * dt. The
+nominal posture (dcgait.robot.nominal_posture) is coxa = femur = 0 and, per leg i, tibia
+psi_i = arccos(min_j L_j3 / L_i3) with L_i3 leg i's tibia length, so that every foot reaches
+the depth of the shortest leg (0 on a symmetric robot).
+"""
+
+
+def _sha256(path: Path) -> str:
+    digest = hashlib.sha256()
+    with path.open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+def _atomic_save(path: Path, write: Callable[[BinaryIO], None]) -> None:
+    """Run ``write`` on a temporary file beside ``path``, then rename it over ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+        # mkstemp makes the file private (0600); artifacts are meant to be copied and shared.
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,138 @@
+"""Latency of one online query (context to 8 beams) with the paper's 2,280,960-weight model.
+
+Measures, on one thread, the median latency of a single query and the batched throughput of
+
+- the eager :class:`~dcgait.export.RobotInference` (encoder, folded scorer, exact beam search),
+  with and without :func:`~dcgait.export.infer_beams`' input checks;
+- the exported TorchScript module (``robot_inference.pt``, loaded back);
+- the ``torch.export`` scoring program followed by the scripted beam search;
+- a naive query, as h2sl does it: every weight of ``W[2, 180, 48, 132]`` summed against the
+  context and the value-feature table per query (no folded table), then a sequential
+  48-step beam search;
+
+and prints them against the paper's 0.075 s per query (Sec. V)::
+
+    python scripts/bench_inference.py                 # dcgait/data/model.pt, else random weights
+    python scripts/bench_inference.py --checkpoint outputs/.../model.pt
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import warnings
+from pathlib import Path
+
+import torch
+import yaml
+from bench_beam import median_seconds, sequential_beam_search
+
+from dcgait.export import RobotInference, export_program, export_torchscript, infer_beams
+from dcgait.factor_graph import FactorGraph, load_checkpoint, save_checkpoint
+from dcgait.features import Discretization, FeatureSpec
+from dcgait.robot import PRESETS
+from dcgait.search import BeamSearch
+
+REPO = Path(__file__).resolve().parent.parent
+PAPER_SECONDS = 0.075
+
+
+def paper_model(checkpoint: Path, seed: int) -> tuple[FactorGraph, str]:
+    """The shipped (or given) checkpoint if it exists, else random weights of the paper spec."""
+    spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/paper.yaml").read_text()))
+    if checkpoint.is_file():
+        model, _, _ = load_checkpoint(checkpoint, spec)
+        return model, f"trained weights from {checkpoint}"
+    model = FactorGraph(spec)
+    with torch.no_grad():
+        # Std 0.05 keeps the logits of order 1, like a trained model's (a level sums ~500 weights).
+        model.W.normal_(std=0.05, generator=torch.Generator().manual_seed(seed))
+    return model, f"random weights (no checkpoint at {checkpoint})"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--checkpoint", type=Path, default=REPO / "dcgait/data/model.pt")
+    parser.add_argument("--width", type=int, default=8, help="beam width")
+    parser.add_argument("--batch", type=int, default=256, help="B for the throughput figure")
+    parser.add_argument("--repeats", type=int, default=1000, help="timed single queries")
+    parser.add_argument("--naive-repeats", type=int, default=50, help="timed naive queries")
+    parser.add_argument("--batch-repeats", type=int, default=20, help="timed batched queries")
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+
+    torch.set_num_threads(args.threads)
+    model, source = paper_model(args.checkpoint, args.seed)
+    model.requires_grad_(False)
+    spec, width = model.spec, args.width
+    module = RobotInference(model, Discretization(spec.levels), width)
+    with tempfile.TemporaryDirectory() as tmp:
+        checkpoint = save_checkpoint(Path(tmp) / "model.pt", model, Discretization(), {})
+        inference_path, _ = export_torchscript(checkpoint, Path(tmp) / "robot_inference.pt",
+                                               spec, width)
+        program_path = export_program(checkpoint, Path(tmp) / "scoring_program.pt2", spec)
+        with warnings.catch_warnings():
+            # TorchScript is deprecated since torch 2.9 but is the robot's artifact format.
+            warnings.simplefilter("ignore", DeprecationWarning)
+            scripted = torch.jit.load(str(inference_path))
+            scripted_search = torch.jit.script(BeamSearch(width))
+        program = torch.export.load(str(program_path)).module()
+
+    robot, height = PRESETS["normal"], 0.02
+    query = (robot.lengths().unsqueeze(0), torch.tensor([height], dtype=torch.float64),
+             torch.zeros(1, dtype=torch.long))
+    lengths = torch.stack([PRESETS[n].lengths() for n in PRESETS]).repeat(
+        args.batch // len(PRESETS) + 1, 1, 1)[: args.batch]
+    batch = (lengths, torch.linspace(0.0, 0.05, args.batch, dtype=torch.float64),
+             torch.zeros(args.batch, dtype=torch.long))
+
+    def naive():
+        context = spec.context_features(robot, height, "walk", dtype=model.W.dtype)
+        # FactorGraph.log_p_true of one context contracts all of W with it (2 V P C products)
+        # and then with the value features: the unfolded model, as h2sl scores it.
+        return sequential_beam_search(model.log_p_true(context.unsqueeze(0))[0], width)
+
+    # The compared implementations must find the same beams, or the comparison means nothing.
+    with torch.no_grad():
+        _, expected = module(*query)
+        torch.testing.assert_close(scripted(*query)[1], expected, rtol=0, atol=1e-6)
+        torch.testing.assert_close(naive()[1].double(), expected[0], rtol=0, atol=1e-3)
+
+    singles = {
+        "infer_beams() eager, with input checks": lambda: infer_beams(module, robot, height,
+                                                                      width=width),
+        "RobotInference eager": lambda: module(*query),
+        "robot_inference.pt TorchScript": lambda: scripted(*query),
+        "scoring_program.pt2 + BeamSearch TorchScript": lambda: scripted_search(
+            program(*query)),
+    }
+    with torch.no_grad():
+        seconds = {name: median_seconds(call, args.repeats, warmup=100)
+                   for name, call in singles.items()}
+        naive_name = f"naive: all of W per query + {spec.counts[2]}-step beam"
+        seconds[naive_name] = median_seconds(naive, args.naive_repeats, warmup=5)
+        batched = {name: median_seconds(call, args.batch_repeats, warmup=3) for name, call in {
+            "RobotInference eager": lambda: module(*batch),
+            "robot_inference.pt TorchScript": lambda: scripted(*batch),
+        }.items()}
+
+    load = ", ".join(f"{value:.1f}" for value in os.getloadavg())
+    print(f"{spec} ({source}); beam width {width}; {args.threads} thread(s), "
+          f"torch {torch.__version__}, {os.cpu_count()} CPUs, load average {load}")
+    print(f"{'one query (normal robot, 0.02 m), median':50s} {'ms':>9s} {'paper / this':>13s} "
+          f"{'naive / this':>13s}")
+    print(f"  {'paper (Sec. V, beam width 8)':48s} {PAPER_SECONDS * 1e3:9.3f} {1.0:12.1f}x "
+          f"{seconds[naive_name] / PAPER_SECONDS:12.2f}x")
+    for name, value in seconds.items():
+        print(f"  {name:48s} {value * 1e3:9.3f} {PAPER_SECONDS / value:12.1f}x "
+              f"{seconds[naive_name] / value:12.1f}x")
+    print(f"batched B={args.batch}, median per batch")
+    for name, value in batched.items():
+        print(f"  {name:48s} {value * 1e3:9.2f} ms = {value / args.batch * 1e6:.1f} us/query, "
+              f"{args.batch / value:,.0f} queries/s")
+
+
+if __name__ == "__main__":
+    main()

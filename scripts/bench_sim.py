@@ -1,0 +1,98 @@
+"""Benchmark the simulator and evaluators, as ratios measured in one run.
+
+    python scripts/bench_sim.py [--rollouts 32] [--duration 3.0]
+
+Prints: rollouts/s with 1 and 2 pool workers (goal: 2 workers >= 1.7x one), Ray against the
+pool on the same batch, and the controller's per-step overhead against bare stepSimulation of
+the same world (goal: <= 15 %).
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import torch
+
+from dcgait.cpg import tripod_params
+from dcgait.evaluators import ProcessPoolEvaluator, RayEvaluator, SerialEvaluator
+from dcgait.robot import PRESETS
+from dcgait.sim import SimConfig, Terrain, World, cpg_targets, perturbation
+
+
+def rate(evaluator, robot, terrain, params, seeds) -> float:
+    evaluator.evaluate(robot, terrain, params[:4], seeds[:4])  # start workers, load worlds
+    start = time.perf_counter()
+    evaluator.evaluate(robot, terrain, params, seeds)
+    return len(seeds) / (time.perf_counter() - start)
+
+
+def step_overhead(robot, terrain, config, steps: int = 2000) -> tuple[float, float]:
+    """Seconds per physics step, with the controller's work and bare."""
+    world = World(robot, terrain, config)
+    p, c = world.p, world.client
+    targets = cpg_targets(tripod_params()[None], [0], robot, terrain, config)[0]
+    substeps = config.physics_hz // config.control_hz
+    try:
+        world.reset(perturbation(0, terrain))
+        start = time.perf_counter()
+        for k in range(steps // substeps):
+            world.command(targets[k % len(targets)].tolist())
+            for _ in range(substeps):
+                p.stepSimulation(physicsClientId=c)
+            p.getBasePositionAndOrientation(world.robot, physicsClientId=c)
+        controlled = (time.perf_counter() - start) / steps
+        world.reset(perturbation(0, terrain))
+        world.command(targets[0].tolist())
+        start = time.perf_counter()
+        for _ in range(steps):
+            p.stepSimulation(physicsClientId=c)
+        bare = (time.perf_counter() - start) / steps
+    finally:
+        world.close()
+    return controlled, bare
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rollouts", type=int, default=32)
+    parser.add_argument("--duration", type=float, default=3.0)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    config = SimConfig(duration=args.duration)
+    robot, terrain = PRESETS["normal"], Terrain(obstacle_height=0.02)
+    params = tripod_params().repeat(args.rollouts, 1)
+    params[:, 1::8] += torch.linspace(0, 1, args.rollouts)[:, None]
+    seeds = list(range(args.rollouts))
+
+    serial = rate(SerialEvaluator(config), robot, terrain, params, seeds)
+    with ProcessPoolEvaluator(config, workers=1) as ev:
+        one = rate(ev, robot, terrain, params, seeds)
+    with ProcessPoolEvaluator(config, workers=2) as ev:
+        two = rate(ev, robot, terrain, params, seeds)
+    import ray
+
+    ray_ev = RayEvaluator(config, workers=2)
+    try:
+        ray_rate = rate(ray_ev, robot, terrain, params, seeds)
+    finally:
+        ray_ev.close()
+        ray.shutdown()
+    controlled, bare = step_overhead(robot, terrain, config)
+
+    steps = config.steps * config.physics_hz // config.control_hz
+    print(f"{args.rollouts} rollouts of {args.duration} s ({steps} physics steps each), "
+          f"normal robot, 0.02 m obstacles")
+    print(f"  serial (this process):  {serial:6.2f} rollouts/s")
+    print(f"  pool, 1 worker:         {one:6.2f} rollouts/s")
+    print(f"  pool, 2 workers:        {two:6.2f} rollouts/s   ratio {two / one:.2f}x (goal >= 1.7x)")
+    print(f"  ray, 2 actors:          {ray_rate:6.2f} rollouts/s   ray / pool {ray_rate / two:.2f}")
+    print(f"  physics step, bare:       {1e6 * bare:7.1f} us")
+    print(f"  physics step, controlled: {1e6 * controlled:7.1f} us   overhead "
+          f"{100 * (controlled / bare - 1):.1f} % (goal <= 15 %)")
+    print(f"  (numpy {np.__version__}, torch {torch.__version__})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,85 @@
+"""Benchmark factor-graph training: wall time and peak memory against library size.
+
+    python scripts/bench_train.py                       # 27, 270 and 2700 examples, 1 thread
+    python scripts/bench_train.py --scales 1 10 --threads 2
+
+Each size trains to convergence (conf/train/default.yaml settings) with the paper's features
+(2,280,960 weights) on a synthetic library of distinct robots (``tests/conftest.py``), so 27
+examples give 27 contexts and 27,216 labelled rows. Every size runs in a fresh process, whose
+peak resident memory (``ru_maxrss``) is reported next to that of the same process before it
+built anything.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import resource
+import sys
+import time
+from pathlib import Path
+
+import torch
+import yaml
+
+REPO = Path(__file__).resolve().parent.parent
+BASE_EXAMPLES = 27
+
+
+def run_size(examples: int, threads: int, queue) -> None:
+    """Build and train one size; put its measurements on ``queue``."""
+    torch.set_num_threads(threads)
+    sys.path.insert(0, str(REPO / "tests"))  # the synthetic libraries the tests use
+    from conftest import random_robots, synthetic_library
+
+    from dcgait.factor_graph import FactorGraph, train
+    from dcgait.features import Discretization, FeatureSpec, LabelledSet
+
+    spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/paper.yaml").read_text()))
+    cfg = yaml.safe_load((REPO / "conf/train/default.yaml").read_text())
+    base_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    library = synthetic_library(examples, seed=0, robots=tuple(random_robots(examples, seed=7)))
+    start = time.perf_counter()
+    data = LabelledSet.from_library(library, spec, Discretization(spec.levels))
+    build = time.perf_counter() - start
+    _, metrics = train(FactorGraph(spec), data, cfg, seed=0)
+    queue.put({"examples": examples, "rows": len(data), "contexts": len(data.contexts),
+               "build_s": build, "base_rss_mb": base_rss / 1024,
+               "peak_rss_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
+               **metrics})
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--scales", type=int, nargs="+", default=[1, 10, 100],
+                        help="library sizes as multiples of 27 examples")
+    parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    args = parser.parse_args()
+    context = multiprocessing.get_context("spawn")
+    results = []
+    print(f"threads={args.threads}, paper features, conf/train/default.yaml")
+    print(f"{'examples':>8} {'rows':>10} {'build s':>8} {'train s':>8} {'epochs':>6} "
+          f"{'s/epoch':>8} {'loss':>8} {'acc':>6} {'peak MB':>8} {'base MB':>8}")
+    for scale in args.scales:
+        queue = context.Queue()
+        worker = context.Process(target=run_size,
+                                 args=(BASE_EXAMPLES * scale, args.threads, queue))
+        worker.start()
+        r = queue.get()
+        worker.join()
+        results.append(r)
+        print(f"{r['examples']:>8} {r['rows']:>10,} {r['build_s']:>8.2f} {r['seconds']:>8.2f} "
+              f"{r['epochs']:>6} {r['seconds'] / r['epochs']:>8.4f} {r['loss']:>8.5f} "
+              f"{r['nearest_level_accuracy']:>6.4f} {r['peak_rss_mb']:>8.0f} "
+              f"{r['base_rss_mb']:>8.0f}" + ("" if r["converged"] else "  (not converged)"),
+              flush=True)
+    first = results[0]
+    for r in results[1:]:
+        print(f"x{r['examples'] // first['examples']} examples: train time "
+              f"x{r['seconds'] / first['seconds']:.1f}, time per epoch "
+              f"x{(r['seconds'] / r['epochs']) / (first['seconds'] / first['epochs']):.1f}, "
+              f"peak memory above base x{(r['peak_rss_mb'] - r['base_rss_mb']) / max(1.0, first['peak_rss_mb'] - first['base_rss_mb']):.1f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,356 @@
+"""Tests of dcgait.export: the robot's artifacts against the in-process Python model."""
+
+from __future__ import annotations
+
+import copy
+import doctest
+import json
+import os
+import subprocess
+import sys
+import textwrap
+import warnings
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+from conftest import synthetic_library
+
+from dcgait import export
+from dcgait.cpg import CPG, tripod_params
+from dcgait.export import (
+    RobotInference,
+    export_program,
+    export_torchscript,
+    infer_beams,
+)
+from dcgait.factor_graph import (
+    CheckpointError,
+    FactorGraph,
+    load_checkpoint,
+    save_checkpoint,
+    train,
+)
+from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.robot import PRESETS
+from dcgait.search import BeamSearch, beam_search
+
+ROOT = Path(__file__).resolve().parent.parent
+PAPER = yaml.safe_load((ROOT / "conf" / "features" / "paper.yaml").read_text())
+SMALL = yaml.safe_load((ROOT / "conf" / "features" / "small.yaml").read_text())
+DTYPES = [torch.float32, torch.float64]
+CONTEXTS = [(robot, height) for robot in ("normal", "tall", "asymmetric")
+            for height in (0.0, 0.02, 0.05)]
+#: What the GA ran with, as train.py stores it: non-default, so the export must read it.
+LIBRARY_PROVENANCE = {"config": {"cpg": {"omega": 5.0, "gamma": 2.5, "lam": 0.15, "n": 2,
+                                         "cx": 0.0, "cy": 0.0, "min_axis": 0.05},
+                                 "sim": {"control_hz": 120}}}
+#: The robot's interpreter: -I ignores PYTHON* variables, the user site and the working
+#: directory; -S skips site, so no .pth file installs dcgait's editable-install finder. Only
+#: the directory holding torch (and its dependencies) is added back, by hand.
+ISOLATED = [sys.executable, "-I", "-S", "-c"]
+TORCH_SITE = str(Path(torch.__file__).resolve().parents[1])
+
+
+def random_model(spec: FeatureSpec, dtype: torch.dtype, seed: int = 0) -> FactorGraph:
+    """Weights of std 0.05: logits of order 1 (a level sums ~500 active weights), so the beams'
+    log-likelihoods differ by far more than rounding and their order is well defined."""
+    model = FactorGraph(spec, dtype=dtype)
+    with torch.no_grad():
+        model.W.normal_(std=0.05, generator=torch.Generator().manual_seed(seed))
+    return model
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory) -> Path:
+    """A paper-spec checkpoint (2 x 180 x 48 x 132) trained briefly on a synthetic library."""
+    spec = FeatureSpec(PAPER)
+    data = LabelledSet.from_library(synthetic_library(12, seed=0), spec, Discretization())
+    model, _ = train(FactorGraph(spec), data, {"epochs": 20, "lr": 0.05})
+    path = tmp_path_factory.mktemp("trained") / "model.pt"
+    return save_checkpoint(path, model, Discretization(),
+                           {"seed": 0, "library_provenance": LIBRARY_PROVENANCE})
+
+
+@pytest.fixture(scope="module")
+def artifacts(trained, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("artifacts")
+    export_torchscript(trained, out / "robot_inference.pt", FeatureSpec(PAPER),
+                       provenance={"run": "test"})
+    export_program(trained, out / "scoring_program.pt2", FeatureSpec(PAPER))
+    return out
+
+
+@pytest.fixture(scope="module")
+def small_checkpoint(tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("small") / "model.pt"
+    return save_checkpoint(path, random_model(FeatureSpec(SMALL), torch.float32),
+                           Discretization(), {})
+
+
+def context_batch(dtype: torch.dtype = torch.float64) -> tuple[torch.Tensor, ...]:
+    """:data:`CONTEXTS` as the module's inputs: ``9 x 6 x 3``, ``9``, ``9``."""
+    lengths = torch.stack([PRESETS[robot].lengths(dtype) for robot, _ in CONTEXTS])
+    heights = torch.tensor([h for _, h in CONTEXTS], dtype=dtype)
+    return lengths, heights, torch.zeros(len(CONTEXTS), dtype=torch.long)
+
+
+@torch.no_grad()
+def python_log_p_true(model: FactorGraph) -> torch.Tensor:
+    """``FactorGraph.log_p_true`` (float64) of :data:`CONTEXTS` from ``spec.context_features``;
+    ``9 x 48 x 21``."""
+    contexts = torch.stack([model.spec.context_features(PRESETS[robot], height, "walk")
+                            for robot, height in CONTEXTS])
+    return copy.deepcopy(model).to(torch.float64).log_p_true(contexts)
+
+
+def assert_python_beams(actual: tuple[torch.Tensor, torch.Tensor], model: FactorGraph,
+                        index: slice = slice(None), width: int = 8) -> None:
+    """``actual`` (``B x R x 48`` values, ``B x R``) are the beams of ``CONTEXTS[index]`` by
+    the Python pipeline: ``log_p_true``, ``search.beam_search``, ``Discretization``.
+
+    Up to the order of beams whose log-likelihoods tie within rounding (a trained model's
+    near-certain factors make deviations cost ~1e-15, which the artifact's float64 folding
+    and the Python log-softmax round differently): log-likelihoods agree to 1e-6, each beam
+    scores its log-likelihood under the Python table and is distinct, and every beam more than
+    1e-9 from all others is the same parameter set.
+    """
+    table = python_log_p_true(model)[index]
+    levels, expected_ll = beam_search(table, width)
+    expected = Discretization().to_values(levels)
+    params, log_likelihood = actual
+    assert params.shape == expected.shape and params.dtype == torch.float64
+    torch.testing.assert_close(log_likelihood, expected_ll, rtol=0, atol=1e-6)
+    found = Discretization().to_levels(params)
+    assert torch.equal(Discretization().to_values(found), params)  # values are level values
+    rescored = table.gather(2, found.transpose(1, 2)).sum(1)
+    torch.testing.assert_close(rescored, log_likelihood, rtol=0, atol=1e-6)
+    assert all(len(set(map(tuple, rows.tolist()))) == len(rows) for rows in found)
+    gaps = (log_likelihood.unsqueeze(-1) - log_likelihood.unsqueeze(-2)).abs()
+    alone = (gaps + torch.eye(gaps.shape[-1]) * torch.inf).amin(-1) > 1e-9
+    assert torch.equal(params[alone], expected[alone])
+
+
+def script(module):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)  # TorchScript is deprecated
+        return torch.jit.script(module)
+
+
+def jit_load(path, extra_files=None):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", DeprecationWarning)
+        return torch.jit.load(str(path), _extra_files=extra_files or {})
+
+
+def test_doctests():
+    assert doctest.testmod(export).failed == 0
+
+
+@pytest.mark.parametrize("weights", DTYPES)
+@pytest.mark.parametrize("inputs", DTYPES)
+def test_robot_inference_matches_the_python_model(weights, inputs):
+    # Random weights of the paper's spec: every feature group matters, and ties are rare.
+    model = random_model(FeatureSpec(PAPER), weights)
+    module = RobotInference(model, Discretization())
+    with torch.no_grad():
+        eager = module(*context_batch(inputs))
+    assert eager[0].shape == (9, 8, 48) and eager[1].shape == (9, 8)
+    assert eager[0].dtype == eager[1].dtype == torch.float64
+    expected = beam_search(python_log_p_true(model), 8)
+    # Well-separated beams: exactly the Python ones, in the same order.
+    assert torch.equal(eager[0], Discretization().to_values(expected[0]))
+    assert_python_beams(eager, model)
+    assert_python_beams(script(module)(*context_batch(inputs)), model)
+    assert model.W.dtype == weights  # folding in float64 left the caller's model alone
+
+
+def test_trained_model_beams_are_the_python_beams(trained):
+    model, _, _ = load_checkpoint(trained)
+    module = RobotInference.from_checkpoint(trained, FeatureSpec(PAPER))
+    assert_python_beams(module(*context_batch()), model)
+
+
+def test_torchscript_artifact_runs_without_dcgait(trained, artifacts, tmp_path):
+    model, _, _ = load_checkpoint(trained)
+    cpg = CPG(**LIBRARY_PROVENANCE["config"]["cpg"])
+    levels, _ = beam_search(python_log_p_true(model), 1)
+    best = Discretization().to_values(levels[:, 0])
+    params = torch.cat([best, tripod_params().unsqueeze(0)])  # 10 x 48
+    torch.save({"contexts": context_batch(), "params": params}, tmp_path / "inputs.pt")
+    for name in ("robot_inference.pt", "cpg.pt", "scoring_program.pt2"):
+        (tmp_path / name).write_bytes((artifacts / name).read_bytes())
+    robot = textwrap.dedent(f"""
+        import importlib.util, json, sys, warnings
+        sys.path.append({TORCH_SITE!r})
+        assert importlib.util.find_spec("dcgait") is None, "dcgait is importable"
+        import torch
+        warnings.simplefilter("ignore", DeprecationWarning)
+        inputs = torch.load("inputs.pt")
+        extra = dict.fromkeys(["feature_spec.json", "discretization.json", "provenance.json",
+                               "context.md"], "")
+        module = torch.jit.load("robot_inference.pt", _extra_files=extra)
+        beams = module(*inputs["contexts"])
+        cpg_extra = {{"cpg.json": "", "joint_targets.md": ""}}
+        cpg = torch.jit.load("cpg.pt", _extra_files=cpg_extra)
+        x, y = cpg.integrate(inputs["params"], 120, 1.0 / 120)
+        program = torch.export.load("scoring_program.pt2").module()
+        torch.save({{"beams": beams, "x": x, "y": y, "targets": cpg.joint_targets(x, y),
+                    "log_p_true": program(*inputs["contexts"]),
+                    "behaviors": module.behaviors, "width": module.beam_width}}, "outputs.pt")
+        docs = {{k: v.decode() for k, v in (extra | cpg_extra).items()}}
+        open("docs.json", "w").write(json.dumps(docs))
+        assert not [m for m in sys.modules if m.startswith("dcgait")]
+        """)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    run = subprocess.run(ISOLATED + [robot], cwd=tmp_path, env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    out = torch.load(tmp_path / "outputs.pt")
+    assert_python_beams(out["beams"], model)
+    torch.testing.assert_close(out["log_p_true"], python_log_p_true(model), rtol=0, atol=1e-6)
+    assert out["behaviors"] == ["walk"] and out["width"] == 8
+    x, y = cpg.integrate(params, 120, 1.0 / 120)
+    assert torch.equal(out["x"], x) and torch.equal(out["y"], y)
+    assert torch.equal(out["targets"], cpg.joint_targets(x, y))
+
+    docs = json.loads((tmp_path / "docs.json").read_text())
+    assert FeatureSpec.from_dict(json.loads(docs["feature_spec.json"])) == model.spec
+    assert Discretization.from_dict(json.loads(docs["discretization.json"])).levels == 21
+    provenance = json.loads(docs["provenance.json"])
+    assert provenance["training"]["library_provenance"] == LIBRARY_PROVENANCE
+    assert provenance["export"] == {"run": "test"} and provenance["beam_width"] == 8
+    assert provenance["checkpoint"] == str(trained.resolve())
+    assert "B x 8 x 48" in docs["context.md"] and "0 = walk" in docs["context.md"]
+    constants = json.loads(docs["cpg.json"])
+    assert constants["constants"] == LIBRARY_PROVENANCE["config"]["cpg"]
+    assert constants["control_hz"] == 120 and "library config" in constants["source"]
+    assert "nominal posture" in docs["joint_targets.md"]
+
+
+def test_the_isolation_is_what_hides_dcgait(tmp_path):
+    probe = "import importlib.util; print(importlib.util.find_spec('dcgait') is None)"
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    plain = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env,
+                           capture_output=True, text=True, timeout=30)
+    isolated = subprocess.run(ISOLATED + [probe], cwd=ROOT, env=env, capture_output=True,
+                              text=True, timeout=30)
+    # Even from the repository root with PYTHONPATH pointing at it.
+    assert (plain.stdout.strip(), isolated.stdout.strip()) == ("False", "True")
+
+
+def test_scripted_cpg_reproduces_the_python_cpg(artifacts):
+    params = torch.cat([tripod_params().unsqueeze(0),
+                        torch.rand(3, 48, generator=torch.Generator().manual_seed(0),
+                                   dtype=torch.float64) * 2.5])
+    scripted = jit_load(artifacts / "cpg.pt")
+    cpg = CPG(**LIBRARY_PROVENANCE["config"]["cpg"])
+    expected = cpg.integrate(params, 240, 1.0 / 120)
+    actual = scripted.integrate(params, 240, 1.0 / 120)
+    assert all(torch.equal(a, e) for a, e in zip(actual, expected, strict=True))
+    assert torch.equal(scripted.joint_targets(*actual), cpg.joint_targets(*expected))
+
+
+def test_cpg_constants_default_without_provenance(small_checkpoint, tmp_path):
+    _, cpg_path = export_torchscript(small_checkpoint, tmp_path / "robot_inference.pt")
+    extra = {"cpg.json": ""}
+    jit_load(cpg_path, extra)
+    doc = json.loads(extra["cpg.json"])
+    assert doc["constants"]["omega"] == CPG().omega and "defaults" in doc["source"]
+
+
+def test_export_program_loads_and_matches(trained, artifacts):
+    model, _, _ = load_checkpoint(trained)
+    program = torch.export.load(str(artifacts / "scoring_program.pt2")).module()
+    lengths, heights, behaviors = context_batch()
+    expected = python_log_p_true(model)
+    torch.testing.assert_close(program(lengths, heights, behaviors), expected, rtol=0,
+                               atol=1e-6)
+    # The batch is dynamic; the beams of its output are the Python model's beams.
+    single = program(lengths[4:5], heights[4:5], behaviors[4:5])
+    torch.testing.assert_close(single, expected[4:5], rtol=0, atol=1e-6)
+    levels, log_likelihood = BeamSearch(8)(program(lengths, heights, behaviors))
+    assert_python_beams((Discretization().to_values(levels), log_likelihood), model)
+
+
+def test_infer_beams_accepts_models_modules_and_checkpoints(trained, artifacts):
+    model, _, _ = load_checkpoint(trained)
+    scripted = jit_load(artifacts / "robot_inference.pt")
+    for source in (trained, str(trained), model, RobotInference(model, Discretization()),
+                   scripted):
+        params, log_likelihood = infer_beams(source, PRESETS["tall"], 0.02)
+        assert params.shape == (8, 48) and log_likelihood.shape == (8,)
+        assert_python_beams((params[None], log_likelihood[None]), model, slice(4, 5))
+    lengths = PRESETS["asymmetric"].lengths().tolist()
+    params, log_likelihood = infer_beams(trained, lengths, 0.05, "walk", width=3)
+    assert_python_beams((params[None], log_likelihood[None]), model, slice(8, 9), width=3)
+
+
+@pytest.mark.parametrize(("kwargs", "message"), [
+    ({"morphology": torch.full((5, 3), 0.1)}, "lengths have shape (5, 3), expected 6 x 3"),
+    ({"morphology": [[0.1, 0.1]] * 6}, "lengths have shape (6, 2)"),
+    ({"morphology": "normal"}, "not a 6 x 3 array"),
+    ({"morphology": [[0.001, 0.02, 0.12]] * 6}, "robot.coxa of leg LF: 0.001 m"),
+    ({"obstacle_height": -0.01}, "obstacle_height=-0.01 is outside [0, 0.1] m"),
+    ({"obstacle_height": 0.2}, "obstacle_height=0.2 is outside [0, 0.1] m"),
+    ({"obstacle_height": float("nan")}, "obstacle_height=nan is outside"),
+    ({"obstacle_height": "high"}, "obstacle_height='high' is not a number"),
+    ({"behavior": "run"}, "behavior='run' is not one of ['walk']"),
+    ({"width": 0}, "width must be a positive int"),
+    ({"width": 4}, "searches width 8, not 4"),
+])
+def test_infer_beams_rejects_bad_input_in_one_line(kwargs, message):
+    module = RobotInference(FactorGraph(FeatureSpec(SMALL)), Discretization())
+    args = {"morphology": PRESETS["normal"], "obstacle_height": 0.02} | kwargs
+    with pytest.raises(ValueError) as error:
+        infer_beams(module, **args)
+    assert message in str(error.value) and "\n" not in str(error.value)
+
+
+def test_export_rejects_other_features_and_missing_checkpoints(small_checkpoint, tmp_path):
+    out = tmp_path / "out" / "robot_inference.pt"
+    with pytest.raises(CheckpointError, match="features differ") as error:
+        export_torchscript(small_checkpoint, out, FeatureSpec(PAPER))
+    assert "\n" not in str(error.value)
+    with pytest.raises(CheckpointError, match="no such file"):
+        export_torchscript(tmp_path / "missing.pt", out)
+    with pytest.raises(CheckpointError, match="features differ"):
+        export_program(small_checkpoint, tmp_path / "out" / "p.pt2", FeatureSpec(PAPER))
+    assert not out.parent.exists() or not list(out.parent.iterdir())
+
+
+def test_a_failed_save_keeps_the_previous_artifact(small_checkpoint, tmp_path, monkeypatch):
+    out = tmp_path / "robot_inference.pt"
+    export_torchscript(small_checkpoint, out)
+    before = out.read_bytes()
+
+    def broken_save(module, f, _extra_files=None):
+        f.write(b"partial")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(torch.jit, "save", broken_save)
+    with pytest.raises(OSError, match="disk full"):
+        export_torchscript(small_checkpoint, out)
+    assert out.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cpg.pt", "robot_inference.pt"]
+
+
+def test_export_script_writes_artifacts_and_fails_in_one_line(small_checkpoint, tmp_path):
+    # An empty PATH keeps git out of the provenance (as in the train script's test).
+    env = {**os.environ, "PATH": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    script = [sys.executable, str(ROOT / "scripts" / "export.py"), "features=small"]
+    ok = subprocess.run(script + [f"checkpoint={small_checkpoint}",
+                                  f"hydra.run.dir={tmp_path / 'run'}"],
+                        capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert ok.returncode == 0, ok.stderr
+    names = {"robot_inference.pt", "cpg.pt", "scoring_program.pt2"}
+    assert names <= {p.name for p in (tmp_path / "run").iterdir()}
+    extra = {"provenance.json": ""}
+    jit_load(tmp_path / "run" / "robot_inference.pt", extra)
+    assert json.loads(extra["provenance.json"])["export"]["config"]["beam_width"] == 8
+    bad = subprocess.run(script + [f"checkpoint={tmp_path / 'none.pt'}",
+                                   f"hydra.run.dir={tmp_path / 'bad'}"],
+                         capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
+    assert bad.returncode == 2
+    assert bad.stderr.strip().startswith("error: checkpoint") and "\n" not in bad.stderr.strip()
