@@ -257,8 +257,7 @@ def export_torchscript(checkpoint_path: str | Path, out_path: str | Path,
     model, discretization, record = _load(checkpoint_path, spec, provenance)
     module = RobotInference(model, discretization, width)
     record["beam_width"] = width
-    constants, source = _cpg_constants(record["training"])
-    cpg = CPG(**constants)
+    cpg, constants, source = _cpg(record["training"])
     out_path = Path(out_path)
     cpg_path = out_path.with_name("cpg.pt")
     extra = _documentation(model.spec, discretization, record, out_path.name, width)
@@ -377,8 +376,9 @@ def _query_height(obstacle_height: float, max_height: float) -> float:
     return height
 
 
-def _cpg_constants(training: Mapping) -> tuple[dict, str]:
-    """The CPG constants of the checkpoint's config, else of its library's, else the defaults.
+def _cpg(training: Mapping) -> tuple[CPG, dict, str]:
+    """The CPG of the checkpoint's config, else of its library's, else of the defaults; with
+    its constants and where they came from.
 
     The robot must run the oscillators the GA ran when it found the library's gaits, or the
     inferred parameters mean something else; the library's provenance records them.
@@ -389,15 +389,14 @@ def _cpg_constants(training: Mapping) -> tuple[dict, str]:
         if isinstance(config, Mapping) and isinstance(config.get("cpg"), Mapping):
             constants = dict(config["cpg"])
             try:
-                CPG(**constants)
+                return CPG(**constants), constants, f"{source} (checkpoint provenance)"
             except TypeError as e:
                 raise CheckpointError(f"checkpoint provenance: {source} cpg {constants}: "
                                       f"{e}") from None
-            return constants, f"{source} (checkpoint provenance)"
-    defaults = CPG()
-    names = ("omega", "gamma", "lam", "n", "cx", "cy", "min_axis")
-    return ({name: getattr(defaults, name) for name in names},
-            "dcgait.cpg.CPG defaults (the checkpoint records no cpg config)")
+    cpg = CPG()
+    constants = {name: getattr(cpg, name)
+                 for name in ("omega", "gamma", "lam", "n", "cx", "cy", "min_axis")}
+    return cpg, constants, "dcgait.cpg.CPG defaults (the checkpoint records no cpg config)"
 
 
 def _control_hz(training: Mapping) -> int | None:
@@ -477,8 +476,10 @@ def _joint_targets_md(cpg: CPG, source: str) -> str:
     x, y = cpg.integrate(params, steps, dt)   # params B x 48 (one beam each); B x (steps+1) x 6
     q = cpg.joint_targets(x, y)               # B x (steps+1) x 18 radians
 
-Constants ({source}): {cpg.extra_repr()}; `cpg.json` lists them and the control rate the
-gaits were learned at (use dt = 1 / control_hz, fixed-step RK4).
+Constants ({source}):
+{cpg.extra_repr()}. `cpg.json` lists them and the control rate the gaits were learned at:
+use dt = 1 / control_hz (fixed-step RK4). Without `x0, y0` every leg i starts on its limit
+cycle at phase 2 pi i / 6.
 
 `joint_targets` maps each leg i's oscillator to its three joints, in URDF order
 leg0_coxa, leg0_femur, leg0_tibia, leg1_coxa, ... (legs {', '.join(LEG_NAMES)}):

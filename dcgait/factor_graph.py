@@ -18,7 +18,8 @@ active features, computed by contracting the groups one at a time, never by form
 
 .. math::
 
-    \log p(\phi = \text{true} \mid p, l, x) = -\operatorname{softplus}(-(G x)_{p, l}),
+    \log p(\phi = \text{true} \mid p, l, x) = -\operatorname{softplus}(-(G x)_{p, l})
+    = \log \sigma((G x)_{p, l}),
     \quad G_{p, l, c} = \sum_v g_v(p, l) (W_{1, v, p, c} - W_{0, v, p, c}),
 
 which :class:`Scorer` evaluates with one ``48·21 x C`` matrix product.
@@ -86,10 +87,14 @@ class FactorGraph(torch.nn.Module):
         width = max(len(o) for o in own)
         index = torch.tensor([o + [v for v, kind in enumerate(kinds) if kind != KINDS[k]]
                               [:width - len(o)] for o, k in zip(own, param_kinds(), strict=True)])
-        self.register_buffer("_value_index", index.T.contiguous(), persistent=False)
-        self.register_buffer("_parameter_index", torch.arange(48), persistent=False)
+        self.register_buffer("_value_index", index, persistent=False)
+        self.register_buffer("_parameter_index", torch.arange(48).unsqueeze(1),
+                             persistent=False)
         self.register_buffer("_active_values", self.value_features.gather(
             2, index.unsqueeze(1).expand(-1, spec.levels, -1)), persistent=False)
+
+    def extra_repr(self) -> str:
+        return repr(self.spec)
 
     def scores(self, context: Tensor) -> Tensor:
         r"""Summed active weights :math:`s(\phi, p, l, x)` of a batch of contexts.
@@ -100,25 +105,33 @@ class FactorGraph(torch.nn.Module):
         Returns:
             ``B x 2 x 48 x levels``.
         """
-        context = context.to(self.W.dtype)
-        w = self._active_weights()  # 2 x V' x 48 x C
+        return self._scores(self._active_weights(), context)
+
+    def _scores(self, w: Tensor, context: Tensor) -> Tensor:
+        """:meth:`scores` from the active weights ``w`` (``48 x V' x 2 x C``)."""
+        context = context.to(w.dtype)
         g = self._active_values  # 48 x levels x V'
-        two, v, p, c = w.shape
+        p, v, two, c = w.shape
         b, levels = context.shape[0], g.shape[1]
         # Contract the smaller side first: context-first costs ~2VPC per context, folding the
         # value features first costs 2VPCL once plus 2PLC per context (cheaper for B > ~20).
         if b * (c + levels) * v < levels * c * (v + b):
-            wx = (w.reshape(-1, c) @ context.T).reshape(two, v, p, b)
-            wx = wx.permute(2, 3, 0, 1).reshape(p, b * two, v)
-            s = torch.bmm(wx, g.transpose(1, 2))
-            return s.reshape(p, b, two, levels).permute(1, 2, 0, 3)
-        folded = torch.einsum("plv,fvpc->fplc", g, w)
-        return torch.einsum("fplc,bc->bfpl", folded, context)
+            wx = (w.reshape(-1, c) @ context.T).reshape(p, v, two * b)
+            s = torch.bmm(g, wx)  # 48 x levels x (2 B)
+            return s.reshape(p, levels, two, b).permute(3, 2, 0, 1)
+        folded = torch.bmm(g, w.reshape(p, v, two * c))  # 48 x levels x (2 C)
+        s = folded.reshape(-1, c) @ context.T
+        return s.reshape(p, levels, two, b).permute(3, 2, 0, 1)
 
     def _active_weights(self) -> Tensor:
-        """``W[:, v, p, :]`` for the value features ``v`` of each parameter's kind;
-        ``2 x V' x 48 x C``."""
-        return self.W[:, self._value_index, self._parameter_index]
+        """``W[:, v, p, :]`` for the value features ``v`` of each parameter's kind, laid out
+        parameter-major so the per-parameter products need no transposes; ``48 x V' x 2 x C``.
+        """
+        return self.W.permute(2, 1, 0, 3)[self._parameter_index, self._value_index]
+
+    @torch.no_grad()
+    def _set_active_weights(self, w: Tensor) -> None:
+        self.W.permute(2, 1, 0, 3)[self._parameter_index, self._value_index] = w
 
     def log_p(self, context: Tensor) -> Tensor:
         r""":math:`\log p(\phi \mid p, l, x)`.
@@ -151,7 +164,7 @@ class FactorGraph(torch.nn.Module):
             ``log_p_true(x) == -softplus(-(G @ x))``.
         """
         w = self._active_weights()
-        return torch.einsum("plv,vpc->plc", self._active_values, w[1] - w[0])
+        return torch.bmm(self._active_values, w[:, :, 1] - w[:, :, 0])
 
     def scorer(self) -> Scorer:
         """A :class:`Scorer` of the current weights (a snapshot; retraining does not move it)."""
@@ -201,8 +214,9 @@ class Scorer(torch.nn.Module):
         Returns:
             ``B x 48 x levels`` log-probabilities of a true correspondence.
         """
-        logit = torch.einsum("plc,bc->bpl", self.table, context.to(self.table.dtype))
-        return -F.softplus(-logit)
+        p, levels, c = self.table.shape
+        logit = context.to(self.table.dtype) @ self.table.reshape(p * levels, c).T
+        return F.logsigmoid(logit).reshape(context.shape[0], p, levels)
 
 
 @dataclass(frozen=True)
@@ -299,13 +313,15 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
     model.to(dtype)
     data = _TrainingData(labelled_set, cfg.true_class_weight, dtype)
     generator = torch.Generator().manual_seed(seed)
-    # weight_decay adds l2 * W to the gradient: the penalty's gradient, without autograd
-    # spending two passes over the 2.28M weights on it.
+    # Only W's active third (FactorGraph) ever gets a gradient; the rest is zero from
+    # initialisation and L2 keeps it there. Optimizing that third alone spares each step a
+    # gather, a fresh full-size gradient (page faults on 9 MB) and 2/3 of the optimizer's work.
+    active = torch.nn.Parameter(model._active_weights().detach().clone())
+    # weight_decay adds l2 * W to the gradient: the penalty's gradient, without autograd.
     if cfg.optimizer == "adam":
-        optimizer = torch.optim.Adam(model.parameters(), lr=cfg.lr, weight_decay=cfg.l2,
-                                     fused=True)
+        optimizer = torch.optim.Adam([active], lr=cfg.lr, weight_decay=cfg.l2, fused=True)
     else:
-        optimizer = torch.optim.SGD(model.parameters(), lr=cfg.lr, momentum=cfg.momentum,
+        optimizer = torch.optim.SGD([active], lr=cfg.lr, momentum=cfg.momentum,
                                     nesterov=cfg.momentum > 0, weight_decay=cfg.l2)
     writer = _writer(log_dir)
     start = time.perf_counter()
@@ -314,15 +330,18 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
         nll = 0.0
         for rows in data.minibatches(cfg.batch_size, generator):
             optimizer.zero_grad(set_to_none=True)
-            batch_nll, batch_weight = data.nll(model, rows)
+            batch_nll, batch_weight = data.nll(model, active, rows)
             batch_nll.backward()
             optimizer.step()
             nll += batch_nll.item() * batch_weight / data.total_weight
-        w = model.W.detach().flatten()
+        w = active.detach().flatten()
         loss = nll + 0.5 * cfg.l2 * torch.dot(w, w).item()
         flat = flat + 1 if abs(previous - loss) <= cfg.tol * previous < math.inf else 0
         converged = flat >= cfg.patience
         last = converged or epoch == cfg.epochs
+        if last or writer is not None and (epoch % cfg.log_every == 0
+                                           or epoch % cfg.histogram_every == 0):
+            model._set_active_weights(active)
         if writer is not None and (epoch % cfg.log_every == 0 or last):
             _log_scalars(writer, model, epoch, loss, nll,
                          nearest_level_accuracy(model, labelled_set))
@@ -366,10 +385,12 @@ class _TrainingData:
         rows = torch.cat([torch.arange(self.bounds[c], self.bounds[c + 1]) for c in order])
         yield from rows.split(batch_size or len(rows))
 
-    def nll(self, model: FactorGraph, rows: Tensor) -> tuple[Tensor, float]:
-        """Weighted mean negative log-likelihood of some rows, and their total weight."""
-        present, where = torch.unique(self.context[rows], return_inverse=True)
-        scores = model.scores(self.contexts[present])
+    def nll(self, model: FactorGraph, active: Tensor, rows: Tensor) -> tuple[Tensor, float]:
+        """Weighted mean negative log-likelihood of some rows under the active weights, and
+        the rows' total weight."""
+        # Minibatches hold runs of rows per context (minibatches()), so no sort is needed.
+        present, where = torch.unique_consecutive(self.context[rows], return_inverse=True)
+        scores = model._scores(active, self.contexts[present])
         margin = scores[:, 1] - scores[:, 0]
         if margin.requires_grad:
             margin.register_hook(_flush_subnormal)

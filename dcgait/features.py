@@ -82,6 +82,9 @@ class Discretization(torch.nn.Module):
         )
         self.register_buffer("values", per_kind[param_kinds()].to(dtype))
 
+    def extra_repr(self) -> str:
+        return f"levels={self.levels}"
+
     def to_levels(self, params: Tensor) -> Tensor:
         """The nearest level of each parameter (ties go to the lower level).
 
@@ -161,7 +164,7 @@ class FeatureSpec:
 
     A value feature of kind ``a`` is false for parameters of kind ``b`` and ``k``. Context
     features are ordered behaviors, obstacle heights, then leg by leg (LF, LM, LB, RF, RM, RB)
-    each leg's thresholds in ``leg`` order.
+    that leg's thresholds on coxa, femur, tibia, reach, depth and extent.
 
     Args:
         config: the mapping above (a ``DictConfig`` converted with ``OmegaConf.to_container``

@@ -75,10 +75,12 @@ def main() -> None:
               flush=True)
     first = results[0]
     for r in results[1:]:
+        per_epoch = (r["seconds"] / r["epochs"]) / (first["seconds"] / first["epochs"])
+        memory = (r["peak_rss_mb"] - r["base_rss_mb"]) / (first["peak_rss_mb"]
+                                                           - first["base_rss_mb"])
         print(f"x{r['examples'] // first['examples']} examples: train time "
-              f"x{r['seconds'] / first['seconds']:.1f}, time per epoch "
-              f"x{(r['seconds'] / r['epochs']) / (first['seconds'] / first['epochs']):.1f}, "
-              f"peak memory above base x{(r['peak_rss_mb'] - r['base_rss_mb']) / max(1.0, first['peak_rss_mb'] - first['base_rss_mb']):.1f}")
+              f"x{r['seconds'] / first['seconds']:.1f}, time per epoch x{per_epoch:.1f}, "
+              f"peak memory above base x{memory:.1f}")
 
 
 if __name__ == "__main__":

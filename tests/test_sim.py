@@ -132,9 +132,9 @@ def test_most_random_gaits_do_not_walk():
     from dcgait.evaluators import SerialEvaluator
 
     lo, hi = param_bounds()
-    g = torch.Generator().manual_seed(1)
-    params = lo + torch.rand(12, 48, generator=g, dtype=torch.float64) * (hi - lo)
-    results = SerialEvaluator().evaluate(NORMAL, Terrain(), params, list(range(12)))
+    g = torch.Generator().manual_seed(0)
+    params = lo + torch.rand(32, 48, generator=g, dtype=torch.float64) * (hi - lo)
+    results = SerialEvaluator().evaluate(NORMAL, Terrain(), params, [0] * 32)
     walking = [r.y_dist >= 0.3 and abs(r.x_dist) <= 0.1 for r in results]
     assert sum(walking) < len(walking) / 2
 
