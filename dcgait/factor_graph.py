@@ -105,33 +105,19 @@ class FactorGraph(torch.nn.Module):
         Returns:
             ``B x 2 x 48 x levels``.
         """
-        return self._scores(self._active_weights(), context)
+        return self._contract(self._active_weights(), context)
 
-    def _scores(self, w: Tensor, context: Tensor) -> Tensor:
-        """:meth:`scores` from the active weights ``w`` (``48 x V' x 2 x C``)."""
-        context = context.to(w.dtype)
-        g = self._active_values  # 48 x levels x V'
-        p, v, two, c = w.shape
-        b, levels = context.shape[0], g.shape[1]
-        # Contract the smaller side first: context-first costs ~2VPC per context, folding the
-        # value features first costs 2VPCL once plus 2PLC per context (cheaper for B > ~20).
-        if b * (c + levels) * v < levels * c * (v + b):
-            wx = (w.reshape(-1, c) @ context.T).reshape(p, v, two * b)
-            s = torch.bmm(g, wx)  # 48 x levels x (2 B)
-            return s.reshape(p, levels, two, b).permute(3, 2, 0, 1)
-        folded = torch.bmm(g, w.reshape(p, v, two * c))  # 48 x levels x (2 C)
-        s = folded.reshape(-1, c) @ context.T
-        return s.reshape(p, levels, two, b).permute(3, 2, 0, 1)
+    def log_odds(self, context: Tensor) -> Tensor:
+        r""":math:`s(\text{true}, p, l, x) - s(\text{false}, p, l, x)`, the log-odds of a true
+        correspondence (half the work of :meth:`scores`).
 
-    def _active_weights(self) -> Tensor:
-        """``W[:, v, p, :]`` for the value features ``v`` of each parameter's kind, laid out
-        parameter-major so the per-parameter products need no transposes; ``48 x V' x 2 x C``.
+        Args:
+            context: ``B x C``.
+
+        Returns:
+            ``B x 48 x levels``.
         """
-        return self.W.permute(2, 1, 0, 3)[self._parameter_index, self._value_index]
-
-    @torch.no_grad()
-    def _set_active_weights(self, w: Tensor) -> None:
-        self.W.permute(2, 1, 0, 3)[self._parameter_index, self._value_index] = w
+        return self._log_odds(self._active_weights(), context)
 
     def log_p(self, context: Tensor) -> Tensor:
         r""":math:`\log p(\phi \mid p, l, x)`.
@@ -153,18 +139,47 @@ class FactorGraph(torch.nn.Module):
         Returns:
             ``B x 48 x levels``.
         """
-        return self.log_p(context)[:, 1]
+        return F.logsigmoid(self.log_odds(context))
 
     @torch.no_grad()
     def scoring_table(self) -> Tensor:
         r"""The value features folded into the weights' true-minus-false difference.
 
         Returns:
-            ``48 x levels x C`` table :math:`G` with
+            ``48 x levels x C`` table :math:`G` with ``log_odds(x) == G @ x`` and
             ``log_p_true(x) == -softplus(-(G @ x))``.
         """
         w = self._active_weights()
         return torch.bmm(self._active_values, w[:, :, 1] - w[:, :, 0])
+
+    def _active_weights(self) -> Tensor:
+        """``W[:, v, p, :]`` for the value features ``v`` of each parameter's kind, laid out
+        parameter-major so the per-parameter products need no transposes; ``48 x V' x 2 x C``.
+        """
+        return self.W.permute(2, 1, 0, 3)[self._parameter_index, self._value_index]
+
+    @torch.no_grad()
+    def _set_active_weights(self, w: Tensor) -> None:
+        self.W.permute(2, 1, 0, 3)[self._parameter_index, self._value_index] = w
+
+    def _log_odds(self, w: Tensor, context: Tensor) -> Tensor:
+        """:meth:`log_odds` from active weights ``w`` (``48 x V' x 2 x C``)."""
+        return self._contract(w[:, :, 1:] - w[:, :, :1], context)[:, 0]
+
+    def _contract(self, w: Tensor, context: Tensor) -> Tensor:
+        """``sum_v sum_c g[p, l, v] w[p, v, k, c] x[b, c]`` for ``w`` ``48 x V' x K x C`` and
+        contexts ``B x C``; ``B x K x 48 x levels``."""
+        context = context.to(w.dtype)
+        g = self._active_values  # 48 x levels x V'
+        p, v, k, c = w.shape
+        b, levels = context.shape[0], g.shape[1]
+        # Contract the smaller side first: context-first costs ~KPV(C + L) per context;
+        # folding the value features first costs KPVLC once plus KPLC per context.
+        if b * (c + levels) * v < levels * c * (v + b):
+            s = torch.bmm(g, (w.reshape(-1, c) @ context.T).reshape(p, v, k * b))
+        else:
+            s = torch.bmm(g, w.reshape(p, v, k * c)).reshape(-1, c) @ context.T
+        return s.reshape(p, levels, k, b).permute(3, 2, 0, 1)
 
     def scorer(self) -> Scorer:
         """A :class:`Scorer` of the current weights (a snapshot; retraining does not move it)."""
@@ -390,8 +405,7 @@ class _TrainingData:
         the rows' total weight."""
         # Minibatches hold runs of rows per context (minibatches()), so no sort is needed.
         present, where = torch.unique_consecutive(self.context[rows], return_inverse=True)
-        scores = model._scores(active, self.contexts[present])
-        margin = scores[:, 1] - scores[:, 0]
+        margin = model._log_odds(active, self.contexts[present])
         if margin.requires_grad:
             margin.register_hook(_flush_subnormal)
         nll = F.softplus(self.sign[rows] * margin[where, self.parameter[rows], self.level[rows]])

@@ -110,6 +110,8 @@ def test_factorized_equals_cartesian_product_features(dtype, batch):
     torch.testing.assert_close(log_p, reference, **tol)
     torch.testing.assert_close(grad, model.W.grad, **tol)
     torch.testing.assert_close(model.log_p_true(context), reference[:, 1], **tol)
+    naive = naive_scores(model, context)
+    torch.testing.assert_close(model.log_odds(context), naive[:, 1] - naive[:, 0], **tol)
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])

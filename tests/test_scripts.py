@@ -1,0 +1,91 @@
+"""The jobs end to end, as a user runs them: Hydra scripts in subprocesses."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from dcgait.factor_graph import FactorGraph, save_checkpoint, train
+from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.robot import PRESETS
+
+REPO = Path(__file__).resolve().parent.parent
+FAST = ["evaluator=serial", "sim.duration=0.5", "sim.settle=0.05"]
+
+
+def run(script: str, *args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, f"scripts/{script}", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """A small-spec model on a synthetic library that contains the normal robot's heights."""
+    from conftest import synthetic_library
+
+    out = tmp_path_factory.mktemp("model")
+    library = synthetic_library(24, seed=3, robots=(PRESETS["normal"], PRESETS["tall"]))
+    for height in (0.0, 0.05):  # the flat-ground and 0.05 m gaits the experiment looks up
+        ex = library.select("normal")[0]
+        library.add(type(ex)(f"normal_h{height:.3f}_fixed", "walk", {"obstacle_height": height},
+                             ex.morphology, ex.params, 0.1, {"population": 4, "generations": 1,
+                                                             "offspring": 2, "tournament": 2,
+                                                             "rollouts": 1}, 0))
+    library.save(out / "library.json")
+    spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/small.yaml").read_text()))
+    discretization = Discretization(spec.levels)
+    model, _ = train(FactorGraph(spec), LabelledSet.from_library(library, spec, discretization),
+                     {"epochs": 30}, seed=0)
+    save_checkpoint(out / "model.pt", model, discretization, {"source": "tests"})
+    return out
+
+
+def test_infer_writes_beams_and_chooses_the_best_median(trained, tmp_path):
+    out = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search.rollouts=3",
+              f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads((tmp_path / "beams.json").read_text())
+    beams = doc["beams"]
+    assert len(beams) == 8 and all(len(b["rewards"]) == 3 and len(b["params"]) == 48
+                                   for b in beams)
+    medians = [b["median_reward"] for b in beams]
+    assert doc["chosen"] == medians.index(max(medians))
+    assert [b["log_likelihood"] for b in beams] == sorted(
+        (b["log_likelihood"] for b in beams), reverse=True)
+    assert doc["provenance"]["git_revision"] and "chosen beam" in out.stdout
+
+
+@pytest.mark.parametrize("override,message", [
+    ("robot=huge", "Could not find 'robot/huge'"),
+    ("terrain.obstacle_height=-0.1", "error: terrain.obstacle_height=-0.1"),
+    ("robot.coxa=[0.05,0.05,0.05,0.05,0.05,9]", "error: robot.coxa of leg RB"),
+    ("checkpoint=/nonexistent/model.pt", "error: checkpoint /nonexistent/model.pt: no such file"),
+])
+def test_infer_rejects_bad_input_with_one_line(trained, tmp_path, override, message):
+    args = [f"checkpoint={trained / 'model.pt'}", f"hydra.run.dir={tmp_path}", *FAST]
+    out = run("infer.py", *args, override)
+    assert out.returncode != 0
+    assert message in out.stderr and "Traceback" not in out.stderr
+
+
+def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
+    out = run("reproduce.py", "experiment=quick", f"library_file={trained / 'library.json'}",
+              f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
+              "train.epochs=5", f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    with (tmp_path / "rollouts.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    # 2 heights x (1 + 1 + 2 + 2 candidates) x 2 rollouts
+    assert len(rows) == 24
+    assert {r["method"] for r in rows} == {"ga", "ga_flat", "random", "graphical_model"}
+    for name in ("fig5_normal.png", "efficiency.png", "filmstrip.png", "limit_cycles.png",
+                 "anova_normal.txt", "report.md", "provenance.json"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    report = (tmp_path / "report.md").read_text()
+    assert "graphical model beats random" in report and "Sample efficiency" in report
