@@ -25,8 +25,9 @@ active features, computed by contracting the groups one at a time, never by form
 which :class:`Scorer` evaluates with one ``48·21 x C`` matrix product.
 
 Training maximizes the labelled correspondences' likelihood with an L2 penalty, as h2sl,
-scaled by the total example weight :math:`N` so the learning rate does not depend on the
-size of the library:
+divided by the total row weight :math:`N` so that the learning rate does not depend on the
+size of the library (h2sl's :math:`\lambda` on its summed objective is :math:`\lambda N`
+here); :math:`w_r` counts merged duplicate examples and :math:`\omega_y` weights the classes:
 
 .. math::
 
@@ -305,7 +306,8 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
           seed: int = 0) -> tuple[FactorGraph, dict]:
     """Fit the factor weights to a labelled set by minibatch gradient descent.
 
-    Deterministic on CPU for a given seed (minibatch order comes from a seeded generator).
+    Stops at ``cfg.epochs`` or once converged (``cfg.tol``, ``cfg.patience``). Deterministic on
+    CPU for a given seed and thread count (minibatch order comes from a seeded generator).
 
     Args:
         model: the factor graph to train in place (cast to ``cfg.dtype``).
@@ -370,7 +372,7 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
     metrics = {"loss": loss, "nearest_level_accuracy": nearest_level_accuracy(model,
                labelled_set), "epochs": epoch, "converged": converged, "seconds": seconds}
     if writer is not None:
-        hparams = {k: v for k, v in asdict(cfg).items()} | {"seed": seed}
+        hparams = asdict(cfg) | {"seed": seed}
         writer.add_hparams(hparams, {"hparam/loss": loss, "hparam/nearest_level_accuracy":
                                      metrics["nearest_level_accuracy"]}, run_name=".")
         writer.close()

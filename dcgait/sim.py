@@ -33,8 +33,16 @@ import numpy as np
 import torch
 
 from .cpg import CPG, cycle_point
-from .robot import JOINT_EFFORT, JOINT_LIMITS, JOINT_VELOCITY, LINKS, Morphology, joint_names, nominal_posture
-from .robot import render_urdf
+from .robot import (
+    JOINT_EFFORT,
+    JOINT_LIMITS,
+    JOINT_VELOCITY,
+    LINKS,
+    Morphology,
+    joint_names,
+    nominal_posture,
+    render_urdf,
+)
 
 #: Reward given to a rollout that fell, flipped or went non-finite: below anything a walking
 #: gait scores in a default rollout and finite, so that medians and GA ranks stay defined.
@@ -279,8 +287,8 @@ class World:
             half = [terrain.width / 2, terrain.depth / 2, terrain.obstacle_height / 2]
             shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
             for k in range(terrain.rows):
-                self.rows.append(p.createMultiBody(0, shape, basePosition=self._row_position(k, 0.0),
-                                                   physicsClientId=c))
+                self.rows.append(p.createMultiBody(
+                    0, shape, basePosition=self._row_position(k, 0.0), physicsClientId=c))
         lengths = morphology.lengths()
         depth = float((lengths[:, 2] * torch.cos(nominal_posture(lengths)[:, 2])).max())
         self.robot = p.loadURDF(str(urdf_path(morphology)), [0, 0, depth + 0.002],

@@ -86,7 +86,8 @@ def main() -> None:
           f"normal robot, 0.02 m obstacles")
     print(f"  serial (this process):  {serial:6.2f} rollouts/s")
     print(f"  pool, 1 worker:         {one:6.2f} rollouts/s")
-    print(f"  pool, 2 workers:        {two:6.2f} rollouts/s   ratio {two / one:.2f}x (goal >= 1.7x)")
+    print(f"  pool, 2 workers:        {two:6.2f} rollouts/s   ratio {two / one:.2f}x "
+          f"(goal >= 1.7x)")
     print(f"  ray, 2 actors:          {ray_rate:6.2f} rollouts/s   ray / pool {ray_rate / two:.2f}")
     print(f"  physics step, bare:       {1e6 * bare:7.1f} us")
     print(f"  physics step, controlled: {1e6 * controlled:7.1f} us   overhead "

@@ -4,6 +4,14 @@
     python scripts/build_library.py evaluator=ray         # on a Ray cluster (evaluator.address)
     python scripts/build_library.py ga.generations=20 library.path=/tmp/lib.json
 
+One job per (robot, height) as a Hydra multirun, locally in parallel with joblib:
+
+    python scripts/build_library.py -m hydra/launcher=joblib evaluator=serial \\
+        library.only_robot=normal,tall library.only_height=0.0,0.01,0.02,0.03,0.04,0.05
+
+(on SLURM: ``pip install hydra-submitit-launcher`` and ``hydra/launcher=submitit_slurm``).
+Jobs add their entries to the same library file under a file lock.
+
 Resumable: finished entries (by id) are skipped, an interrupted entry resumes from its GA
 checkpoint in ``library.checkpoint_dir``. The library file is rewritten atomically after
 every entry, with the run's provenance inside.
@@ -11,6 +19,8 @@ every entry, with the run's provenance inside.
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 from pathlib import Path
 
 import hydra
@@ -25,12 +35,31 @@ from dcgait.robot import Morphology
 
 
 def planned_entries(cfg: DictConfig) -> list[tuple[Morphology, float, int]]:
-    """(robot, obstacle height, GA seed) of every entry, in build order."""
+    """(robot, obstacle height, GA seed) of every entry, in build order.
+
+    ``library.only_robot`` / ``library.only_height`` keep a subset: one multirun job per
+    (robot, height) builds just its entries.
+    """
     plan = []
     for group in cfg.library.entries:
+        if cfg.library.only_robot is not None and group.robot != cfg.library.only_robot:
+            continue
         robot = Morphology.preset(group.robot)
-        plan += [(robot, float(h), int(s)) for h in group.heights for s in group.seeds]
+        plan += [(robot, float(h), int(s)) for h in group.heights for s in group.seeds
+                 if cfg.library.only_height is None or abs(h - cfg.library.only_height) < 1e-9]
     return plan
+
+
+@contextlib.contextmanager
+def locked(path: Path):
+    """An exclusive lock beside ``path``: concurrent jobs add to one library file in turn."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path.with_suffix(path.suffix + ".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(lock, fcntl.LOCK_UN)
 
 
 @hydra.main(config_path="../conf", config_name="build_library", version_base=None)
@@ -53,8 +82,11 @@ def main(cfg: DictConfig) -> None:
                 behavior=cfg.library.behavior, checkpoint=checkpoints / f"{key}.pt",
                 log_dir=checkpoints / "tensorboard" / key,
                 provenance=provenance(OmegaConf.to_container(cfg, resolve=True), seed))
-            library.add(example)
-            library.save(path)
+            with locked(path):  # re-read: a parallel job may have added entries meanwhile
+                library = BehaviorLibrary.load(path) if path.exists() else library
+                library.provenance = provenance(OmegaConf.to_container(cfg, resolve=True))
+                library.add(example)
+                library.save(path)
             tqdm.write(f"{key}: reward {example.reward:.3f}")
     print(f"library {path}: {len(library)} entries")
 

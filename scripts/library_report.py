@@ -47,20 +47,23 @@ def main(cfg: DictConfig) -> None:
             rand_seeds = [cfg.seed + i for i in range(cfg.random_candidates)]
             results = ev.evaluate(ex.morphology, world, rand, rand_seeds)
             rewards = [r.reward for r in results]
-            wins += ga > statistics.median(rewards)
-            rows.append(f"| {ex.id} | {ex.reward:.3f} | {ga:.3f} | {statistics.median(rewards):.3f}"
-                        f" | {max(rewards):.3f} | {'yes' if ga > statistics.median(rewards) else 'NO'} |")
+            random_median = statistics.median(rewards)
+            wins += ga > random_median
+            rows.append(f"| {ex.id} | {ex.reward:.3f} | {ga:.3f} | {random_median:.3f} | "
+                        f"{max(rewards):.3f} | {'yes' if ga > random_median else 'NO'} |")
         normal = {h: max(library.select("normal", h), key=lambda e: e.reward) for h in (0.0, 0.05)}
         world = terrain(cfg, obstacle_height=0.05)
         on_obstacles = median_rewards(ev, normal[0.05].morphology, world, torch.stack(
             [normal[0.05].params_tensor(), normal[0.0].params_tensor()]), seeds)
-    lines = [f"# Behavior library report\n", f"library `{cfg.library_file}` ({len(library)} entries, "
-             f"git {library.provenance.get('git_revision', '?')}); report code git "
+    lines = ["# Behavior library report\n",
+             f"library `{cfg.library_file}` ({len(library)} entries, git "
+             f"{library.provenance.get('git_revision', '?')}); report code git "
              f"{git_revision()}\n",
              f"GA gait: median of {cfg.rollouts} seeded rollouts (seeds {seeds[0]}..{seeds[-1]}); "
              f"random: {cfg.random_candidates} uniform gaits (symmetric K, zero diagonal), one "
              f"rollout each.\n",
-             "| entry | GA fitness (training) | GA median | random median | random best | GA > random median |",
+             "| entry | GA fitness (training) | GA median | random median | random best "
+             "| GA > random median |",
              "|---|---|---|---|---|---|", *rows,
              f"\nGA beats the random median on {wins} of {len(library)} entries.\n",
              f"Fig. 5 claim (normal robot, 0.05 m obstacles, median of {cfg.rollouts}): gait "

@@ -176,8 +176,8 @@ def render_report(config, rows, summary, efficiency_rows, generalization, record
         cells = {(g["robot"], g["height"], g["method"]): g["median_reward"] for g in
                  generalization}
         for robot, height in sorted({(g["robot"], g["height"]) for g in generalization}):
-            lines.append(f"| {robot} | {height:.3f} | {cells[(robot, height, 'graphical_model')]:.3f}"
-                         f" | {cells[(robot, height, 'random')]:.3f} |")
+            gm, rand = (cells[(robot, height, m)] for m in ("graphical_model", "random"))
+            lines.append(f"| {robot} | {height:.3f} | {gm:.3f} | {rand:.3f} |")
     lines += ["", "Figures: `fig5_normal.png`, `fig6_tall.png`, `efficiency.png`, "
               "`filmstrip.png`, `limit_cycles.png`."]
     return "\n".join(lines) + "\n"

@@ -89,29 +89,34 @@ def naive_scores(model: FactorGraph, context: torch.Tensor) -> torch.Tensor:
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 @pytest.mark.parametrize("batch", [2, 6])  # below / above the contraction-order switch
-def test_factorized_equals_cartesian_product_features(dtype, batch):
+@pytest.mark.parametrize("output", ["log_p", "log_odds"])
+def test_factorized_equals_cartesian_product_features(dtype, batch, output):
     spec = FeatureSpec(TINY)
     assert spec.counts == (2, 15, 48, 8)
     model = random_model(spec, dtype)
     g = torch.Generator().manual_seed(1)
     context = (torch.rand(batch, 8, generator=g) < 0.5).to(dtype)
-    coefficients = torch.randn(batch, 2, 48, 4, generator=g).to(dtype)
     tol = {"atol": 1e-6, "rtol": 1e-6} if dtype == torch.float64 else {"atol": 1e-4,
                                                                      "rtol": 1e-5}
 
-    log_p = model.log_p(context)
-    (coefficients * log_p).sum().backward()
+    def reference(scores: torch.Tensor) -> torch.Tensor:
+        if output == "log_p":
+            return scores.log_softmax(dim=1)
+        return scores[:, 1] - scores[:, 0]
+
+    factorized = getattr(model, output)(context)
+    coefficients = torch.randn(factorized.shape, generator=g).to(dtype)
+    (coefficients * factorized).sum().backward()
     grad = model.W.grad.clone()
     model.W.grad = None
-    reference = naive_scores(model, context).log_softmax(dim=1)
-    (coefficients * reference).sum().backward()
-
-    assert log_p.shape == (batch, 2, 48, 4)
-    torch.testing.assert_close(log_p, reference, **tol)
-    torch.testing.assert_close(grad, model.W.grad, **tol)
-    torch.testing.assert_close(model.log_p_true(context), reference[:, 1], **tol)
     naive = naive_scores(model, context)
-    torch.testing.assert_close(model.log_odds(context), naive[:, 1] - naive[:, 0], **tol)
+    expected = reference(naive)
+    (coefficients * expected).sum().backward()
+
+    assert factorized.shape == ((batch, 2, 48, 4) if output == "log_p" else (batch, 48, 4))
+    torch.testing.assert_close(factorized, expected, **tol)
+    torch.testing.assert_close(grad, model.W.grad, **tol)
+    torch.testing.assert_close(model.log_p_true(context), naive.log_softmax(dim=1)[:, 1], **tol)
 
 
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])

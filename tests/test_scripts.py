@@ -89,3 +89,20 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     report = (tmp_path / "report.md").read_text()
     assert "graphical model beats random" in report and "Sample efficiency" in report
+
+
+def test_library_multirun_jobs_share_one_file(tmp_path):
+    """Two parallel Hydra jobs (joblib) add their entries to the same library, under a lock."""
+    lib = tmp_path / "lib.json"
+    out = run("build_library.py", "-m", "hydra/launcher=joblib", f"hydra.sweep.dir={tmp_path}/s",
+              "ga=tiny", f"library.path={lib}", f"library.checkpoint_dir={tmp_path}/ck",
+              "library.only_robot=normal,tall", "library.only_height=0.0", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    from dcgait.library import BehaviorLibrary
+
+    assert sorted(BehaviorLibrary.load(lib).ids()) == [
+        "normal_h0.000_s0", "normal_h0.000_s1", "tall_h0.000_s0"]
+    rerun = run("build_library.py", "ga=tiny", f"library.path={lib}",
+                f"library.checkpoint_dir={tmp_path}/ck", "library.only_robot=normal",
+                "library.only_height=0.0", f"hydra.run.dir={tmp_path}/r", *FAST)
+    assert "2 of 2 entries done" in rerun.stdout

@@ -4,6 +4,8 @@
 path: ${oc.env:DCGAIT_LIBRARY,${hydra:runtime.cwd}/dcgait/data/library.json}
 checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library
 behavior: walk
+only_robot: null     # build only this robot's entries (multirun: one job per robot)
+only_height: null    # ... and only this height
 entries:
   # normal: 6 heights x GA seeds {0, 1} = 12, plus a third run at 0.05 m = 13
   - {robot: normal, heights: [0.0, 0.01, 0.02, 0.03, 0.04, 0.05], seeds: [0, 1]}
