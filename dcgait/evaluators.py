@@ -61,10 +61,8 @@ class Evaluator:
     def evaluate(self, morphology: Morphology, terrain: Terrain, params: torch.Tensor,
                  seeds: list[int]) -> list[RolloutResult]:
         """Roll out ``params`` (``N x 48``) under ``seeds`` (``N``); results in input order."""
-        params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, 48)
+        params = torch.as_tensor(params, dtype=torch.float64)
         seeds = [int(s) for s in seeds]
-        if len(seeds) != params.shape[0]:
-            raise ValueError(f"got {params.shape[0]} parameter vectors but {len(seeds)} seeds")
         if not seeds:
             return []
         targets = cpg_targets(params, seeds, morphology, terrain, self.config)

@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .cpg import CPG, cycle_point
+from .cpg import CPG, cycle_point, validate_params
 from .robot import (
     JOINT_EFFORT,
     JOINT_LIMITS,
@@ -201,13 +201,18 @@ def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
     """Joint targets of many rollouts in one batched CPG integration.
 
     Args:
-        params: ``N x 48`` parameter vectors.
+        params: ``N x 48`` parameter vectors inside the paper's ranges.
         seeds: ``N`` rollout seeds (they set the initial CPG phases).
+
+    Raises:
+        ValueError: naming the first parameter out of range or not finite.
 
     Returns:
         ``N x (steps + 1) x 18`` float64 radians, nominal posture included, clipped to limits.
     """
-    params = torch.as_tensor(params, dtype=torch.float64).reshape(-1, 48)
+    params = torch.as_tensor(params, dtype=torch.float64)
+    validate_params(params)
+    params = params.reshape(-1, 48)
     if len(seeds) != params.shape[0]:
         raise ValueError(f"got {params.shape[0]} parameter vectors but {len(seeds)} seeds")
     cpg = config.scripted_cpg()

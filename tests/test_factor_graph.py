@@ -119,6 +119,7 @@ def test_factorized_equals_cartesian_product_features(dtype, batch, output):
     torch.testing.assert_close(model.log_p_true(context), naive.log_softmax(dim=1)[:, 1], **tol)
 
 
+@pytest.mark.filterwarnings("ignore:`torch.jit.script` is deprecated")
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_scorer_equals_log_p_true(paper, dtype):
     model = random_model(paper, dtype)

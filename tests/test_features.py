@@ -173,6 +173,7 @@ def test_lengths_tensor_equals_morphology(paper):
                        paper.context_features(m, 0.02, "walk"))
 
 
+@pytest.mark.filterwarnings("ignore:`torch.jit.script` is deprecated")
 @pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
 def test_context_encoder_scripts_and_matches_eager(paper, dtype):
     encoder = paper.encoder()

@@ -117,6 +117,13 @@ def test_extreme_parameters_never_raise():
     assert all(isinstance(r, RolloutResult) and math.isfinite(r.reward) for r in results)
 
 
+def test_out_of_range_parameters_are_a_clear_error():
+    params = tripod_params().clone()
+    params[9] = 7.0
+    with pytest.raises(ValueError, match=r"params\[0, 9\] \(b1\) = 7.0 is outside \[0.0, 2.5\]"):
+        rollout(NORMAL, Terrain(), params, seed=0, config=SHORT)
+
+
 def test_slew_limit_caps_each_step():
     t = torch.tensor([[[0.0], [1.0], [1.0], [-1.0]]])
     out = slew_limit(t, 0.3)
