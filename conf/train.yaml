@@ -7,6 +7,7 @@ defaults:
   - library: paper
   - _self_
 seed: 0
-# Intra-op threads (null = torch's default). On a shared machine 1 can be ~10x faster: a
-# descheduled second thread stalls every parallel op.
-torch_threads: null
+# Intra-op threads (null = torch's default). Training is many small ops: on a busy 2-core
+# machine 2 threads took 57 s for the paper-size library where 1 took 2.5 s
+# (scripts/bench_train.py), because a descheduled second thread stalls every parallel op.
+torch_threads: 1

@@ -308,6 +308,8 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
 
     Stops at ``cfg.epochs`` or once converged (``cfg.tol``, ``cfg.patience``). Deterministic on
     CPU for a given seed and thread count (minibatch order comes from a seeded generator).
+    The work is many small ops: on a busy machine ``torch.set_num_threads(1)`` can be several
+    times faster than more threads (``scripts/bench_train.py --threads``).
 
     Args:
         model: the factor graph to train in place (cast to ``cfg.dtype``).
