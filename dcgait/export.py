@@ -67,7 +67,7 @@ __all__ = [
     "RobotInference",
     "export_program",
     "export_torchscript",
-    "infer_beams",
+    "query_beams",
 ]
 
 ARTIFACT_FORMAT = "dcgait.robot_inference"
@@ -115,7 +115,7 @@ class RobotInference(torch.nn.Module):
     """The whole online query, context to beams, as one fixed-shape scriptable module.
 
     No input validation happens here (it would not script and the robot knows its inputs);
-    :func:`infer_beams` validates before calling it.
+    :func:`query_beams` validates before calling it.
 
     Args:
         model: the trained factor graph, folded by :meth:`ContextScorer.from_model`.
@@ -191,7 +191,7 @@ class RobotInference(torch.nn.Module):
         return torch.take(self.level_values, levels + self.level_offsets), log_likelihood
 
 
-def infer_beams(model_or_checkpoint: RobotInference | FactorGraph | str | Path,
+def query_beams(model_or_checkpoint: RobotInference | FactorGraph | str | Path,
                 morphology: Morphology | Tensor, obstacle_height: float,
                 behavior: str = "walk", width: int = 8) -> tuple[Tensor, Tensor]:
     """Validate one context and infer its beams (the Python side of :class:`RobotInference`).

@@ -3,7 +3,7 @@
 Measures, on one thread, the median latency of a single query and the batched throughput of
 
 - the eager :class:`~dcgait.export.RobotInference` (encoder, folded scorer, exact beam search),
-  with and without :func:`~dcgait.export.infer_beams`' input checks;
+  with and without :func:`~dcgait.export.query_beams`' input checks;
 - the exported TorchScript module (``robot_inference.pt``, loaded back);
 - the ``torch.export`` scoring program followed by the scripted beam search;
 - a naive query, as h2sl does it: every weight of ``W[2, 180, 48, 132]`` summed against the
@@ -28,7 +28,7 @@ import torch
 import yaml
 from bench_beam import median_seconds, sequential_beam_search
 
-from dcgait.export import RobotInference, export_program, export_torchscript, infer_beams
+from dcgait.export import RobotInference, export_program, export_torchscript, query_beams
 from dcgait.factor_graph import FactorGraph, load_checkpoint, save_checkpoint
 from dcgait.features import Discretization, FeatureSpec
 from dcgait.robot import PRESETS
@@ -101,7 +101,7 @@ def main() -> None:
         torch.testing.assert_close(naive()[1].double(), expected[0], rtol=0, atol=1e-3)
 
     singles = {
-        "infer_beams() eager, with input checks": lambda: infer_beams(module, robot, height,
+        "query_beams() eager, with input checks": lambda: query_beams(module, robot, height,
                                                                       width=width),
         "RobotInference eager": lambda: module(*query),
         "robot_inference.pt TorchScript": lambda: scripted(*query),

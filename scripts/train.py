@@ -10,8 +10,6 @@ the Hydra run directory (``outputs/<date>/<time>/``).
 
 from __future__ import annotations
 
-import datetime
-import subprocess
 from pathlib import Path
 
 import hydra
@@ -23,18 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 from dcgait.factor_graph import FactorGraph, TrainConfig, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.library import BehaviorLibrary
-
-REPO = Path(__file__).resolve().parent.parent
-
-
-def git_revision() -> str | None:
-    """``git rev-parse HEAD`` of the repository, or None outside a checkout / without git."""
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], cwd=REPO, capture_output=True,
-                             text=True, timeout=10)
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return out.stdout.strip() if out.returncode == 0 else None
+from dcgait.provenance import provenance
 
 
 @hydra.main(config_path="../conf", config_name="train", version_base=None)
@@ -53,11 +40,9 @@ def main(cfg: DictConfig) -> None:
     print(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
     model, metrics = train(FactorGraph(spec), data, train_cfg, log_dir=out / "tensorboard",
                            seed=cfg.seed)
-    provenance = {"config": config, "seed": cfg.seed, "library": str(library_path.resolve()),
-                  "library_provenance": library.provenance, "git_revision": git_revision(),
-                  "date": datetime.datetime.now(datetime.timezone.utc).isoformat(),
-                  "metrics": metrics}
-    path = save_checkpoint(out / "model.pt", model, discretization, provenance)
+    record = provenance(config, cfg.seed, library=str(library_path.resolve()),
+                        library_provenance=library.provenance, metrics=metrics)
+    path = save_checkpoint(out / "model.pt", model, discretization, record)
     state = "converged" if metrics["converged"] else "not converged"
     print(f"epochs {metrics['epochs']} ({state}, {metrics['seconds']:.1f} s): "
           f"loss {metrics['loss']:.5f}, nearest-level accuracy "

@@ -23,7 +23,7 @@ from dcgait.export import (
     RobotInference,
     export_program,
     export_torchscript,
-    infer_beams,
+    query_beams,
 )
 from dcgait.factor_graph import (
     CheckpointError,
@@ -279,11 +279,11 @@ def test_infer_beams_accepts_models_modules_and_checkpoints(trained, artifacts):
     scripted = jit_load(artifacts / "robot_inference.pt")
     for source in (trained, str(trained), model, RobotInference(model, Discretization()),
                    scripted):
-        params, log_likelihood = infer_beams(source, PRESETS["tall"], 0.02)
+        params, log_likelihood = query_beams(source, PRESETS["tall"], 0.02)
         assert params.shape == (8, 48) and log_likelihood.shape == (8,)
         assert_python_beams((params[None], log_likelihood[None]), model, slice(4, 5))
     lengths = PRESETS["asymmetric"].lengths().tolist()
-    params, log_likelihood = infer_beams(trained, lengths, 0.05, "walk", width=3)
+    params, log_likelihood = query_beams(trained, lengths, 0.05, "walk", width=3)
     assert_python_beams((params[None], log_likelihood[None]), model, slice(8, 9), width=3)
 
 
@@ -304,7 +304,7 @@ def test_infer_beams_rejects_bad_input_in_one_line(kwargs, message):
     module = RobotInference(FactorGraph(FeatureSpec(SMALL)), Discretization())
     args = {"morphology": PRESETS["normal"], "obstacle_height": 0.02} | kwargs
     with pytest.raises(ValueError) as error:
-        infer_beams(module, **args)
+        query_beams(module, **args)
     assert message in str(error.value) and "\n" not in str(error.value)
 
 
@@ -337,8 +337,7 @@ def test_a_failed_save_keeps_the_previous_artifact(small_checkpoint, tmp_path, m
 
 
 def test_export_script_writes_artifacts_and_fails_in_one_line(small_checkpoint, tmp_path):
-    # An empty PATH keeps git out of the provenance (as in the train script's test).
-    env = {**os.environ, "PATH": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     script = [sys.executable, str(ROOT / "scripts" / "export.py"), "features=small"]
     ok = subprocess.run(script + [f"checkpoint={small_checkpoint}",
                                   f"hydra.run.dir={tmp_path / 'run'}"],

@@ -284,8 +284,7 @@ def test_nearest_level_accuracy_and_leave_one_out(small_data):
 def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
     library = tmp_path / "library.json"
     synthetic_library(3, seed=0, robots=tuple(random_robots(3))).save(library)
-    # An empty PATH keeps git out (provenance falls back to no revision).
-    env = {**os.environ, "PATH": str(tmp_path), "PYTHONPATH": str(ROOT)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     script = [sys.executable, str(ROOT / "scripts" / "train.py"), "features=small",
               "train.epochs=3", f"hydra.run.dir={tmp_path / 'run'}"]
     ok = subprocess.run(script + [f"library.path={library}"], capture_output=True, text=True,
@@ -294,7 +293,7 @@ def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
     assert "nearest-level accuracy" in ok.stdout
     model, _, provenance = load_checkpoint(tmp_path / "run" / "model.pt")
     assert provenance["config"]["train"]["epochs"] == 3 and provenance["seed"] == 0
-    assert provenance["git_revision"] is None and "date" in provenance
+    assert provenance["git_revision"] and "date" in provenance
     assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))
     bad = subprocess.run(script + [f"library.path={tmp_path / 'none.json'}"],
                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
