@@ -342,3 +342,32 @@ def test_sample_rejects_bad_input_in_one_line(log_p_true, n, temperature, messag
 def test_docstring_examples():
     results = doctest.testmod(search)
     assert results.attempted >= 3 and results.failed == 0
+
+
+def test_top_beam_of_a_trained_model_is_the_labelled_levels():
+    """On its training contexts the trained factor graph's best beam is the GA's gait."""
+    import yaml
+    from conftest import synthetic_library
+
+    from dcgait.factor_graph import FactorGraph, train
+    from dcgait.features import Discretization, FeatureSpec, LabelledSet
+    from dcgait.search import infer_beams
+
+    root = __import__("pathlib").Path(__file__).resolve().parent.parent
+    spec = FeatureSpec.from_dict(yaml.safe_load((root / "conf/features/paper.yaml").read_text()))
+    discretization = Discretization(spec.levels)
+    library = synthetic_library(12, seed=5)
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)  # two threads on two shared cores stall every small matmul
+    try:
+        model, _ = train(FactorGraph(spec), LabelledSet.from_library(
+            library, spec, discretization), seed=0)
+    finally:
+        torch.set_num_threads(threads)
+    for example in library:
+        levels, params, loglik = infer_beams(model, spec, discretization, example.morphology,
+                                             example.obstacle_height, example.behavior)
+        assert levels.shape == (8, 48) and params.shape == (8, 48)
+        assert torch.equal(levels[0], discretization.to_levels(example.params_tensor()))
+        assert torch.equal(params, discretization.to_values(levels).double())
+        assert (loglik[:-1] >= loglik[1:]).all()
