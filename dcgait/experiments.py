@@ -404,7 +404,7 @@ def filmstrip(morphology: Morphology, terrain: Terrain, gaits: dict[str, torch.T
 
 
 def plot_limit_cycles(params: torch.Tensor, path: Path, cpg=None, seconds: float = 3.0,
-                      control_hz: int = 120) -> Path:
+                      control_hz: int = 120, substeps: int = 4) -> Path:
     """The gait's oscillators: (x, y) limit cycles per leg and the swing phases over time."""
     import matplotlib
 
@@ -416,9 +416,10 @@ def plot_limit_cycles(params: torch.Tensor, path: Path, cpg=None, seconds: float
 
     cpg = cpg or CPG()
     steps = int(seconds * control_hz)
-    with torch.no_grad():
-        x, y = cpg.integrate(params.reshape(1, 48).double(), steps, 1.0 / control_hz)
-    x, y = x[0].numpy(), y[0].numpy()
+    with torch.no_grad():  # at the simulator's integration rate, sampled at the control rate
+        x, y = cpg.integrate(params.reshape(1, 48).double(), steps * substeps,
+                             1.0 / (control_hz * substeps))
+    x, y = x[0, ::substeps].numpy(), y[0, ::substeps].numpy()
     t = np.arange(steps + 1) / control_hz
     fig, (left, right) = plt.subplots(1, 2, figsize=(10, 3.6))
     for i, leg in enumerate(LEG_NAMES):

@@ -112,7 +112,7 @@ def main(cfg: DictConfig) -> None:
                  for m in ("ga", "ga_flat", "graphical_model")}
         filmstrip(robot, exp.world(height), gaits, out / "filmstrip.png", sim)
         plot_limit_cycles(gaits[LABELS["graphical_model"]], out / "limit_cycles.png",
-                          sim.make_cpg(), sim.duration, sim.control_hz)
+                          sim.make_cpg(), sim.duration, sim.control_hz, sim.cpg_substeps)
 
     report = render_report(config, rows, summary, efficiency_rows, generalization, record)
     atomic_write_text(out / "report.md", report)

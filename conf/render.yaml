@@ -1,0 +1,14 @@
+# scripts/render.py: a filmstrip and the limit cycles of one gait, headless (TinyRenderer).
+#   python scripts/render.py source=outputs/.../beams.json          # its chosen beam
+#   python scripts/render.py source=outputs/.../beams.json beam=3
+#   python scripts/render.py source=normal_h0.050_s0                # a library entry
+defaults:
+  - sim: default
+  - cpg: default
+  - terrain: flat
+  - _self_
+source: normal_h0.050_s0
+beam: null             # beams.json: which beam (null: the chosen one)
+library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
+seed: 1000000
+frames: 6

@@ -1,0 +1,55 @@
+"""Render one gait: a filmstrip of PyBullet frames and its CPG limit cycles and leg phases.
+
+    python scripts/render.py source=outputs/2026-12-13/10-00-00/beams.json [beam=3]
+    python scripts/render.py source=normal_h0.050_s0          # a library entry by id
+
+Writes ``filmstrip.png`` and ``limit_cycles.png`` into the Hydra run directory.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import hydra
+import torch
+from _cli import exit_on_user_error, sim_config, terrain
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig
+
+from dcgait.experiments import filmstrip, plot_limit_cycles
+from dcgait.library import BehaviorLibrary
+from dcgait.robot import Morphology
+
+
+def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:
+    """(label, robot, terrain settings, params) from a beams.json file or a library id."""
+    source = Path(str(cfg.source))
+    if source.suffix == ".json":
+        if not source.is_file():
+            raise ValueError(f"source={source}: no such beams.json")
+        doc = json.loads(source.read_text())
+        index = doc["chosen"] if cfg.beam is None else int(cfg.beam)
+        if not 0 <= index < len(doc["beams"]):
+            raise ValueError(f"beam={index}: the file has beams 0..{len(doc['beams']) - 1}")
+        return (f"beam {index}", Morphology(**doc["robot"]), doc["terrain"],
+                torch.tensor(doc["beams"][index]["params"], dtype=torch.float64))
+    example = BehaviorLibrary.load(cfg.library_file)[str(cfg.source)]
+    return example.id, example.morphology, example.terrain, example.params_tensor()
+
+
+@hydra.main(config_path="../conf", config_name="render", version_base=None)
+@exit_on_user_error
+def main(cfg: DictConfig) -> None:
+    label, robot, world, params = load_gait(cfg)
+    sim = sim_config(cfg)
+    out = Path(HydraConfig.get().runtime.output_dir)
+    strip = filmstrip(robot, terrain(cfg, **world), {label: params}, out / "filmstrip.png", sim,
+                      seed=cfg.seed, frames=cfg.frames)
+    cycles = plot_limit_cycles(params, out / "limit_cycles.png", sim.make_cpg(), sim.duration,
+                               sim.control_hz, sim.cpg_substeps)
+    print(f"wrote {strip} and {cycles}")
+
+
+if __name__ == "__main__":
+    main()
