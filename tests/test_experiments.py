@@ -1,0 +1,58 @@
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from dcgait.experiments import METHODS, anova, rollouts_to_reach, summarize
+from dcgait.ga import random_params
+
+
+def _rows(effect: float, seed: int = 0) -> list[dict]:
+    """Synthetic rollouts: the graphical model is ``effect`` better, more so at height 0."""
+    rng = np.random.default_rng(seed)
+    rows = []
+    for height in (0.0, 0.05):
+        for method in METHODS:
+            shift = effect * (method == "graphical_model") * (2.0 if height == 0 else 1.0)
+            for s in range(8):
+                rows.append({"method": method, "robot": "normal", "height": height,
+                             "candidate": 0, "chosen": True, "seed": s, "x_dist": 0.0,
+                             "y_dist": 0.0, "reward": float(rng.normal(shift, 0.05)),
+                             "fell": False})
+            rows.append({**rows[-1], "candidate": 1, "chosen": False, "reward": 99.0})
+    return rows
+
+
+def test_summary_uses_only_the_kept_candidate_and_brackets_the_median():
+    summary = summarize(_rows(1.0), resamples=500)
+    assert len(summary) == 2 * len(METHODS)
+    for cell in summary:
+        assert cell["n"] == 8 and cell["ci_low"] <= cell["median"] <= cell["ci_high"]
+        assert cell["median"] < 50  # the unchosen candidate's 99 never enters
+
+
+def test_anova_finds_a_real_effect_and_not_a_null_one():
+    strong = anova(_rows(1.0), "normal")
+    assert strong.loc["C(method)", "PR(>F)"] < 0.01
+    assert strong.loc["C(method):C(height)", "PR(>F)"] < 0.01
+    null = anova(_rows(0.0, seed=1), "normal")
+    assert null.loc["C(method)", "PR(>F)"] > 0.01
+
+
+def test_rollouts_to_reach():
+    trace = [0.1, 0.3, 0.3, 0.8]
+    assert rollouts_to_reach(trace, 0.25, 2) == 4
+    assert rollouts_to_reach(trace, 0.9, 2) is None
+
+
+def test_random_params_are_symmetric_inside_the_given_range():
+    low, high = torch.zeros(48), torch.ones(48)
+    params = random_params(50, torch.Generator().manual_seed(0), low=low, high=high)
+    coupling = params.reshape(50, 6, 8)[:, :, 2:]
+    assert torch.equal(coupling, coupling.transpose(1, 2))
+    assert (coupling.diagonal(dim1=1, dim2=2) == 0).all()
+    assert ((params >= 0) & (params <= 1)).all()
+    assert not torch.equal(params, random_params(50, torch.Generator().manual_seed(1)))
+    free = random_params(5, torch.Generator().manual_seed(0), symmetric=False)
+    free = free.reshape(5, 6, 8)[:, :, 2:]
+    assert not torch.equal(free, free.transpose(1, 2))
