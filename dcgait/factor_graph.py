@@ -260,7 +260,7 @@ class TrainConfig:
     """
 
     optimizer: str = "adam"
-    lr: float = 0.02
+    lr: float = 0.005
     momentum: float = 0.9
     batch_size: int = 0
     epochs: int = 1000

@@ -1,6 +1,6 @@
 # dcgait.factor_graph.train: full-batch Adam on the labelled correspondences.
 optimizer: adam        # adam | sgd (Nesterov momentum)
-lr: 0.02
+lr: 0.005            # 0.02 overshoots in the first epochs on the shipped library and never settles
 momentum: 0.9          # sgd only
 batch_size: 0          # rows per minibatch, 0 = all; rows stay grouped by context
 epochs: 1000           # at most; training stops earlier once converged
