@@ -4,7 +4,9 @@
 
 Prints: rollouts/s with 1 and 2 pool workers (goal: 2 workers >= 1.7x one), Ray against the
 pool on the same batch, and the controller's per-step overhead against bare stepSimulation of
-the same world (goal: <= 15 %).
+the same world (goal: <= 15 %). The CPG of a whole batch is integrated in the calling process
+before the workers start (its cost hardly depends on the batch size), so the pool's scaling
+is bounded by that serial part (Amdahl); it is timed and printed too.
 """
 
 from __future__ import annotations
@@ -56,7 +58,7 @@ def step_overhead(robot, terrain, config, steps: int = 2000) -> tuple[float, flo
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--rollouts", type=int, default=32)
+    parser.add_argument("--rollouts", type=int, default=96)
     parser.add_argument("--duration", type=float, default=3.0)
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -66,6 +68,9 @@ def main() -> None:
     params[:, 1::8] += torch.linspace(0, 1, args.rollouts)[:, None]
     seeds = list(range(args.rollouts))
 
+    start = time.perf_counter()
+    cpg_targets(params, seeds, robot, terrain, config)
+    cpg_seconds = time.perf_counter() - start
     serial = rate(SerialEvaluator(config), robot, terrain, params, seeds)
     with ProcessPoolEvaluator(config, workers=1) as ev:
         one = rate(ev, robot, terrain, params, seeds)
@@ -84,6 +89,7 @@ def main() -> None:
     steps = config.steps * config.physics_hz // config.control_hz
     print(f"{args.rollouts} rollouts of {args.duration} s ({steps} physics steps each), "
           f"normal robot, 0.02 m obstacles")
+    print(f"  CPG targets of the batch (serial, in the caller): {cpg_seconds:.2f} s")
     print(f"  serial (this process):  {serial:6.2f} rollouts/s")
     print(f"  pool, 1 worker:         {one:6.2f} rollouts/s")
     print(f"  pool, 2 workers:        {two:6.2f} rollouts/s   ratio {two / one:.2f}x "
