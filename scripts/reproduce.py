@@ -143,6 +143,14 @@ def render_report(config, rows, summary, efficiency_rows, generalization, record
                 method=better) > median_of(rows, robot=robot, height=h, method=worse)]
         return wins
 
+    def shortfalls(robot, wins):
+        """The heights where the graphical model does not beat random, with both medians."""
+        def med(height, method):
+            return median_of(rows, robot=robot, height=height, method=method)
+
+        return "".join(f"; not at {h:.3f} m ({med(h, 'graphical_model'):.3f} vs "
+                       f"{med(h, 'random'):.3f})" for h in config.heights if h not in wins)
+
     lines += ["## The paper's claims beside this run", ""]
     for robot in config.robots:
         gm_wins = compare(robot, "graphical_model", "random")
@@ -153,7 +161,7 @@ def render_report(config, rows, summary, efficiency_rows, generalization, record
         lines += [
             f"- **{robot}: graphical model beats random** (paper: only at low heights on the "
             f"normal robot). Here: at {len(gm_wins)} of {len(config.heights)} heights "
-            f"({', '.join(f'{h:.3f}' for h in gm_wins) or 'none'}).",
+            f"({', '.join(f'{h:.3f}' for h in gm_wins) or 'none'}){shortfalls(robot, gm_wins)}.",
             f"- **{robot}: GA outperforms the graphical model** (paper: yes). Here: at "
             f"{len(ga_wins)} of {len(config.heights)} heights.",
             f"- **{robot}: GA trained with obstacles beats the flat-ground GA at higher "
