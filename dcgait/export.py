@@ -263,7 +263,7 @@ def export_torchscript(checkpoint_path: str | Path, out_path: str | Path,
     extra = _documentation(model.spec, discretization, record, out_path.name, width)
     cpg_extra = {
         "cpg.json": json.dumps({"constants": constants, "source": source,
-                                "control_hz": _control_hz(record["training"]),
+                                **_rates(record["training"]),
                                 "joints": joint_names(), "joint_limits": JOINT_LIMITS,
                                 "joint_velocity": JOINT_VELOCITY}, indent=2),
         "joint_targets.md": _joint_targets_md(cpg, source),
@@ -399,10 +399,11 @@ def _cpg(training: Mapping) -> tuple[CPG, dict, str]:
     return cpg, constants, "dcgait.cpg.CPG defaults (the checkpoint records no cpg config)"
 
 
-def _control_hz(training: Mapping) -> int | None:
-    """The control rate the library's gaits were simulated at, if recorded."""
+def _rates(training: Mapping) -> dict:
+    """The control rate and CPG substeps the library's gaits were simulated at, if recorded."""
     config = (training.get("library_provenance") or {}).get("config") or {}
-    return (config.get("sim") or {}).get("control_hz")
+    sim = config.get("sim") or {}
+    return {"control_hz": sim.get("control_hz"), "cpg_substeps": sim.get("cpg_substeps")}
 
 
 def _documentation(spec: FeatureSpec, discretization: Discretization, record: dict,
@@ -477,9 +478,11 @@ def _joint_targets_md(cpg: CPG, source: str) -> str:
     q = cpg.joint_targets(x, y)               # B x (steps+1) x 18 radians
 
 Constants ({source}):
-{cpg.extra_repr()}. `cpg.json` lists them and the control rate the gaits were learned at:
-use dt = 1 / control_hz (fixed-step RK4). Without `x0, y0` every leg i starts on its limit
-cycle at phase 2 pi i / 6.
+{cpg.extra_repr()}. `cpg.json` lists them, the control rate and the CPG substeps the gaits
+were learned at: integrate `steps * cpg_substeps` fixed RK4 steps of
+dt = 1 / (control_hz * cpg_substeps) and send every `cpg_substeps`-th state as the targets
+of one control period (the fastest cycles need the finer step; see dcgait/cpg.py). Without
+`x0, y0` every leg i starts on its limit cycle at phase 2 pi i / 6.
 
 `joint_targets` maps each leg i's oscillator to its three joints, in URDF order
 leg0_coxa, leg0_femur, leg0_tibia, leg1_coxa, ... (legs {', '.join(LEG_NAMES)}):
