@@ -248,8 +248,10 @@ def cycle_point(theta: float, n: int) -> tuple[float, float]:
 def _abs_pow(u: Tensor, k: int) -> Tensor:
     """:math:`|u|^k` by repeated multiplication (``pow`` kernels round by batch layout)."""
     m = u.abs()
-    r = torch.ones_like(u)
-    for _ in range(k):
+    if k == 0:
+        return torch.ones_like(u)
+    r = m  # not 1 * m: the same bits, one kernel fewer (this runs 8 times per RK4 step)
+    for _ in range(k - 1):
         r = r * m
     return r
 
@@ -356,12 +358,19 @@ class CPG(torch.nn.Module):
         Returns:
             ``(dx/dt, dy/dt)``, each ``B x 6``.
         """
+        return self._vector_field(x, y, a, b, [coupling[:, :, j] for j in range(6)])
+
+    def _vector_field(
+        self, x: Tensor, y: Tensor, a: Tensor, b: Tensor, columns: list[Tensor]
+    ) -> tuple[Tensor, Tensor]:
+        # ``columns[j]`` is ``coupling[:, :, j]``, sliced once per integration, not per stage.
         h, h_x, h_y = superellipse(x, y, a, b, self.cx, self.cy, self.n)
         forcing = self.gamma * (1.0 - h)
         # An explicit loop in fixed order, not a matmul: its sums would round by batch layout.
         drive = torch.zeros_like(y)
+        relative = y - self.cy
         for j in range(6):
-            drive = drive + coupling[:, :, j] * (y[:, j : j + 1] - self.cy)
+            drive = drive + columns[j] * relative[:, j : j + 1]
         dx = forcing * h_x - self.omega * h_y
         dy = self.omega * h_x + forcing * h_y + self.lam * drive
         return dx, dy
@@ -411,12 +420,13 @@ class CPG(torch.nn.Module):
         x_lo, x_hi = self.cx - self.state_box * a, self.cx + self.state_box * a
         y_lo, y_hi = self.cy - self.state_box * b, self.cy + self.state_box * b
         half, sixth = 0.5 * dt, dt / 6.0
+        columns = [coupling[:, :, j] for j in range(6)]
         xs, ys = [x], [y]
         for _ in range(steps):
-            k1x, k1y = self.vector_field(x, y, a, b, coupling)
-            k2x, k2y = self.vector_field(x + half * k1x, y + half * k1y, a, b, coupling)
-            k3x, k3y = self.vector_field(x + half * k2x, y + half * k2y, a, b, coupling)
-            k4x, k4y = self.vector_field(x + dt * k3x, y + dt * k3y, a, b, coupling)
+            k1x, k1y = self._vector_field(x, y, a, b, columns)
+            k2x, k2y = self._vector_field(x + half * k1x, y + half * k1y, a, b, columns)
+            k3x, k3y = self._vector_field(x + half * k2x, y + half * k2y, a, b, columns)
+            k4x, k4y = self._vector_field(x + dt * k3x, y + dt * k3y, a, b, columns)
             x = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
             y = y + sixth * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
             x = torch.nan_to_num(x, nan=self.cx, posinf=self.cx, neginf=self.cx)
