@@ -35,7 +35,6 @@ import copy
 import datetime
 import hashlib
 import json
-import math
 import os
 import tempfile
 import warnings
@@ -48,7 +47,7 @@ from torch import Tensor
 
 from .cpg import CPG, param_names
 from .factor_graph import CheckpointError, FactorGraph, Scorer, load_checkpoint
-from .features import ContextEncoder, Discretization, FeatureSpec
+from .features import ContextEncoder, Discretization, FeatureSpec, validate_height
 from .library import MAX_OBSTACLE_HEIGHT
 from .robot import (
     JOINT_LIMITS,
@@ -217,7 +216,7 @@ def query_beams(model_or_checkpoint: RobotInference | FactorGraph | str | Path,
     """
     module = _inference_module(model_or_checkpoint, width)
     lengths = _query_lengths(morphology)
-    height = _query_height(obstacle_height, float(module.max_obstacle_height))
+    height = validate_height(obstacle_height, float(module.max_obstacle_height))
     behaviors = list(module.behaviors)
     if behavior not in behaviors:
         raise ValueError(f"context: behavior={behavior!r} is not one of {behaviors}")
@@ -363,17 +362,6 @@ def _query_lengths(morphology: Morphology | Tensor) -> Tensor:
                          f"(legs {', '.join(LEG_NAMES)} x {', '.join(LINKS)})")
     # Morphology names the leg and link of a length outside [MIN_LENGTH, MAX_LENGTH].
     return Morphology.from_lengths("query", lengths).lengths()
-
-
-def _query_height(obstacle_height: float, max_height: float) -> float:
-    try:
-        height = float(obstacle_height)
-    except (TypeError, ValueError, RuntimeError):
-        raise ValueError(f"context: obstacle_height={obstacle_height!r} is not a number "
-                         f"(metres)") from None
-    if not (math.isfinite(height) and 0.0 <= height <= max_height):
-        raise ValueError(f"context: obstacle_height={height!r} is outside [0, {max_height}] m")
-    return height
 
 
 def _cpg(training: Mapping) -> tuple[CPG, dict, str]:

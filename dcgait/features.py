@@ -297,7 +297,7 @@ class FeatureSpec:
                 ``context: obstacle_height=-0.01 is outside [0, 0.1] m``.
         """
         lengths = _validate_lengths(morphology)
-        height = _validate_height(obstacle_height)
+        height = validate_height(obstacle_height)
         if behavior not in self.behaviors:
             raise ValueError(f"context: behavior={behavior!r} is not one of "
                              f"{list(self.behaviors)}")
@@ -478,15 +478,15 @@ def _validate_lengths(morphology: Morphology | Tensor) -> Tensor:
     return lengths
 
 
-def _validate_height(obstacle_height: float) -> float:
+def validate_height(obstacle_height: float, max_height: float = MAX_OBSTACLE_HEIGHT) -> float:
+    """``obstacle_height`` as a float, or a one-line ``ValueError`` outside ``[0, max_height]``."""
     try:
         height = float(obstacle_height)
     except (TypeError, ValueError, RuntimeError):
         raise ValueError(f"context: obstacle_height={obstacle_height!r} is not a number "
                          f"(metres)") from None
-    if not (math.isfinite(height) and 0.0 <= height <= MAX_OBSTACLE_HEIGHT):
-        raise ValueError(f"context: obstacle_height={height!r} is outside "
-                         f"[0, {MAX_OBSTACLE_HEIGHT}] m")
+    if not (math.isfinite(height) and 0.0 <= height <= max_height):
+        raise ValueError(f"context: obstacle_height={height!r} is outside [0, {max_height}] m")
     return height
 
 
