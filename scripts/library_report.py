@@ -20,17 +20,9 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 from tqdm import tqdm
 
-from dcgait.ga import random_params
+from dcgait.ga import RolloutFitness, random_params
 from dcgait.library import BehaviorLibrary, atomic_write_text
 from dcgait.provenance import git_revision
-
-
-def median_rewards(ev, robot, world, params, seeds) -> list[float]:
-    results = ev.evaluate(robot, world, params.repeat_interleave(len(seeds), 0),
-                          seeds * len(params))
-    rewards = [r.reward for r in results]
-    return [statistics.median(rewards[i:i + len(seeds)]) for i in range(0, len(rewards),
-                                                                         len(seeds))]
 
 
 @hydra.main(config_path="../conf", config_name="library_report", version_base=None)
@@ -42,7 +34,7 @@ def main(cfg: DictConfig) -> None:
     with evaluator(cfg, sim_config(cfg)) as ev:
         for k, ex in enumerate(tqdm(library, desc="library entries")):
             world = terrain(cfg, **ex.terrain)
-            ga = median_rewards(ev, ex.morphology, world, ex.params_tensor()[None], seeds)[0]
+            ga = float(RolloutFitness(ev, ex.morphology, world, seeds)(ex.params_tensor()[None]))
             rand = random_params(cfg.random_candidates, torch.Generator().manual_seed(cfg.seed + k))
             rand_seeds = [cfg.seed + i for i in range(cfg.random_candidates)]
             results = ev.evaluate(ex.morphology, world, rand, rand_seeds)
@@ -53,8 +45,8 @@ def main(cfg: DictConfig) -> None:
                         f"{max(rewards):.3f} | {'yes' if ga > random_median else 'NO'} |")
         normal = {h: max(library.select("normal", h), key=lambda e: e.reward) for h in (0.0, 0.05)}
         world = terrain(cfg, obstacle_height=0.05)
-        on_obstacles = median_rewards(ev, normal[0.05].morphology, world, torch.stack(
-            [normal[0.05].params_tensor(), normal[0.0].params_tensor()]), seeds)
+        on_obstacles = RolloutFitness(ev, normal[0.05].morphology, world, seeds)(torch.stack(
+            [normal[0.05].params_tensor(), normal[0.0].params_tensor()])).tolist()
     lines = ["# Behavior library report\n",
              f"library `{cfg.library_file}` ({len(library)} entries, git "
              f"{library.provenance.get('git_revision', '?')}); report code git "
