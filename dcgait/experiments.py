@@ -174,14 +174,9 @@ class Experiment:
             sample(table, budget - len(beams), generator=generator)).double()
         traces["graphical_model"] = _running_best(fitness(torch.cat([beams, draws])))
         traces["random"] = _running_best(fitness(random_params(budget, generator)))
-        traces["cma_es"] = _cma_trace(fitness, budget, cfg.seed)
-        population = max(4, min(20, budget // 4 // 2 * 2))
-        ga = GAConfig(population=population, generations=max(0, budget // population - 1),
-                      offspring=population // 2, tournament=min(3, population),
-                      rollouts=len(seeds), include_tripod=False)
-        counted = _Counting(fitness)
-        SteadyStateGA(counted, ga, seed=cfg.seed).run(progress=False)
-        traces["ga_scratch"] = _running_best(torch.tensor(counted.values[:budget]))
+        traces["cma_es"] = cma_trace(fitness, budget, cfg.seed)
+        traces["ga_scratch"] = ga_trace(fitness, budget, cfg.seed,
+                                        population=max(4, min(20, budget // 4 // 2 * 2)))
         return traces
 
     # -- generalization --------------------------------------------------------------
@@ -210,26 +205,34 @@ class Experiment:
         return rows
 
 
-class _Counting:
-    def __init__(self, fitness):
-        self.fitness, self.values = fitness, []
-
-    def __call__(self, params):
-        scores = self.fitness(params)
-        self.values += scores.tolist()
-        return scores
-
-
 def _running_best(scores: torch.Tensor) -> list[float]:
     return torch.cummax(torch.as_tensor(scores, dtype=torch.float64), 0).values.tolist()
 
 
-def _cma_trace(fitness, budget: int, seed: int) -> list[float]:
+def ga_trace(fitness: RolloutFitness, budget: int, seed: int, population: int) -> list[float]:
+    """Best fitness so far after each of ``budget`` candidates of the GA from scratch."""
+    ga = GAConfig(population=population, generations=max(0, budget // population - 1),
+                  offspring=population // 2, tournament=min(3, population),
+                  rollouts=len(fitness.seeds), include_tripod=False)
+    values: list[float] = []
+
+    def counted(params: torch.Tensor) -> torch.Tensor:
+        scores = fitness(params)
+        values.extend(scores.tolist())
+        return scores
+
+    SteadyStateGA(counted, ga, seed=seed).run(progress=False)
+    return _running_best(torch.tensor(values[:budget]))
+
+
+def cma_trace(fitness, budget: int, seed: int, popsize: int = 8) -> list[float]:
+    """Best fitness so far after each of ``budget`` candidates of CMA-ES (``cma``) from the
+    middle of the ranges, in coordinates normalized to [0, 1]."""
     import cma
 
     lo, hi = (b.numpy() for b in param_bounds())
     es = cma.CMAEvolutionStrategy(np.full(48, 0.5), 0.3, {
-        "bounds": [0, 1], "popsize": 8, "seed": seed % (2**31 - 1) + 1, "verbose": -9})
+        "bounds": [0, 1], "popsize": popsize, "seed": seed % (2**31 - 1) + 1, "verbose": -9})
     values: list[float] = []
     while len(values) < budget:
         x = np.array(es.ask())
