@@ -6,7 +6,8 @@ The file format is JSON, versioned::
      "provenance": {...},                     # who wrote the file: config, git revision, date
      "examples": [{"id": ..., "behavior": "walk",
                    "terrain": {"obstacle_height": 0.03, ...},
-                   "morphology": {"name": ..., "coxa": [6], "femur": [6], "tibia": [6]},
+                   "morphology": {"name": ..., "coxa": [6], "femur": [6], "tibia": [6],
+                                  "faults": [...]},   # only for a damaged robot
                    "params": [48 floats], "reward": float,
                    "ga": {...}, "seed": int, "provenance": {...}}, ...]}
 
@@ -28,7 +29,7 @@ import torch
 from .cpg import PARAM_RANGES, param_kinds, param_names
 from .evaluators import Evaluator
 from .ga import GAConfig, RolloutFitness, SteadyStateGA
-from .robot import Morphology
+from .robot import LINKS, PRESETS, SYMMETRIES, JointFault, Morphology, sample_morphology
 from .sim import Terrain
 
 FORMAT = "dcgait.behavior_library"
@@ -109,8 +110,11 @@ class Example:
             raise LibraryError(f"{where}.terrain.obstacle_height: expected metres in "
                                f"[0, {MAX_OBSTACLE_HEIGHT}], got {height!r}")
         morph = entry["morphology"]
-        if not isinstance(morph, dict) or set(morph) != {"name", "coxa", "femur", "tibia"}:
-            raise LibraryError(f"{where}.morphology: expected name, coxa, femur, tibia")
+        if not isinstance(morph, dict) or not (
+                {"name", "coxa", "femur", "tibia"} <= set(morph) <= {"name", "coxa", "femur",
+                                                                     "tibia", "faults"}):
+            raise LibraryError(f"{where}.morphology: expected name, coxa, femur, tibia "
+                               f"(and optionally faults)")
         try:
             morphology = Morphology(**morph)
         except ValueError as e:
@@ -258,3 +262,96 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
     return Example(example_id(morphology.name, terrain.obstacle_height, seed), behavior,
                    terrain.to_dict(), morphology, tuple(best.tolist()), score,
                    ga.to_dict(), int(seed), provenance or {})
+
+
+def sampled_plan(config: dict) -> list[tuple[Morphology, float, int]]:
+    """The sampled part of a library plan: (robot, obstacle height, GA seed) per entry.
+
+    Draws, from ``config["seed"]`` alone, ``robots`` intact robots (symmetries in turn from
+    ``symmetries``, lengths uniform in ``ranges``) at ``heights_per_robot`` distinct heights
+    each, then ``damaged`` robots with one failed joint at one height each: every other one a
+    preset from ``damaged_presets``, the rest fresh samples; the fault is on a uniform leg and
+    joint, locked with probability ``locked`` at an angle uniform in ``locked_range[joint]``,
+    weak otherwise with a torque fraction uniform in ``torque_range``. Angles and fractions
+    are rounded to 0.01. Robots are named ``s000, s001, ...`` and ``d000, ...``; GA seeds
+    are the entries' positions in the plan. See ``conf/library/expanded.yaml``.
+
+    Raises:
+        ValueError: one line naming the ``library.sampled`` key that is wrong.
+    """
+    cfg = _check_sampled(config)
+    gen = torch.Generator().manual_seed(cfg["seed"])
+    heights = [float(h) for h in cfg["heights"]]
+    plan: list[tuple[Morphology, float]] = []
+    for i in range(cfg["robots"]):
+        symmetry = cfg["symmetries"][i % len(cfg["symmetries"])]
+        robot = sample_morphology(f"s{i:03d}", gen, cfg["ranges"], symmetry)
+        picks = torch.randperm(len(heights), generator=gen)[:cfg["heights_per_robot"]]
+        plan += [(robot, heights[k]) for k in sorted(picks.tolist())]
+    presets = cfg["damaged_presets"]
+    for i in range(cfg["damaged"]):
+        name = f"d{i:03d}"
+        if presets and i % 2 == 0:
+            base = PRESETS[presets[(i // 2) % len(presets)]]
+        else:
+            symmetry = cfg["symmetries"][i % len(cfg["symmetries"])]
+            base = sample_morphology(name, gen, cfg["ranges"], symmetry)
+        leg, joint = (int(v) for v in torch.randint(0, 6, (2,), generator=gen))
+        joint = LINKS[joint % 3]
+        u, pick = torch.rand(2, generator=gen, dtype=torch.float64).tolist()
+        if pick < cfg["locked"]:
+            lo, hi = cfg["locked_range"][joint]
+            fault = JointFault(leg, joint, locked=round(lo + u * (hi - lo), 2))
+        else:
+            lo, hi = cfg["torque_range"]
+            fault = JointFault(leg, joint, torque=round(lo + u * (hi - lo), 2))
+        height = heights[int(torch.randint(0, len(heights), (1,), generator=gen))]
+        plan.append((base.with_faults([fault], name), height))
+    return [(robot, height, seed) for seed, (robot, height) in enumerate(plan)]
+
+
+_SAMPLED_KEYS = {"seed", "robots", "heights_per_robot", "damaged", "heights", "ranges",
+                 "symmetries", "damaged_presets", "locked", "locked_range", "torque_range"}
+
+
+def _check_sampled(config: dict) -> dict:
+    where = "library.sampled"
+    if not isinstance(config, dict) or set(config) != _SAMPLED_KEYS:
+        got = sorted(config) if isinstance(config, dict) else config
+        raise ValueError(f"{where}: expected keys {sorted(_SAMPLED_KEYS)}, got {got}")
+    for key in ("seed", "robots", "heights_per_robot", "damaged"):
+        v = config[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+            raise ValueError(f"{where}.{key}: {v!r} must be an integer >= 0")
+    heights = list(config["heights"])
+    if not heights or any(not _is_number(h) or not 0 <= h <= MAX_OBSTACLE_HEIGHT
+                          for h in heights) or len(set(heights)) != len(heights):
+        raise ValueError(f"{where}.heights: {heights!r} must be distinct metres in "
+                         f"[0, {MAX_OBSTACLE_HEIGHT}]")
+    if not 1 <= config["heights_per_robot"] <= len(heights):
+        raise ValueError(f"{where}.heights_per_robot: {config['heights_per_robot']} must be in "
+                         f"[1, {len(heights)}] (the number of heights)")
+    symmetries = list(config["symmetries"])
+    if not symmetries or set(symmetries) - set(SYMMETRIES):
+        raise ValueError(f"{where}.symmetries: {symmetries!r} must be from {list(SYMMETRIES)}")
+    for key in ("ranges", "locked_range"):
+        table = config[key]
+        if not isinstance(table, dict) or set(table) != set(LINKS):
+            raise ValueError(f"{where}.{key}: expected a [lo, hi] for each of {list(LINKS)}")
+        for link, bounds in table.items():
+            if len(bounds) != 2 or not all(_is_number(b) for b in bounds) or \
+                    bounds[0] > bounds[1]:
+                raise ValueError(f"{where}.{key}.{link}: {bounds!r} is not a [lo, hi] range")
+    bounds = list(config["torque_range"])
+    if len(bounds) != 2 or not all(_is_number(b) for b in bounds) or not \
+            0 < bounds[0] <= bounds[1] < 1:
+        raise ValueError(f"{where}.torque_range: {bounds!r} must be [lo, hi] within (0, 1)")
+    if not _is_number(config["locked"]) or not 0 <= config["locked"] <= 1:
+        raise ValueError(f"{where}.locked: {config['locked']!r} must be a probability")
+    unknown = set(config["damaged_presets"]) - set(PRESETS)
+    if unknown:
+        raise ValueError(f"{where}.damaged_presets: {sorted(unknown)} are not presets; "
+                         f"choose from {sorted(PRESETS)}")
+    # lengths and angles are checked where they are used (Morphology, JointFault)
+    return {**config, "ranges": {k: tuple(v) for k, v in config["ranges"].items()},
+            "damaged_presets": list(config["damaged_presets"]), "symmetries": symmetries}

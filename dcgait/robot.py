@@ -79,18 +79,108 @@ def joint_names() -> list[str]:
 
 
 @dataclass(frozen=True)
+class JointFault:
+    """A failed actuator of one joint: locked at an angle, or torque-limited.
+
+    Args:
+        leg: ``LF, LM, LB, RF, RM, RB`` (or its index 0..5).
+        joint: ``coxa``, ``femur`` or ``tibia``.
+        locked: radians, within the joint's limits: the joint is seized at this angle
+            (absolute, in the leg frame — not relative to the nominal posture).
+        torque: fraction in ``(0, 1)`` of :data:`JOINT_EFFORT` the motor still gives.
+
+    Exactly one of ``locked`` / ``torque`` describes the fault.
+
+    >>> JointFault("LM", "femur", locked=0.3).to_dict()
+    {'leg': 'LM', 'joint': 'femur', 'locked': 0.3}
+    """
+
+    leg: str
+    joint: str
+    locked: float | None = None
+    torque: float | None = None
+
+    def __post_init__(self) -> None:
+        leg = LEG_NAMES[self.leg] if isinstance(self.leg, int) and 0 <= self.leg < 6 \
+            else self.leg
+        if leg not in LEG_NAMES:
+            raise ValueError(f"damage.leg={self.leg!r}: use one of {list(LEG_NAMES)} (or 0..5)")
+        object.__setattr__(self, "leg", leg)
+        where = f"damage {leg}.{self.joint}"
+        if self.joint not in LINKS:
+            raise ValueError(f"damage.joint={self.joint!r} of leg {leg}: use one of "
+                             f"{list(LINKS)}")
+        if (self.locked is None) == (self.torque is None):
+            raise ValueError(f"{where}: give either locked=<angle rad> or torque=<fraction>")
+        if self.locked is not None:
+            lo, hi = JOINT_LIMITS[self.joint]
+            if not _is_real(self.locked) or not lo <= self.locked <= hi:
+                raise ValueError(f"{where}: locked={self.locked!r} is not an angle in the "
+                                 f"joint's limits [{lo}, {hi}] rad")
+            object.__setattr__(self, "locked", float(self.locked))
+        else:
+            if not _is_real(self.torque) or not 0.0 < self.torque < 1.0:
+                raise ValueError(f"{where}: torque={self.torque!r} is not a fraction in (0, 1) "
+                                 f"of the {JOINT_EFFORT} N m effort")
+            object.__setattr__(self, "torque", float(self.torque))
+
+    @property
+    def index(self) -> tuple[int, int]:
+        """(leg, joint) indices into ``6 x 3`` tables."""
+        return LEG_NAMES.index(self.leg), LINKS.index(self.joint)
+
+    def to_dict(self) -> dict:
+        value = {"locked": self.locked} if self.locked is not None else {"torque": self.torque}
+        return {"leg": self.leg, "joint": self.joint, **value}
+
+    @classmethod
+    def parse(cls, text: str) -> JointFault:
+        """From ``"<leg>.<joint>:locked:<rad>"`` or ``"<leg>.<joint>:torque:<fraction>"``,
+        e.g. ``"LM.femur:locked:0.3"`` (the command-line form of ``infer.py damage=...``)."""
+        parts = str(text).split(":")
+        joint = parts[0].split(".") if parts else []
+        if len(parts) != 3 or len(joint) != 2 or parts[1] not in ("locked", "torque"):
+            raise ValueError(f"damage={text!r}: write <leg>.<joint>:locked:<rad> or "
+                             f"<leg>.<joint>:torque:<fraction>, e.g. LM.femur:locked:0.3")
+        try:
+            value = float(parts[2])
+        except ValueError:
+            raise ValueError(f"damage={text!r}: {parts[2]!r} is not a number") from None
+        return cls(joint[0], joint[1], **{parts[1]: value})
+
+    @classmethod
+    def coerce(cls, value) -> JointFault:
+        """A JointFault from itself, its :meth:`to_dict` form or its :meth:`parse` string."""
+        if isinstance(value, JointFault):
+            return value
+        if isinstance(value, str):
+            return cls.parse(value)
+        if isinstance(value, dict) and {"leg", "joint"} <= set(value) <= {
+                "leg", "joint", "locked", "torque"}:
+            return cls(**value)
+        raise ValueError(f"damage: {value!r} is not a fault; give {{leg, joint, locked}} or "
+                         f"{{leg, joint, torque}} or 'LM.femur:locked:0.3'")
+
+
+def _is_real(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+@dataclass(frozen=True)
 class Morphology:
-    """A hexapod's kinematic model: a name and per-leg link lengths (metres).
+    """A hexapod's kinematic model: a name, per-leg link lengths (metres) and failed joints.
 
     Args:
         name: identifier, used for file names (letters, digits, ``_`` and ``-``).
         coxa: 6 coxa lengths, legs LF, LM, LB, RF, RM, RB (the paper's :math:`L_{x1}`).
         femur: 6 femur lengths (:math:`L_{x2}`).
         tibia: 6 tibia lengths (:math:`L_{x3}`).
+        faults: failed joints (:class:`JointFault`, or their dict / string forms), at most
+            one per joint; empty for an intact robot.
 
     Raises:
         ValueError: naming the link and the leg, when a length is missing, not finite or
-            outside ``[0.005, 0.5]`` m.
+            outside ``[0.005, 0.5]`` m; naming the joint of a malformed fault.
 
     >>> Morphology.preset("normal").lengths().shape
     torch.Size([6, 3])
@@ -100,6 +190,7 @@ class Morphology:
     coxa: tuple[float, ...] = field(default=())
     femur: tuple[float, ...] = field(default=())
     tibia: tuple[float, ...] = field(default=())
+    faults: tuple[JointFault, ...] = field(default=())
 
     def __post_init__(self) -> None:
         if not self.name or not all(c.isalnum() or c in "_-" for c in self.name):
@@ -126,6 +217,45 @@ class Morphology:
                         f"[{MIN_LENGTH}, {MAX_LENGTH}] m"
                     )
             object.__setattr__(self, link, values)
+        if isinstance(self.faults, (str, dict, JointFault)):
+            raise ValueError("robot.faults: expected a list of faults, got a single one")
+        faults = tuple(JointFault.coerce(f) for f in self.faults)
+        joints = [f.index for f in faults]
+        for f in faults:
+            if joints.count(f.index) > 1:
+                raise ValueError(f"robot.faults: joint {f.leg}.{f.joint} has more than one fault")
+        object.__setattr__(self, "faults", tuple(sorted(faults, key=lambda f: f.index)))
+
+    @property
+    def intact(self) -> Morphology:
+        """The same robot with every joint working (same name)."""
+        return Morphology(self.name, self.coxa, self.femur, self.tibia)
+
+    def with_faults(self, faults, name: str | None = None) -> Morphology:
+        """This robot with ``faults`` (replacing any it had), named ``name``."""
+        return Morphology(name or self.name, self.coxa, self.femur, self.tibia, tuple(faults))
+
+    def joint_limits(self) -> torch.Tensor:
+        """``6 x 3 x 2`` (lower, upper) per joint, radians; a locked joint's are its angle."""
+        limits = torch.tensor([JOINT_LIMITS[link] for link in LINKS],
+                              dtype=torch.float64).expand(6, 3, 2).clone()
+        for f in self.faults:
+            if f.locked is not None:
+                limits[f.index] = f.locked
+        return limits
+
+    def actuation(self, dtype: torch.dtype = torch.float64) -> torch.Tensor:
+        """What each joint's motor can do, ``6 x 3 x 2``: (torque fraction, locked angle).
+
+        The fraction is 1 for an intact joint, the fault's for a weak one and 0 for a locked
+        one, whose angle (radians) is the second column; the second column is 0 elsewhere.
+        """
+        table = torch.zeros(6, 3, 2, dtype=dtype)
+        table[..., 0] = 1.0
+        for f in self.faults:
+            table[f.index] = torch.tensor([0.0, f.locked] if f.locked is not None
+                                          else [f.torque, 0.0], dtype=dtype)
+        return table
 
     @classmethod
     def preset(cls, name: str) -> Morphology:
@@ -147,8 +277,12 @@ class Morphology:
         return torch.tensor([self.coxa, self.femur, self.tibia], dtype=dtype).T.contiguous()
 
     def to_dict(self) -> dict:
-        return {"name": self.name, "coxa": list(self.coxa), "femur": list(self.femur),
-                "tibia": list(self.tibia)}
+        """Plain form; ``faults`` appears only for a damaged robot."""
+        doc = {"name": self.name, "coxa": list(self.coxa), "femur": list(self.femur),
+               "tibia": list(self.tibia)}
+        if self.faults:
+            doc["faults"] = [f.to_dict() for f in self.faults]
+        return doc
 
 
 def _symmetric(name: str, coxa: float, femur: float, tibia: float) -> Morphology:
@@ -189,6 +323,14 @@ def render_urdf(morphology: Morphology) -> str:
             mappings[f"{link}{i}"] = repr(getattr(morphology, link)[i])
     for key, value in _template_constants().items():
         mappings[key] = repr(value)
+    limits, actuation = morphology.joint_limits(), morphology.actuation()
+    for i in range(6):
+        for j, link in enumerate(LINKS):
+            mappings[f"{link}_lower{i}"] = repr(float(limits[i, j, 0]))
+            mappings[f"{link}_upper{i}"] = repr(float(limits[i, j, 1]))
+            # a locked joint is seized, not driven: it keeps the full effort as a brake
+            fraction = float(actuation[i, j, 0]) or 1.0
+            mappings[f"{link}_effort{i}"] = repr(JOINT_EFFORT * fraction)
     doc = xacro.process_file(str(XACRO_TEMPLATE), mappings=mappings)
     # xacro's banner names the template's absolute path, which would make the bytes depend on
     # where the repository was cloned; replace it with a location-free provenance line.
@@ -205,10 +347,8 @@ def _template_constants() -> dict[str, float]:
         "body_x": BODY_SIZE[0], "body_y": BODY_SIZE[1], "body_z": BODY_SIZE[2],
         "body_density": BODY_DENSITY, "leg_density": LEG_DENSITY,
         "leg_radius": LEG_RADIUS, "foot_radius": FOOT_RADIUS, "foot_friction": FOOT_FRICTION,
-        "effort": JOINT_EFFORT, "velocity": JOINT_VELOCITY,
+        "velocity": JOINT_VELOCITY,
     }
-    for link, (lo, hi) in JOINT_LIMITS.items():
-        consts[f"{link}_lower"], consts[f"{link}_upper"] = lo, hi
     for i, (x, y, yaw) in enumerate(HIP_MOUNTS):
         consts[f"mount_x{i}"], consts[f"mount_y{i}"], consts[f"mount_yaw{i}"] = x, y, yaw
     return consts
@@ -326,3 +466,38 @@ def analytic_leg_features(lengths: torch.Tensor,
     depth = tibia * torch.cos(splay)
     extent = 2.0 * (coxa + femur + tibia * torch.sin(splay)) * sin_half_sweep
     return torch.stack([coxa, femur, tibia, reach, depth, extent], dim=-1)
+
+
+#: How :func:`sample_morphology` lets the six legs share lengths.
+SYMMETRIES: tuple[str, ...] = ("symmetric", "pairs", "sides", "free")
+#: Legs sharing lengths under each symmetry, as a group index per leg (LF, LM, LB, RF, RM, RB).
+_SYMMETRY_GROUPS: dict[str, tuple[int, ...]] = {
+    "symmetric": (0, 0, 0, 0, 0, 0),
+    "pairs": (0, 1, 2, 0, 1, 2),  # left/right mirror images, front/middle/back differ
+    "sides": (0, 0, 0, 1, 1, 1),  # one set of lengths per side, like the asymmetric preset
+    "free": (0, 1, 2, 3, 4, 5),
+}
+
+
+def sample_morphology(name: str, generator: torch.Generator,
+                      ranges: dict[str, tuple[float, float]], symmetry: str = "free",
+                      ) -> Morphology:
+    """A robot whose link lengths are uniform in ``ranges`` (per link, metres).
+
+    Args:
+        name: the robot's name.
+        generator: the source of every draw (3 per group of legs sharing lengths).
+        ranges: ``{"coxa": (lo, hi), "femur": ..., "tibia": ...}``.
+        symmetry: one of :data:`SYMMETRIES`.
+    """
+    if symmetry not in _SYMMETRY_GROUPS:
+        raise ValueError(f"symmetry={symmetry!r}: choose one of {list(SYMMETRIES)}")
+    if set(ranges) != set(LINKS):
+        raise ValueError(f"ranges: expected keys {list(LINKS)}, got {sorted(ranges)}")
+    groups = _SYMMETRY_GROUPS[symmetry]
+    u = torch.rand(max(groups) + 1, 3, generator=generator, dtype=torch.float64)
+    lo = torch.tensor([ranges[link][0] for link in LINKS], dtype=torch.float64)
+    hi = torch.tensor([ranges[link][1] for link in LINKS], dtype=torch.float64)
+    # round to 0.1 mm: the URDF and the library file then carry short, exact numbers
+    lengths = torch.round((lo + u * (hi - lo))[list(groups)] * 1e4) / 1e4
+    return Morphology.from_lengths(name, lengths)

@@ -35,9 +35,7 @@ import torch
 from .cpg import CPG, cycle_point, validate_params
 from .robot import (
     JOINT_EFFORT,
-    JOINT_LIMITS,
     JOINT_VELOCITY,
-    LINKS,
     Morphology,
     joint_names,
     nominal_posture,
@@ -50,6 +48,8 @@ FELL_REWARD = -1.0
 #: Tip limit: the body's up axis must keep a world-z component of at least cos(60 deg).
 MIN_UPRIGHT = 0.5
 MAX_OBSTACLE_HEIGHT = 0.1
+#: Holding torque of a locked joint, in units of JOINT_EFFORT: a seized joint does not yield.
+LOCKED_BRAKE = 10.0
 
 
 def reward(x_dist: float, y_dist: float) -> float:
@@ -208,7 +208,8 @@ def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
         ValueError: naming the first parameter out of range or not finite.
 
     Returns:
-        ``N x (steps + 1) x 18`` float64 radians, nominal posture included, clipped to limits.
+        ``N x (steps + 1) x 18`` float64 radians, nominal posture included, clipped to the
+        morphology's joint limits (a locked joint's target is its locked angle).
     """
     params = torch.as_tensor(params, dtype=torch.float64)
     validate_params(params)
@@ -227,9 +228,9 @@ def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
         x, y = cpg.integrate(params, config.steps * sub, 1.0 / (config.control_hz * sub), x0, y0)
         targets = cpg.joint_targets(x[:, ::sub].contiguous(), y[:, ::sub].contiguous())
         targets = targets + nominal_posture(morphology.lengths()).reshape(18)
-        lo = torch.tensor([JOINT_LIMITS[link][0] for link in LINKS] * 6, dtype=torch.float64)
-        hi = torch.tensor([JOINT_LIMITS[link][1] for link in LINKS] * 6, dtype=torch.float64)
-        targets = torch.minimum(torch.maximum(targets, lo), hi)
+        # per-joint limits: a locked joint's lower = upper = its angle, so its target is that
+        limits = morphology.joint_limits().reshape(18, 2)
+        targets = torch.minimum(torch.maximum(targets, limits[:, 0]), limits[:, 1])
         targets = slew_limit(targets, JOINT_VELOCITY / config.control_hz)
     return targets.numpy()
 
@@ -267,6 +268,26 @@ def urdf_path(morphology: Morphology, directory: Path | None = None) -> Path:
     return path
 
 
+def initial_posture(morphology: Morphology) -> torch.Tensor:
+    """Joint angles a rollout starts from, ``6 x 3``: the nominal posture, with every locked
+    joint at its locked angle."""
+    limits = morphology.joint_limits()
+    return torch.minimum(torch.maximum(nominal_posture(morphology.lengths()), limits[..., 0]),
+                         limits[..., 1])
+
+
+def foot_depth(morphology: Morphology, posture: torch.Tensor) -> float:
+    r"""Depth of the lowest foot tip below the coxa joints in ``posture`` (``6 x 3``), metres.
+
+    In the leg frame the foot tip's height is :math:`L_2 \sin q_2 - L_3 \cos(q_2 + q_3)`
+    (femur and tibia pitch about :math:`-y`, the tibia hanging down at zero).
+    """
+    lengths = morphology.lengths()
+    femur, tibia = posture[:, 1], posture[:, 2]
+    height = lengths[:, 1] * torch.sin(femur) - lengths[:, 2] * torch.cos(femur + tibia)
+    return float((-height).max())
+
+
 class World:
     """One PyBullet DIRECT client holding one robot on one terrain.
 
@@ -294,9 +315,9 @@ class World:
             for k in range(terrain.rows):
                 self.rows.append(p.createMultiBody(
                     0, shape, basePosition=self._row_position(k, 0.0), physicsClientId=c))
-        lengths = morphology.lengths()
-        depth = float((lengths[:, 2] * torch.cos(nominal_posture(lengths)[:, 2])).max())
-        self.robot = p.loadURDF(str(urdf_path(morphology)), [0, 0, depth + 0.002],
+        posture = initial_posture(morphology)
+        spawn = [0, 0, foot_depth(morphology, posture) + 0.002]
+        self.robot = p.loadURDF(str(urdf_path(morphology)), spawn,
                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
         index = {p.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
                  for j in range(p.getNumJoints(self.robot, physicsClientId=c))}
@@ -304,10 +325,13 @@ class World:
         self.feet = [index[f"leg{i}_foot_joint"] for i in range(6)]
         p.changeDynamics(self.robot, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                          physicsClientId=c)
-        for j, q in zip(self.joints, nominal_posture(lengths).reshape(18).tolist()):
+        for j, q in zip(self.joints, posture.reshape(18).tolist()):
             p.resetJointState(self.robot, j, q, physicsClientId=c)
         self.state = p.saveState(physicsClientId=c)
-        self.forces = [JOINT_EFFORT] * 18
+        # a weak joint's motor gives its fraction of the effort; a locked joint is a brake
+        fraction = morphology.actuation()[..., 0].reshape(18)
+        self.forces = torch.where(fraction > 0, JOINT_EFFORT * fraction,
+                                  LOCKED_BRAKE * JOINT_EFFORT).tolist()
         self.gains = [config.position_gain] * 18
 
     def _row_position(self, k: int, shift: float) -> list[float]:

@@ -1,6 +1,7 @@
 """Build the offline behavior library: one steady-state GA run per (robot, height, seed).
 
     python scripts/build_library.py                       # the paper's 27 examples
+    python scripts/build_library.py library=expanded      # 160 over sampled/damaged robots
     python scripts/build_library.py evaluator=ray         # on a Ray cluster (evaluator.address)
     python scripts/build_library.py ga.generations=20 library.path=/tmp/lib.json
 
@@ -29,25 +30,26 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from dcgait.ga import GAConfig
-from dcgait.library import BehaviorLibrary, example_id, learn_example
+from dcgait.library import BehaviorLibrary, example_id, learn_example, sampled_plan
 from dcgait.provenance import provenance
 from dcgait.robot import Morphology
 
 
 def planned_entries(cfg: DictConfig) -> list[tuple[Morphology, float, int]]:
-    """(robot, obstacle height, GA seed) of every entry, in build order.
+    """(robot, obstacle height, GA seed) of every entry, in build order: the preset groups of
+    ``library.entries``, then the robots ``library.sampled`` draws (:func:`sampled_plan`).
 
     ``library.only_robot`` / ``library.only_height`` keep a subset: one multirun job per
     (robot, height) builds just its entries.
     """
-    plan = []
-    for group in cfg.library.entries:
-        if cfg.library.only_robot is not None and group.robot != cfg.library.only_robot:
-            continue
-        robot = Morphology.preset(group.robot)
-        plan += [(robot, float(h), int(s)) for h in group.heights for s in group.seeds
-                 if cfg.library.only_height is None or abs(h - cfg.library.only_height) < 1e-9]
-    return plan
+    plan = [(Morphology.preset(group.robot), float(h), int(s))
+            for group in cfg.library.entries for h in group.heights for s in group.seeds]
+    if cfg.library.get("sampled") is not None:
+        plan += sampled_plan(OmegaConf.to_container(cfg.library.sampled, resolve=True))
+    only_robot, only_height = cfg.library.only_robot, cfg.library.only_height
+    return [(robot, h, s) for robot, h, s in plan
+            if (only_robot is None or robot.name == only_robot)
+            and (only_height is None or abs(h - only_height) < 1e-9)]
 
 
 @contextlib.contextmanager

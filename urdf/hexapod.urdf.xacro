@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!-- Parametric hexapod of dcgait. Render with dcgait.robot.render_urdf (or
      scripts/generate_urdf.py); every argument is passed in from dcgait/robot.py, so the
-     defaults below only make the file renderable on its own (the "normal" preset).
+     defaults below are those of the "normal" preset.
      Masses come from the shapes and a density; inertias are those of the shapes about
      their centres, written in the link frame (cylinders along x or z, no rotated frames). -->
 <robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="$(arg name)">
@@ -14,14 +14,27 @@
   <xacro:arg name="leg_radius" default="0.01"/>
   <xacro:arg name="foot_radius" default="0.012"/>
   <xacro:arg name="foot_friction" default="1.0"/>
-  <xacro:arg name="effort" default="3.0"/>
   <xacro:arg name="velocity" default="8.0"/>
-  <xacro:arg name="coxa_lower" default="-0.8"/>
-  <xacro:arg name="coxa_upper" default="0.8"/>
-  <xacro:arg name="femur_lower" default="-1.2"/>
-  <xacro:arg name="femur_upper" default="1.2"/>
-  <xacro:arg name="tibia_lower" default="-1.6"/>
-  <xacro:arg name="tibia_upper" default="1.6"/>
+  <!-- Per joint: a failed joint (dcgait.robot.JointFault) is locked (lower = upper) or
+       weak (a fraction of the effort); dcgait.robot passes every one.   -->
+  <xacro:arg name="coxa_lower0" default="-0.8"/> <xacro:arg name="coxa_upper0" default="0.8"/> <xacro:arg name="coxa_effort0" default="3.0"/>
+  <xacro:arg name="femur_lower0" default="-1.2"/> <xacro:arg name="femur_upper0" default="1.2"/> <xacro:arg name="femur_effort0" default="3.0"/>
+  <xacro:arg name="tibia_lower0" default="-1.6"/> <xacro:arg name="tibia_upper0" default="1.6"/> <xacro:arg name="tibia_effort0" default="3.0"/>
+  <xacro:arg name="coxa_lower1" default="-0.8"/> <xacro:arg name="coxa_upper1" default="0.8"/> <xacro:arg name="coxa_effort1" default="3.0"/>
+  <xacro:arg name="femur_lower1" default="-1.2"/> <xacro:arg name="femur_upper1" default="1.2"/> <xacro:arg name="femur_effort1" default="3.0"/>
+  <xacro:arg name="tibia_lower1" default="-1.6"/> <xacro:arg name="tibia_upper1" default="1.6"/> <xacro:arg name="tibia_effort1" default="3.0"/>
+  <xacro:arg name="coxa_lower2" default="-0.8"/> <xacro:arg name="coxa_upper2" default="0.8"/> <xacro:arg name="coxa_effort2" default="3.0"/>
+  <xacro:arg name="femur_lower2" default="-1.2"/> <xacro:arg name="femur_upper2" default="1.2"/> <xacro:arg name="femur_effort2" default="3.0"/>
+  <xacro:arg name="tibia_lower2" default="-1.6"/> <xacro:arg name="tibia_upper2" default="1.6"/> <xacro:arg name="tibia_effort2" default="3.0"/>
+  <xacro:arg name="coxa_lower3" default="-0.8"/> <xacro:arg name="coxa_upper3" default="0.8"/> <xacro:arg name="coxa_effort3" default="3.0"/>
+  <xacro:arg name="femur_lower3" default="-1.2"/> <xacro:arg name="femur_upper3" default="1.2"/> <xacro:arg name="femur_effort3" default="3.0"/>
+  <xacro:arg name="tibia_lower3" default="-1.6"/> <xacro:arg name="tibia_upper3" default="1.6"/> <xacro:arg name="tibia_effort3" default="3.0"/>
+  <xacro:arg name="coxa_lower4" default="-0.8"/> <xacro:arg name="coxa_upper4" default="0.8"/> <xacro:arg name="coxa_effort4" default="3.0"/>
+  <xacro:arg name="femur_lower4" default="-1.2"/> <xacro:arg name="femur_upper4" default="1.2"/> <xacro:arg name="femur_effort4" default="3.0"/>
+  <xacro:arg name="tibia_lower4" default="-1.6"/> <xacro:arg name="tibia_upper4" default="1.6"/> <xacro:arg name="tibia_effort4" default="3.0"/>
+  <xacro:arg name="coxa_lower5" default="-0.8"/> <xacro:arg name="coxa_upper5" default="0.8"/> <xacro:arg name="coxa_effort5" default="3.0"/>
+  <xacro:arg name="femur_lower5" default="-1.2"/> <xacro:arg name="femur_upper5" default="1.2"/> <xacro:arg name="femur_effort5" default="3.0"/>
+  <xacro:arg name="tibia_lower5" default="-1.6"/> <xacro:arg name="tibia_upper5" default="1.6"/> <xacro:arg name="tibia_effort5" default="3.0"/>
   <xacro:arg name="coxa0" default="0.05"/> <xacro:arg name="femur0" default="0.0191"/> <xacro:arg name="tibia0" default="0.1206"/>
   <xacro:arg name="coxa1" default="0.05"/> <xacro:arg name="femur1" default="0.0191"/> <xacro:arg name="tibia1" default="0.1206"/>
   <xacro:arg name="coxa2" default="0.05"/> <xacro:arg name="femur2" default="0.0191"/> <xacro:arg name="tibia2" default="0.1206"/>
@@ -85,7 +98,7 @@
       <child link="leg${i}_coxa_link"/>
       <origin xyz="$(arg mount_x${i}) $(arg mount_y${i}) 0" rpy="0 0 $(arg mount_yaw${i})"/>
       <axis xyz="0 0 1"/>
-      <limit lower="$(arg coxa_lower)" upper="$(arg coxa_upper)" effort="$(arg effort)" velocity="$(arg velocity)"/>
+      <limit lower="$(arg coxa_lower${i})" upper="$(arg coxa_upper${i})" effort="$(arg coxa_effort${i})" velocity="$(arg velocity)"/>
     </joint>
     <xacro:x_link name="leg${i}_coxa_link" L="${coxa}"/>
 
@@ -94,7 +107,7 @@
       <child link="leg${i}_femur_link"/>
       <origin xyz="${coxa} 0 0" rpy="0 0 0"/>
       <axis xyz="0 -1 0"/>
-      <limit lower="$(arg femur_lower)" upper="$(arg femur_upper)" effort="$(arg effort)" velocity="$(arg velocity)"/>
+      <limit lower="$(arg femur_lower${i})" upper="$(arg femur_upper${i})" effort="$(arg femur_effort${i})" velocity="$(arg velocity)"/>
     </joint>
     <xacro:x_link name="leg${i}_femur_link" L="${femur}"/>
 
@@ -103,7 +116,7 @@
       <child link="leg${i}_tibia_link"/>
       <origin xyz="${femur} 0 0" rpy="0 0 0"/>
       <axis xyz="0 -1 0"/>
-      <limit lower="$(arg tibia_lower)" upper="$(arg tibia_upper)" effort="$(arg effort)" velocity="$(arg velocity)"/>
+      <limit lower="$(arg tibia_lower${i})" upper="$(arg tibia_upper${i})" effort="$(arg tibia_effort${i})" velocity="$(arg velocity)"/>
     </joint>
     <link name="leg${i}_tibia_link">
       <inertial>
