@@ -1,6 +1,7 @@
 # scripts/infer.py: infer gaits for a robot and terrain from the trained factor graph.
 #   python scripts/infer.py robot=tall terrain.obstacle_height=0.03
 #   python scripts/infer.py 'robot.tibia=[0.2,0.2,0.2,0.2,0.2,0.2]' robot.name=mine
+#   python scripts/infer.py 'damage=[LM.femur:locked:0.3]'
 defaults:
   - robot: normal
   - terrain: flat
@@ -9,5 +10,10 @@ defaults:
   - evaluator: pool
   - search: default
   - _self_
-checkpoint: ${hydra:runtime.cwd}/dcgait/data/model.pt
+# null: the shipped model (dcgait/data/model.pt), or the expanded one with damage features
+# (dcgait/data/model_expanded.pt) when `damage` is given.
+checkpoint: null
+# Failed joints: "<leg>.<joint>:locked:<rad>" or "<leg>.<joint>:torque:<fraction>", legs
+# LF LM LB RF RM RB, joints coxa femur tibia, e.g. 'damage=[LM.femur:locked:0.3]'.
+damage: []
 behavior: walk

@@ -11,3 +11,5 @@ seed: 0
 # machine 2 threads took 57 s for the paper-size library where 1 took 2.5 s
 # (scripts/bench_train.py), because a descheduled second thread stalls every parallel op.
 torch_threads: 1
+# More library files whose examples join library.path's (e.g. the expanded library).
+extra_libraries: []

@@ -96,18 +96,21 @@ class ContextScorer(torch.nn.Module):
         modified; see the module docstring for why float64)."""
         return cls(model.spec.encoder(), copy.deepcopy(model).to(torch.float64).scorer())
 
-    def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor) -> Tensor:
+    def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor,
+                actuation: Tensor | None = None) -> Tensor:
         """Score every level of every parameter.
 
         Args:
             lengths: ``B x 6 x 3`` leg lengths (legs LF..RB x coxa, femur, tibia), metres.
             obstacle_height: ``B`` metres.
             behavior: ``B`` long, index into the spec's behaviors.
+            actuation: ``B x 6 x 3 x 2`` (torque fraction, locked angle) of every joint, or
+                ``None`` for intact robots (:meth:`~dcgait.robot.Morphology.actuation`).
 
         Returns:
             ``B x 48 x L`` log-probabilities of a true correspondence.
         """
-        return self.scorer(self.encoder(lengths, obstacle_height, behavior))
+        return self.scorer(self.encoder(lengths, obstacle_height, behavior, actuation))
 
 
 class RobotInference(torch.nn.Module):
@@ -173,20 +176,23 @@ class RobotInference(torch.nn.Module):
         model, discretization, _ = load_checkpoint(path, spec)
         return cls(model, discretization, width)
 
-    def forward(self, lengths: Tensor, obstacle_height: Tensor,
-                behavior: Tensor) -> tuple[Tensor, Tensor]:
+    def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor,
+                actuation: Tensor | None = None) -> tuple[Tensor, Tensor]:
         """Infer the ``width`` most likely parameter sets of each context.
 
         Args:
             lengths: ``B x 6 x 3`` leg lengths (legs LF..RB x coxa, femur, tibia), metres.
             obstacle_height: ``B`` metres, in ``[0, max_obstacle_height]``.
             behavior: ``B`` long, index into :attr:`behaviors`.
+            actuation: ``B x 6 x 3 x 2`` (torque fraction, locked angle) per joint, or
+                ``None`` for intact robots.
 
         Returns:
             ``params`` (``B x width x 48`` float64, parameter values in :attr:`param_names`
             order) and ``log_likelihood`` (``B x width`` float64), best first.
         """
-        levels, log_likelihood = self.search(self.scoring(lengths, obstacle_height, behavior))
+        levels, log_likelihood = self.search(
+            self.scoring(lengths, obstacle_height, behavior, actuation))
         return torch.take(self.level_values, levels + self.level_offsets), log_likelihood
 
 
@@ -200,8 +206,8 @@ def query_beams(model_or_checkpoint: RobotInference | FactorGraph | str | Path,
             ``torch.jit.load``; its width must be ``width``), a :class:`FactorGraph`, or a
             checkpoint path. The latter two are folded on every call: build a
             :class:`RobotInference` once for many queries.
-        morphology: a :class:`~dcgait.robot.Morphology` or its ``6 x 3`` leg lengths
-            (coxa, femur, tibia per leg; metres).
+        morphology: a :class:`~dcgait.robot.Morphology` (with its faults, if damaged) or its
+            ``6 x 3`` leg lengths (coxa, femur, tibia per leg; metres; intact).
         obstacle_height: metres, in ``[0, 0.1]``.
         behavior: one of the model's behaviors.
         width: the beam width.
@@ -216,6 +222,8 @@ def query_beams(model_or_checkpoint: RobotInference | FactorGraph | str | Path,
     """
     module = _inference_module(model_or_checkpoint, width)
     lengths = _query_lengths(morphology)
+    actuation = (morphology.actuation() if isinstance(morphology, Morphology)
+                 else Morphology.from_lengths("query", lengths).actuation())
     height = validate_height(obstacle_height, float(module.max_obstacle_height))
     behaviors = list(module.behaviors)
     if behavior not in behaviors:
@@ -223,7 +231,8 @@ def query_beams(model_or_checkpoint: RobotInference | FactorGraph | str | Path,
     with torch.no_grad():
         params, log_likelihood = module(lengths.unsqueeze(0),
                                         torch.tensor([height], dtype=torch.float64),
-                                        torch.tensor([behaviors.index(behavior)]))
+                                        torch.tensor([behaviors.index(behavior)]),
+                                        actuation.unsqueeze(0))
     return params[0], log_likelihood[0]
 
 
@@ -284,8 +293,9 @@ def export_program(checkpoint_path: str | Path, out_path: str | Path,
                    provenance: Mapping | None = None) -> Path:
     """Export the scoring function (:class:`ContextScorer`) as a ``torch.export`` program.
 
-    The program maps ``lengths`` (``B x 6 x 3``), ``obstacle_height`` (``B``) and ``behavior``
-    (``B`` long) to ``log_p_true`` (``B x 48 x L`` float64) with a dynamic batch size; load it
+    The program maps ``lengths`` (``B x 6 x 3``), ``obstacle_height`` (``B``), ``behavior``
+    (``B`` long) and, when the features have damage tests, ``actuation`` (``B x 6 x 3 x 2``)
+    to ``log_p_true`` (``B x 48 x L`` float64) with a dynamic batch size; load it
     with ``torch.export.load(path).module()``. Beam search stays outside: it is
     :class:`~dcgait.search.BeamSearch` (or any exact top-k) on the result. Extra files as
     :func:`export_torchscript`'s inference module; written atomically.
@@ -304,11 +314,15 @@ def export_program(checkpoint_path: str | Path, out_path: str | Path,
     """
     model, discretization, record = _load(checkpoint_path, spec, provenance)
     out_path = Path(out_path)
+    actuation = torch.stack([torch.ones(2, 6, 3), torch.zeros(2, 6, 3)], dim=-1)
     example = (torch.full((2, 6, 3), 0.1, dtype=torch.float64),
-               torch.zeros(2, dtype=torch.float64), torch.zeros(2, dtype=torch.long))
+               torch.zeros(2, dtype=torch.float64), torch.zeros(2, dtype=torch.long),
+               actuation.to(torch.float64))
+    if not any(model.spec.damage_thresholds.values()):
+        example = example[:3]  # features blind to damage: the paper's three inputs
     batch = torch.export.Dim("batch", min=1)
     program = torch.export.export(ContextScorer.from_model(model), example,
-                                  dynamic_shapes=({0: batch}, {0: batch}, {0: batch}))
+                                  dynamic_shapes=({0: batch},) * len(example))
     extra = _documentation(model.spec, discretization, record, out_path.name)
     _atomic_save(out_path, lambda f: torch.export.save(program, f, extra_files=extra))
     return out_path
@@ -409,10 +423,19 @@ def _context_md(spec: FeatureSpec, artifact: str, width: int | None) -> str:
     per_leg = sum(len(t) for t in spec.leg_thresholds.values())
     legs = "\n".join(f"   - `{column} >= t`, t in {list(thresholds)}"
                       for column, thresholds in spec.leg_thresholds.items())
+    per_joint = sum(len(t) for t in spec.damage_thresholds.values())
+    damage = "".join(
+        [f"\n   - `torque fraction <= t`, t in {list(spec.damage_thresholds['torque'])}"
+         if spec.damage_thresholds["torque"] else "",
+         f"\n   - `locked at an angle >= t` rad, t in "
+         f"{list(spec.damage_thresholds['locked_angle'])}"
+         if spec.damage_thresholds["locked_angle"] else ""]) or \
+        ": none (these features do not see damage)"
     shape = f"B x 48 x {spec.levels}"
     if width is None:
         usage = (f'    program = torch.export.load("{artifact}").module()\n'
-                 f"    log_p_true = program(lengths, obstacle_height, behavior)  # {shape}")
+                 f"    log_p_true = program(lengths, obstacle_height, behavior"
+                 f"{', actuation' if per_joint else ''})  # {shape}")
         outputs = (f"- `log_p_true`: {shape} float64, log p(phi = true | parameter p at level "
                    f"l, context) (eq. 8).\n  The beams are the exact top-k joint assignments "
                    f"of these independent factors\n  (robot_inference.pt's beam search); level "
@@ -420,7 +443,8 @@ def _context_md(spec: FeatureSpec, artifact: str, width: int | None) -> str:
                    f"(`discretization.json`).")
     else:
         usage = (f'    module = torch.jit.load("{artifact}")\n'
-                 f"    params, log_likelihood = module(lengths, obstacle_height, behavior)")
+                 f"    params, log_likelihood = module(lengths, obstacle_height, behavior)\n"
+                 f"    # a damaged robot: module(lengths, obstacle_height, behavior, actuation)")
         outputs = (f"- `params`: B x {width} x 48 float64, the {width} most likely parameter "
                    f"sets (exact top-{width}), best first.\n  Per leg i: `a_i, b_i, K[i,0..5]` "
                    f"(`module.param_names`); each value is a level of `discretization.json`.\n"
@@ -440,6 +464,10 @@ Needs torch only, not dcgait:
 - `obstacle_height`: B float, metres, in [0, {MAX_OBSTACLE_HEIGHT}].
 - `behavior`: B int64, index into the behaviors: {", ".join(
         f"{i} = {b}" for i, b in enumerate(spec.behaviors))}.
+- `actuation`: B x 6 x 3 x 2 float (optional for the TorchScript module; an input of the
+  program only when the features have damage tests): per joint (legs as above, joints
+  {", ".join(LINKS)}) the torque fraction its motor still gives (1 intact, 0 locked)
+  and, for a locked joint, its angle in radians (0 otherwise).
 
 ## Context features (C = {spec.counts[3]} booleans, computed inside, in this order)
 
@@ -448,8 +476,9 @@ Needs torch only, not dcgait:
 3. per leg, legs {", ".join(LEG_NAMES)} in turn ({per_leg} each), on the leg's analytic
    features (dcgait.robot.analytic_leg_features), metres:
 {legs or "   - none"}
+4. per joint, LF coxa, LF femur, ..., RB tibia in turn ({per_joint} each){damage}
 
-Thresholds hold within 1e-6 m. `feature_spec.json` is the full spec
+Thresholds hold within 1e-6. `feature_spec.json` is the full spec
 (`dcgait.features.FeatureSpec.from_dict`).
 
 ## Outputs

@@ -56,6 +56,10 @@ from .library import BehaviorLibrary, Example
 
 CHECKPOINT_FORMAT = "dcgait.factor_graph"
 CHECKPOINT_VERSION = 1
+#: The shipped models: trained on the paper's library with the paper's features, and on the
+#: paper's and the expanded library with damage features (conf/train_expanded.yaml).
+DEFAULT_MODEL = Path(__file__).resolve().parent / "data" / "model.pt"
+EXPANDED_MODEL = Path(__file__).resolve().parent / "data" / "model_expanded.pt"
 
 
 class CheckpointError(ValueError):

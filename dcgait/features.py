@@ -52,6 +52,11 @@ VALUE_TESTS: dict[str, str] = {
     "at_least": "level >= {t}",
     "near": "|level - {t}| <= 1",
 }
+#: Damage-feature tests on each joint's :meth:`~dcgait.robot.Morphology.actuation`.
+DAMAGE_TESTS: dict[str, str] = {
+    "torque": "torque fraction <= {t} (a locked joint's is 0)",
+    "locked_angle": "locked, at an angle >= {t} rad",
+}
 #: Context thresholds are ``x >= t - THRESHOLD_TOLERANCE`` (metres) so that a height or
 #: length written as 0.01, computed as 0.1 * 0.1 or passed in float32 meets ``t = 0.01``.
 THRESHOLD_TOLERANCE = 1e-6
@@ -161,10 +166,16 @@ class FeatureSpec:
           leg:                        # per leg, on dcgait.robot.analytic_leg_features
             coxa: [0.0625, ...]       # "<leg> coxa >= t" (metres)
             ...
+          damage:                     # optional; per joint, on Morphology.actuation()
+            torque: [0.0, 0.1, ...]   # "<leg>.<joint> torque fraction <= t" (locked: 0)
+            locked_angle: [0.0, ...]  # "<leg>.<joint> is locked at an angle >= t" (rad)
 
     A value feature of kind ``a`` is false for parameters of kind ``b`` and ``k``. Context
     features are ordered behaviors, obstacle heights, then leg by leg (LF, LM, LB, RF, RM, RB)
-    that leg's thresholds on coxa, femur, tibia, reach, depth and extent.
+    that leg's thresholds on coxa, femur, tibia, reach, depth and extent, then (with
+    ``damage``) joint by joint (LF coxa, LF femur, …, RB tibia) its torque thresholds and its
+    locked-angle thresholds. Without ``damage`` the spec cannot tell a damaged robot from
+    the intact one (the paper's features).
 
     Args:
         config: the mapping above (a ``DictConfig`` converted with ``OmegaConf.to_container``
@@ -182,6 +193,9 @@ class FeatureSpec:
             self._config["context"]["obstacle_height"])
         self.leg_thresholds: dict[str, tuple[float, ...]] = {
             column: tuple(t) for column, t in self._config["context"]["leg"].items()}
+        damage = self._config["context"].get("damage", {})
+        self.damage_thresholds: dict[str, tuple[float, ...]] = {
+            test: tuple(damage.get(test, ())) for test in DAMAGE_TESTS}
         self._value_tests = [(kind, test, t) for kind in KINDS
                              for test in VALUE_TESTS for t in self._config["value"][test]]
         self._encoder = self.encoder()
@@ -201,11 +215,14 @@ class FeatureSpec:
 
     def to_dict(self) -> dict:
         """The canonical config; ``FeatureSpec.from_dict(spec.to_dict()) == spec``."""
+        context = {"behaviors": list(self.behaviors),
+                   "obstacle_height": list(self.obstacle_heights),
+                   "leg": {c: list(t) for c, t in self.leg_thresholds.items()}}
+        if "damage" in self._config["context"]:
+            context["damage"] = {t: list(v) for t, v in self.damage_thresholds.items()}
         return {"levels": self.levels,
                 "value": {test: list(ts) for test, ts in self._config["value"].items()},
-                "context": {"behaviors": list(self.behaviors),
-                            "obstacle_height": list(self.obstacle_heights),
-                            "leg": {c: list(t) for c, t in self.leg_thresholds.items()}}}
+                "context": context}
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, FeatureSpec) and self.to_dict() == other.to_dict()
@@ -255,8 +272,9 @@ class FeatureSpec:
         return [kind for kind, _, _ in self._value_tests]
 
     def context_groups(self) -> dict[str, list[int]]:
-        """Indices of the context features by group: ``behavior``, ``obstacle_height`` and
-        ``leg_<column>`` for each leg-feature column (all legs together)."""
+        """Indices of the context features by group: ``behavior``, ``obstacle_height``,
+        ``leg_<column>`` for each leg-feature column (all legs together) and
+        ``damage_<test>`` for each damage test the spec has (all joints together)."""
         nb, nh = len(self.behaviors), len(self.obstacle_heights)
         groups = {"behavior": list(range(nb)), "obstacle_height": list(range(nb, nb + nh))}
         per_leg = sum(len(t) for t in self.leg_thresholds.values())
@@ -264,6 +282,13 @@ class FeatureSpec:
         for column, thresholds in self.leg_thresholds.items():
             groups[f"leg_{column}"] = [offset + leg * per_leg + j for leg in range(6)
                                        for j in range(len(thresholds))]
+            offset += len(thresholds)
+        offset = nb + nh + 6 * per_leg
+        per_joint = sum(len(t) for t in self.damage_thresholds.values())
+        for test, thresholds in self.damage_thresholds.items():
+            if thresholds:
+                groups[f"damage_{test}"] = [offset + joint * per_joint + j for joint in
+                                            range(18) for j in range(len(thresholds))]
             offset += len(thresholds)
         return groups
 
@@ -276,15 +301,20 @@ class FeatureSpec:
         return ContextEncoder(len(self.behaviors),
                               torch.tensor(self.obstacle_heights, dtype=torch.float64),
                               torch.tensor(columns, dtype=torch.long),
-                              torch.tensor(thresholds, dtype=torch.float64))
+                              torch.tensor(thresholds, dtype=torch.float64),
+                              torch.tensor(self.damage_thresholds["torque"],
+                                           dtype=torch.float64),
+                              torch.tensor(self.damage_thresholds["locked_angle"],
+                                           dtype=torch.float64))
 
     def context_features(self, morphology: Morphology | Tensor, obstacle_height: float,
                          behavior: str, dtype: torch.dtype = torch.float64) -> Tensor:
         """Validate one context and encode it.
 
         Args:
-            morphology: a :class:`~dcgait.robot.Morphology` or its ``6 x 3`` leg lengths
-                (coxa, femur, tibia per leg; metres).
+            morphology: a :class:`~dcgait.robot.Morphology` (its faults are the damage
+                features) or its ``6 x 3`` leg lengths (coxa, femur, tibia per leg; metres;
+                an intact robot).
             obstacle_height: metres, in ``[0, MAX_OBSTACLE_HEIGHT]``.
             behavior: one of :attr:`behaviors`.
             dtype: of the result.
@@ -297,12 +327,15 @@ class FeatureSpec:
                 ``context: obstacle_height=-0.01 is outside [0, 0.1] m``.
         """
         lengths = _validate_lengths(morphology)
+        actuation = (morphology.actuation() if isinstance(morphology, Morphology)
+                     else Morphology.from_lengths("query", lengths).actuation())
         height = validate_height(obstacle_height)
         if behavior not in self.behaviors:
             raise ValueError(f"context: behavior={behavior!r} is not one of "
                              f"{list(self.behaviors)}")
         x = self._encoder(lengths.unsqueeze(0), torch.tensor([height], dtype=torch.float64),
-                          torch.tensor([self.behaviors.index(behavior)]))
+                          torch.tensor([self.behaviors.index(behavior)]),
+                          actuation.unsqueeze(0))
         return x[0].to(dtype)
 
     def example_context(self, example: Example, dtype: torch.dtype = torch.float64) -> Tensor:
@@ -329,6 +362,15 @@ class FeatureSpec:
                 features += [Feature(f"{leg}.{column}>={t:g}",
                                      f"leg {leg}'s {column} (analytic_leg_features) is at "
                                      f"least {t:g} m") for t in thresholds]
+        for leg in LEG_NAMES:
+            for link in LINKS:
+                features += [Feature(f"{leg}.{link}.torque<={t:g}",
+                                     f"joint {leg}.{link} gives at most {t:g} of its torque "
+                                     f"(0 when locked)")
+                             for t in self.damage_thresholds["torque"]]
+                features += [Feature(f"{leg}.{link}.locked>={t:g}",
+                                     f"joint {leg}.{link} is locked at an angle >= {t:g} rad")
+                             for t in self.damage_thresholds["locked_angle"]]
         return tuple(features)
 
 
@@ -344,28 +386,39 @@ class ContextEncoder(torch.nn.Module):
         height_thresholds: ``H`` obstacle-height thresholds (metres).
         leg_columns: ``T`` columns of :func:`~dcgait.robot.analytic_leg_features`.
         leg_thresholds: ``T`` thresholds on those columns (metres), applied to every leg.
+        torque_thresholds: ``Q`` thresholds on each joint's torque fraction (may be empty).
+        locked_thresholds: ``A`` thresholds on each locked joint's angle, rad (may be empty).
     """
 
     def __init__(self, num_behaviors: int, height_thresholds: Tensor, leg_columns: Tensor,
-                 leg_thresholds: Tensor) -> None:
+                 leg_thresholds: Tensor, torque_thresholds: Tensor | None = None,
+                 locked_thresholds: Tensor | None = None) -> None:
         super().__init__()
         self.tolerance = THRESHOLD_TOLERANCE
+        none = torch.zeros(0, dtype=leg_thresholds.dtype)
         self.register_buffer("behavior_index", torch.arange(num_behaviors))
         self.register_buffer("height_thresholds", height_thresholds)
         self.register_buffer("leg_columns", leg_columns)
         self.register_buffer("leg_thresholds", leg_thresholds)
+        self.register_buffer("torque_thresholds",
+                             none if torque_thresholds is None else torque_thresholds)
+        self.register_buffer("locked_thresholds",
+                             none if locked_thresholds is None else locked_thresholds)
 
-    def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor) -> Tensor:
+    def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor,
+                actuation: Tensor | None = None) -> Tensor:
         """Encode contexts.
 
         Args:
             lengths: ``B x 6 x 3`` leg lengths (coxa, femur, tibia), metres.
             obstacle_height: ``B`` metres.
             behavior: ``B`` long, index into the spec's behaviors.
+            actuation: ``B x 6 x 3 x 2`` (torque fraction, locked angle) per joint
+                (:meth:`~dcgait.robot.Morphology.actuation`); ``None`` for intact robots.
 
         Returns:
-            ``B x C`` of 0/1, dtype of ``lengths``: behavior one-hot, height thresholds, then
-            each leg's thresholds.
+            ``B x C`` of 0/1, dtype of ``lengths``: behavior one-hot, height thresholds, each
+            leg's thresholds, then each joint's damage thresholds.
         """
         dtype = self.leg_thresholds.dtype
         legs = analytic_leg_features(lengths.to(dtype))
@@ -373,7 +426,17 @@ class ContextEncoder(torch.nn.Module):
         height = (obstacle_height.to(dtype).unsqueeze(1)
                   >= self.height_thresholds - self.tolerance)
         onehot = behavior.unsqueeze(1) == self.behavior_index
-        return torch.cat([onehot, height, leg.flatten(1)], dim=1).to(lengths.dtype)
+        if actuation is None:
+            torque = torch.ones(lengths.shape[0], 18, 1, dtype=dtype)
+            angle = torch.zeros(lengths.shape[0], 18, 1, dtype=dtype)
+        else:
+            joints = actuation.to(dtype).reshape(-1, 18, 2)
+            torque, angle = joints[:, :, 0:1], joints[:, :, 1:2]
+        weak = torque <= self.torque_thresholds + self.tolerance
+        locked = (torque <= self.tolerance) & (angle >= self.locked_thresholds - self.tolerance)
+        damage = torch.cat([weak, locked], dim=2)
+        return torch.cat([onehot, height, leg.flatten(1), damage.flatten(1)],
+                         dim=1).to(lengths.dtype)
 
 
 @dataclass
@@ -520,7 +583,10 @@ def _parse_config(config: Mapping) -> dict:
     context = config["context"]
     if not isinstance(context, Mapping):
         raise ValueError("features.context: expected a mapping")
-    _check_keys("features.context", context, {"behaviors", "obstacle_height", "leg"})
+    required = {"behaviors", "obstacle_height", "leg"}
+    if not required <= set(context) <= required | {"damage"}:
+        raise ValueError(f"features.context: expected keys {sorted(required)} (and "
+                         f"optionally damage), got {sorted(context)}")
     behaviors = list(context["behaviors"])
     if not behaviors or any(b not in BEHAVIORS for b in behaviors) or \
             len(set(behaviors)) != len(behaviors):
@@ -531,10 +597,17 @@ def _parse_config(config: Mapping) -> dict:
     if not isinstance(leg, Mapping) or set(leg) - set(LEG_FEATURE_NAMES):
         raise ValueError(f"features.context.leg: expected a mapping with keys from "
                          f"{list(LEG_FEATURE_NAMES)}, got {leg!r}")
-    return {"levels": levels, "value": parsed_value,
-            "context": {"behaviors": behaviors, "obstacle_height": heights,
-                        "leg": {c: _thresholds(f"features.context.leg.{c}", leg[c])
-                                for c in LEG_FEATURE_NAMES if c in leg}}}
+    parsed_context = {"behaviors": behaviors, "obstacle_height": heights,
+                      "leg": {c: _thresholds(f"features.context.leg.{c}", leg[c])
+                              for c in LEG_FEATURE_NAMES if c in leg}}
+    if "damage" in context:
+        damage = context["damage"]
+        if not isinstance(damage, Mapping) or set(damage) - set(DAMAGE_TESTS):
+            raise ValueError(f"features.context.damage: expected a mapping with keys from "
+                             f"{list(DAMAGE_TESTS)}, got {damage!r}")
+        parsed_context["damage"] = {t: _thresholds(f"features.context.damage.{t}",
+                                                   damage.get(t, [])) for t in DAMAGE_TESTS}
+    return {"levels": levels, "value": parsed_value, "context": parsed_context}
 
 
 def _check_keys(where: str, mapping: Mapping, keys: set[str]) -> None:

@@ -38,6 +38,8 @@ BEHAVIORS: tuple[str, ...] = ("walk",)
 MAX_OBSTACLE_HEIGHT = 0.1
 
 DEFAULT_LIBRARY = Path(__file__).resolve().parent / "data" / "library.json"
+#: Sampled and damaged robots (conf/library/expanded.yaml), beside the paper's library.
+EXPANDED_LIBRARY = Path(__file__).resolve().parent / "data" / "library_expanded.json"
 
 _EXAMPLE_FIELDS = {"id", "behavior", "terrain", "morphology", "params", "reward", "ga", "seed",
                    "provenance"}
@@ -230,6 +232,7 @@ def atomic_write_text(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
     with os.fdopen(fd, "w") as f:
         f.write(text)
+    os.chmod(tmp, 0o644)  # mkstemp's files are private; libraries are meant to be shared
     os.replace(tmp, path)
 
 

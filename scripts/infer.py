@@ -3,6 +3,8 @@
     python scripts/infer.py                                     # normal robot, flat ground
     python scripts/infer.py robot=tall terrain.obstacle_height=0.03
     python scripts/infer.py checkpoint=outputs/.../model.pt evaluator=serial
+    python scripts/infer.py 'damage=[LM.femur:locked:0.3]'    # a seized joint (expanded model)
+    python scripts/infer.py 'damage=[RF.tibia:torque:0.1]'    # a motor at 10 % of its torque
 
 Writes ``beams.json`` (every beam's parameters, log-likelihood, rollout rewards and median,
 the chosen beam, provenance) into the Hydra run directory and prints a table.
@@ -19,19 +21,27 @@ from _cli import evaluator, exit_on_user_error, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from dcgait.factor_graph import load_checkpoint
+from dcgait.factor_graph import DEFAULT_MODEL, EXPANDED_MODEL, load_checkpoint
 from dcgait.library import atomic_write_text
 from dcgait.provenance import provenance
-from dcgait.robot import Morphology
+from dcgait.robot import JointFault, Morphology
 from dcgait.search import infer_beams, median_reward, verify
 
 
 @hydra.main(config_path="../conf", config_name="infer", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
-    robot = Morphology(**OmegaConf.to_container(cfg.robot, resolve=True))
+    damage = cfg.damage if OmegaConf.is_list(cfg.damage) else [cfg.damage] if cfg.damage else []
+    robot = Morphology(**OmegaConf.to_container(cfg.robot, resolve=True),
+                       faults=[JointFault.coerce(OmegaConf.to_object(f) if OmegaConf.is_config(f)
+                                                 else f) for f in damage])
     world = terrain(cfg)
-    model, discretization, model_provenance = load_checkpoint(cfg.checkpoint)
+    checkpoint = cfg.checkpoint or (EXPANDED_MODEL if robot.faults else DEFAULT_MODEL)
+    model, discretization, model_provenance = load_checkpoint(checkpoint)
+    if robot.faults and not any(model.spec.damage_thresholds.values()):
+        raise ValueError(f"damage={[f.to_dict() for f in robot.faults]}: checkpoint "
+                         f"{checkpoint} has no damage features, so it would infer the intact "
+                         f"robot's gait; use checkpoint={EXPANDED_MODEL}")
     start = time.perf_counter()
     levels, params, loglik = infer_beams(model, model.spec, discretization, robot,
                                          world.obstacle_height, cfg.behavior,
@@ -49,7 +59,7 @@ def main(cfg: DictConfig) -> None:
     doc = {"robot": robot.to_dict(), "terrain": world.to_dict(), "behavior": cfg.behavior,
            "chosen": chosen, "query_ms": query_ms, "beams": beams,
            "provenance": provenance(OmegaConf.to_container(cfg, resolve=True),
-                                    cfg.search.seed, checkpoint=str(cfg.checkpoint),
+                                    cfg.search.seed, checkpoint=str(checkpoint),
                                     model=model_provenance.get("git_revision"))}
     atomic_write_text(out, json.dumps(doc, indent=1) + "\n")
     print(f"{robot.name} robot, obstacles {world.obstacle_height:.3f} m, behavior "

@@ -3,6 +3,7 @@
     python scripts/train.py                                  # shipped library, paper features
     python scripts/train.py library.path=runs/library.json seed=3
     python scripts/train.py features=small train.lr=0.05 train.epochs=200
+    python scripts/train.py --config-name train_expanded   # paper + expanded library, damage
 
 Writes ``model.pt`` (checkpoint with provenance) and TensorBoard events (``tensorboard/``) into
 the Hydra run directory (``outputs/<date>/<time>/``).
@@ -20,8 +21,26 @@ from omegaconf import DictConfig, OmegaConf
 
 from dcgait.factor_graph import FactorGraph, TrainConfig, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
-from dcgait.library import BehaviorLibrary
+from dcgait.library import BehaviorLibrary, LibraryError
 from dcgait.provenance import provenance
+
+
+def merged_library(paths: list[Path]) -> BehaviorLibrary:
+    """The examples of every library file in turn; the first file's provenance (which records
+    the GA and simulator the gaits were learned with) is the merged library's.
+
+    Raises:
+        LibraryError: a file that does not validate, or an id in two files.
+    """
+    merged = BehaviorLibrary.load(paths[0])
+    for path in paths[1:]:
+        extra = BehaviorLibrary.load(path)
+        clash = sorted(set(merged.ids()) & set(extra.ids()))
+        if clash:
+            raise LibraryError(f"library {path.name}: example id(s) {clash[:3]} are already in "
+                               f"another library file; give each file once")
+        merged.examples += extra.examples
+    return merged
 
 
 @hydra.main(config_path="../conf", config_name="train", version_base=None)
@@ -33,15 +52,16 @@ def main(cfg: DictConfig) -> None:
     train_cfg = TrainConfig.from_mapping(config["train"])
     spec = FeatureSpec.from_dict(config["features"])
     discretization = Discretization(spec.levels)
-    library_path = Path(cfg.library.path)
-    library = BehaviorLibrary.load(library_path)
+    paths = [Path(cfg.library.path)] + [Path(p) for p in cfg.get("extra_libraries") or []]
+    library = merged_library(paths)
     data = LabelledSet.from_library(library, spec, discretization)
     out = Path(HydraConfig.get().runtime.output_dir)
     print(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
     model, metrics = train(FactorGraph(spec), data, train_cfg, log_dir=out / "tensorboard",
                            seed=cfg.seed)
-    record = provenance(config, cfg.seed, library=str(library_path.resolve()),
-                        library_provenance=library.provenance, metrics=metrics)
+    record = provenance(config, cfg.seed, library=str(paths[0].resolve()),
+                        library_provenance=library.provenance, metrics=metrics,
+                        extra_libraries=[str(p.resolve()) for p in paths[1:]])
     path = save_checkpoint(out / "model.pt", model, discretization, record)
     state = "converged" if metrics["converged"] else "not converged"
     print(f"epochs {metrics['epochs']} ({state}, {metrics['seconds']:.1f} s): "
