@@ -1,7 +1,7 @@
 """Build the offline behavior library: one steady-state GA run per (robot, height, seed).
 
     python scripts/build_library.py                       # the paper's 27 examples
-    python scripts/build_library.py library=expanded      # 160 over sampled/damaged robots
+    python scripts/build_library.py library=expanded      # 150 over sampled/damaged robots
     python scripts/build_library.py evaluator=ray         # on a Ray cluster (evaluator.address)
     python scripts/build_library.py ga.generations=20 library.path=/tmp/lib.json
 

@@ -1,5 +1,5 @@
 # @package _global_
-# The expanded library (issue 9): 160 examples over sampled robots, 40 of them with a failed
+# The expanded library (issue 9): 150 examples over sampled robots, 40 of them with a failed
 # joint, beside the paper's 27 (conf/library/paper.yaml). Build it with
 #   python scripts/build_library.py library=expanded            # evaluator=pool, ~1 h on 2 cores
 #   python scripts/build_library.py library=expanded evaluator=ray evaluator.address=auto
@@ -16,7 +16,7 @@ library:
   entries: []            # preset robots, as in conf/library/paper.yaml (none here)
   sampled:               # dcgait.library.sampled_plan
     seed: 9
-    robots: 60           # intact robots, leg lengths drawn per link within `ranges`
+    robots: 55           # intact robots, leg lengths drawn per link within `ranges`
     heights_per_robot: 2 # distinct heights from `heights` for each
     damaged: 40          # robots with one failed joint, one height each
     heights: [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
