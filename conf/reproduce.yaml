@@ -1,6 +1,7 @@
 # scripts/reproduce.py: the paper's Figs. 5-6 and beyond, into the Hydra run directory.
 defaults:
   - experiment: paper
+  - beyond: default
   - sim: default
   - cpg: default
   - terrain: flat
@@ -11,3 +12,8 @@ library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
 checkpoint: ${hydra:runtime.cwd}/dcgait/data/model.pt
 # GA gaits for heights the library lacks are learned once and kept here.
 cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
+# Which parts to run: "paper" (Figs. 5-6 and the paper's open questions), "beyond" (issue 9:
+# unseen robots, failed joints; needs the expanded library and model below).
+stages: [paper, beyond]
+expanded_library_file: ${hydra:runtime.cwd}/dcgait/data/library_expanded.json
+expanded_checkpoint: ${hydra:runtime.cwd}/dcgait/data/model_expanded.pt

@@ -165,15 +165,10 @@ class Experiment:
         budget, traces = cfg.efficiency_budget, {}
         generator = torch.Generator().manual_seed(cfg.seed + 7)
 
-        context = self.spec.context_features(robot, height, "walk")
-        with torch.no_grad():
-            table = self.model.log_p_true(context.to(self.model.W.dtype)[None])[0].double()
-        beams = infer_beams(self.model, self.spec, self.discretization, robot, height,
-                            width=cfg.candidates)[1]
-        draws = self.discretization.to_values(
-            sample(table, budget - len(beams), generator=generator)).double()
-        traces["graphical_model"] = _running_best(fitness(torch.cat([beams, draws])))
-        traces["random"] = _running_best(fitness(random_params(budget, generator)))
+        traces["graphical_model"] = running_best(fitness(gm_proposals(
+            self.model, self.discretization, robot, height, budget, cfg.candidates,
+            generator)))
+        traces["random"] = running_best(fitness(random_params(budget, generator)))
         traces["cma_es"] = cma_trace(fitness, budget, cfg.seed)
         traces["ga_scratch"] = ga_trace(fitness, budget, cfg.seed,
                                         population=max(4, min(20, budget // 4 // 2 * 2)))
@@ -205,8 +200,24 @@ class Experiment:
         return rows
 
 
-def _running_best(scores: torch.Tensor) -> list[float]:
+def running_best(scores: torch.Tensor) -> list[float]:
+    """The best score so far after each candidate."""
     return torch.cummax(torch.as_tensor(scores, dtype=torch.float64), 0).values.tolist()
+
+
+def gm_proposals(model: FactorGraph, discretization: Discretization, robot: Morphology,
+                 height: float, budget: int, width: int, generator: torch.Generator,
+                 ) -> torch.Tensor:
+    """``budget x 48`` candidates from the graphical model: its ``width`` beams, then draws
+    from its per-parameter distributions (:func:`dcgait.search.sample`)."""
+    spec = model.spec
+    context = spec.context_features(robot, height, "walk")
+    with torch.no_grad():
+        table = model.log_p_true(context.to(model.W.dtype)[None])[0].double()
+    beams = infer_beams(model, spec, discretization, robot, height, width=width)[1]
+    draws = discretization.to_values(
+        sample(table, max(0, budget - len(beams)), generator=generator)).double()
+    return torch.cat([beams, draws])[:budget]
 
 
 def ga_trace(fitness: RolloutFitness, budget: int, seed: int, population: int) -> list[float]:
@@ -222,7 +233,7 @@ def ga_trace(fitness: RolloutFitness, budget: int, seed: int, population: int) -
         return scores
 
     SteadyStateGA(counted, ga, seed=seed).run(progress=False)
-    return _running_best(torch.tensor(values[:budget]))
+    return running_best(torch.tensor(values[:budget]))
 
 
 def cma_trace(fitness, budget: int, seed: int, popsize: int = 8) -> list[float]:
@@ -239,7 +250,7 @@ def cma_trace(fitness, budget: int, seed: int, popsize: int = 8) -> list[float]:
         scores = fitness(torch.from_numpy(lo + x * (hi - lo)))
         values += scores.tolist()
         es.tell(list(x), (-scores.numpy()).tolist())
-    return _running_best(torch.tensor(values[:budget]))
+    return running_best(torch.tensor(values[:budget]))
 
 
 def rollouts_to_reach(trace: list[float], target: float, rollouts_per_candidate: int) -> int | None:

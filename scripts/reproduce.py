@@ -1,12 +1,16 @@
 """Reproduce the paper's experiments (Figs. 5-6) and go beyond them, with one command.
 
-    python scripts/reproduce.py                      # the paper's protocol (tens of minutes)
-    python scripts/reproduce.py experiment=quick     # a one-minute smoke run
+    python scripts/reproduce.py                      # the paper's protocol, then beyond it
+    python scripts/reproduce.py stages=[beyond]      # only unseen robots and failed joints
+    python scripts/reproduce.py experiment=quick beyond=quick   # a smoke run of both
 
 Writes into the Hydra run directory: ``rollouts.csv`` (every rollout), ``fig5_normal.png`` /
 ``fig6_tall.png``, ``anova_<robot>.txt``, ``efficiency.png`` and ``efficiency.csv``,
-``generalization.csv``, ``filmstrip.png``, ``limit_cycles.png``, ``provenance.json`` and
-``report.md``, which sets each of the paper's claims beside what was measured.
+``generalization.csv``, ``filmstrip.png``, ``limit_cycles.png``; for the ``beyond`` stage
+(:mod:`dcgait.beyond`) ``beyond_rollouts.csv``, ``beyond_efficiency.csv``,
+``beyond_unseen.png``, ``beyond_damaged.png``, ``beyond_efficiency.png``; and
+``provenance.json`` and ``report.md``, which sets each of the paper's claims beside what was
+measured.
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from dcgait.beyond import Beyond, BeyondConfig, plot_cells
+from dcgait.beyond import report as beyond_report
 from dcgait.experiments import (
     LABELS,
     METHODS,
@@ -41,6 +47,8 @@ from dcgait.library import BehaviorLibrary, atomic_write_text
 from dcgait.provenance import provenance
 from dcgait.robot import Morphology
 
+STAGES = ("paper", "beyond")
+
 
 def write_csv(path: Path, rows: list[dict]) -> None:
     tmp = path.with_suffix(".tmp")
@@ -55,8 +63,12 @@ def write_csv(path: Path, rows: list[dict]) -> None:
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
     out = Path(HydraConfig.get().runtime.output_dir)
-    config = ExperimentConfig(**{k: tuple(v) if isinstance(v, list) else v for k, v in
-                                 OmegaConf.to_container(cfg.experiment, resolve=True).items()})
+    stages = list(cfg.stages)
+    unknown = set(stages) - set(STAGES)
+    if unknown or not stages:
+        raise ValueError(f"stages={stages}: choose from {list(STAGES)}")
+    config = ExperimentConfig(**_tuples(cfg.experiment))
+    beyond_config = BeyondConfig(**_tuples(cfg.beyond))
     library = BehaviorLibrary.load(cfg.library_file)
     model, discretization, model_provenance = load_checkpoint(cfg.checkpoint)
     sim = sim_config(cfg)
@@ -66,67 +78,108 @@ def main(cfg: DictConfig) -> None:
                         library_git_revision=library.provenance.get("git_revision"),
                         checkpoint=str(cfg.checkpoint),
                         model_git_revision=model_provenance.get("git_revision"))
+    if "beyond" in stages:
+        expanded = BehaviorLibrary.load(cfg.expanded_library_file)
+        expanded_model, expanded_discretization, expanded_provenance = load_checkpoint(
+            cfg.expanded_checkpoint)
+        record |= {"expanded_library": str(cfg.expanded_library_file),
+                   "expanded_checkpoint": str(cfg.expanded_checkpoint),
+                   "expanded_model_git_revision": expanded_provenance.get("git_revision")}
     atomic_write_text(out / "provenance.json", json.dumps(record, indent=1) + "\n")
 
+    sections = [f"Code git {record['git_revision']}; library git "
+                f"{record['library_git_revision']}; model git {record['model_git_revision']}; "
+                f"{record['date']}. Every number below is measured by this run; nothing is "
+                f"tuned by hand.", ""]
     with evaluator(cfg, sim) as ev:
-        exp = Experiment(library, model, model.spec, discretization, ev, config, base_terrain,
-                         Path(cfg.cache), OmegaConf.to_container(cfg.train, resolve=True))
-        rows = []
-        with tqdm(total=len(config.robots) * len(config.heights) * len(METHODS),
-                  desc="Figs. 5-6 cells") as bar:
-            for robot in config.robots:
-                rows += exp.figure(robot, bar)
-        write_csv(out / "rollouts.csv", rows)
-        summary = summarize(rows, config.bootstrap_resamples)
-        figures = {}
-        for k, robot in enumerate(config.robots):
-            figures[robot] = plot_figure(summary, robot, out / f"fig{5 + k}_{robot}.png")
-            if len(config.heights) > 1:
-                (out / f"anova_{robot}.txt").write_text(anova(rows, robot).to_string() + "\n")
+        if "paper" in stages:
+            exp = Experiment(library, model, model.spec, discretization, ev, config,
+                             base_terrain, Path(cfg.cache),
+                             OmegaConf.to_container(cfg.train, resolve=True))
+            sections += paper_stage(exp, config, library, sim, out)
+        if "beyond" in stages:
+            beyond = Beyond({"gm_paper": (model, discretization),
+                             "gm_expanded": (expanded_model, expanded_discretization)},
+                            library, expanded, ev, beyond_config, base_terrain)
+            sections += beyond_stage(beyond, beyond_config, out)
 
-        traces, targets, efficiency_rows = {}, {}, []
-        for robot in config.robots:
-            for height in tqdm(config.efficiency_heights, desc=f"sample efficiency {robot}"):
-                key = (robot, height)
-                traces[key] = exp.efficiency(robot, height)
-                targets[key] = median_of(rows, robot=robot, height=height, method="ga")
-                for method, trace in traces[key].items():
-                    need = rollouts_to_reach(trace, 0.9 * targets[key], config.efficiency_rollouts)
-                    efficiency_rows.append({"robot": robot, "height": height, "method": method,
-                                            "best": trace[-1], "ga_reward": targets[key],
-                                            "rollouts_to_90pct": need})
-        write_csv(out / "efficiency.csv", efficiency_rows)
-        plot_efficiency(traces, targets, config.efficiency_rollouts, out / "efficiency.png")
-
-        generalization = []
-        if config.generalization:
-            names = sorted({ex.morphology.name for ex in library})
-            for name in tqdm(names, desc="leave one morphology out"):
-                generalization += exp.leave_one_morphology_out(name)
-            if generalization:
-                write_csv(out / "generalization.csv", generalization)
-
-        robot = Morphology.preset(config.robots[0])
-        height = config.filmstrip_height
-        gaits = {LABELS[m]: exp.candidates(m, robot, height, torch.Generator().manual_seed(0))[0]
-                 for m in ("ga", "ga_flat", "graphical_model")}
-        filmstrip(robot, exp.world(height), gaits, out / "filmstrip.png", sim)
-        plot_limit_cycles(gaits[LABELS["graphical_model"]], out / "limit_cycles.png",
-                          sim.make_cpg(), sim.duration, sim.control_hz, sim.cpg_substeps)
-
-    report = render_report(config, rows, summary, efficiency_rows, generalization, record)
+    report = "\n".join(["# Reproduction of the paper's experiments, and beyond", "",
+                        *sections]) + "\n"
     atomic_write_text(out / "report.md", report)
     print(report)
     print(f"wrote {out}")
 
 
-def render_report(config, rows, summary, efficiency_rows, generalization, record) -> str:
-    lines = ["# Reproduction of the paper's experiments", "",
-             f"Code git {record['git_revision']}; library git "
-             f"{record['library_git_revision']}; model git {record['model_git_revision']}; "
-             f"{record['date']}. Every number below is measured by this run; nothing is "
-             f"tuned by hand.", "",
-             "## Figs. 5-6: median reward of the kept candidate (95 % bootstrap CI)", ""]
+def _tuples(node) -> dict:
+    return {k: tuple(v) if isinstance(v, list) else v
+            for k, v in OmegaConf.to_container(node, resolve=True).items()}
+
+
+def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibrary, sim,
+                out: Path) -> list[str]:
+    """Figs. 5-6, ANOVA, sample efficiency, leave-one-morphology-out and the pictures."""
+    rows = []
+    with tqdm(total=len(config.robots) * len(config.heights) * len(METHODS),
+              desc="Figs. 5-6 cells") as bar:
+        for robot in config.robots:
+            rows += exp.figure(robot, bar)
+    write_csv(out / "rollouts.csv", rows)
+    summary = summarize(rows, config.bootstrap_resamples)
+    for k, robot in enumerate(config.robots):
+        plot_figure(summary, robot, out / f"fig{5 + k}_{robot}.png")
+        if len(config.heights) > 1:
+            (out / f"anova_{robot}.txt").write_text(anova(rows, robot).to_string() + "\n")
+
+    traces, targets, efficiency_rows = {}, {}, []
+    for robot in config.robots:
+        for height in tqdm(config.efficiency_heights, desc=f"sample efficiency {robot}"):
+            key = (robot, height)
+            traces[key] = exp.efficiency(robot, height)
+            targets[key] = median_of(rows, robot=robot, height=height, method="ga")
+            for method, trace in traces[key].items():
+                need = rollouts_to_reach(trace, 0.9 * targets[key], config.efficiency_rollouts)
+                efficiency_rows.append({"robot": robot, "height": height, "method": method,
+                                        "best": trace[-1], "ga_reward": targets[key],
+                                        "rollouts_to_90pct": need})
+    write_csv(out / "efficiency.csv", efficiency_rows)
+    plot_efficiency(traces, targets, config.efficiency_rollouts, out / "efficiency.png")
+
+    generalization = []
+    if config.generalization:
+        names = sorted({ex.morphology.name for ex in library})
+        for name in tqdm(names, desc="leave one morphology out"):
+            generalization += exp.leave_one_morphology_out(name)
+        if generalization:
+            write_csv(out / "generalization.csv", generalization)
+
+    robot = Morphology.preset(config.robots[0])
+    height = config.filmstrip_height
+    gaits = {LABELS[m]: exp.candidates(m, robot, height, torch.Generator().manual_seed(0))[0]
+             for m in ("ga", "ga_flat", "graphical_model")}
+    filmstrip(robot, exp.world(height), gaits, out / "filmstrip.png", sim)
+    plot_limit_cycles(gaits[LABELS["graphical_model"]], out / "limit_cycles.png",
+                      sim.make_cpg(), sim.duration, sim.control_hz, sim.cpg_substeps)
+    return render_report(config, rows, summary, efficiency_rows, generalization)
+
+
+def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
+    """Unseen robots and failed joints (dcgait.beyond)."""
+    with tqdm(total=len(beyond.cells()), desc="beyond cells") as bar:
+        rows, efficiency_rows, traces, targets = beyond.run(bar)
+    write_csv(out / "beyond_rollouts.csv", rows)
+    write_csv(out / "beyond_efficiency.csv", efficiency_rows)
+    summary = summarize(rows, config.bootstrap_resamples)
+    for case in ("unseen", "damaged"):
+        if any(r["case"] == case for r in rows):
+            plot_cells(summary, rows, case, out / f"beyond_{case}.png")
+    plot_efficiency(traces, targets, config.efficiency_rollouts, out / "beyond_efficiency.png")
+    return beyond_report(config, rows, summary, efficiency_rows) + [
+        "Figures: `beyond_unseen.png`, `beyond_damaged.png`, `beyond_efficiency.png`; every "
+        "rollout in `beyond_rollouts.csv`.", ""]
+
+
+def render_report(config, rows, summary, efficiency_rows, generalization) -> list[str]:
+    lines = ["## Figs. 5-6: median reward of the kept candidate (95 % bootstrap CI)", ""]
     for robot in config.robots:
         lines += [f"### {robot}", "", "| height (m) | " + " | ".join(LABELS[m] for m in METHODS)
                   + " |", "|---" * (len(METHODS) + 1) + "|"]
@@ -187,8 +240,8 @@ def render_report(config, rows, summary, efficiency_rows, generalization, record
             gm, rand = (cells[(robot, height, m)] for m in ("graphical_model", "random"))
             lines.append(f"| {robot} | {height:.3f} | {gm:.3f} | {rand:.3f} |")
     lines += ["", "Figures: `fig5_normal.png`, `fig6_tall.png`, `efficiency.png`, "
-              "`filmstrip.png`, `limit_cycles.png`."]
-    return "\n".join(lines) + "\n"
+              "`filmstrip.png`, `limit_cycles.png`.", ""]
+    return lines
 
 
 if __name__ == "__main__":
