@@ -24,7 +24,7 @@ damaged:
   - {name: normal_LM_femur_locked, base: normal, faults: ["LM.femur:locked:0.0"]}
   - {name: normal_LF_lifted, base: normal, faults: ["LF.femur:locked:0.7"]}
   - {name: tall_RB_tibia_locked, base: tall, faults: ["RB.tibia:locked:-0.4"]}
-  - {name: tall_RM_coxa_weak, base: tall, faults: ["RM.coxa:torque:0.05"]}
+  - {name: tall_RM_coxa_weak, base: tall, faults: ["RM.coxa:torque:0.02"]}
 damaged_heights: [0.0, 0.03]
 rollouts: 8              # per candidate, as in Figs. 5-6
 candidates: 8            # beams / random draws per method

@@ -22,8 +22,8 @@ context:
     depth: [0.15, 0.18, 0.21]
     extent: [0.12, 0.14, 0.16, 0.18]
   # per joint, on dcgait.robot.Morphology.actuation(): an intact joint (torque 1, not locked)
-  # has none of these; the expanded library's weak joints keep 0.02-0.3 of the torque and
+  # has none of these; the expanded library's weak joints keep 0.01-0.06 of the torque and
   # its locked ones sit at -0.6..0.8 rad
   damage:
-    torque: [0.0, 0.1, 0.2, 0.3]
+    torque: [0.0, 0.02, 0.04, 0.06]
     locked_angle: [-0.6, -0.3, 0.0, 0.3, 0.6]

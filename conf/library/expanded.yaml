@@ -26,8 +26,10 @@ library:
     # pairs, one set per side (asymmetric), every leg its own
     symmetries: [symmetric, pairs, sides, free]
     # a damaged robot is a preset (half of them) or a fresh sample, with one fault: locked
-    # (with probability `locked`) at an angle drawn from the joint's range below, or weak
+    # (with probability `locked`) at an angle drawn from the joint's range below, or weak.
+    # Weak means a few percent: a joint needs ~0.2 N m of its 3 N m in stance, so fractions
+    # above ~0.08 walk like the intact robot (tests/test_damage.py measures the tracking).
     damaged_presets: [normal, tall]
     locked: 0.5
     locked_range: {coxa: [-0.6, 0.6], femur: [-0.3, 0.8], tibia: [-0.6, 0.8]}
-    torque_range: [0.02, 0.3]
+    torque_range: [0.01, 0.06]
