@@ -5,14 +5,13 @@ from __future__ import annotations
 import json
 import os
 import subprocess
-import sys
 import textwrap
 
 import pytest
 import torch
 import yaml
-from conftest import synthetic_library, synthetic_levels
-from test_export import ISOLATED, ROOT
+from conftest import synthetic_levels, synthetic_library
+from test_export import ISOLATED, ROOT, TORCH_SITE
 
 from dcgait.cpg import param_bounds, tripod_params
 from dcgait.export import RobotInference, export_torchscript, query_beams
@@ -24,7 +23,7 @@ from dcgait.sim import SimConfig, Terrain, World, cpg_targets, foot_depth, initi
 
 NORMAL = PRESETS["normal"]
 SMALL = yaml.safe_load((ROOT / "conf/features/small.yaml").read_text())
-DAMAGE = {"torque": [0.0, 0.3], "locked_angle": [0.0, 0.5]}
+DAMAGE = {"torque": [0.0, 0.03], "locked_angle": [0.0, 0.5]}
 SMALL_DAMAGE = {**SMALL, "context": {**SMALL["context"], "damage": DAMAGE}}
 
 
@@ -126,12 +125,16 @@ def test_a_locked_joint_holds_its_angle_while_the_others_walk():
 
 
 def test_a_weak_joint_cannot_follow_its_targets():
-    _, intact = _joint_angles_during(NORMAL, tripod_params())
-    _, weak = _joint_angles_during(NORMAL.with_faults(["RM.femur:torque:0.02"], "weak"),
-                                   tripod_params())
     femur = 4 * 3 + 1  # leg RM
-    assert (intact[:, femur].max() - intact[:, femur].min()) > \
-        3 * (weak[:, femur].max() - weak[:, femur].min())
+
+    def tracking_error(robot):
+        targets, angles = _joint_angles_during(robot, tripod_params(), steps=240)
+        return float((angles[:, femur] - torch.as_tensor(targets)[:, femur]).abs().mean())
+
+    intact = tracking_error(NORMAL)
+    # 2 % of 3 N m cannot carry the stance load (~0.2 N m); 10 % can
+    assert tracking_error(NORMAL.with_faults(["RM.femur:torque:0.02"], "weak")) > 3 * intact
+    assert tracking_error(NORMAL.with_faults(["RM.femur:torque:0.1"], "weak")) < 1.5 * intact
 
 
 def test_a_locked_leg_starts_where_it_is_locked_and_the_body_above_the_lowest_foot():
@@ -139,7 +142,13 @@ def test_a_locked_leg_starts_where_it_is_locked_and_the_body_above_the_lowest_fo
     posture = initial_posture(down)
     assert float(posture[2, 1]) == -0.3 and float(posture[0, 1]) == 0.0
     # a femur pressed down lowers that foot below the others: the body must spawn higher
-    assert foot_depth(down, posture) > foot_depth(NORMAL, initial_posture(NORMAL)) + 0.005
+    import math
+
+    femur, tibia = NORMAL.femur[2], NORMAL.tibia[2]
+    assert foot_depth(down, posture) == pytest.approx(
+        femur * math.sin(0.3) + tibia * math.cos(0.3), abs=1e-12)
+    assert foot_depth(down, posture) > foot_depth(NORMAL, initial_posture(NORMAL)) == \
+        pytest.approx(tibia)
 
 
 # -- library entries -----------------------------------------------------------------------
@@ -167,12 +176,12 @@ def test_damage_features_mark_the_failed_joints_only():
     spec = FeatureSpec(SMALL_DAMAGE)
     assert spec.counts[3] == FeatureSpec(SMALL).counts[3] + 18 * 4
     names = spec.features["context"]
-    robot = NORMAL.with_faults(["LM.femur:locked:0.6", "RF.tibia:torque:0.2"], "hurt")
+    robot = NORMAL.with_faults(["LM.femur:locked:0.6", "RF.tibia:torque:0.02"], "hurt")
     on = {names[i].name for i in spec.context_features(robot, 0.0, "walk").nonzero()
           .flatten().tolist() if i in set(sum((v for k, v in spec.context_groups().items()
                                                if k.startswith("damage")), []))}
-    assert on == {"LM.femur.torque<=0", "LM.femur.torque<=0.3", "LM.femur.locked>=0",
-                  "LM.femur.locked>=0.5", "RF.tibia.torque<=0.3"}
+    assert on == {"LM.femur.torque<=0", "LM.femur.torque<=0.03", "LM.femur.locked>=0",
+                  "LM.femur.locked>=0.5", "RF.tibia.torque<=0.03"}
     intact = spec.context_features(robot.intact, 0.0, "walk")
     assert intact[len(FeatureSpec(SMALL).features["context"]):].sum() == 0
     # the spec without damage features sees no difference
@@ -198,7 +207,9 @@ def _damaged_library(n: int = 60, seed: int = 0) -> BehaviorLibrary:
     amplitude ``a`` at level 18 (it cannot lift, so the rule says: swing wide)."""
     g = torch.Generator().manual_seed(seed)
     low, high = param_bounds()
-    library = synthetic_library(n // 2, seed=seed, robots=(NORMAL, PRESETS["tall"]))
+    intact = synthetic_library(n // 2, seed=seed, robots=(NORMAL, PRESETS["tall"]))
+    library = BehaviorLibrary([Example(f"intact_{ex.id}", ex.behavior, ex.terrain,
+                                       ex.morphology, ex.params, ex.reward) for ex in intact])
     for i in range(n - n // 2):
         leg = int(torch.randint(6, (1,), generator=g))
         base = (NORMAL, PRESETS["tall"])[i % 2]
@@ -243,8 +254,9 @@ def test_the_robot_module_takes_the_damage_in_a_fresh_process(damage_model, tmp_
     expected = query_beams(RobotInference(model, discretization), robot, 0.02)[0]
     torch.save({"lengths": robot.lengths()[None], "height": torch.tensor([0.02]),
                 "actuation": robot.actuation()[None]}, tmp_path / "inputs.pt")
-    code = textwrap.dedent("""
+    code = textwrap.dedent(f"""
         import sys, warnings
+        sys.path.append({TORCH_SITE!r})
         import torch
         warnings.simplefilter("ignore", DeprecationWarning)
         assert "dcgait" not in sys.modules
@@ -253,7 +265,7 @@ def test_the_robot_module_takes_the_damage_in_a_fresh_process(damage_model, tmp_
         behavior = torch.zeros(1, dtype=torch.long)
         damaged = module(x["lengths"], x["height"], behavior, x["actuation"])[0]
         intact = module(x["lengths"], x["height"], behavior)[0]
-        torch.save({"damaged": damaged, "intact": intact}, "outputs.pt")
+        torch.save({{"damaged": damaged, "intact": intact}}, "outputs.pt")
         """)
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     run = subprocess.run(ISOLATED + [code], cwd=tmp_path, env=env, capture_output=True,
@@ -262,4 +274,3 @@ def test_the_robot_module_takes_the_damage_in_a_fresh_process(damage_model, tmp_
     got = torch.load(tmp_path / "outputs.pt")
     assert torch.equal(got["damaged"][0], expected)
     assert not torch.equal(got["damaged"], got["intact"])
-    assert sys.executable  # the fresh process ran the same interpreter (ISOLATED)

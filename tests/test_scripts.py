@@ -75,7 +75,8 @@ def test_infer_rejects_bad_input_with_one_line(trained, tmp_path, override, mess
 
 
 def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
-    out = run("reproduce.py", "experiment=quick", f"library_file={trained / 'library.json'}",
+    out = run("reproduce.py", "stages=[paper]", "experiment=quick",
+              f"library_file={trained / 'library.json'}",
               f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
               "train.epochs=5", f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]

@@ -1,0 +1,240 @@
+"""The expanded library over sampled and damaged robots, the expanded model and the
+evaluation on unseen and damaged robots — end to end on small synthetic data."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import pytest
+import torch
+import yaml
+from conftest import synthetic_library
+from test_damage import SMALL_DAMAGE, _damaged_library
+from test_scripts import FAST, REPO, run
+
+from dcgait.beyond import Beyond, BeyondConfig, report
+from dcgait.experiments import summarize
+from dcgait.factor_graph import FactorGraph, save_checkpoint, train
+from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.library import BehaviorLibrary, Example, sampled_plan
+from dcgait.robot import LINKS, PRESETS, SYMMETRIES, sample_morphology
+
+EXPANDED = yaml.safe_load((REPO / "conf/library/expanded.yaml").read_text())["library"]
+SAMPLED = EXPANDED["sampled"]
+TINY_PLAN = {**SAMPLED, "robots": 2, "heights_per_robot": 1, "damaged": 2,
+             "heights": [0.0, 0.02]}
+
+
+# -- sampled robots ------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("symmetry", SYMMETRIES)
+def test_sampled_robots_stay_in_range_and_keep_their_symmetry(symmetry):
+    g = torch.Generator().manual_seed(0)
+    robot = sample_morphology("r", g, SAMPLED["ranges"], symmetry)
+    lengths = robot.lengths()
+    for j, link in enumerate(LINKS):
+        lo, hi = SAMPLED["ranges"][link]
+        assert ((lengths[:, j] >= lo) & (lengths[:, j] <= hi)).all()
+    distinct = {"symmetric": 1, "pairs": 3, "sides": 2, "free": 6}[symmetry]
+    assert len({tuple(row) for row in lengths.tolist()}) == distinct
+    if symmetry == "pairs":
+        assert torch.equal(lengths[:3], lengths[3:])
+
+
+def test_the_expanded_plan_is_150_seeded_examples_with_damaged_robots():
+    plan = sampled_plan(SAMPLED)
+    assert len(plan) == 150 and [s for _, _, s in plan] == list(range(150))
+    damaged = [robot for robot, _, _ in plan if robot.faults]
+    assert len(damaged) == 40 and all(len(r.faults) == 1 for r in damaged)
+    kinds = {"locked" if r.faults[0].locked is not None else "weak" for r in damaged}
+    assert kinds == {"locked", "weak"}
+    assert {r.name for r in damaged[::2]} <= {f"d{i:03d}" for i in range(40)}
+    assert {h for _, h, _ in plan} <= set(SAMPLED["heights"])
+    asymmetric = [r for r, _, _ in plan if r.coxa[:3] != r.coxa[3:]]
+    assert asymmetric  # "including asymmetric robots"
+    ids = {(r.name, h) for r, h, _ in plan}
+    assert len(ids) == 150
+    # the same seed draws the same plan; another seed another
+    assert sampled_plan(SAMPLED) == plan
+    assert sampled_plan({**SAMPLED, "seed": 10})[0][0] != plan[0][0]
+
+
+@pytest.mark.parametrize("change,message", [
+    ({"robots": -1}, "library.sampled.robots: -1 must be an integer >= 0"),
+    ({"heights_per_robot": 9}, "library.sampled.heights_per_robot: 9 must be in [1, 6]"),
+    ({"symmetries": ["round"]}, "library.sampled.symmetries"),
+    ({"torque_range": [0.5, 1.5]}, "library.sampled.torque_range"),
+    ({"damaged_presets": ["huge"]}, "['huge'] are not presets"),
+    ({"ranges": {"coxa": [0.1, 0.05], "femur": [0.02, 0.03], "tibia": [0.1, 0.2]}},
+     "library.sampled.ranges.coxa"),
+    ({"ranges": {"coxa": [0.0001, 0.001], "femur": [0.02, 0.03], "tibia": [0.1, 0.2]}},
+     "robot.coxa of leg LF"),
+    ({"extra": 1}, "library.sampled: expected keys"),
+])
+def test_a_bad_sampled_plan_names_the_key(change, message):
+    with pytest.raises(ValueError) as err:
+        sampled_plan({**SAMPLED, **change})
+    assert message in str(err.value)
+
+
+def test_build_library_over_sampled_and_damaged_robots_resumes(tmp_path):
+    lib = tmp_path / "expanded.json"
+    args = ["library=expanded", "ga=tiny", f"library.path={lib}",
+            f"library.checkpoint_dir={tmp_path}/ck", "library.sampled.robots=2",
+            "library.sampled.heights_per_robot=1", "library.sampled.damaged=2",
+            "library.sampled.heights=[0.0,0.02]", *FAST]
+    out = run("build_library.py", *args, f"hydra.run.dir={tmp_path}/a")
+    assert out.returncode == 0, out.stderr[-2000:]
+    library = BehaviorLibrary.load(lib)
+    expected = [(r.name, h, s) for r, h, s in sampled_plan(TINY_PLAN)]
+    assert [(ex.morphology.name, ex.obstacle_height, ex.seed) for ex in library] == expected
+    plan = {r.name: r for r, _, _ in sampled_plan(TINY_PLAN)}
+    assert all(ex.morphology == plan[ex.morphology.name] for ex in library)
+    assert sum(bool(ex.morphology.faults) for ex in library) == 2
+    assert library[0].ga["population"] == 4  # ga=tiny overrides the expanded GA
+    assert "4 of 4 entries done" in run("build_library.py", *args,
+                                        f"hydra.run.dir={tmp_path}/b").stdout
+
+
+def test_the_expanded_library_selects_the_expanded_ga():
+    out = run("build_library.py", "library=expanded", "--cfg", "job")
+    cfg = yaml.safe_load(out.stdout)
+    assert cfg["ga"]["population"] == 20 and cfg["ga"]["generations"] == 6
+    assert cfg["library"]["path"].endswith("dcgait/data/library_expanded.json}")
+
+
+# -- the expanded model: several library files, damage features, infer.py damage=... --------
+
+
+@pytest.fixture(scope="module")
+def expanded(tmp_path_factory):
+    """A paper-like library (normal, tall at 0 and 0.03 m) and an 'expanded' one with damaged
+    robots; a damage-blind and a damage-aware small model."""
+    out = tmp_path_factory.mktemp("expanded")
+    paper = synthetic_library(20, seed=4, robots=(PRESETS["normal"], PRESETS["tall"]))
+    for name in ("normal", "tall"):
+        ex = paper.select(name)[0]
+        for height in (0.0, 0.03):
+            paper.add(Example(f"{name}_h{height:.3f}_fixed", "walk",
+                              {"obstacle_height": height}, ex.morphology, ex.params, 0.1))
+    paper.save(out / "paper.json")
+    _damaged_library(30, seed=5).save(out / "expanded.json")
+    small = {k: v for k, v in SMALL_DAMAGE.items()}
+    small["context"] = {k: v for k, v in small["context"].items() if k != "damage"}
+    for name, spec_doc, files in (("paper", small, ["paper.json"]),
+                                  ("expanded", SMALL_DAMAGE, ["paper.json", "expanded.json"])):
+        spec = FeatureSpec(spec_doc)
+        examples = sum((list(BehaviorLibrary.load(out / f)) for f in files), [])
+        model, _ = train(FactorGraph(spec), LabelledSet.from_library(
+            examples, spec, Discretization(spec.levels)), {"epochs": 200, "lr": 0.05}, seed=0)
+        save_checkpoint(out / f"{name}.pt", model, Discretization(spec.levels), {"t": name})
+    return out
+
+
+def test_train_on_several_library_files_with_damage_features(expanded, tmp_path):
+    out = run("train.py", "--config-name", "train_expanded",
+              f"library.path={expanded / 'paper.json'}",
+              f"extra_libraries=[{expanded / 'expanded.json'}]", "train.epochs=5",
+              f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "54 examples" in out.stdout and "x 294 =" in out.stdout
+    from dcgait.factor_graph import load_checkpoint
+
+    model, _, record = load_checkpoint(tmp_path / "model.pt")
+    assert model.spec.damage_thresholds["torque"] == (0.0, 0.02, 0.04, 0.06)
+    assert record["extra_libraries"] == [str((expanded / "expanded.json").resolve())]
+    twice = run("train.py", f"library.path={expanded / 'paper.json'}",
+                f"extra_libraries=[{expanded / 'paper.json'}]", f"hydra.run.dir={tmp_path}/x")
+    assert twice.returncode != 0 and "Traceback" not in twice.stderr
+    assert "are already in another library file" in twice.stderr
+
+
+def test_infer_with_a_failed_joint(expanded, tmp_path):
+    out = run("infer.py", f"checkpoint={expanded / 'expanded.pt'}", "search.rollouts=1",
+              "damage=[LM.femur:locked:0.6]", f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    doc = json.loads((tmp_path / "beams.json").read_text())
+    assert doc["robot"]["faults"] == [{"leg": "LM", "joint": "femur", "locked": 0.6}]
+    # the damage rule of the synthetic library: the locked leg swings wide (a at level 18)
+    assert all(b["levels"][8] == 18 for b in doc["beams"][:1])
+
+
+@pytest.mark.parametrize("override,message", [
+    ("damage=[LM.knee:locked:0.1]", "error: damage.joint='knee' of leg LM"),
+    ("damage=[LM.femur:locked:3]", "error: damage LM.femur: locked=3.0 is not an angle"),
+    ("damage=[LM.femur:locked:0.1,LM.femur:torque:0.5]", "LM.femur has more than one fault"),
+])
+def test_infer_rejects_a_bad_damage_with_one_line(expanded, tmp_path, override, message):
+    out = run("infer.py", f"checkpoint={expanded / 'expanded.pt'}", override,
+              f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode != 0 and "Traceback" not in out.stderr
+    assert message in out.stderr
+
+
+def test_infer_refuses_damage_with_a_model_blind_to_it(expanded, tmp_path):
+    out = run("infer.py", f"checkpoint={expanded / 'paper.pt'}", "damage=[LM.femur:locked:0.6]",
+              f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode != 0 and "has no damage features" in out.stderr
+
+
+# -- the evaluation ------------------------------------------------------------------------
+
+
+def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
+    out = run("reproduce.py", "stages=[beyond]", "beyond=quick",
+              f"library_file={expanded / 'paper.json'}", f"checkpoint={expanded / 'paper.pt'}",
+              f"expanded_library_file={expanded / 'expanded.json'}",
+              f"expanded_checkpoint={expanded / 'expanded.pt'}", f"hydra.run.dir={tmp_path}",
+              *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    with (tmp_path / "beyond_rollouts.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    unseen = [r for r in rows if r["case"] == "unseen"]
+    damaged = [r for r in rows if r["case"] == "damaged"]
+    # unseen: (GA 1 + 2 + 2 + random 2) x 2 rollouts; damaged: (1 + 1 + 2 + 2 + 2 + 2) x 2
+    assert len(unseen) == 14 and len(damaged) == 20
+    assert {r["method"] for r in damaged} == {"intact", "intact_ga", "gm_expanded",
+                                              "gm_expanded_blind", "gm_paper", "random"}
+    for name in ("beyond_unseen.png", "beyond_damaged.png", "beyond_efficiency.png",
+                 "beyond_efficiency.csv", "report.md"):
+        assert (tmp_path / name).stat().st_size > 0, name
+    text = (tmp_path / "report.md").read_text()
+    assert "Unseen robots and heights" in text and "Robots with a failed joint" in text
+    assert "beats intact robot's gait (expanded model)" in text
+    assert "## Figs. 5-6" not in text  # the paper stage did not run
+
+
+def test_a_test_cell_inside_a_library_is_refused(expanded):
+    paper = BehaviorLibrary.load(expanded / "paper.json")
+    robot = paper[0].morphology
+    config = BeyondConfig(robots=(robot.to_dict(),), heights=(paper[0].obstacle_height,))
+    from dcgait.factor_graph import load_checkpoint
+
+    models = {m: load_checkpoint(expanded / f"{m.split('_')[1]}.pt")[:2]
+              for m in ("gm_paper", "gm_expanded")}
+    with pytest.raises(ValueError, match="is in a library, so it is not unseen"):
+        Beyond(models, paper, BehaviorLibrary.load(expanded / "expanded.json"), None, config)
+    missing = BeyondConfig(damaged=({"name": "x", "base": "normal",
+                                     "faults": ["LM.femur:locked:0.1"]},),
+                           damaged_heights=(0.1,))
+    with pytest.raises(ValueError, match="has no normal gait at 0.1 m"):
+        Beyond(models, paper, BehaviorLibrary(), None, missing)
+
+
+def test_the_report_counts_wins_and_says_by_how_much_it_falls_short():
+    rows = []
+    for robot, height, scores in (("a", 0.005, {"ga": .5, "gm_expanded": .4, "gm_paper": .1,
+                                               "random": .2}),
+                                  ("a", 0.025, {"ga": .5, "gm_expanded": .1, "gm_paper": .3,
+                                                "random": .25})):
+        for method, reward in scores.items():
+            rows += [{"case": "unseen", "method": method, "robot": robot, "height": height,
+                      "candidate": 0, "chosen": True, "reward": reward + d} for d in
+                     (-0.01, 0.0, 0.01)]
+    lines = "\n".join(report(BeyondConfig(), rows, summarize(rows, 50), []))
+    assert "**graphical model, expanded library beats random** in 1 of 2 cells; not in a " \
+           "0.025 m (0.100 vs 0.250, short by 0.150)" in lines
+    assert "**graphical model, expanded library beats graphical model, paper's library** " \
+           "in 1 of 2 cells" in lines
