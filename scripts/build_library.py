@@ -10,8 +10,13 @@ One job per (robot, height) as a Hydra multirun, locally in parallel with joblib
     python scripts/build_library.py -m hydra/launcher=joblib evaluator=serial \\
         library.only_robot=normal,tall library.only_height=0.0,0.01,0.02,0.03,0.04,0.05
 
-(on SLURM: ``pip install hydra-submitit-launcher`` and ``hydra/launcher=submitit_slurm``).
-Jobs add their entries to the same library file under a file lock.
+On a SLURM cluster (``pip install hydra-submitit-launcher``), one job per shard:
+
+    python scripts/build_library.py -m library=expanded hydra/launcher=submitit_slurm \\
+        evaluator=pool library.shards=30 'library.shard=range(0,30)'
+
+Jobs add their entries to the same library file (on a shared file system) under a file
+lock.
 
 Resumable: finished entries (by id) are skipped, an interrupted entry resumes from its GA
 checkpoint in ``library.checkpoint_dir``. The library file is rewritten atomically after
@@ -40,16 +45,23 @@ def planned_entries(cfg: DictConfig) -> list[tuple[Morphology, float, int]]:
     ``library.entries``, then the robots ``library.sampled`` draws (:func:`sampled_plan`).
 
     ``library.only_robot`` / ``library.only_height`` keep a subset: one multirun job per
-    (robot, height) builds just its entries.
+    (robot, height) builds just its entries; ``library.shard`` of ``library.shards`` keeps
+    every ``shards``-th entry from the ``shard``-th, one cluster job each.
     """
     plan = [(Morphology.preset(group.robot), float(h), int(s))
             for group in cfg.library.entries for h in group.heights for s in group.seeds]
     if cfg.library.get("sampled") is not None:
         plan += sampled_plan(OmegaConf.to_container(cfg.library.sampled, resolve=True))
     only_robot, only_height = cfg.library.only_robot, cfg.library.only_height
-    return [(robot, h, s) for robot, h, s in plan
+    plan = [(robot, h, s) for robot, h, s in plan
             if (only_robot is None or robot.name == only_robot)
             and (only_height is None or abs(h - only_height) < 1e-9)]
+    shards, shard = cfg.library.get("shards", 1), cfg.library.get("shard", 0)
+    if not (isinstance(shards, int) and shards >= 1 and isinstance(shard, int)
+            and 0 <= shard < shards):
+        raise ValueError(f"library.shard={shard}, library.shards={shards}: need "
+                         f"0 <= shard < shards")
+    return plan[shard::shards]
 
 
 @contextlib.contextmanager

@@ -98,6 +98,20 @@ def test_build_library_over_sampled_and_damaged_robots_resumes(tmp_path):
                                         f"hydra.run.dir={tmp_path}/b").stdout
 
 
+def test_a_cluster_shard_builds_every_shards_th_entry(tmp_path):
+    lib = tmp_path / "shard.json"
+    out = run("build_library.py", "library=expanded", "ga=tiny", f"library.path={lib}",
+              f"library.checkpoint_dir={tmp_path}/ck", "library.sampled.robots=2",
+              "library.sampled.heights_per_robot=1", "library.sampled.damaged=2",
+              "library.sampled.heights=[0.0,0.02]", "library.shards=2", "library.shard=1",
+              f"hydra.run.dir={tmp_path}/a", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert [ex.seed for ex in BehaviorLibrary.load(lib)] == [1, 3]
+    bad = run("build_library.py", "library.shards=2", "library.shard=2",
+              f"library.path={lib}", f"hydra.run.dir={tmp_path}/b", *FAST)
+    assert bad.returncode != 0 and "need 0 <= shard < shards" in bad.stderr
+
+
 def test_the_expanded_library_selects_the_expanded_ga():
     out = run("build_library.py", "library=expanded", "--cfg", "job")
     cfg = yaml.safe_load(out.stdout)

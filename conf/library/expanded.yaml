@@ -13,6 +13,8 @@ library:
   behavior: walk
   only_robot: null
   only_height: null
+  shards: 1              # as in conf/library/paper.yaml: one cluster job per shard
+  shard: 0
   entries: []            # preset robots, as in conf/library/paper.yaml (none here)
   sampled:               # dcgait.library.sampled_plan
     seed: 9

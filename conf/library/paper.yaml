@@ -6,6 +6,8 @@ checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library
 behavior: walk
 only_robot: null     # build only this robot's entries (multirun: one job per robot)
 only_height: null    # ... and only this height
+shards: 1            # split the plan into this many parts (cluster jobs) ...
+shard: 0             # ... and build this one: entries shard, shard + shards, ...
 entries:
   # normal: 6 heights x GA seeds {0, 1} = 12, plus a third run at 0.05 m = 13
   - {robot: normal, heights: [0.0, 0.01, 0.02, 0.03, 0.04, 0.05], seeds: [0, 1]}
