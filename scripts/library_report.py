@@ -4,8 +4,9 @@
 
 For every entry: the GA gait's median reward over ``rollouts`` seeded rollouts against the
 median (and best) of ``random_candidates`` uniformly random gaits, one rollout each, on the
-same terrain. Then the paper's Fig. 5 red-versus-blue claim on the ``normal`` robot: the GA
-gait for 0.05 m obstacles against the flat-ground gait, both on 0.05 m obstacles.
+same terrain. Then, when the library has the ``normal`` robot at 0 and 0.05 m, the paper's
+Fig. 5 red-versus-blue claim: the GA gait for 0.05 m obstacles against the flat-ground gait,
+both on 0.05 m obstacles.
 """
 
 from __future__ import annotations
@@ -43,10 +44,17 @@ def main(cfg: DictConfig) -> None:
             wins += ga > random_median
             rows.append(f"| {ex.id} | {ex.reward:.3f} | {ga:.3f} | {random_median:.3f} | "
                         f"{max(rewards):.3f} | {'yes' if ga > random_median else 'NO'} |")
-        normal = {h: max(library.select("normal", h), key=lambda e: e.reward) for h in (0.0, 0.05)}
-        world = terrain(cfg, obstacle_height=0.05)
-        on_obstacles = RolloutFitness(ev, normal[0.05].morphology, world, seeds)(torch.stack(
-            [normal[0.05].params_tensor(), normal[0.0].params_tensor()])).tolist()
+        claim = []
+        if library.select("normal", 0.0) and library.select("normal", 0.05):
+            normal = {h: max(library.select("normal", h), key=lambda e: e.reward)
+                      for h in (0.0, 0.05)}
+            world = terrain(cfg, obstacle_height=0.05)
+            on_obstacles = RolloutFitness(ev, normal[0.05].morphology, world, seeds)(
+                torch.stack([normal[0.05].params_tensor(), normal[0.0].params_tensor()]))
+            claim = [f"Fig. 5 claim (normal robot, 0.05 m obstacles, median of "
+                     f"{cfg.rollouts}): gait learned for 0.05 m {on_obstacles[0]:.3f} vs gait "
+                     f"learned on flat ground {on_obstacles[1]:.3f} ({normal[0.05].id} vs "
+                     f"{normal[0.0].id}).\n"]
     lines = ["# Behavior library report\n",
              f"library `{cfg.library_file}` ({len(library)} entries, git "
              f"{library.provenance.get('git_revision', '?')}); report code git "
@@ -57,10 +65,7 @@ def main(cfg: DictConfig) -> None:
              "| entry | GA fitness (training) | GA median | random median | random best "
              "| GA > random median |",
              "|---|---|---|---|---|---|", *rows,
-             f"\nGA beats the random median on {wins} of {len(library)} entries.\n",
-             f"Fig. 5 claim (normal robot, 0.05 m obstacles, median of {cfg.rollouts}): gait "
-             f"learned for 0.05 m {on_obstacles[0]:.3f} vs gait learned on flat ground "
-             f"{on_obstacles[1]:.3f} ({normal[0.05].id} vs {normal[0.0].id}).\n"]
+             f"\nGA beats the random median on {wins} of {len(library)} entries.\n", *claim]
     out = Path(HydraConfig.get().runtime.output_dir) / "library_report.md"
     atomic_write_text(out, "\n".join(lines))
     print("\n".join(lines))
