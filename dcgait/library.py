@@ -19,13 +19,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
 
+from ._io import atomic_write_text
 from .cpg import PARAM_RANGES, param_kinds, param_names
 from .evaluators import Evaluator
 from .ga import GAConfig, RolloutFitness, SteadyStateGA
@@ -224,16 +223,6 @@ class BehaviorLibrary:
         except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise LibraryError(f"library {path}: not valid JSON ({e})") from None
         return cls.from_dict(doc, source=f"library {path.name}")
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
-    os.chmod(tmp, 0o644)  # mkstemp's files are private; libraries are meant to be shared
-    os.replace(tmp, path)
 
 
 def example_id(robot: str, obstacle_height: float, seed: int) -> str:

@@ -25,6 +25,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
+import tempfile
 import warnings
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -32,6 +33,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ._io import atomic_write_text
 from .cpg import CPG, cycle_point, validate_params
 from .robot import (
     JOINT_EFFORT,
@@ -254,17 +256,13 @@ def urdf_path(morphology: Morphology, directory: Path | None = None) -> Path:
 
     PyBullet caches files by path, so each distinct robot must get a distinct path.
     """
-    import tempfile
-
     text = render_urdf(morphology)
     digest = hashlib.sha1(text.encode()).hexdigest()[:16]
     directory = Path(directory or Path(tempfile.gettempdir()) / "dcgait_urdf")
     directory.mkdir(parents=True, exist_ok=True)
     path = directory / f"{morphology.name}_{digest}.urdf"
     if not path.exists():
-        tmp = path.with_suffix(f".{digest}.tmp")
-        tmp.write_text(text)
-        tmp.replace(path)
+        atomic_write_text(path, text)  # pool workers race to write the same robot
     return path
 
 

@@ -166,3 +166,19 @@ def test_obstacles_stop_the_tripod_but_not_a_higher_step():
     # the tripod's front feet never get onto the first row; the higher step's get past it
     assert low + front < terrain.first_row
     assert high + front > terrain.first_row + terrain.depth
+
+
+def test_urdf_files_survive_workers_racing_to_write_the_same_robot(tmp_path):
+    """Pool workers write a robot's URDF at the same time (sim.urdf_path): none may fail, see
+    half a file or leave a temporary behind. (A shared temporary name failed 5 times in 5.)"""
+    from concurrent.futures import ThreadPoolExecutor
+
+    from dcgait._io import atomic_write_text
+
+    for attempt in range(5):
+        path = tmp_path / str(attempt) / "robot.urdf"
+        texts = [f"<robot name='{k}'/>\n" * 2000 for k in range(16)]
+        with ThreadPoolExecutor(8) as pool:
+            list(pool.map(atomic_write_text, [path] * len(texts), texts))
+        assert path.read_text() in texts
+        assert [p.name for p in path.parent.iterdir()] == ["robot.urdf"]
