@@ -455,7 +455,8 @@ class LabelledSet:
         contexts: ``E x C`` unique context feature vectors (float64, 0/1).
         example_context: ``G`` long, the context of each merged example.
         example_levels: ``G x 48`` long, its true levels.
-        example_weight: ``G`` float64, how many library examples it stands for.
+        example_weight: ``G`` float64, how many library examples it stands for (the sum of
+            their weights).
         example_ids: ``G`` tuples of the library ids merged into each.
         context, parameter, level, label: ``R`` long, ``R = G * 48 * levels``.
         weight: ``R`` float64, the row's example weight.
@@ -478,8 +479,13 @@ class LabelledSet:
 
     @classmethod
     def from_library(cls, library: BehaviorLibrary | Iterable[Example], spec: FeatureSpec,
-                     discretization: Discretization) -> LabelledSet:
+                     discretization: Discretization,
+                     weights: Iterable[float] | None = None) -> LabelledSet:
         """Discretize and label every example.
+
+        Args:
+            weights: one positive weight per example (default 1): how much its rows count
+                in the objective, e.g. more for gaits found with a larger GA budget.
 
         Raises:
             ValueError: no examples, a discretization whose level count differs from the
@@ -491,9 +497,15 @@ class LabelledSet:
         if discretization.levels != spec.levels:
             raise ValueError(f"labelled set: discretization has {discretization.levels} levels "
                              f"but the feature spec expects {spec.levels}")
+        weights = [1.0] * len(examples) if weights is None else [float(w) for w in weights]
+        if len(weights) != len(examples) or not all(math.isfinite(w) and w > 0
+                                                    for w in weights):
+            raise ValueError(f"labelled set: expected {len(examples)} positive example "
+                             f"weights, got {weights!r:.80}")
         contexts: dict[tuple, int] = {}
         merged: dict[tuple, list[str]] = {}
-        for ex in examples:
+        mass: dict[tuple, float] = {}
+        for ex, w in zip(examples, weights):
             try:
                 x = spec.example_context(ex)
             except ValueError as e:
@@ -501,12 +513,12 @@ class LabelledSet:
             c = contexts.setdefault(tuple(x.tolist()), len(contexts))
             levels = tuple(discretization.to_levels(ex.params_tensor()).tolist())
             merged.setdefault((c, levels), []).append(ex.id)
+            mass[(c, levels)] = mass.get((c, levels), 0.0) + w
         # Sorting by context keeps each context's rows contiguous for minibatching.
         keys = sorted(merged, key=lambda k: k[0])
         example_context = torch.tensor([c for c, _ in keys])
         example_levels = torch.tensor([lv for _, lv in keys])
-        example_weight = torch.tensor([float(len(merged[k])) for k in keys],
-                                      dtype=torch.float64)
+        example_weight = torch.tensor([mass[k] for k in keys], dtype=torch.float64)
         g, p, l = torch.meshgrid(torch.arange(len(keys)), torch.arange(48),
                                  torch.arange(spec.levels), indexing="ij")
         g, p, l = g.flatten(), p.flatten(), l.flatten()

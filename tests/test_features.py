@@ -258,6 +258,20 @@ def test_duplicate_examples_are_merged_with_a_weight(paper):
     assert data.weight.sum() == 4 * 48 * 21
 
 
+def test_example_weights_add_up_where_examples_merge(paper):
+    ex = distinct_library(2).examples
+    twin = Example(ex[0].id + "_twin", ex[0].behavior, ex[0].terrain, ex[0].morphology,
+                   ex[0].params, ex[0].reward)
+    data = LabelledSet.from_library([ex[0], ex[1], twin], paper, Discretization(),
+                                    weights=[4.0, 1.0, 0.5])
+    weights = dict(zip(data.example_ids, data.example_weight.tolist()))
+    assert weights == {(ex[0].id, twin.id): 4.5, (ex[1].id,): 1.0}
+    assert data.weight.sum() == 5.5 * 48 * 21
+    for bad in ([1.0, 1.0], [1.0, 0.0, 1.0], [1.0, float("nan"), 1.0]):
+        with pytest.raises(ValueError, match="expected 3 positive example weights"):
+            LabelledSet.from_library([ex[0], ex[1], twin], paper, Discretization(), bad)
+
+
 def test_labelled_set_errors(paper):
     with pytest.raises(ValueError, match="no examples"):
         LabelledSet.from_library([], paper, Discretization())
