@@ -11,10 +11,18 @@ torch.Size([6, 3])
 from __future__ import annotations
 
 from .cpg import CPG, PARAM_RANGES, pack_params, tripod_params, unpack_params, validate_params
-from .robot import PRESETS, Morphology, analytic_leg_features, leg_features, render_urdf
+from .robot import (
+    PRESETS,
+    JointFault,
+    Morphology,
+    analytic_leg_features,
+    leg_features,
+    render_urdf,
+)
 
 __all__ = [
-    "CPG", "PARAM_RANGES", "PRESETS", "Morphology", "analytic_leg_features", "leg_features",
+    "CPG", "PARAM_RANGES", "PRESETS", "JointFault", "Morphology", "analytic_leg_features",
+    "leg_features",
     "pack_params", "render_urdf", "tripod_params", "unpack_params", "validate_params",
     "Terrain", "rollout", "RolloutResult", "make_evaluator", "SteadyStateGA", "GAConfig",
     "BehaviorLibrary", "Example", "FeatureSpec", "Discretization", "FactorGraph",
