@@ -11,7 +11,8 @@ defaults:
   - search: default
   - _self_
 # null: the shipped model (dcgait/data/model.pt), or the expanded one with damage features
-# (dcgait/data/model_expanded.pt) when `damage` is given.
+# (dcgait/data/model_expanded.pt, trained from the shipped libraries on first use) when
+# `damage` is given.
 checkpoint: null
 # Failed joints: "<leg>.<joint>:locked:<rad>" or "<leg>.<joint>:torque:<fraction>", legs
 # LF LM LB RF RM RB, joints coxa femur tibia, e.g. 'damage=[LM.femur:locked:0.3]'.

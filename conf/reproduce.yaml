@@ -16,4 +16,5 @@ cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
 # unseen robots, failed joints; needs the expanded library and model below).
 stages: [paper, beyond]
 expanded_library_file: ${hydra:runtime.cwd}/dcgait/data/library_expanded.json
-expanded_checkpoint: ${hydra:runtime.cwd}/dcgait/data/model_expanded.pt
+# null: dcgait/data/model_expanded.pt, trained from the shipped libraries on first use
+expanded_checkpoint: null

@@ -51,3 +51,32 @@ def terrain(cfg, **overrides):
     from dcgait.sim import Terrain
 
     return Terrain(**{**OmegaConf.to_container(cfg.terrain, resolve=True), **overrides})
+
+
+def expanded_model(path, *overrides: str):
+    """The expanded model's checkpoint at ``path``, trained first if it is not there yet.
+
+    The expanded model is not shipped (21 MB of weights the shipped libraries reproduce
+    bit for bit in ~10 s): the first job that needs it runs ``scripts/train.py --config-name
+    train_expanded`` (with ``overrides``) and moves its ``model.pt`` to ``path`` atomically.
+    """
+    import os
+    import subprocess
+    import tempfile
+    from pathlib import Path
+
+    path = Path(path)
+    if path.is_file():
+        return path
+    print(f"{path} is missing: training the expanded model (about 10 s) ...", file=sys.stderr)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=path.parent) as run:
+        train = [sys.executable, str(Path(__file__).with_name("train.py")), "--config-name",
+                 "train_expanded", f"hydra.run.dir={run}", *overrides]
+        done = subprocess.run(train, capture_output=True, text=True,
+                              cwd=Path(__file__).resolve().parent.parent)
+        if done.returncode != 0:
+            raise ValueError(f"training the expanded model failed: "
+                             f"{done.stderr.strip().splitlines()[-1:]}")
+        os.replace(Path(run) / "model.pt", path)
+    return path

@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import hydra
-from _cli import evaluator, exit_on_user_error, sim_config, terrain
+from _cli import evaluator, exit_on_user_error, expanded_model, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
@@ -36,12 +36,13 @@ def main(cfg: DictConfig) -> None:
                        faults=[JointFault.coerce(OmegaConf.to_object(f) if OmegaConf.is_config(f)
                                                  else f) for f in damage])
     world = terrain(cfg)
-    checkpoint = cfg.checkpoint or (EXPANDED_MODEL if robot.faults else DEFAULT_MODEL)
+    checkpoint = cfg.checkpoint or (expanded_model(EXPANDED_MODEL) if robot.faults
+                                    else DEFAULT_MODEL)
     model, discretization, model_provenance = load_checkpoint(checkpoint)
     if robot.faults and not any(model.spec.damage_thresholds.values()):
         raise ValueError(f"damage={[f.to_dict() for f in robot.faults]}: checkpoint "
                          f"{checkpoint} has no damage features, so it would infer the intact "
-                         f"robot's gait; use checkpoint={EXPANDED_MODEL}")
+                         f"robot's gait; leave checkpoint unset for the expanded model")
     start = time.perf_counter()
     levels, params, loglik = infer_beams(model, model.spec, discretization, robot,
                                          world.obstacle_height, cfg.behavior,

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import hydra
 import torch
-from _cli import evaluator, exit_on_user_error, sim_config, terrain
+from _cli import evaluator, exit_on_user_error, expanded_model, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
@@ -42,7 +42,7 @@ from dcgait.experiments import (
     rollouts_to_reach,
     summarize,
 )
-from dcgait.factor_graph import load_checkpoint
+from dcgait.factor_graph import EXPANDED_MODEL, load_checkpoint
 from dcgait.library import BehaviorLibrary, atomic_write_text
 from dcgait.provenance import provenance
 from dcgait.robot import Morphology
@@ -80,10 +80,11 @@ def main(cfg: DictConfig) -> None:
                         model_git_revision=model_provenance.get("git_revision"))
     if "beyond" in stages:
         expanded = BehaviorLibrary.load(cfg.expanded_library_file)
-        expanded_model, expanded_discretization, expanded_provenance = load_checkpoint(
-            cfg.expanded_checkpoint)
+        expanded_path = cfg.expanded_checkpoint or expanded_model(EXPANDED_MODEL)
+        expanded_graph, expanded_discretization, expanded_provenance = load_checkpoint(
+            expanded_path)
         record |= {"expanded_library": str(cfg.expanded_library_file),
-                   "expanded_checkpoint": str(cfg.expanded_checkpoint),
+                   "expanded_checkpoint": str(expanded_path),
                    "expanded_model_git_revision": expanded_provenance.get("git_revision")}
     atomic_write_text(out / "provenance.json", json.dumps(record, indent=1) + "\n")
 
@@ -99,7 +100,7 @@ def main(cfg: DictConfig) -> None:
             sections += paper_stage(exp, config, library, sim, out)
         if "beyond" in stages:
             beyond = Beyond({"gm_paper": (model, discretization),
-                             "gm_expanded": (expanded_model, expanded_discretization)},
+                             "gm_expanded": (expanded_graph, expanded_discretization)},
                             library, expanded, ev, beyond_config, base_terrain)
             sections += beyond_stage(beyond, beyond_config, out)
 

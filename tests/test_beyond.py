@@ -165,6 +165,28 @@ def test_train_on_several_library_files_with_damage_features(expanded, tmp_path)
     assert "are already in another library file" in twice.stderr
 
 
+def test_the_expanded_model_is_trained_on_first_use(expanded, tmp_path):
+    import sys
+
+    sys.path.insert(0, str(REPO / "scripts"))
+    from _cli import expanded_model
+
+    from dcgait.factor_graph import load_checkpoint
+
+    target = tmp_path / "data" / "model_expanded.pt"
+    data = [f"library.path={expanded / 'paper.json'}",
+            f"extra_libraries=[{expanded / 'expanded.json'}]", "train.epochs=5"]
+    assert expanded_model(target, *data) == target
+    model, _, _ = load_checkpoint(target)
+    assert model.spec.damage_thresholds["torque"] == (0.0, 0.02, 0.04, 0.06)
+    stamp = target.stat().st_mtime_ns
+    assert expanded_model(target, *data) == target and target.stat().st_mtime_ns == stamp
+    assert [p.name for p in target.parent.iterdir()] == ["model_expanded.pt"]
+    with pytest.raises(ValueError, match="training the expanded model failed"):
+        expanded_model(tmp_path / "other.pt", f"library.path={tmp_path / 'none.json'}")
+    assert not (tmp_path / "other.pt").exists()
+
+
 def test_infer_with_a_failed_joint(expanded, tmp_path):
     out = run("infer.py", f"checkpoint={expanded / 'expanded.pt'}", "search.rollouts=1",
               "damage=[LM.femur:locked:0.6]", f"hydra.run.dir={tmp_path}", *FAST)
