@@ -41,7 +41,7 @@ from .features import Discretization, FeatureSpec, LabelledSet
 from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
 from .library import BehaviorLibrary, Example, learn_example
 from .robot import Morphology
-from .search import infer_beams, median_reward, sample, verify
+from .search import beam_search, infer_beams, median_reward, sample, verify
 from .sim import Terrain
 
 METHODS = ("ga", "ga_flat", "random", "graphical_model")
@@ -210,11 +210,10 @@ def gm_proposals(model: FactorGraph, discretization: Discretization, robot: Morp
                  ) -> torch.Tensor:
     """``budget x 48`` candidates from the graphical model: its ``width`` beams, then draws
     from its per-parameter distributions (:func:`dcgait.search.sample`)."""
-    spec = model.spec
-    context = spec.context_features(robot, height, "walk")
+    context = model.spec.context_features(robot, height, "walk")
     with torch.no_grad():
         table = model.log_p_true(context.to(model.W.dtype)[None])[0].double()
-    beams = infer_beams(model, spec, discretization, robot, height, width=width)[1]
+    beams = discretization.to_values(beam_search(table, width)[0]).double()  # = infer_beams
     draws = discretization.to_values(
         sample(table, max(0, budget - len(beams)), generator=generator)).double()
     return torch.cat([beams, draws])[:budget]

@@ -426,6 +426,9 @@ class ContextEncoder(torch.nn.Module):
         height = (obstacle_height.to(dtype).unsqueeze(1)
                   >= self.height_thresholds - self.tolerance)
         onehot = behavior.unsqueeze(1) == self.behavior_index
+        if self.torque_thresholds.numel() + self.locked_thresholds.numel() == 0:
+            # the paper's features do not see damage: no work for it on the query path
+            return torch.cat([onehot, height, leg.flatten(1)], dim=1).to(lengths.dtype)
         if actuation is None:
             torque = torch.ones(lengths.shape[0], 18, 1, dtype=dtype)
             angle = torch.zeros(lengths.shape[0], 18, 1, dtype=dtype)
