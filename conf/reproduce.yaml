@@ -15,6 +15,9 @@ cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
 # Which parts to run: "paper" (Figs. 5-6 and the paper's open questions), "beyond" (issue 9:
 # unseen robots, failed joints; needs the expanded library and model below).
 stages: [paper, beyond]
-expanded_library_file: ${hydra:runtime.cwd}/dcgait/data/library_expanded.json
+# the libraries the expanded model learns from besides the paper's (conf/train_expanded.yaml)
+expanded_library_files:
+  - ${hydra:runtime.cwd}/dcgait/data/library_expanded.json
+  - ${hydra:runtime.cwd}/dcgait/data/library_adapted.json
 # null: dcgait/data/model_expanded.pt, trained from the shipped libraries on first use
 expanded_checkpoint: null

@@ -5,10 +5,11 @@ judged by ``rollouts`` seeded simulations, the best median kept):
 
 - ``gm_paper``: the factor graph trained on the paper's 27 examples with the paper's features
   (blind to damage: for a damaged robot it proposes the intact robot's gaits);
-- ``gm_expanded``: trained on the paper's and the expanded library (sampled and damaged
-  robots) with damage features (``conf/features/expanded.yaml``);
+- ``gm_expanded``: trained on the paper's, the expanded (sampled and damaged robots) and the
+  damage adaptation library (the paper's robots with failed joints, GA warm-started from
+  their intact gaits), with damage features (``conf/features/expanded.yaml``);
 
-against ``random`` (uniform within the range the GA's gaits span over both libraries,
+against ``random`` (uniform within the range the GA's gaits span over every library,
 symmetric coupling) and a reference:
 
 - on **unseen robots** (``config.robots`` x ``config.heights``, none of them in either
@@ -117,7 +118,7 @@ class Beyond:
         models: ``{"gm_paper": (model, discretization), "gm_expanded": (...)}``; each model
             carries its own feature spec.
         paper_library: the paper's library (the intact robots' gaits).
-        expanded_library: the expanded library.
+        expanded_library: the other libraries the expanded model learned from (merged).
         evaluator: where rollouts run.
         config: the protocol.
         terrain: terrain settings other than the height.

@@ -15,7 +15,10 @@ Operators (all inside the paper's ranges, :data:`dcgait.cpg.PARAM_RANGES`):
 - **replacement**: the child replaces the worst member if strictly fitter.
 
 The initial population is uniform in the ranges, plus :func:`dcgait.cpg.tripod_params` when
-``include_tripod`` (a hand-designed gait every run can start from). Fitness is any callable
+``include_tripod`` (a hand-designed gait every run can start from). A *warm start*
+(``initial``, e.g. the intact robot's gait when learning for a damaged one) replaces it:
+the given gaits, then mutants of them in turn (the mutation operator below) up to
+``population`` — a local search around what already works. Fitness is any callable
 ``N x 48 -> N``; :class:`RolloutFitness` is the median eq.-4 reward over seeded rollouts,
 the same seeds for every candidate (common random numbers make candidates comparable).
 
@@ -130,12 +133,16 @@ class SteadyStateGA:
         seed: seeds every random draw of the GA.
         checkpoint: file written after every generation and resumed from if present.
         log_dir: TensorBoard directory (best / median fitness, parameter histograms).
+        initial: ``k x 48`` gaits to start from (a warm start), ``k <= population``; None: a
+            uniform population.
     """
 
     def __init__(self, fitness: Callable[[torch.Tensor], torch.Tensor], config: GAConfig,
                  seed: int = 0, checkpoint: Path | str | None = None,
-                 log_dir: Path | str | None = None) -> None:
+                 log_dir: Path | str | None = None, initial: torch.Tensor | None = None,
+                 ) -> None:
         self.fitness, self.config, self.seed = fitness, config, int(seed)
+        self.initial = None if initial is None else _check_initial(initial, config)
         self.checkpoint = Path(checkpoint) if checkpoint else None
         self.log_dir = log_dir
         self.lo, self.hi = param_bounds(torch.float64)
@@ -197,14 +204,27 @@ class SteadyStateGA:
         return int(picks[torch.argmax(self.scores[picks])])
 
     def _child(self) -> torch.Tensor:
-        cfg = self.config
         mother, father = self.population[self._tournament()], self.population[self._tournament()]
         from_father = (torch.rand(6, generator=self.generator) < 0.5).repeat_interleave(8)
-        child = torch.where(from_father, father, mother)
+        return self._mutant(torch.where(from_father, father, mother))
+
+    def _mutant(self, params: torch.Tensor) -> torch.Tensor:
+        cfg = self.config
         mutate = torch.rand(48, generator=self.generator) < cfg.mutation_rate
         noise = torch.randn(48, generator=self.generator, dtype=torch.float64)
-        child = child + mutate * noise * cfg.mutation_scale * (self.hi - self.lo)
+        child = params + mutate * noise * cfg.mutation_scale * (self.hi - self.lo)
         return torch.minimum(torch.maximum(child, self.lo), self.hi)
+
+    def _initial_population(self) -> torch.Tensor:
+        cfg = self.config
+        if self.initial is not None:
+            k = self.initial.shape[0]
+            mutants = [self._mutant(self.initial[i % k]) for i in range(cfg.population - k)]
+            return torch.cat([self.initial, *(m[None] for m in mutants)])
+        population = self._uniform(cfg.population)
+        if cfg.include_tripod:
+            population[0] = tripod_params()
+        return population
 
     # -- run -----------------------------------------------------------------------------
     def run(self, progress: bool = True) -> tuple[torch.Tensor, float]:
@@ -215,11 +235,8 @@ class SteadyStateGA:
 
             self._writer = SummaryWriter(str(self.log_dir))
         if not self._resume():
-            population = self._uniform(cfg.population)
-            if cfg.include_tripod:
-                population[0] = tripod_params()
-            self.population = population
-            self.scores = self._evaluate(population)
+            self.population = self._initial_population()
+            self.scores = self._evaluate(self.population)
             self._log()
             self._save()
         steps_per_generation = cfg.population // cfg.offspring
@@ -260,3 +277,19 @@ class SteadyStateGA:
         for k, name in enumerate(("a", "b", "k")):
             self._writer.add_histogram(f"params/{name}", self.population[:, self.kinds == k],
                                        self.generation)
+
+
+def _check_initial(initial, config: GAConfig) -> torch.Tensor:
+    """A warm start as a float64 ``k x 48`` inside the parameter ranges, or a one-line error."""
+    initial = torch.as_tensor(initial, dtype=torch.float64)
+    if initial.ndim == 1:
+        initial = initial[None]
+    if initial.ndim != 2 or initial.shape[1] != 48 or not \
+            1 <= initial.shape[0] <= config.population:
+        raise ValueError(f"GA initial: expected k x 48 gaits with 1 <= k <= ga.population="
+                         f"{config.population}, got shape {tuple(initial.shape)}")
+    lo, hi = param_bounds(torch.float64)
+    if not torch.isfinite(initial).all() or (initial < lo).any() or (initial > hi).any():
+        raise ValueError("GA initial: a warm-start gait is outside the parameter ranges "
+                         "(dcgait.cpg.PARAM_RANGES)")
+    return initial.clone()

@@ -39,6 +39,9 @@ MAX_OBSTACLE_HEIGHT = 0.1
 DEFAULT_LIBRARY = Path(__file__).resolve().parent / "data" / "library.json"
 #: Sampled and damaged robots (conf/library/expanded.yaml), beside the paper's library.
 EXPANDED_LIBRARY = Path(__file__).resolve().parent / "data" / "library_expanded.json"
+#: The paper's robots with failed joints, warm-started from their intact gaits
+#: (conf/library/adapted.yaml).
+ADAPTED_LIBRARY = Path(__file__).resolve().parent / "data" / "library_adapted.json"
 
 _EXAMPLE_FIELDS = {"id", "behavior", "terrain", "morphology", "params", "reward", "ga", "seed",
                    "provenance"}
@@ -225,6 +228,26 @@ class BehaviorLibrary:
         return cls.from_dict(doc, source=f"library {path.name}")
 
 
+def load_libraries(paths: list[Path | str]) -> BehaviorLibrary:
+    """The examples of every library file in turn, as one library; the first file's
+    provenance (which records the GA and simulator the gaits were learned with) is its.
+
+    Raises:
+        LibraryError: a file that does not validate, or an id in two files.
+    """
+    if not paths:
+        raise LibraryError("libraries: no library file given")
+    merged = BehaviorLibrary.load(paths[0])
+    for path in paths[1:]:
+        extra = BehaviorLibrary.load(path)
+        clash = sorted(set(merged.ids()) & set(extra.ids()))
+        if clash:
+            raise LibraryError(f"library {Path(path).name}: example id(s) {clash[:3]} are "
+                               f"already in another library file; give each file once")
+        merged.examples += extra.examples
+    return merged
+
+
 def example_id(robot: str, obstacle_height: float, seed: int) -> str:
     """The library key of a GA run, e.g. ``normal_h0.030_s1``."""
     return f"{robot}_h{obstacle_height:.3f}_s{seed}"
@@ -241,19 +264,24 @@ def ga_rollout_seeds(seed: int, rollouts: int) -> list[int]:
 def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: int,
                   evaluator: Evaluator, behavior: str = "walk",
                   checkpoint: Path | str | None = None, log_dir: Path | str | None = None,
-                  provenance: dict | None = None, progress: bool = True) -> Example:
+                  provenance: dict | None = None, progress: bool = True,
+                  warm_start: Example | None = None) -> Example:
     """Run the GA for one (robot, terrain, behavior) and wrap its best gait as an Example.
 
-    Resumes from ``checkpoint`` when it exists, so an interrupted entry continues.
+    Resumes from ``checkpoint`` when it exists, so an interrupted entry continues. With
+    ``warm_start`` the GA starts from that example's gait and mutants of it (its id is kept
+    in the example's ``ga`` record as ``warm_start``).
     """
     if behavior not in BEHAVIORS:
         raise ValueError(f"behavior={behavior!r}: choose one of {list(BEHAVIORS)}")
     fitness = RolloutFitness(evaluator, morphology, terrain, ga_rollout_seeds(seed, ga.rollouts))
+    initial = None if warm_start is None else warm_start.params_tensor()[None]
     best, score = SteadyStateGA(fitness, ga, seed=seed, checkpoint=checkpoint,
-                                log_dir=log_dir).run(progress=progress)
+                                log_dir=log_dir, initial=initial).run(progress=progress)
+    record = ga.to_dict() | ({} if warm_start is None else {"warm_start": warm_start.id})
     return Example(example_id(morphology.name, terrain.obstacle_height, seed), behavior,
                    terrain.to_dict(), morphology, tuple(best.tolist()), score,
-                   ga.to_dict(), int(seed), provenance or {})
+                   record, int(seed), provenance or {})
 
 
 def sampled_plan(config: dict) -> list[tuple[Morphology, float, int]]:
@@ -288,26 +316,85 @@ def sampled_plan(config: dict) -> list[tuple[Morphology, float, int]]:
         else:
             symmetry = cfg["symmetries"][i % len(cfg["symmetries"])]
             base = sample_morphology(name, gen, cfg["ranges"], symmetry)
-        leg, joint = (int(v) for v in torch.randint(0, 6, (2,), generator=gen))
-        joint = LINKS[joint % 3]
-        u, pick = torch.rand(2, generator=gen, dtype=torch.float64).tolist()
-        if pick < cfg["locked"]:
-            lo, hi = cfg["locked_range"][joint]
-            fault = JointFault(leg, joint, locked=round(lo + u * (hi - lo), 2))
-        else:
-            lo, hi = cfg["torque_range"]
-            fault = JointFault(leg, joint, torque=round(lo + u * (hi - lo), 2))
+        fault = _draw_fault(gen, cfg)
         height = heights[int(torch.randint(0, len(heights), (1,), generator=gen))]
         plan.append((base.with_faults([fault], name), height))
     return [(robot, height, seed) for seed, (robot, height) in enumerate(plan)]
+
+
+def _draw_fault(gen: torch.Generator, cfg: dict) -> JointFault:
+    """One failed joint: a uniform leg and joint, locked with probability ``cfg["locked"]`` at
+    an angle uniform in ``locked_range[joint]``, else weak with a fraction uniform in
+    ``torque_range``; rounded to 0.01."""
+    leg, joint = (int(v) for v in torch.randint(0, 6, (2,), generator=gen))
+    joint = LINKS[joint % 3]
+    u, pick = torch.rand(2, generator=gen, dtype=torch.float64).tolist()
+    if pick < cfg["locked"]:
+        lo, hi = cfg["locked_range"][joint]
+        return JointFault(leg, joint, locked=round(lo + u * (hi - lo), 2))
+    lo, hi = cfg["torque_range"]
+    return JointFault(leg, joint, torque=round(lo + u * (hi - lo), 2))
+
+
+def adapted_plan(config: dict, base: BehaviorLibrary,
+                 ) -> list[tuple[Morphology, float, int, Example]]:
+    """Damage adaptation entries: (damaged robot, obstacle height, GA seed, warm start).
+
+    For every preset of ``config["presets"]`` and height of ``config["heights"]``,
+    ``faults_per_cell`` robots with one failed joint each (drawn as in :func:`sampled_plan`,
+    from ``config["seed"]`` alone), each learned by a GA that starts from the intact
+    preset's gait at that height — the best-rewarded example of ``base`` (the paper's
+    library). This is how a robot adapts in practice: from the gait it walked with before
+    the damage, not from scratch, so the examples tell the factor graph how a failed joint
+    moves a good gait. Robots are named ``a000, a001, ...``; GA seeds are ``first_seed``
+    plus the entry's position. See ``conf/library/adapted.yaml``.
+
+    Raises:
+        ValueError: one line naming the ``library.adapted`` key that is wrong, or the
+            preset and height the base library has no gait for.
+    """
+    where = "library.adapted"
+    keys = {"seed", "presets", "heights", "faults_per_cell", "first_seed", "locked",
+            "locked_range", "torque_range"}
+    if not isinstance(config, dict) or set(config) != keys:
+        got = sorted(config) if isinstance(config, dict) else config
+        raise ValueError(f"{where}: expected keys {sorted(keys)}, got {got}")
+    count, presets = config["faults_per_cell"], list(config["presets"])
+    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
+        raise ValueError(f"{where}.faults_per_cell: {count!r} must be an integer >= 1")
+    if not presets or set(presets) - set(PRESETS):
+        raise ValueError(f"{where}.presets: {presets!r} must be presets from {sorted(PRESETS)}")
+    # the heights and fault draws are checked as the sampled plan's, on a plan of no robots
+    _check_sampled({"seed": config["seed"], "robots": 0, "heights_per_robot": 1,
+                    "damaged": config["faults_per_cell"], "heights": config["heights"],
+                    "ranges": {link: [0.0, 0.0] for link in LINKS}, "symmetries": SYMMETRIES,
+                    "damaged_presets": config["presets"], "locked": config["locked"],
+                    "locked_range": config["locked_range"],
+                    "torque_range": config["torque_range"]}, where)
+    first = config["first_seed"]
+    if isinstance(first, bool) or not isinstance(first, int) or first < 0:
+        raise ValueError(f"{where}.first_seed: {first!r} must be an integer >= 0")
+    gen = torch.Generator().manual_seed(config["seed"])
+    plan = []
+    for preset in config["presets"]:
+        for height in (float(h) for h in config["heights"]):
+            gaits = base.select(preset, height)
+            if not gaits:
+                raise ValueError(f"{where}: the base library has no {preset} gait at "
+                                 f"{height} m to adapt from; build it or drop the height")
+            warm = max(gaits, key=lambda ex: ex.reward)
+            for _ in range(config["faults_per_cell"]):
+                name = f"a{len(plan):03d}"
+                robot = PRESETS[preset].with_faults([_draw_fault(gen, config)], name)
+                plan.append((robot, height, first + len(plan), warm))
+    return plan
 
 
 _SAMPLED_KEYS = {"seed", "robots", "heights_per_robot", "damaged", "heights", "ranges",
                  "symmetries", "damaged_presets", "locked", "locked_range", "torque_range"}
 
 
-def _check_sampled(config: dict) -> dict:
-    where = "library.sampled"
+def _check_sampled(config: dict, where: str = "library.sampled") -> dict:
     if not isinstance(config, dict) or set(config) != _SAMPLED_KEYS:
         got = sorted(config) if isinstance(config, dict) else config
         raise ValueError(f"{where}: expected keys {sorted(_SAMPLED_KEYS)}, got {got}")

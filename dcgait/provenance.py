@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import subprocess
 from pathlib import Path
 
@@ -30,3 +31,8 @@ def provenance(config: dict | None = None, seed: int | None = None, **extra) -> 
         record["seed"] = int(seed)
     record.update(extra)
     return record
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file's bytes: which data an artifact was made from."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -54,11 +54,14 @@ def terrain(cfg, **overrides):
 
 
 def expanded_model(path, *overrides: str):
-    """The expanded model's checkpoint at ``path``, trained first if it is not there yet.
+    """The expanded model's checkpoint at ``path``, trained first if it is missing or stale.
 
     The expanded model is not shipped (21 MB of weights the shipped libraries reproduce
     bit for bit in ~10 s): the first job that needs it runs ``scripts/train.py --config-name
     train_expanded`` (with ``overrides``) and moves its ``model.pt`` to ``path`` atomically.
+    A checkpoint is stale when a library file it recorded (``library_sha256``) has changed
+    or, without ``overrides``, when it did not learn from every shipped library — so an old
+    model never outlives the data it was trained on.
     """
     import os
     import subprocess
@@ -67,8 +70,14 @@ def expanded_model(path, *overrides: str):
 
     path = Path(path)
     if path.is_file():
-        return path
-    print(f"{path} is missing: training the expanded model (about 10 s) ...", file=sys.stderr)
+        reason = _stale(path, expect_shipped=not overrides)
+        if reason is None:
+            return path
+        print(f"{path} is stale ({reason}): retraining the expanded model (about 20 s) ...",
+              file=sys.stderr)
+    else:
+        print(f"{path} is missing: training the expanded model (about 20 s) ...",
+              file=sys.stderr)
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=path.parent) as run:
         train = [sys.executable, str(Path(__file__).with_name("train.py")), "--config-name",
@@ -80,3 +89,25 @@ def expanded_model(path, *overrides: str):
                              f"{done.stderr.strip().splitlines()[-1:]}")
         os.replace(Path(run) / "model.pt", path)
     return path
+
+
+def _stale(path, expect_shipped: bool) -> str | None:
+    """Why the checkpoint at ``path`` no longer matches its libraries, or None."""
+    from pathlib import Path
+
+    from dcgait.factor_graph import load_checkpoint
+    from dcgait.library import ADAPTED_LIBRARY, DEFAULT_LIBRARY, EXPANDED_LIBRARY
+    from dcgait.provenance import file_sha256
+
+    recorded = load_checkpoint(path)[2].get("library_sha256")
+    if not isinstance(recorded, dict):
+        return "it records no library digests"
+    for name, digest in recorded.items():
+        if not Path(name).is_file() or file_sha256(name) != digest:
+            return f"{Path(name).name} changed"
+    if expect_shipped:
+        missing = {str(p) for p in (DEFAULT_LIBRARY, EXPANDED_LIBRARY, ADAPTED_LIBRARY)} - set(
+            recorded)
+        if missing:
+            return f"it did not learn from {sorted(Path(p).name for p in missing)}"
+    return None

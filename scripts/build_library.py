@@ -2,6 +2,7 @@
 
     python scripts/build_library.py                       # the paper's 27 examples
     python scripts/build_library.py library=expanded      # 150 over sampled/damaged robots
+    python scripts/build_library.py library=adapted       # 240 failed joints, warm-started
     python scripts/build_library.py evaluator=ray         # on a Ray cluster (evaluator.address)
     python scripts/build_library.py ga.generations=20 library.path=/tmp/lib.json
 
@@ -35,25 +36,38 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from dcgait.ga import GAConfig
-from dcgait.library import BehaviorLibrary, example_id, learn_example, sampled_plan
+from dcgait.library import (
+    BehaviorLibrary,
+    Example,
+    adapted_plan,
+    example_id,
+    learn_example,
+    sampled_plan,
+)
 from dcgait.provenance import provenance
 from dcgait.robot import Morphology
 
 
-def planned_entries(cfg: DictConfig) -> list[tuple[Morphology, float, int]]:
-    """(robot, obstacle height, GA seed) of every entry, in build order: the preset groups of
-    ``library.entries``, then the robots ``library.sampled`` draws (:func:`sampled_plan`).
+def planned_entries(cfg: DictConfig) -> list[tuple[Morphology, float, int, Example | None]]:
+    """(robot, obstacle height, GA seed, warm start or None) of every entry, in build order:
+    the preset groups of ``library.entries``, then the robots ``library.sampled`` draws
+    (:func:`sampled_plan`), then the damaged presets of ``library.adapted``
+    (:func:`adapted_plan`, warm-started from ``library.adapted_from``).
 
     ``library.only_robot`` / ``library.only_height`` keep a subset: one multirun job per
     (robot, height) builds just its entries; ``library.shard`` of ``library.shards`` keeps
     every ``shards``-th entry from the ``shard``-th, one cluster job each.
     """
-    plan = [(Morphology.preset(group.robot), float(h), int(s))
+    plan = [(Morphology.preset(group.robot), float(h), int(s), None)
             for group in cfg.library.entries for h in group.heights for s in group.seeds]
     if cfg.library.get("sampled") is not None:
-        plan += sampled_plan(OmegaConf.to_container(cfg.library.sampled, resolve=True))
+        plan += [(*entry, None) for entry in
+                 sampled_plan(OmegaConf.to_container(cfg.library.sampled, resolve=True))]
+    if cfg.library.get("adapted") is not None:
+        plan += adapted_plan(OmegaConf.to_container(cfg.library.adapted, resolve=True),
+                             BehaviorLibrary.load(cfg.library.adapted_from))
     only_robot, only_height = cfg.library.only_robot, cfg.library.only_height
-    plan = [(robot, h, s) for robot, h, s in plan
+    plan = [(robot, h, s, warm) for robot, h, s, warm in plan
             if (only_robot is None or robot.name == only_robot)
             and (only_height is None or abs(h - only_height) < 1e-9)]
     shards, shard = cfg.library.get("shards", 1), cfg.library.get("shard", 0)
@@ -89,13 +103,14 @@ def main(cfg: DictConfig) -> None:
     print(f"library {path}: {len(plan) - len(todo)} of {len(plan)} entries done")
     checkpoints = Path(cfg.library.checkpoint_dir)
     with evaluator(cfg, sim) as ev:
-        for robot, height, seed in tqdm(todo, desc="library entries"):
+        for robot, height, seed, warm in tqdm(todo, desc="library entries"):
             key = example_id(robot.name, height, seed)
             example = learn_example(
                 robot, terrain(cfg, obstacle_height=height), ga, seed, ev,
                 behavior=cfg.library.behavior, checkpoint=checkpoints / f"{key}.pt",
                 log_dir=checkpoints / "tensorboard" / key,
-                provenance=provenance(OmegaConf.to_container(cfg, resolve=True), seed))
+                provenance=provenance(OmegaConf.to_container(cfg, resolve=True), seed),
+                warm_start=warm)
             with locked(path):  # re-read: a parallel job may have added entries meanwhile
                 library = BehaviorLibrary.load(path) if path.exists() else library
                 library.provenance = provenance(OmegaConf.to_container(cfg, resolve=True))

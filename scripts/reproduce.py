@@ -43,7 +43,7 @@ from dcgait.experiments import (
     summarize,
 )
 from dcgait.factor_graph import EXPANDED_MODEL, load_checkpoint
-from dcgait.library import BehaviorLibrary, atomic_write_text
+from dcgait.library import BehaviorLibrary, atomic_write_text, load_libraries
 from dcgait.provenance import provenance
 from dcgait.robot import Morphology
 
@@ -79,11 +79,11 @@ def main(cfg: DictConfig) -> None:
                         checkpoint=str(cfg.checkpoint),
                         model_git_revision=model_provenance.get("git_revision"))
     if "beyond" in stages:
-        expanded = BehaviorLibrary.load(cfg.expanded_library_file)
+        expanded = load_libraries(list(cfg.expanded_library_files))
         expanded_path = cfg.expanded_checkpoint or expanded_model(EXPANDED_MODEL)
         expanded_graph, expanded_discretization, expanded_provenance = load_checkpoint(
             expanded_path)
-        record |= {"expanded_library": str(cfg.expanded_library_file),
+        record |= {"expanded_libraries": [str(p) for p in cfg.expanded_library_files],
                    "expanded_checkpoint": str(expanded_path),
                    "expanded_model_git_revision": expanded_provenance.get("git_revision")}
     atomic_write_text(out / "provenance.json", json.dumps(record, indent=1) + "\n")

@@ -21,26 +21,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from dcgait.factor_graph import FactorGraph, TrainConfig, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
-from dcgait.library import BehaviorLibrary, LibraryError
-from dcgait.provenance import provenance
-
-
-def merged_library(paths: list[Path]) -> BehaviorLibrary:
-    """The examples of every library file in turn; the first file's provenance (which records
-    the GA and simulator the gaits were learned with) is the merged library's.
-
-    Raises:
-        LibraryError: a file that does not validate, or an id in two files.
-    """
-    merged = BehaviorLibrary.load(paths[0])
-    for path in paths[1:]:
-        extra = BehaviorLibrary.load(path)
-        clash = sorted(set(merged.ids()) & set(extra.ids()))
-        if clash:
-            raise LibraryError(f"library {path.name}: example id(s) {clash[:3]} are already in "
-                               f"another library file; give each file once")
-        merged.examples += extra.examples
-    return merged
+from dcgait.library import load_libraries
+from dcgait.provenance import file_sha256, provenance
 
 
 @hydra.main(config_path="../conf", config_name="train", version_base=None)
@@ -53,7 +35,7 @@ def main(cfg: DictConfig) -> None:
     spec = FeatureSpec.from_dict(config["features"])
     discretization = Discretization(spec.levels)
     paths = [Path(cfg.library.path)] + [Path(p) for p in cfg.get("extra_libraries") or []]
-    library = merged_library(paths)
+    library = load_libraries(paths)
     data = LabelledSet.from_library(library, spec, discretization)
     out = Path(HydraConfig.get().runtime.output_dir)
     print(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
@@ -61,7 +43,8 @@ def main(cfg: DictConfig) -> None:
                            seed=cfg.seed)
     record = provenance(config, cfg.seed, library=str(paths[0].resolve()),
                         library_provenance=library.provenance, metrics=metrics,
-                        extra_libraries=[str(p.resolve()) for p in paths[1:]])
+                        extra_libraries=[str(p.resolve()) for p in paths[1:]],
+                        library_sha256={str(p.resolve()): file_sha256(p) for p in paths})
     path = save_checkpoint(out / "model.pt", model, discretization, record)
     state = "converged" if metrics["converged"] else "not converged"
     print(f"epochs {metrics['epochs']} ({state}, {metrics['seconds']:.1f} s): "

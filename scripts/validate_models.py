@@ -1,15 +1,21 @@
 """Compare factor-graph training variants on validation robots that no library or test holds.
 
-    python scripts/validate_models.py                    # every variant, ~2 minutes
+    python scripts/validate_models.py                    # every variant, ~5 minutes
     python scripts/validate_models.py paper expanded     # some of them
 
-Validation cells: four robots drawn with dcgait.robot.sample_morphology from seed 2028 (the
-expanded library draws from 9, the "beyond" test robots from 2027) plus the normal and tall
-presets, at 0.015 and 0.035 m (heights no library holds). Each variant is trained, its 8 beams
-per cell rolled out twice (seeds from 3,000,000, which neither the GA nor any experiment
-uses), and the best beam's median kept; the script prints the mean and median over cells.
-The shipped expanded model is the plain ``expanded`` variant: no other was clearly better
-(README, "Beyond the paper").
+Intact validation cells: four robots drawn with dcgait.robot.sample_morphology from seed 2028
+(the expanded library draws from 9, the "beyond" test robots from 2027) plus the normal and
+tall presets, at 0.015 and 0.035 m (heights no library holds). Each variant is trained, its 8
+beams per cell rolled out twice (seeds from 3,000,000, which neither the GA nor any
+experiment uses), and the best beam's median kept; the script prints the mean and median.
+
+Damaged validation cells: the normal and tall presets with faults drawn as the adaptation
+library draws them but from seed 2028 (it draws from 11, the "beyond" test faults are fixed
+by hand), two per preset at 0.01 and 0.04 m. Per cell, the variant's best damage-aware beam
+on the damaged robot against the gait it ran before the damage (its best beam for the
+intact robot, chosen on the intact robot) on the damaged robot — the "beyond" protocol on
+2 rollouts; the script prints the wins and the mean gain. The shipped expanded model is the
+``expanded_adapted`` variant (README, "Beyond the paper").
 """
 
 from __future__ import annotations
@@ -26,7 +32,13 @@ from omegaconf import OmegaConf
 from dcgait.evaluators import make_evaluator
 from dcgait.factor_graph import FactorGraph, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
-from dcgait.library import DEFAULT_LIBRARY, EXPANDED_LIBRARY, BehaviorLibrary
+from dcgait.library import (
+    ADAPTED_LIBRARY,
+    DEFAULT_LIBRARY,
+    EXPANDED_LIBRARY,
+    BehaviorLibrary,
+    adapted_plan,
+)
 from dcgait.robot import PRESETS, sample_morphology
 from dcgait.search import infer_beams, median_reward, verify
 from dcgait.sim import SimConfig, Terrain
@@ -45,13 +57,28 @@ def validation_robots() -> list:
                                                                     PRESETS["tall"]]
 
 
+def validation_damaged(paper: BehaviorLibrary) -> list:
+    """(damaged robot, height) of the damaged validation cells."""
+    config = yaml.safe_load((REPO / "conf/library/adapted.yaml").read_text())
+    config = {**config["library"]["adapted"], "seed": 2028, "heights": [0.01, 0.04],
+              "faults_per_cell": 2}
+    return [(robot, height) for robot, height, _, _ in adapted_plan(config, paper)]
+
+
+def best_beam(model, features, discretization, robot, height, ev) -> tuple:
+    """(best beam's median reward, its parameters) of the model's 8 beams on ``robot``."""
+    beams = infer_beams(model, features, discretization, robot, height)[1]
+    results, best = verify(beams, robot, Terrain(obstacle_height=height), ev, SEEDS)
+    return median_reward(results[best]), beams[best:best + 1]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("variants", nargs="*", help="default: all")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    paper, expanded = BehaviorLibrary.load(DEFAULT_LIBRARY), BehaviorLibrary.load(
-        EXPANDED_LIBRARY)
+    paper, expanded, adapted = (BehaviorLibrary.load(p) for p in (
+        DEFAULT_LIBRARY, EXPANDED_LIBRARY, ADAPTED_LIBRARY))
     spec = {name: yaml.safe_load((REPO / f"conf/features/{name}.yaml").read_text())
             for name in ("paper", "expanded")}
     defaults = OmegaConf.to_container(OmegaConf.load(REPO / "conf/train/default.yaml"))
@@ -64,11 +91,12 @@ def main() -> None:
                                      [4.0] * len(paper) + [1.0] * len(expanded), {}),
         "expanded_l2x10": ("expanded", both, None, {"l2": 1e-3}),
         "expanded_only": ("expanded", list(expanded), None, {}),
+        "expanded_adapted": ("expanded", both + list(adapted), None, {}),
     }
     unknown = set(args.variants) - set(variants)
     if unknown:
         parser.error(f"unknown variant(s) {sorted(unknown)}; choose from {list(variants)}")
-    robots = validation_robots()
+    robots, damaged = validation_robots(), validation_damaged(paper)
     with make_evaluator("pool", SimConfig()) as ev:
         for name in args.variants or variants:
             start = time.perf_counter()
@@ -77,18 +105,21 @@ def main() -> None:
             discretization = Discretization(features.levels)
             data = LabelledSet.from_library(examples, features, discretization, weights)
             model, _ = train(FactorGraph(features), data, {**defaults, **overrides}, seed=0)
-            scores = []
-            for robot in robots:
-                for height in HEIGHTS:
-                    beams = infer_beams(model, features, discretization, robot, height)[1]
-                    results, best = verify(beams, robot, Terrain(obstacle_height=height), ev,
-                                           SEEDS)
-                    scores.append(median_reward(results[best]))
-            print(f"{name:26s} mean {statistics.mean(scores):6.3f} median "
+            scores = [best_beam(model, features, discretization, robot, height, ev)[0]
+                      for robot in robots for height in HEIGHTS]
+            gains = []
+            for robot, height in damaged:
+                adapted_reward, _ = best_beam(model, features, discretization, robot, height, ev)
+                _, before = best_beam(model, features, discretization, robot.intact, height, ev)
+                results, _ = verify(before, robot, Terrain(obstacle_height=height), ev, SEEDS)
+                gains.append(adapted_reward - median_reward(results[0]))
+            print(f"{name:26s} intact: mean {statistics.mean(scores):6.3f} median "
                   f"{statistics.median(scores):6.3f}  cells "
-                  f"{' '.join(f'{s:5.2f}' for s in scores)}  "
+                  f"{' '.join(f'{s:5.2f}' for s in scores)}", flush=True)
+            print(f"{'':26s} damaged: beats the intact gait {sum(g > 0 for g in gains)} of "
+                  f"{len(gains)}, mean gain {statistics.mean(gains):+.3f}  gains "
+                  f"{' '.join(f'{g:+5.2f}' for g in gains)}  "
                   f"({time.perf_counter() - start:.0f} s)", flush=True)
-
 
 if __name__ == "__main__":
     main()

@@ -174,14 +174,25 @@ def test_the_expanded_model_is_trained_on_first_use(expanded, tmp_path):
     from dcgait.factor_graph import load_checkpoint
 
     target = tmp_path / "data" / "model_expanded.pt"
-    data = [f"library.path={expanded / 'paper.json'}",
-            f"extra_libraries=[{expanded / 'expanded.json'}]", "train.epochs=5"]
+    extra = tmp_path / "extra.json"
+    extra.write_bytes((expanded / "expanded.json").read_bytes())
+    data = [f"library.path={expanded / 'paper.json'}", f"extra_libraries=[{extra}]",
+            "train.epochs=5"]
     assert expanded_model(target, *data) == target
-    model, _, _ = load_checkpoint(target)
+    model, _, record = load_checkpoint(target)
     assert model.spec.damage_thresholds["torque"] == (0.0, 0.02, 0.04, 0.06)
+    assert set(record["library_sha256"]) == {str((expanded / "paper.json").resolve()),
+                                             str(extra.resolve())}
     stamp = target.stat().st_mtime_ns
     assert expanded_model(target, *data) == target and target.stat().st_mtime_ns == stamp
     assert [p.name for p in target.parent.iterdir()] == ["model_expanded.pt"]
+    # a library it learned from changes: the model is stale and is retrained
+    shorter = BehaviorLibrary.load(extra)
+    shorter.examples = shorter.examples[:-1]
+    shorter.save(extra)
+    assert expanded_model(target, *data) == target and target.stat().st_mtime_ns != stamp
+    assert load_checkpoint(target)[2]["library_sha256"][str(extra.resolve())] != \
+        record["library_sha256"][str(extra.resolve())]
     with pytest.raises(ValueError, match="training the expanded model failed"):
         expanded_model(tmp_path / "other.pt", f"library.path={tmp_path / 'none.json'}")
     assert not (tmp_path / "other.pt").exists()
@@ -221,7 +232,7 @@ def test_infer_refuses_damage_with_a_model_blind_to_it(expanded, tmp_path):
 def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
     out = run("reproduce.py", "stages=[beyond]", "beyond=quick",
               f"library_file={expanded / 'paper.json'}", f"checkpoint={expanded / 'paper.pt'}",
-              f"expanded_library_file={expanded / 'expanded.json'}",
+              f"expanded_library_files=[{expanded / 'expanded.json'}]",
               f"expanded_checkpoint={expanded / 'expanded.pt'}", f"hydra.run.dir={tmp_path}",
               *FAST)
     assert out.returncode == 0, out.stderr[-2000:]

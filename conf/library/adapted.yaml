@@ -1,0 +1,30 @@
+# @package _global_
+# The damage adaptation library (issue 9): the paper's normal and tall robots, each with one
+# failed joint, 20 draws per obstacle height = 240 examples, each learned by a GA that starts
+# from the intact robot's gait at that height (the best of the paper's library there). It
+# teaches the factor graph how a failed joint moves a good gait, which the 40 from-scratch
+# damaged robots of conf/library/expanded.yaml are too few and too weak to show. Build it with
+#   python scripts/build_library.py library=adapted             # evaluator=pool, ~35 min here
+# (library.shards / library.shard and evaluator=ray as for conf/library/expanded.yaml).
+defaults:
+  - override /ga: adapt
+library:
+  path: ${oc.env:DCGAIT_ADAPTED_LIBRARY,${hydra:runtime.cwd}/dcgait/data/library_adapted.json}
+  checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library_adapted
+  behavior: walk
+  only_robot: null
+  only_height: null
+  shards: 1
+  shard: 0
+  entries: []
+  adapted_from: ${hydra:runtime.cwd}/dcgait/data/library.json   # the intact gaits
+  adapted:               # dcgait.library.adapted_plan
+    seed: 11
+    presets: [normal, tall]
+    heights: [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
+    faults_per_cell: 20
+    first_seed: 1000     # GA seeds 1000.. (rollout seeds 100000..), apart from other runs
+    # the fault distribution of conf/library/expanded.yaml
+    locked: 0.5
+    locked_range: {coxa: [-0.6, 0.6], femur: [-0.3, 0.8], tibia: [-0.6, 0.8]}
+    torque_range: [0.01, 0.06]
