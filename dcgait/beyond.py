@@ -23,6 +23,12 @@ symmetric coupling) and a reference:
   robot (re-selection without the damage features), and ``gm_paper``, which cannot see
   damage, does the same with the paper's model.
 
+**Held-out rollouts**: a method that keeps the best of several candidates is judged on the
+same rollouts it chose by, which favours it over a single gait (the intact baseline: a
+method whose candidates include the intact gait can then only tie or win). So each method's
+kept gait is also rolled out on ``heldout_rollouts`` fresh seeds (from ``seed + 1000``),
+rows with ``heldout`` true, and the report judges the claims on those as well.
+
 **Sample efficiency**: the best median so far against rollouts spent, for sampling from each
 model's distribution (its beams first) and uniform random sampling; the target is 90 % of
 the GA's reward on unseen robots and the ``intact`` gait's reward on damaged ones.
@@ -38,7 +44,7 @@ from dataclasses import asdict, dataclass, field
 import torch
 
 from .evaluators import Evaluator
-from .experiments import gm_proposals, median_of, rollouts_to_reach, running_best
+from .experiments import gm_proposals, median_of, rollouts_to_reach, running_best, summarize
 from .factor_graph import FactorGraph
 from .features import Discretization
 from .ga import GAConfig, RolloutFitness, random_params
@@ -81,6 +87,7 @@ class BeyondConfig:
     efficiency_rollouts: int = 2
     ga: dict = field(default_factory=dict)
     bootstrap_resamples: int = 2000
+    heldout_rollouts: int = 8
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -139,6 +146,7 @@ class Beyond:
                                                                 evaluator, config)
         self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
         self.seeds = [config.seed + i for i in range(config.rollouts)]
+        self.heldout_seeds = [config.seed + 1000 + i for i in range(config.heldout_rollouts)]
         examples = list(paper_library) + list(expanded_library)
         params = torch.stack([ex.params_tensor() for ex in examples])
         self.random_low, self.random_high = params.min(0).values, params.max(0).values
@@ -208,9 +216,14 @@ class Beyond:
             params = self.proposals(method, robot, base, height, generator)
             results, best = verify(params, robot, self.world(height), self.evaluator,
                                    self.seeds)
+            if self.heldout_seeds:
+                heldout, _ = verify(params[best:best + 1], robot, self.world(height),
+                                    self.evaluator, self.heldout_seeds)
+                results = [*results, heldout[0]]
             for c, rs in enumerate(results):
                 rows += [{"case": case, "method": method, "robot": robot.name,
-                          "height": height, "candidate": c, "chosen": c == best,
+                          "height": height, "candidate": best if c == len(params) else c,
+                          "chosen": c == best, "heldout": c == len(params),
                           "seed": r.seed, "x_dist": r.x_dist, "y_dist": r.y_dist,
                           "reward": r.reward, "fell": r.fell} for r in rs]
         return rows
@@ -275,38 +288,24 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
              "Median reward of the kept candidate (95 % bootstrap CI), protocol of Figs. 5-6 "
              f"({config.candidates} candidates x {config.rollouts} rollouts, evaluation seeds "
              f"from {config.seed}).", ""]
+    heldout = summarize([{**r, "chosen": True} for r in rows if r.get("heldout")],
+                        config.bootstrap_resamples) if config.heldout_rollouts else []
     for case, methods, title in (("unseen", UNSEEN_METHODS, "Unseen robots and heights"),
                                  ("damaged", DAMAGED_METHODS, "Robots with a failed joint")):
         robots = list(dict.fromkeys(r["robot"] for r in rows if r["case"] == case))
         if not robots:
             continue
-        lines += [f"### {title}", "", "| robot | height (m) | " +
-                  " | ".join(LABELS[m] for m in methods) + " |",
-                  "|---" * (len(methods) + 2) + "|"]
-        wins = []
-        for robot in robots:
-            heights = sorted({r["height"] for r in rows if r["robot"] == robot})
-            for height in heights:
-                cells = {s["method"]: s for s in summary if s["robot"] == robot
-                         and s["height"] == height}
-                lines.append(f"| {robot} | {height:.3f} | " + " | ".join(
-                    f"{cells[m]['median']:.3f} [{cells[m]['ci_low']:.3f}, "
-                    f"{cells[m]['ci_high']:.3f}]" for m in methods) + " |")
-                wins.append((robot, height, {m: cells[m]["median"] for m in methods}))
-        lines.append("")
         claims = [(m, RIVALS[case]) for m in MODELS]
         claims += ([("gm_expanded", "gm_paper")] if case == "unseen" else
                    [("gm_expanded", "intact_ga"), ("gm_expanded", "gm_expanded_blind"),
                     ("gm_expanded", "random")])
-        for method, rival in claims:
-            beat = [(r, h) for r, h, med in wins if med[method] > med[rival]]
-            short = [f"{r} {h:.3f} m ({med[method]:.3f} vs {med[rival]:.3f}, short by "
-                     f"{med[rival] - med[method]:.3f})" for r, h, med in wins
-                     if med[method] <= med[rival]]
-            lines.append(f"- **{LABELS[method]} beats {LABELS[rival]}** in {len(beat)} of "
-                         f"{len(wins)} cells" + (f"; not in {'; '.join(short)}" if short
-                                                 else "") + ".")
-        lines.append("")
+        lines += [f"### {title}", ""]
+        lines += _table(rows, summary, robots, methods, claims)
+        if heldout:
+            lines += [f"The same methods' kept gaits on {config.heldout_rollouts} fresh "
+                      f"rollouts (seeds from {config.seed + 1000}), which none of them was "
+                      "chosen by:", ""]
+            lines += _table(rows, heldout, robots, methods, claims)
     lines += ["### Sample efficiency", "",
               f"Rollouts ({config.efficiency_rollouts} per candidate, up to "
               f"{config.efficiency_budget} candidates) until the best median reached the "
@@ -323,6 +322,32 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
             _reached(cell[m]) for m in (*MODELS, "random")) + " |")
     lines.append("")
     return lines
+
+
+def _table(rows: list[dict], summary: list[dict], robots: list[str], methods: tuple,
+           claims: list[tuple[str, str]]) -> list[str]:
+    """A markdown table of median [CI] per robot, height and method, then each claim."""
+    lines = ["| robot | height (m) | " + " | ".join(LABELS[m] for m in methods) + " |",
+             "|---" * (len(methods) + 2) + "|"]
+    wins = []
+    for robot in robots:
+        for height in sorted({r["height"] for r in rows if r["robot"] == robot}):
+            cells = {s["method"]: s for s in summary if s["robot"] == robot
+                     and s["height"] == height}
+            lines.append(f"| {robot} | {height:.3f} | " + " | ".join(
+                f"{cells[m]['median']:.3f} [{cells[m]['ci_low']:.3f}, "
+                f"{cells[m]['ci_high']:.3f}]" for m in methods) + " |")
+            wins.append((robot, height, {m: cells[m]["median"] for m in methods}))
+    lines.append("")
+    for method, rival in claims:
+        beat = [(r, h) for r, h, med in wins if med[method] > med[rival]]
+        short = [f"{r} {h:.3f} m ({med[method]:.3f} vs {med[rival]:.3f}, short by "
+                 f"{med[rival] - med[method]:.3f})" for r, h, med in wins
+                 if med[method] <= med[rival]]
+        lines.append(f"- **{LABELS[method]} beats {LABELS[rival]}** in {len(beat)} of "
+                     f"{len(wins)} cells" + (f"; not in {'; '.join(short)}" if short
+                                             else "") + ".")
+    return lines + [""]
 
 
 def _reached(row: dict) -> str:

@@ -261,16 +261,31 @@ def ga_rollout_seeds(seed: int, rollouts: int) -> list[int]:
     return [100 * int(seed) + r for r in range(rollouts)]
 
 
+def confirmation_seeds(seed: int, rollouts: int) -> list[int]:
+    """Fresh seeds that confirm a warm-started run's result: ``100 * seed + 50 + r``, apart
+    from the GA's own (:func:`ga_rollout_seeds`, ``r < 50``)."""
+    if not 0 <= rollouts <= 50:
+        raise ValueError(f"confirm_rollouts={rollouts}: expected 0..50")
+    return [100 * int(seed) + 50 + r for r in range(rollouts)]
+
+
 def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: int,
                   evaluator: Evaluator, behavior: str = "walk",
                   checkpoint: Path | str | None = None, log_dir: Path | str | None = None,
                   provenance: dict | None = None, progress: bool = True,
-                  warm_start: Example | None = None) -> Example:
+                  warm_start: Example | None = None, confirm_rollouts: int = 0) -> Example:
     """Run the GA for one (robot, terrain, behavior) and wrap its best gait as an Example.
 
     Resumes from ``checkpoint`` when it exists, so an interrupted entry continues. With
     ``warm_start`` the GA starts from that example's gait and mutants of it (its id is kept
     in the example's ``ga`` record as ``warm_start``).
+
+    With ``confirm_rollouts`` (a warm start only), the GA's best and the warm start are
+    rolled out again on that many fresh seeds (:func:`confirmation_seeds`) and the better of
+    the two is kept, its confirmation median as the reward: the GA picks its best on 2
+    rollouts, so about half of its small gains over a good gait are luck (measured on the
+    adaptation library: median gain on fresh seeds ~0), and a library of lucky mutations
+    teaches the model noise. The record's ``confirmed`` holds both medians.
     """
     if behavior not in BEHAVIORS:
         raise ValueError(f"behavior={behavior!r}: choose one of {list(BEHAVIORS)}")
@@ -279,6 +294,15 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
     best, score = SteadyStateGA(fitness, ga, seed=seed, checkpoint=checkpoint,
                                 log_dir=log_dir, initial=initial).run(progress=progress)
     record = ga.to_dict() | ({} if warm_start is None else {"warm_start": warm_start.id})
+    if warm_start is not None and confirm_rollouts:
+        again = RolloutFitness(evaluator, morphology, terrain,
+                               confirmation_seeds(seed, confirm_rollouts))
+        before, after = again(torch.stack([warm_start.params_tensor(), best])).tolist()
+        kept = "adapted" if after > before else "warm_start"
+        record["confirmed"] = {"rollouts": int(confirm_rollouts), "warm_start": before,
+                               "adapted": after, "kept": kept}
+        best, score = (best, after) if kept == "adapted" else (warm_start.params_tensor(),
+                                                               before)
     return Example(example_id(morphology.name, terrain.obstacle_height, seed), behavior,
                    terrain.to_dict(), morphology, tuple(best.tolist()), score,
                    record, int(seed), provenance or {})

@@ -110,7 +110,7 @@ def main(cfg: DictConfig) -> None:
                 behavior=cfg.library.behavior, checkpoint=checkpoints / f"{key}.pt",
                 log_dir=checkpoints / "tensorboard" / key,
                 provenance=provenance(OmegaConf.to_container(cfg, resolve=True), seed),
-                warm_start=warm)
+                warm_start=warm, confirm_rollouts=cfg.library.get("confirm_rollouts", 0))
             with locked(path):  # re-read: a parallel job may have added entries meanwhile
                 library = BehaviorLibrary.load(path) if path.exists() else library
                 library.provenance = provenance(OmegaConf.to_container(cfg, resolve=True))

@@ -92,6 +92,7 @@ def main() -> None:
         "expanded_l2x10": ("expanded", both, None, {"l2": 1e-3}),
         "expanded_only": ("expanded", list(expanded), None, {}),
         "expanded_adapted": ("expanded", both + list(adapted), None, {}),
+        "expanded_adapted_l2x10": ("expanded", both + list(adapted), None, {"l2": 1e-3}),
     }
     unknown = set(args.variants) - set(variants)
     if unknown:

@@ -11,11 +11,18 @@ from test_scripts import FAST, REPO, run
 
 from dcgait.evaluators import SerialEvaluator
 from dcgait.ga import GAConfig, RolloutFitness, SteadyStateGA
-from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary, adapted_plan, ga_rollout_seeds
+from dcgait.library import (
+    DEFAULT_LIBRARY,
+    BehaviorLibrary,
+    adapted_plan,
+    confirmation_seeds,
+    ga_rollout_seeds,
+)
 from dcgait.robot import PRESETS
 from dcgait.sim import SimConfig, Terrain
 
-ADAPTED = yaml.safe_load((REPO / "conf/library/adapted.yaml").read_text())["library"]["adapted"]
+LIBRARY = yaml.safe_load((REPO / "conf/library/adapted.yaml").read_text())["library"]
+ADAPTED, ADAPTED_CONFIRM = LIBRARY["adapted"], LIBRARY["confirm_rollouts"]
 PAPER = BehaviorLibrary.load(DEFAULT_LIBRARY)
 
 # -- the warm-started GA -------------------------------------------------------------------
@@ -105,12 +112,18 @@ def test_build_the_adapted_library_from_the_intact_gaits(tmp_path):
     assert [ex.morphology for ex in library] == [robot for robot, _, _, _ in plan]
     warm = plan[0][3]
     assert all(ex.ga["warm_start"] == warm.id for ex in library)
-    # the GA's best is at least the intact gait it started from, on the damaged robot
-    example = library[0]
+    # the better of the GA's best and the intact gait on fresh seeds is kept, at its median
     sim = SimConfig(duration=0.5, settle=0.05)
-    fitness = RolloutFitness(SerialEvaluator(sim), example.morphology,
-                             Terrain(obstacle_height=0.0),
-                             ga_rollout_seeds(example.seed, example.ga["rollouts"]))
-    assert example.reward >= float(fitness(warm.params_tensor()[None])[0])
+    for example in library:
+        confirmed = example.ga["confirmed"]
+        assert confirmed["rollouts"] == ADAPTED_CONFIRM
+        assert example.reward == max(confirmed["warm_start"], confirmed["adapted"])
+        if confirmed["kept"] == "warm_start":
+            assert example.params == warm.params
+        fitness = RolloutFitness(SerialEvaluator(sim), example.morphology,
+                                 Terrain(obstacle_height=0.0),
+                                 confirmation_seeds(example.seed, ADAPTED_CONFIRM))
+        assert float(fitness(example.params_tensor()[None])[0]) == example.reward
+        assert set(fitness.seeds).isdisjoint(ga_rollout_seeds(example.seed, 50))
     assert "2 of 2 entries done" in run("build_library.py", *args,
                                         f"hydra.run.dir={tmp_path}/b").stdout

@@ -238,10 +238,19 @@ def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     with (tmp_path / "beyond_rollouts.csv").open() as f:
         rows = list(csv.DictReader(f))
-    unseen = [r for r in rows if r["case"] == "unseen"]
-    damaged = [r for r in rows if r["case"] == "damaged"]
+    unseen = [r for r in rows if r["case"] == "unseen" and r["heldout"] == "False"]
+    damaged = [r for r in rows if r["case"] == "damaged" and r["heldout"] == "False"]
     # unseen: (GA 1 + 2 + 2 + random 2) x 2 rollouts; damaged: (1 + 1 + 2 + 2 + 2 + 2) x 2
     assert len(unseen) == 14 and len(damaged) == 20
+    # and every method's kept gait on 2 fresh seeds
+    heldout = [r for r in rows if r["heldout"] == "True"]
+    assert len(heldout) == 2 * (4 + 6) and {int(r["seed"]) for r in heldout} == {2001000,
+                                                                                   2001001}
+    for r in heldout:
+        kept = {x["candidate"] for x in rows if x["chosen"] == "True"
+                and (x["robot"], x["height"], x["method"]) == (r["robot"], r["height"],
+                                                                r["method"])}
+        assert kept == {r["candidate"]}
     assert {r["method"] for r in damaged} == {"intact", "intact_ga", "gm_expanded",
                                               "gm_expanded_blind", "gm_paper", "random"}
     for name in ("beyond_unseen.png", "beyond_damaged.png", "beyond_efficiency.png",
@@ -249,6 +258,7 @@ def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     text = (tmp_path / "report.md").read_text()
     assert "Unseen robots and heights" in text and "Robots with a failed joint" in text
+    assert text.count("fresh rollouts (seeds from 2001000)") == 2
     assert "beats intact robot's gait (expanded model)" in text
     assert "## Figs. 5-6" not in text  # the paper stage did not run
 

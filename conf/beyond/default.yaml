@@ -35,3 +35,5 @@ efficiency_rollouts: 2   # rollouts per candidate there
 ga: {population: 20, generations: 6, offspring: 10, tournament: 3, mutation_rate: 0.15,
      mutation_scale: 0.1, include_tripod: true, rollouts: 2}
 bootstrap_resamples: 2000
+# the kept gait of every method again on fresh seeds (from seed + 1000), which none chose by
+heldout_rollouts: 8

@@ -14,3 +14,4 @@ efficiency_budget: 4
 efficiency_rollouts: 1
 ga: {population: 4, generations: 1, offspring: 2, tournament: 2, rollouts: 1}
 bootstrap_resamples: 200
+heldout_rollouts: 2

@@ -1,10 +1,11 @@
 # @package _global_
 # The damage adaptation library (issue 9): the paper's normal and tall robots, each with one
 # failed joint, 20 draws per obstacle height = 240 examples, each learned by a GA that starts
-# from the intact robot's gait at that height (the best of the paper's library there). It
+# from the intact robot's gait at that height (the best of the paper's library there) and
+# confirmed on fresh rollouts against it (the better of the two is kept). It
 # teaches the factor graph how a failed joint moves a good gait, which the 40 from-scratch
 # damaged robots of conf/library/expanded.yaml are too few and too weak to show. Build it with
-#   python scripts/build_library.py library=adapted             # evaluator=pool, ~35 min here
+#   python scripts/build_library.py library=adapted             # evaluator=pool, ~40 min here
 # (library.shards / library.shard and evaluator=ray as for conf/library/expanded.yaml).
 defaults:
   - override /ga: adapt
@@ -18,6 +19,9 @@ library:
   shard: 0
   entries: []
   adapted_from: ${hydra:runtime.cwd}/dcgait/data/library.json   # the intact gaits
+  # after the GA, roll its best and the intact gait out again on this many fresh seeds and
+  # keep the better (dcgait.library.learn_example): half the GA's gains on 2 rollouts are luck
+  confirm_rollouts: 8
   adapted:               # dcgait.library.adapted_plan
     seed: 11
     presets: [normal, tall]
