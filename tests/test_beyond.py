@@ -153,7 +153,7 @@ def test_train_on_several_library_files_with_damage_features(expanded, tmp_path)
               f"extra_libraries=[{expanded / 'expanded.json'}]", "train.epochs=5",
               f"hydra.run.dir={tmp_path}")
     assert out.returncode == 0, out.stderr[-2000:]
-    assert "54 examples" in out.stdout and "x 294 =" in out.stdout
+    assert "54 examples" in out.stdout and "x 366 =" in out.stdout
     from dcgait.factor_graph import load_checkpoint
 
     model, _, record = load_checkpoint(tmp_path / "model.pt")

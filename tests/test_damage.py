@@ -195,7 +195,7 @@ def test_damage_specs_round_trip_and_the_paper_spec_has_no_damage_key():
     assert FeatureSpec.from_dict(spec.to_dict()) == spec
     assert "damage" not in FeatureSpec(SMALL).to_dict()["context"]
     expanded = yaml.safe_load((ROOT / "conf/features/expanded.yaml").read_text())
-    assert FeatureSpec(expanded).counts == (2, 180, 48, 294)
+    assert FeatureSpec(expanded).counts == (2, 180, 48, 366)
     with pytest.raises(ValueError, match="features.context.damage: expected a mapping"):
         FeatureSpec({**SMALL, "context": {**SMALL["context"], "damage": {"angle": [0.1]}}})
     with pytest.raises(ValueError, match="features.context.damage.torque: 'x' is not"):
