@@ -10,7 +10,7 @@ extra_libraries:
   - ${hydra:runtime.cwd}/dcgait/data/library_expanded.json
   - ${hydra:runtime.cwd}/dcgait/data/library_adapted.json
 # 10x the paper model's L2, chosen on the validation cells of scripts/validate_models.py
-# (variant expanded_adapted_l2x10): with the default 1e-4 the damage weights fit the few
-# examples per joint and their beams lose to the intact gait (3 of 8 validation cells).
+# (variant expanded_adapted_l2x10; README "Beyond the paper"): with the default 1e-4 the
+# damage weights fit the few examples per joint (damaged-cell mean gain +0.039 against +0.148).
 train:
   l2: 1.0e-3

@@ -1,6 +1,6 @@
 """Compare factor-graph training variants on validation robots that no library or test holds.
 
-    python scripts/validate_models.py                    # every variant, ~5 minutes
+    python scripts/validate_models.py                    # every variant, ~7 minutes
     python scripts/validate_models.py paper expanded     # some of them
 
 Intact validation cells: four robots drawn with dcgait.robot.sample_morphology from seed 2028
@@ -15,7 +15,7 @@ by hand), two per preset at 0.01 and 0.04 m. Per cell, the variant's best damage
 on the damaged robot against the gait it ran before the damage (its best beam for the
 intact robot, chosen on the intact robot) on the damaged robot — the "beyond" protocol on
 2 rollouts; the script prints the wins and the mean gain. The shipped expanded model is the
-``expanded_adapted`` variant (README, "Beyond the paper").
+``expanded_adapted_l2x10`` variant (README, "Beyond the paper").
 """
 
 from __future__ import annotations

@@ -12,11 +12,10 @@ value:
 # Leg thresholds: the paper's, between its "normal" (0.05/0.0191/0.1206) and "tall"
 # (0.1/0.03/0.24) links, plus one just above the normal robot's value and one just below the
 # tall robot's. Without them the normal robot is below every threshold, so its gait is the
-# bias weights that all 417 examples share and L2 pulls towards their average: the expanded
-# model chose a gait of -0.007 for it on flat ground (the paper's model 0.360), 0.356 with
-# them; on the validation cells of scripts/validate_models.py the intact mean rose from 0.320
-# to 0.370 and the damaged cells' mean gain from +0.087 to +0.148. Reach = coxa + femur +
-# tibia, depth = tibia, extent = 2 (coxa + femur) sin(0.8)
+# bias weights that all examples share and L2 pulls towards their average; with them, on the
+# validation cells of scripts/validate_models.py, the intact mean rose from 0.320 to 0.370
+# and the damaged cells' mean gain from +0.087 to +0.148 (README, "Beyond the paper").
+# Reach = coxa + femur + tibia, depth = tibia, extent = 2 (coxa + femur) sin(0.8)
 # (dcgait.robot.analytic_leg_features), metres.
 context:
   behaviors: [walk]
