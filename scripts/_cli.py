@@ -56,7 +56,7 @@ def terrain(cfg, **overrides):
 def expanded_model(path, *overrides: str):
     """The expanded model's checkpoint at ``path``, trained first if it is missing or stale.
 
-    The expanded model is not shipped (21 MB of weights the shipped libraries reproduce
+    The expanded model is not shipped (25 MB of weights the shipped libraries reproduce
     bit for bit in ~10 s): the first job that needs it runs ``scripts/train.py --config-name
     train_expanded`` (with ``overrides``) and moves its ``model.pt`` to ``path`` atomically.
     A checkpoint is stale when a library file it recorded (``library_sha256``) has changed
