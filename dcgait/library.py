@@ -383,21 +383,15 @@ def adapted_plan(config: dict, base: BehaviorLibrary,
     if not isinstance(config, dict) or set(config) != keys:
         got = sorted(config) if isinstance(config, dict) else config
         raise ValueError(f"{where}: expected keys {sorted(keys)}, got {got}")
-    count, presets = config["faults_per_cell"], list(config["presets"])
-    if isinstance(count, bool) or not isinstance(count, int) or count < 1:
-        raise ValueError(f"{where}.faults_per_cell: {count!r} must be an integer >= 1")
+    for key, least in (("seed", 0), ("faults_per_cell", 1), ("first_seed", 0)):
+        v = config[key]
+        if isinstance(v, bool) or not isinstance(v, int) or v < least:
+            raise ValueError(f"{where}.{key}: {v!r} must be an integer >= {least}")
+    presets = list(config["presets"])
     if not presets or set(presets) - set(PRESETS):
         raise ValueError(f"{where}.presets: {presets!r} must be presets from {sorted(PRESETS)}")
-    # the heights and fault draws are checked as the sampled plan's, on a plan of no robots
-    _check_sampled({"seed": config["seed"], "robots": 0, "heights_per_robot": 1,
-                    "damaged": config["faults_per_cell"], "heights": config["heights"],
-                    "ranges": {link: [0.0, 0.0] for link in LINKS}, "symmetries": SYMMETRIES,
-                    "damaged_presets": config["presets"], "locked": config["locked"],
-                    "locked_range": config["locked_range"],
-                    "torque_range": config["torque_range"]}, where)
-    first = config["first_seed"]
-    if isinstance(first, bool) or not isinstance(first, int) or first < 0:
-        raise ValueError(f"{where}.first_seed: {first!r} must be an integer >= 0")
+    _check_heights(config["heights"], where)
+    _check_fault_draws(config, where)
     gen = torch.Generator().manual_seed(config["seed"])
     plan = []
     for preset in config["presets"]:
@@ -410,7 +404,7 @@ def adapted_plan(config: dict, base: BehaviorLibrary,
             for _ in range(config["faults_per_cell"]):
                 name = f"a{len(plan):03d}"
                 robot = PRESETS[preset].with_faults([_draw_fault(gen, config)], name)
-                plan.append((robot, height, first + len(plan), warm))
+                plan.append((robot, height, config["first_seed"] + len(plan), warm))
     return plan
 
 
@@ -418,7 +412,8 @@ _SAMPLED_KEYS = {"seed", "robots", "heights_per_robot", "damaged", "heights", "r
                  "symmetries", "damaged_presets", "locked", "locked_range", "torque_range"}
 
 
-def _check_sampled(config: dict, where: str = "library.sampled") -> dict:
+def _check_sampled(config: dict) -> dict:
+    where = "library.sampled"
     if not isinstance(config, dict) or set(config) != _SAMPLED_KEYS:
         got = sorted(config) if isinstance(config, dict) else config
         raise ValueError(f"{where}: expected keys {sorted(_SAMPLED_KEYS)}, got {got}")
@@ -426,31 +421,15 @@ def _check_sampled(config: dict, where: str = "library.sampled") -> dict:
         v = config[key]
         if isinstance(v, bool) or not isinstance(v, int) or v < 0:
             raise ValueError(f"{where}.{key}: {v!r} must be an integer >= 0")
-    heights = list(config["heights"])
-    if not heights or any(not _is_number(h) or not 0 <= h <= MAX_OBSTACLE_HEIGHT
-                          for h in heights) or len(set(heights)) != len(heights):
-        raise ValueError(f"{where}.heights: {heights!r} must be distinct metres in "
-                         f"[0, {MAX_OBSTACLE_HEIGHT}]")
+    heights = _check_heights(config["heights"], where)
     if not 1 <= config["heights_per_robot"] <= len(heights):
         raise ValueError(f"{where}.heights_per_robot: {config['heights_per_robot']} must be in "
                          f"[1, {len(heights)}] (the number of heights)")
     symmetries = list(config["symmetries"])
     if not symmetries or set(symmetries) - set(SYMMETRIES):
         raise ValueError(f"{where}.symmetries: {symmetries!r} must be from {list(SYMMETRIES)}")
-    for key in ("ranges", "locked_range"):
-        table = config[key]
-        if not isinstance(table, dict) or set(table) != set(LINKS):
-            raise ValueError(f"{where}.{key}: expected a [lo, hi] for each of {list(LINKS)}")
-        for link, bounds in table.items():
-            if len(bounds) != 2 or not all(_is_number(b) for b in bounds) or \
-                    bounds[0] > bounds[1]:
-                raise ValueError(f"{where}.{key}.{link}: {bounds!r} is not a [lo, hi] range")
-    bounds = list(config["torque_range"])
-    if len(bounds) != 2 or not all(_is_number(b) for b in bounds) or not \
-            0 < bounds[0] <= bounds[1] < 1:
-        raise ValueError(f"{where}.torque_range: {bounds!r} must be [lo, hi] within (0, 1)")
-    if not _is_number(config["locked"]) or not 0 <= config["locked"] <= 1:
-        raise ValueError(f"{where}.locked: {config['locked']!r} must be a probability")
+    _check_link_ranges(config["ranges"], f"{where}.ranges")
+    _check_fault_draws(config, where)
     unknown = set(config["damaged_presets"]) - set(PRESETS)
     if unknown:
         raise ValueError(f"{where}.damaged_presets: {sorted(unknown)} are not presets; "
@@ -458,3 +437,31 @@ def _check_sampled(config: dict, where: str = "library.sampled") -> dict:
     # lengths and angles are checked where they are used (Morphology, JointFault)
     return {**config, "ranges": {k: tuple(v) for k, v in config["ranges"].items()},
             "damaged_presets": list(config["damaged_presets"]), "symmetries": symmetries}
+
+
+def _check_heights(heights, where: str) -> list:
+    heights = list(heights)
+    if not heights or any(not _is_number(h) or not 0 <= h <= MAX_OBSTACLE_HEIGHT
+                          for h in heights) or len(set(heights)) != len(heights):
+        raise ValueError(f"{where}.heights: {heights!r} must be distinct metres in "
+                         f"[0, {MAX_OBSTACLE_HEIGHT}]")
+    return heights
+
+
+def _check_link_ranges(table, where: str) -> None:
+    if not isinstance(table, dict) or set(table) != set(LINKS):
+        raise ValueError(f"{where}: expected a [lo, hi] for each of {list(LINKS)}")
+    for link, bounds in table.items():
+        if len(bounds) != 2 or not all(_is_number(b) for b in bounds) or bounds[0] > bounds[1]:
+            raise ValueError(f"{where}.{link}: {bounds!r} is not a [lo, hi] range")
+
+
+def _check_fault_draws(config: dict, where: str) -> None:
+    """The keys :func:`_draw_fault` reads: ``locked_range``, ``torque_range``, ``locked``."""
+    _check_link_ranges(config["locked_range"], f"{where}.locked_range")
+    bounds = list(config["torque_range"])
+    if len(bounds) != 2 or not all(_is_number(b) for b in bounds) or not \
+            0 < bounds[0] <= bounds[1] < 1:
+        raise ValueError(f"{where}.torque_range: {bounds!r} must be [lo, hi] within (0, 1)")
+    if not _is_number(config["locked"]) or not 0 <= config["locked"] <= 1:
+        raise ValueError(f"{where}.locked: {config['locked']!r} must be a probability")
