@@ -95,11 +95,18 @@ def _stale(path, expect_shipped: bool) -> str | None:
     """Why the checkpoint at ``path`` no longer matches its libraries, or None."""
     from pathlib import Path
 
-    from dcgait.factor_graph import load_checkpoint
+    import torch
+
     from dcgait.library import ADAPTED_LIBRARY, DEFAULT_LIBRARY, EXPANDED_LIBRARY
     from dcgait.provenance import file_sha256
 
-    recorded = load_checkpoint(path)[2].get("library_sha256")
+    # Only the provenance is needed, and the caller loads the model next: map the file
+    # instead of reading its 25 MB of weights twice. An unreadable file is rebuilt too.
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True, mmap=True)
+        recorded = payload.get("provenance", {}).get("library_sha256")
+    except Exception:  # torch raises many types for a damaged file; all mean "rebuild it"
+        return "it is unreadable"
     if not isinstance(recorded, dict):
         return "it records no library digests"
     for name, digest in recorded.items():
