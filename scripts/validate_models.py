@@ -108,10 +108,14 @@ def main() -> None:
             model, _ = train(FactorGraph(features), data, {**defaults, **overrides}, seed=0)
             scores = [best_beam(model, features, discretization, robot, height, ev)[0]
                       for robot in robots for height in HEIGHTS]
-            gains = []
+            gains, intact = [], {}  # each preset and height has two faults: one intact gait
             for robot, height in damaged:
                 adapted_reward, _ = best_beam(model, features, discretization, robot, height, ev)
-                _, before = best_beam(model, features, discretization, robot.intact, height, ev)
+                key = (robot.coxa, robot.femur, robot.tibia, height)
+                if key not in intact:
+                    intact[key] = best_beam(model, features, discretization, robot.intact,
+                                            height, ev)[1]
+                before = intact[key]
                 results, _ = verify(before, robot, Terrain(obstacle_height=height), ev, SEEDS)
                 gains.append(adapted_reward - median_reward(results[0]))
             print(f"{name:26s} intact: mean {statistics.mean(scores):6.3f} median "
