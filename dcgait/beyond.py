@@ -29,6 +29,16 @@ method whose candidates include the intact gait can then only tie or win). So ea
 kept gait is also rolled out on ``heldout_rollouts`` fresh seeds (from ``seed + 1000``),
 rows with ``heldout`` true, and the report judges the claims on those as well.
 
+**Adapting with the same budget** (``config.adapt``): the paper's protocol spends its 64
+rollouts on 8 beams, which differ from each other in one to three of 48 levels — nearly one
+gait judged eight times. The ``adapt_*`` methods spend the same rollouts on more, and more
+varied, proposals: ``adapt.candidates`` (a model's beams, then draws from its per-parameter
+distributions; uniform draws for ``adapt_random``), each judged on ``adapt.screen_rollouts``
+seeds, the ``adapt.keep`` best confirmed on the ``rollouts`` seeds
+(:func:`dcgait.search.screen`). On a damaged robot this is what a robot that knows its
+fault would do with a few dozen trials; ``adapt_gm_expanded_blind`` (the intact robot's
+distribution) and ``adapt_random`` show what the damage features and the model add.
+
 **Sample efficiency**: the best median so far against rollouts spent, for sampling from each
 model's distribution (its beams first) and uniform random sampling; the target is 90 % of
 the GA's reward on unseen robots and the ``intact`` gait's reward on damaged ones.
@@ -50,7 +60,7 @@ from .features import Discretization
 from .ga import GAConfig, RolloutFitness, random_params
 from .library import BehaviorLibrary, learn_example
 from .robot import JointFault, Morphology
-from .search import infer_beams, verify
+from .search import infer_beams, screen, verify
 from .sim import Terrain
 
 UNSEEN_METHODS = ("ga", "gm_expanded", "gm_paper", "random")
@@ -65,6 +75,19 @@ LABELS = {"ga": "GA from scratch (280 rollouts)",
 #: The method each case's claims and sample-efficiency targets measure against.
 RIVALS = {"unseen": "random", "damaged": "intact"}
 MODELS = ("gm_expanded", "gm_paper")
+#: The same budget spent on screening more proposals (``BeyondConfig.adapt``), per case.
+ADAPT_METHODS = {"unseen": ("adapt_gm_expanded", "adapt_gm_paper", "adapt_random"),
+                 "damaged": ("adapt_gm_expanded", "adapt_gm_expanded_blind", "adapt_gm_paper",
+                             "adapt_random")}
+LABELS.update({f"adapt_{m}": f"{LABELS[m]}, screened"
+               for m in ("gm_expanded", "gm_expanded_blind", "gm_paper", "random")})
+ADAPT_KEYS = ("candidates", "screen_rollouts", "keep")
+ADAPT_CLAIMS = {
+    "unseen": [("adapt_gm_expanded", "random"), ("adapt_gm_paper", "random"),
+               ("adapt_gm_expanded", "adapt_random"), ("adapt_gm_paper", "adapt_random")],
+    "damaged": [("adapt_gm_expanded", "intact"), ("adapt_gm_paper", "intact"),
+                ("adapt_gm_expanded", "adapt_gm_expanded_blind"),
+                ("adapt_gm_expanded", "adapt_random")]}
 
 
 @dataclass(frozen=True)
@@ -88,6 +111,27 @@ class BeyondConfig:
     ga: dict = field(default_factory=dict)
     bootstrap_resamples: int = 2000
     heldout_rollouts: int = 8
+    #: ``{candidates, screen_rollouts, keep}``; empty: no ``adapt_*`` methods
+    adapt: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.adapt:
+            if set(self.adapt) != set(ADAPT_KEYS):
+                raise ValueError(f"beyond.adapt: expected keys {', '.join(ADAPT_KEYS)}, got "
+                                 f"{', '.join(sorted(self.adapt))}")
+            bad = [k for k in ADAPT_KEYS if isinstance(self.adapt[k], bool)
+                   or not isinstance(self.adapt[k], int) or self.adapt[k] < 1]
+            if bad:
+                raise ValueError(f"beyond.adapt.{bad[0]}={self.adapt[bad[0]]!r}: need an "
+                                 "integer >= 1")
+            if self.adapt["keep"] > self.adapt["candidates"]:
+                raise ValueError(f"beyond.adapt.keep={self.adapt['keep']} is more than "
+                                 f"beyond.adapt.candidates={self.adapt['candidates']}")
+
+    def methods(self, case: str) -> tuple[str, ...]:
+        """The methods run on a cell of ``case`` ("unseen" or "damaged")."""
+        base = UNSEEN_METHODS if case == "unseen" else DAMAGED_METHODS
+        return base + (ADAPT_METHODS[case] if self.adapt else ())
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -147,6 +191,9 @@ class Beyond:
         self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
         self.seeds = [config.seed + i for i in range(config.rollouts)]
         self.heldout_seeds = [config.seed + 1000 + i for i in range(config.heldout_rollouts)]
+        # screening seeds, disjoint from the confirmation (= self.seeds) and held-out ones
+        self.screen_seeds = [config.seed + 100 + i
+                             for i in range(config.adapt.get("screen_rollouts", 0))]
         examples = list(paper_library) + list(expanded_library)
         params = torch.stack([ex.params_tensor() for ex in examples])
         self.random_low, self.random_high = params.min(0).values, params.max(0).values
@@ -203,19 +250,33 @@ class Beyond:
                                  low=self.random_low, high=self.random_high)
         if method in MODELS:
             return self.beams(method, robot, height)
+        if method.startswith("adapt_") and self.config.adapt:
+            n, rival = self.config.adapt["candidates"], method.removeprefix("adapt_")
+            if rival == "random":
+                return random_params(n, generator, symmetric=True, low=self.random_low,
+                                     high=self.random_high)
+            if rival in (*MODELS, "gm_expanded_blind"):
+                model, discretization = self.models[rival.removesuffix("_blind")]
+                seen = robot.intact if rival.endswith("_blind") else robot
+                return gm_proposals(model, discretization, seen, height, n,
+                                    self.config.candidates, generator)
         raise ValueError(f"method={method!r}: choose one of {list(LABELS)}")
 
     def cell(self, case: str, robot: Morphology, base: Morphology | None,
              height: float) -> list[dict]:
         """Every rollout of every method on one cell."""
-        methods = UNSEEN_METHODS if case == "unseen" else DAMAGED_METHODS
         rows = []
-        for m_index, method in enumerate(methods):
+        for m_index, method in enumerate(self.config.methods(case)):
             generator = torch.Generator().manual_seed(
                 self.config.seed + 1000 * round(height * 1000) + m_index)
             params = self.proposals(method, robot, base, height, generator)
-            results, best = verify(params, robot, self.world(height), self.evaluator,
-                                   self.seeds)
+            if method.startswith("adapt_"):
+                results, best = screen(params, robot, self.world(height), self.evaluator,
+                                       self.screen_seeds, self.seeds,
+                                       self.config.adapt["keep"])
+            else:
+                results, best = verify(params, robot, self.world(height), self.evaluator,
+                                       self.seeds)
             if self.heldout_seeds:
                 heldout, _ = verify(params[best:best + 1], robot, self.world(height),
                                     self.evaluator, self.heldout_seeds)
@@ -300,12 +361,20 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
                    [("gm_expanded", "intact_ga"), ("gm_expanded", "gm_expanded_blind"),
                     ("gm_expanded", "random")])
         lines += [f"### {title}", ""]
-        lines += _table(rows, summary, robots, methods, claims)
-        if heldout:
-            lines += [f"The same methods' kept gaits on {config.heldout_rollouts} fresh "
-                      f"rollouts (seeds from {config.seed + 1000}), which none of them was "
-                      "chosen by:", ""]
-            lines += _table(rows, heldout, robots, methods, claims)
+        lines += _tables(config, rows, summary, heldout, robots, methods, claims)
+        if config.adapt:
+            a = config.adapt
+            budget = a["candidates"] * a["screen_rollouts"] + a["keep"] * config.rollouts
+            lines += [f"#### {title}: the budget on screened proposals", "",
+                      f"{a['candidates']} proposals per method (a model's {config.candidates} "
+                      "beams, then draws from its per-parameter distributions; uniform draws "
+                      f"for random), each on {_rollouts(a['screen_rollouts'])} (seeds from "
+                      f"{config.seed + 100}); the {a['keep']} best also on the "
+                      f"{config.rollouts} rollouts above, the best median over all of its "
+                      f"rollouts kept: {budget} rollouts per method (the protocol above: "
+                      f"{config.candidates * config.rollouts}).", ""]
+            lines += _tables(config, rows, summary, heldout, robots,
+                             (RIVALS[case],) + ADAPT_METHODS[case], ADAPT_CLAIMS[case])
     lines += ["### Sample efficiency", "",
               f"Rollouts ({config.efficiency_rollouts} per candidate, up to "
               f"{config.efficiency_budget} candidates) until the best median reached the "
@@ -321,6 +390,18 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
         lines.append(f"| {case} | {robot} | {height:.3f} | {target:.3f} | " + " | ".join(
             _reached(cell[m]) for m in (*MODELS, "random")) + " |")
     lines.append("")
+    return lines
+
+
+def _tables(config: BeyondConfig, rows: list[dict], summary: list[dict], heldout: list[dict],
+            robots: list[str], methods: tuple, claims: list[tuple[str, str]]) -> list[str]:
+    """:func:`_table` on the rollouts that chose, then on the held-out ones."""
+    lines = _table(rows, summary, robots, methods, claims)
+    if heldout:
+        lines += [f"The same methods' kept gaits on {config.heldout_rollouts} fresh "
+                  f"rollouts (seeds from {config.seed + 1000}), which none of them was "
+                  "chosen by:", ""]
+        lines += _table(rows, heldout, robots, methods, claims)
     return lines
 
 
@@ -350,21 +431,26 @@ def _table(rows: list[dict], summary: list[dict], robots: list[str], methods: tu
     return lines + [""]
 
 
+def _rollouts(n: int) -> str:
+    return f"{n} rollout" + ("s" if n != 1 else "")
+
+
 def _reached(row: dict) -> str:
     need = row["rollouts_to_target"]
     return f"{need} (best {row['best']:.3f})" if need is not None else \
         f"not reached (best {row['best']:.3f})"
 
 
-def plot_cells(summary: list[dict], rows: list[dict], case: str, path):
-    """One panel per robot of ``case``: median reward (95 % CI) of each method over height."""
+def plot_cells(summary: list[dict], rows: list[dict], case: str, path, methods=None):
+    """One panel per robot of ``case``: median reward (95 % CI) of each method over height
+    (``methods``: default the Figs. 5-6 protocol's methods of the case)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import numpy as np
 
-    methods = UNSEEN_METHODS if case == "unseen" else DAMAGED_METHODS
+    methods = methods or (UNSEEN_METHODS if case == "unseen" else DAMAGED_METHODS)
     robots = list(dict.fromkeys(r["robot"] for r in rows if r["case"] == case))
     cols = min(2, len(robots))
     nrows = -(-len(robots) // cols)

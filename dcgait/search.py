@@ -59,7 +59,7 @@ import statistics
 import torch
 from torch import Tensor, nn
 
-__all__ = ["BeamSearch", "beam_search", "sample"]
+__all__ = ["BeamSearch", "beam_search", "sample", "screen"]
 
 
 def _beam_search(log_p_true: Tensor, width: int) -> tuple[Tensor, Tensor]:
@@ -366,6 +366,44 @@ def verify(params: Tensor, morphology, terrain, evaluator, seeds: list[int]):
     results = [flat[i * s:(i + 1) * s] for i in range(n)]
     medians = [median_reward(rs) for rs in results]
     return results, medians.index(max(medians))
+
+
+def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[int],
+           confirm_seeds: list[int], keep: int):
+    """Verification in two rounds, for more candidates than one round affords.
+
+    Every candidate is rolled out under ``screen_seeds``; the ``keep`` best medians are rolled
+    out under ``confirm_seeds`` as well, and the kept candidate is the best median over all of
+    its rollouts. With the paper's budget (8 x 8 = 64 rollouts) it judges 16 candidates on 2
+    rollouts and the 4 best on 8 more: twice as many proposals, and the one kept is still
+    judged on 10 rollouts, so one lucky rollout does not pick it.
+
+    Args:
+        params: ``R x 48`` candidates.
+        screen_seeds, confirm_seeds: disjoint seed lists, the same for every candidate.
+        keep: how many candidates reach the second round, ``1 <= keep <= R``.
+
+    Returns:
+        ``(results, best)``: per candidate the list of its rollouts (screening, then for the
+        ``keep`` confirmed ones the confirmation), and the kept candidate's index.
+    """
+    if isinstance(keep, bool) or not isinstance(keep, int) or not 1 <= keep <= len(params):
+        raise ValueError(f"keep={keep!r}: need an integer in [1, {len(params)}] (the number "
+                         f"of candidates)")
+    if set(screen_seeds) & set(confirm_seeds):
+        raise ValueError("screen_seeds and confirm_seeds overlap; confirmation needs rollouts "
+                         "the screening did not choose by")
+    results, _ = verify(params, morphology, terrain, evaluator, screen_seeds)
+    medians = torch.tensor([median_reward(rs) for rs in results])
+    # a stable sort: among equal medians the earlier candidate (a beam before a draw) goes on
+    finalists = torch.sort(-medians, stable=True).indices[:keep].tolist()
+    if confirm_seeds:
+        confirmed, _ = verify(params[finalists], morphology, terrain, evaluator,
+                              confirm_seeds)
+        for index, rs in zip(finalists, confirmed):
+            results[index] = [*results[index], *rs]
+    best = max(finalists, key=lambda i: (median_reward(results[i]), -finalists.index(i)))
+    return results, best
 
 
 def median_reward(results) -> float:

@@ -26,7 +26,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from dcgait.beyond import Beyond, BeyondConfig, plot_cells
+from dcgait.beyond import ADAPT_METHODS, RIVALS, Beyond, BeyondConfig, plot_cells
 from dcgait.beyond import report as beyond_report
 from dcgait.experiments import (
     LABELS,
@@ -170,13 +170,18 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
     write_csv(out / "beyond_rollouts.csv", rows)
     write_csv(out / "beyond_efficiency.csv", efficiency_rows)
     summary = summarize(rows, config.bootstrap_resamples)
+    figures = []
     for case in ("unseen", "damaged"):
         if any(r["case"] == case for r in rows):
-            plot_cells(summary, rows, case, out / f"beyond_{case}.png")
-    plot_efficiency(traces, targets, config.efficiency_rollouts, out / "beyond_efficiency.png")
+            figures.append(plot_cells(summary, rows, case, out / f"beyond_{case}.png"))
+            if config.adapt:
+                figures.append(plot_cells(summary, rows, case, out / f"beyond_{case}_adapt.png",
+                                          (RIVALS[case],) + ADAPT_METHODS[case]))
+    figures.append(plot_efficiency(traces, targets, config.efficiency_rollouts,
+                                   out / "beyond_efficiency.png"))
     return beyond_report(config, rows, summary, efficiency_rows) + [
-        "Figures: `beyond_unseen.png`, `beyond_damaged.png`, `beyond_efficiency.png`; every "
-        "rollout in `beyond_rollouts.csv`.", ""]
+        "Figures: " + ", ".join(f"`{Path(f).name}`" for f in figures) + "; every rollout in "
+        "`beyond_rollouts.csv`.", ""]
 
 
 def render_report(config, rows, summary, efficiency_rows, generalization) -> list[str]:

@@ -240,26 +240,37 @@ def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
         rows = list(csv.DictReader(f))
     unseen = [r for r in rows if r["case"] == "unseen" and r["heldout"] == "False"]
     damaged = [r for r in rows if r["case"] == "damaged" and r["heldout"] == "False"]
-    # unseen: (GA 1 + 2 + 2 + random 2) x 2 rollouts; damaged: (1 + 1 + 2 + 2 + 2 + 2) x 2
-    assert len(unseen) == 14 and len(damaged) == 20
+    # unseen: (GA 1 + 2 + 2 + random 2) x 2 rollouts, damaged: (1 + 1 + 2 + 2 + 2 + 2) x 2;
+    # each screened method (3 unseen, 4 damaged): 3 proposals x 1 rollout + the 2 best x 2
+    assert len(unseen) == 14 + 3 * 7 and len(damaged) == 20 + 4 * 7
     # and every method's kept gait on 2 fresh seeds
     heldout = [r for r in rows if r["heldout"] == "True"]
-    assert len(heldout) == 2 * (4 + 6) and {int(r["seed"]) for r in heldout} == {2001000,
-                                                                                   2001001}
+    assert len(heldout) == 2 * (4 + 3 + 6 + 4) and {int(r["seed"]) for r in heldout} == {
+        2001000, 2001001}
+    screened = [r for r in damaged if r["method"] == "adapt_gm_expanded"]
+    kept = [r for r in screened if r["chosen"] == "True"]
+    # the kept proposal was screened (seed 2000100) and confirmed (the protocol's seeds)
+    assert sorted(int(r["seed"]) for r in kept) == [2000000, 2000001, 2000100]
+    assert {int(r["seed"]) for r in screened} == {2000000, 2000001, 2000100}
     for r in heldout:
         kept = {x["candidate"] for x in rows if x["chosen"] == "True"
                 and (x["robot"], x["height"], x["method"]) == (r["robot"], r["height"],
                                                                 r["method"])}
         assert kept == {r["candidate"]}
-    assert {r["method"] for r in damaged} == {"intact", "intact_ga", "gm_expanded",
-                                              "gm_expanded_blind", "gm_paper", "random"}
+    assert {r["method"] for r in damaged} == {
+        "intact", "intact_ga", "gm_expanded", "gm_expanded_blind", "gm_paper", "random",
+        "adapt_gm_expanded", "adapt_gm_expanded_blind", "adapt_gm_paper", "adapt_random"}
     for name in ("beyond_unseen.png", "beyond_damaged.png", "beyond_efficiency.png",
+                 "beyond_unseen_adapt.png", "beyond_damaged_adapt.png",
                  "beyond_efficiency.csv", "report.md"):
         assert (tmp_path / name).stat().st_size > 0, name
     text = (tmp_path / "report.md").read_text()
     assert "Unseen robots and heights" in text and "Robots with a failed joint" in text
-    assert text.count("fresh rollouts (seeds from 2001000)") == 2
+    assert text.count("fresh rollouts (seeds from 2001000)") == 4
     assert "beats intact robot's gait (expanded model)" in text
+    assert "3 proposals per method" in text and "7 rollouts per method (the protocol above: 4)" \
+        in text
+    assert "**graphical model, expanded library, screened beats intact robot's gait" in text
     assert "## Figs. 5-6" not in text  # the paper stage did not run
 
 

@@ -37,3 +37,8 @@ ga: {population: 20, generations: 6, offspring: 10, tournament: 3, mutation_rate
 bootstrap_resamples: 2000
 # the kept gait of every method again on fresh seeds (from seed + 1000), which none chose by
 heldout_rollouts: 8
+# The same budget on screened proposals (dcgait.search.screen): 16 proposals (the 8 beams,
+# then 8 draws from the model's distributions) on 2 rollouts each, the 4 best on the 8
+# rollouts above: 16 x 2 + 4 x 8 = 64 rollouts, as 8 candidates x 8 rollouts. Chosen on the
+# validation cells of scripts/validate_models.py (seed-2028 faults) before any test cell ran.
+adapt: {candidates: 16, screen_rollouts: 2, keep: 4}
