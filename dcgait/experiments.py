@@ -41,7 +41,7 @@ from .features import Discretization, FeatureSpec, LabelledSet
 from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
 from .library import BehaviorLibrary, Example, learn_example
 from .robot import Morphology
-from .search import beam_search, infer_beams, median_reward, sample, verify
+from .search import infer_beams, infer_candidates, median_reward, verify
 from .sim import Terrain
 
 METHODS = ("ga", "ga_flat", "random", "graphical_model")
@@ -209,14 +209,9 @@ def gm_proposals(model: FactorGraph, discretization: Discretization, robot: Morp
                  height: float, budget: int, width: int, generator: torch.Generator,
                  ) -> torch.Tensor:
     """``budget x 48`` candidates from the graphical model: its ``width`` beams, then draws
-    from its per-parameter distributions (:func:`dcgait.search.sample`)."""
-    context = model.spec.context_features(robot, height, "walk")
-    with torch.no_grad():
-        table = model.log_p_true(context.to(model.W.dtype)[None])[0].double()
-    beams = discretization.to_values(beam_search(table, width)[0]).double()  # = infer_beams
-    draws = discretization.to_values(
-        sample(table, max(0, budget - len(beams)), generator=generator)).double()
-    return torch.cat([beams, draws])[:budget]
+    from its per-parameter distributions (:func:`dcgait.search.infer_candidates`)."""
+    return infer_candidates(model, model.spec, discretization, robot, height, "walk", width,
+                            budget, generator)[1][:budget]
 
 
 def ga_trace(fitness: RolloutFitness, budget: int, seed: int, population: int) -> list[float]:

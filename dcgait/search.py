@@ -342,11 +342,37 @@ def infer_beams(model, spec, discretization, morphology, obstacle_height: float,
         ``(levels, params, log_likelihood)``: ``width x 48`` long, ``width x 48`` float64
         parameter values (the levels' values), ``width`` (eq. 7, log domain), best first.
     """
+    table = _context_table(model, spec, morphology, obstacle_height, behavior)
+    levels, log_likelihood = beam_search(table, width)
+    return levels, discretization.to_values(levels).double(), log_likelihood
+
+
+def infer_candidates(model, spec, discretization, morphology, obstacle_height: float,
+                     behavior: str = "walk", width: int = 8, candidates: int = 8,
+                     generator: torch.Generator | None = None,
+                     ) -> tuple[Tensor, Tensor, Tensor]:
+    """:func:`infer_beams`' ``width`` beams, then ``candidates - width`` draws from the same
+    per-parameter distributions (:func:`sample`): more varied proposals for
+    :func:`screen` to judge than the beams, which differ in a few levels.
+
+    Returns:
+        ``(levels, params, log_likelihood)`` as :func:`infer_beams`, ``candidates`` rows (or
+        the ``width`` beams when ``candidates <= width``), beams first.
+    """
+    table = _context_table(model, spec, morphology, obstacle_height, behavior)
+    levels, log_likelihood = beam_search(table, width)
+    if candidates > len(levels):
+        draws = sample(table, candidates - len(levels), generator=generator)
+        levels = torch.cat([levels, draws])
+        log_likelihood = torch.cat([log_likelihood, table.gather(1, draws.T).sum(0)])
+    return levels, discretization.to_values(levels).double(), log_likelihood
+
+
+def _context_table(model, spec, morphology, obstacle_height: float, behavior: str) -> Tensor:
+    """The model's ``P x L`` float64 ``log_p_true`` table for one context."""
     context = spec.context_features(morphology, obstacle_height, behavior)
     with torch.no_grad():
-        table = model.log_p_true(context.to(model.W.dtype).unsqueeze(0))[0]
-    levels, log_likelihood = beam_search(table.double(), width)
-    return levels, discretization.to_values(levels).double(), log_likelihood
+        return model.log_p_true(context.to(model.W.dtype).unsqueeze(0))[0].double()
 
 
 def verify(params: Tensor, morphology, terrain, evaluator, seeds: list[int]):

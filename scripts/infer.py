@@ -5,9 +5,15 @@
     python scripts/infer.py checkpoint=outputs/.../model.pt evaluator=serial
     python scripts/infer.py 'damage=[LM.femur:locked:0.3]'    # a seized joint (expanded model)
     python scripts/infer.py 'damage=[RF.tibia:torque:0.1]'    # a motor at 10 % of its torque
+    python scripts/infer.py search=adapt 'damage=[LM.femur:locked:0.3]'  # 16 screened proposals
 
-Writes ``beams.json`` (every beam's parameters, log-likelihood, rollout rewards and median,
-the chosen beam, provenance) into the Hydra run directory and prints a table.
+With ``search=adapt`` (``conf/search/adapt.yaml``) the same 64 rollouts judge 16 proposals
+(the 8 beams, then 8 draws from the model's distributions) on 2 rollouts each and the 4 best
+on 8 more (dcgait.search.screen): on robots with a failed joint this beats the gait the robot
+ran before the damage far more often than the beams alone (README, "Beyond the paper").
+
+Writes ``beams.json`` (every candidate's source, parameters, log-likelihood, rollout rewards
+and median, the chosen one, provenance) into the Hydra run directory and prints a table.
 """
 
 from __future__ import annotations
@@ -17,6 +23,7 @@ import time
 from pathlib import Path
 
 import hydra
+import torch
 from _cli import evaluator, exit_on_user_error, expanded_model, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
@@ -25,7 +32,7 @@ from dcgait.factor_graph import DEFAULT_MODEL, EXPANDED_MODEL, load_checkpoint
 from dcgait.library import atomic_write_text
 from dcgait.provenance import provenance
 from dcgait.robot import JointFault, Morphology
-from dcgait.search import infer_beams, median_reward, verify
+from dcgait.search import infer_candidates, median_reward, screen, verify
 
 
 @hydra.main(config_path="../conf", config_name="infer", version_base=None)
@@ -43,16 +50,25 @@ def main(cfg: DictConfig) -> None:
         raise ValueError(f"damage={[f.to_dict() for f in robot.faults]}: checkpoint "
                          f"{checkpoint} has no damage features, so it would infer the intact "
                          f"robot's gait; leave checkpoint unset for the expanded model")
+    search = cfg.search
+    if search.candidates < search.width:
+        raise ValueError(f"search.candidates={search.candidates} is less than search.width="
+                         f"{search.width}: the candidates are the beams and then draws")
     start = time.perf_counter()
-    levels, params, loglik = infer_beams(model, model.spec, discretization, robot,
-                                         world.obstacle_height, cfg.behavior,
-                                         cfg.search.width)
+    levels, params, loglik = infer_candidates(
+        model, model.spec, discretization, robot, world.obstacle_height, cfg.behavior,
+        search.width, search.candidates, torch.Generator().manual_seed(search.seed))
     query_ms = 1e3 * (time.perf_counter() - start)
-    seeds = [cfg.search.seed + i for i in range(cfg.search.rollouts)]
+    seeds = [search.seed + i for i in range(search.rollouts)]
     with evaluator(cfg, sim_config(cfg)) as ev:
-        results, chosen = verify(params, robot, world, ev, seeds)
-    beams = [{"rank": i, "log_likelihood": float(loglik[i]), "levels": levels[i].tolist(),
-              "params": params[i].tolist(), "seeds": seeds,
+        if search.candidates > search.width:  # screened: seeds after the confirmation's
+            first = [search.seed + search.rollouts + i for i in range(search.screen_rollouts)]
+            results, chosen = screen(params, robot, world, ev, first, seeds, search.keep)
+        else:
+            results, chosen = verify(params, robot, world, ev, seeds)
+    beams = [{"rank": i, "source": "beam" if i < search.width else "draw",
+              "log_likelihood": float(loglik[i]), "levels": levels[i].tolist(),
+              "params": params[i].tolist(), "seeds": [r.seed for r in rs],
               "rewards": [r.reward for r in rs], "x_dist": [r.x_dist for r in rs],
               "y_dist": [r.y_dist for r in rs], "fell": [r.fell for r in rs],
               "median_reward": median_reward(rs)} for i, rs in enumerate(results)]
@@ -64,14 +80,14 @@ def main(cfg: DictConfig) -> None:
                                     model=model_provenance.get("git_revision"))}
     atomic_write_text(out, json.dumps(doc, indent=1) + "\n")
     print(f"{robot.name} robot, obstacles {world.obstacle_height:.3f} m, behavior "
-          f"{cfg.behavior}: {len(beams)} beams in {query_ms:.2f} ms (Python, first call)")
-    print(" beam  log-lik  median reward  y_dist (median)  fell")
+          f"{cfg.behavior}: {len(beams)} candidates in {query_ms:.2f} ms (Python, first call)")
+    print(" rank source  log-lik  median reward  y_dist (median)  fell")
     for b in beams:
         mark = "*" if b["rank"] == chosen else " "
         y = sorted(b["y_dist"])[len(b["y_dist"]) // 2]
-        print(f"{mark}{b['rank']:4d} {b['log_likelihood']:8.2f} {b['median_reward']:14.3f} "
-              f"{y:16.3f} {sum(b['fell']):5d}/{len(b['fell'])}")
-    print(f"chosen beam {chosen}; wrote {out}")
+        print(f"{mark}{b['rank']:4d} {b['source']:6s} {b['log_likelihood']:8.2f} "
+              f"{b['median_reward']:14.3f} {y:16.3f} {sum(b['fell']):5d}/{len(b['fell'])}")
+    print(f"chosen candidate {chosen} ({beams[chosen]['source']}); wrote {out}")
 
 
 if __name__ == "__main__":

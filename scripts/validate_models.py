@@ -16,6 +16,15 @@ on the damaged robot against the gait it ran before the damage (its best beam fo
 intact robot, chosen on the intact robot) on the damaged robot — the "beyond" protocol on
 2 rollouts; the script prints the wins and the mean gain. The shipped expanded model is the
 ``expanded_adapted_l2x10`` variant (README, "Beyond the paper").
+
+    python scripts/validate_models.py --protocols        # ~4 minutes
+
+compares, for the shipped variant on the damaged validation cells, ways of spending the
+paper's 64 rollouts: its 8 beams x 8 rollouts; 16 proposals (beams, then draws from the
+model's distributions) x 2 rollouts and the 4 best x 8 more (dcgait.search.screen, the
+``adapt`` setting of conf/beyond/default.yaml); 32 x 1 and 4 x 8; and the 16 x 2 screening of
+the intact robot's distribution and of uniform draws. Each kept gait and the intact gait are
+judged on 8 fresh rollouts (seeds from 3,000,300).
 """
 
 from __future__ import annotations
@@ -30,8 +39,10 @@ import yaml
 from omegaconf import OmegaConf
 
 from dcgait.evaluators import make_evaluator
+from dcgait.experiments import gm_proposals
 from dcgait.factor_graph import FactorGraph, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.ga import random_params
 from dcgait.library import (
     ADAPTED_LIBRARY,
     DEFAULT_LIBRARY,
@@ -40,7 +51,7 @@ from dcgait.library import (
     adapted_plan,
 )
 from dcgait.robot import PRESETS, sample_morphology
-from dcgait.search import infer_beams, median_reward, verify
+from dcgait.search import infer_beams, median_reward, screen, verify
 from dcgait.sim import SimConfig, Terrain
 
 REPO = Path(__file__).resolve().parent.parent
@@ -72,9 +83,46 @@ def best_beam(model, features, discretization, robot, height, ev) -> tuple:
     return median_reward(results[best]), beams[best:best + 1]
 
 
+def compare_protocols(model, features, discretization, damaged, examples, ev) -> None:
+    """Print, per way of spending 64 rollouts, its wins and mean gain over the intact gait."""
+    chose = [3_000_100 + i for i in range(8)]
+    first = [3_000_200 + i for i in range(2)]
+    fresh = [3_000_300 + i for i in range(8)]
+    params = torch.stack([ex.params_tensor() for ex in examples])
+    low, high = params.min(0).values, params.max(0).values
+    gains: dict[str, list[float]] = {}
+    for index, (robot, height) in enumerate(damaged):
+        world, g = Terrain(obstacle_height=height), torch.Generator().manual_seed(index)
+        intact = infer_beams(model, features, discretization, robot.intact, height)[1]
+        kept = {"intact": intact[verify(intact, robot.intact, world, ev, chose)[1]][None]}
+        beams = infer_beams(model, features, discretization, robot, height)[1]
+        kept["beams 8 x 8"] = beams[verify(beams, robot, world, ev, chose)[1]][None]
+        for name, proposals, rounds in (
+                ("screened 16 x 2, 4 x 8", gm_proposals(
+                    model, discretization, robot, height, 16, 8, g), first),
+                ("screened 32 x 1, 4 x 8", gm_proposals(
+                    model, discretization, robot, height, 32, 8, g), first[:1]),
+                ("damage hidden, 16 x 2, 4 x 8", gm_proposals(
+                    model, discretization, robot.intact, height, 16, 8, g), first),
+                ("random, 16 x 2, 4 x 8", random_params(
+                    16, g, symmetric=True, low=low, high=high), first)):
+            kept[name] = proposals[screen(proposals, robot, world, ev, rounds, chose, 4)[1]][None]
+        results, _ = verify(torch.cat(list(kept.values())), robot, world, ev, fresh)
+        rewards = dict(zip(kept, (median_reward(rs) for rs in results)))
+        for name in list(kept)[1:]:
+            gains.setdefault(name, []).append(rewards[name] - rewards["intact"])
+        print(f"{robot.name} {height:.2f} m: " + " ".join(
+            f"{name.split(',')[0]} {r:+.3f}" for name, r in rewards.items()), flush=True)
+    for name, g in gains.items():
+        print(f"{name:30s} beats the intact gait {sum(x > 0 for x in g)} of {len(g)}, mean "
+              f"gain {statistics.mean(g):+.3f}", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("variants", nargs="*", help="default: all")
+    parser.add_argument("--protocols", action="store_true",
+                        help="compare ways of spending 64 rollouts on the damaged cells")
     args = parser.parse_args()
     torch.set_num_threads(1)
     paper, expanded, adapted = (BehaviorLibrary.load(p) for p in (
@@ -99,6 +147,14 @@ def main() -> None:
         parser.error(f"unknown variant(s) {sorted(unknown)}; choose from {list(variants)}")
     robots, damaged = validation_robots(), validation_damaged(paper)
     with make_evaluator("pool", SimConfig()) as ev:
+        if args.protocols:
+            features, examples, weights, overrides = variants["expanded_adapted_l2x10"]
+            features = FeatureSpec(spec[features])
+            discretization = Discretization(features.levels)
+            data = LabelledSet.from_library(examples, features, discretization, weights)
+            model, _ = train(FactorGraph(features), data, {**defaults, **overrides}, seed=0)
+            compare_protocols(model, features, discretization, damaged, examples, ev)
+            return
         for name in args.variants or variants:
             start = time.perf_counter()
             features, examples, weights, overrides = variants[name]

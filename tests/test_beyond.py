@@ -312,3 +312,22 @@ def test_the_report_counts_wins_and_says_by_how_much_it_falls_short():
            "0.025 m (0.100 vs 0.250, short by 0.150)" in lines
     assert "**graphical model, expanded library beats graphical model, paper's library** " \
            "in 1 of 2 cells" in lines
+
+
+@pytest.mark.parametrize("adapt,message", [
+    ({"candidates": 16, "keep": 4},
+     "beyond.adapt: expected keys candidates, screen_rollouts, keep"),
+    ({"candidates": 16, "screen_rollouts": 0, "keep": 4}, "beyond.adapt.screen_rollouts=0"),
+    ({"candidates": 4, "screen_rollouts": 2, "keep": 5}, "beyond.adapt.keep=5 is more than"),
+])
+def test_a_bad_screening_budget_names_the_key(adapt, message):
+    with pytest.raises(ValueError, match=message):
+        BeyondConfig(adapt=adapt)
+
+
+def test_screened_methods_run_only_with_a_screening_budget():
+    assert "adapt_gm_expanded" not in BeyondConfig().methods("damaged")
+    methods = BeyondConfig(adapt={"candidates": 4, "screen_rollouts": 1, "keep": 2}).methods(
+        "damaged")
+    assert methods[-4:] == ("adapt_gm_expanded", "adapt_gm_expanded_blind", "adapt_gm_paper",
+                            "adapt_random")

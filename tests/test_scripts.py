@@ -58,7 +58,31 @@ def test_infer_writes_beams_and_chooses_the_best_median(trained, tmp_path):
     assert doc["chosen"] == medians.index(max(medians))
     assert [b["log_likelihood"] for b in beams] == sorted(
         (b["log_likelihood"] for b in beams), reverse=True)
-    assert doc["provenance"]["git_revision"] and "chosen beam" in out.stdout
+    assert doc["provenance"]["git_revision"] and "chosen candidate" in out.stdout
+    assert {b["source"] for b in beams} == {"beam"}
+
+
+def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
+    out = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search=adapt",
+              "search.candidates=10", "search.screen_rollouts=1", "search.keep=2",
+              "search.rollouts=2", f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads((tmp_path / "beams.json").read_text())
+    candidates = doc["beams"]
+    assert [c["source"] for c in candidates] == ["beam"] * 8 + ["draw"] * 2
+    # screened on the seed after the confirmation's, the 2 best confirmed on 1000000-1
+    assert sorted(len(c["seeds"]) for c in candidates) == [1] * 8 + [3] * 2
+    finalists = [c for c in candidates if len(c["seeds"]) == 3]
+    assert all(c["seeds"] == [1000002, 1000000, 1000001] for c in finalists)
+    assert doc["chosen"] in [c["rank"] for c in finalists]
+    assert candidates[doc["chosen"]]["median_reward"] == max(c["median_reward"]
+                                                            for c in finalists)
+    # a draw's log-likelihood is its levels' sum in the same table as the beams'
+    assert all(c["log_likelihood"] <= candidates[0]["log_likelihood"] for c in candidates)
+    bad = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search.candidates=4",
+              f"hydra.run.dir={tmp_path}/bad", *FAST)
+    assert bad.returncode != 0 and "Traceback" not in bad.stderr
+    assert "search.candidates=4 is less than search.width=8" in bad.stderr
 
 
 @pytest.mark.parametrize("override,message", [

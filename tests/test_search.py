@@ -351,7 +351,7 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
 
     from dcgait.factor_graph import FactorGraph, train
     from dcgait.features import Discretization, FeatureSpec, LabelledSet
-    from dcgait.search import infer_beams
+    from dcgait.search import infer_beams, infer_candidates
 
     root = __import__("pathlib").Path(__file__).resolve().parent.parent
     spec = FeatureSpec.from_dict(yaml.safe_load((root / "conf/features/paper.yaml").read_text()))
@@ -371,3 +371,16 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
         assert torch.equal(levels[0], discretization.to_levels(example.params_tensor()))
         assert torch.equal(params, discretization.to_values(levels).double())
         assert (loglik[:-1] >= loglik[1:]).all()
+    # beams, then draws that a seeded generator repeats, each with its levels' log-likelihood
+    example = library[0]
+    args = (model, spec, discretization, example.morphology, example.obstacle_height,
+            example.behavior, 8, 12)
+    levels, params, loglik = infer_candidates(*args, torch.Generator().manual_seed(1))
+    again = infer_candidates(*args, torch.Generator().manual_seed(1))
+    assert levels.shape == (12, 48) and torch.equal(levels, again[0])
+    beams = infer_beams(*args[:6])
+    assert torch.equal(levels[:8], beams[0]) and torch.equal(loglik[:8], beams[2])
+    table = model.log_p_true(spec.context_features(example.morphology, example.obstacle_height,
+                                                   example.behavior)[None].float())[0].double()
+    assert torch.allclose(loglik[8:], table.gather(1, levels[8:].T).sum(0))
+    assert torch.equal(params, discretization.to_values(levels).double())

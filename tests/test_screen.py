@@ -1,0 +1,62 @@
+"""Two-round verification (dcgait.search.screen) on the real PyBullet rollouts."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from dcgait.cpg import tripod_params
+from dcgait.evaluators import make_evaluator
+from dcgait.ga import random_params
+from dcgait.robot import PRESETS
+from dcgait.search import median_reward, screen, verify
+from dcgait.sim import SimConfig, Terrain
+
+SCREEN, CONFIRM = [11], [12, 13]
+
+
+@pytest.fixture(scope="module")
+def evaluator():
+    with make_evaluator("serial", SimConfig(duration=0.5, settle=0.05)) as ev:
+        yield ev
+
+
+@pytest.fixture(scope="module")
+def candidates():
+    draws = random_params(4, torch.Generator().manual_seed(3), symmetric=True)
+    return torch.cat([tripod_params().double()[None], draws.double()])
+
+
+def test_the_kept_candidate_survived_screening_and_is_judged_on_every_rollout(evaluator,
+                                                                              candidates):
+    robot, world = PRESETS["normal"], Terrain()
+    results, best = screen(candidates, robot, world, evaluator, SCREEN, CONFIRM, keep=2)
+    screened = [median_reward(rs[:1]) for rs in results]
+    finalists = sorted(range(5), key=lambda i: -screened[i])[:2]
+    assert best in finalists
+    assert [len(rs) for rs in results] == [3 if i in finalists else 1 for i in range(5)]
+    assert [r.seed for r in results[best]] == SCREEN + CONFIRM
+    # the kept one has the best median over all of its rollouts among the finalists
+    assert median_reward(results[best]) == max(median_reward(results[i]) for i in finalists)
+    # the same rollouts as one round of the paper's verification on those seeds
+    again, _ = verify(candidates[best:best + 1], robot, world, evaluator, SCREEN + CONFIRM)
+    assert [r.reward for r in again[0]] == [r.reward for r in results[best]]
+
+
+def test_screening_without_confirmation_is_one_round(evaluator, candidates):
+    robot, world = PRESETS["tall"], Terrain(obstacle_height=0.02)
+    results, best = screen(candidates, robot, world, evaluator, SCREEN, [], keep=5)
+    plain, plain_best = verify(candidates, robot, world, evaluator, SCREEN)
+    assert best == plain_best
+    assert [[r.reward for r in rs] for rs in results] == [[r.reward for r in rs]
+                                                          for rs in plain]
+
+
+@pytest.mark.parametrize("keep,confirm,message", [
+    (0, CONFIRM, "keep=0: need an integer in [1, 5]"),
+    (6, CONFIRM, "keep=6: need an integer in [1, 5]"),
+    (2, [11, 12], "screen_seeds and confirm_seeds overlap"),
+])
+def test_screen_rejects_bad_input_in_one_line(evaluator, candidates, keep, confirm, message):
+    with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
+        screen(candidates, PRESETS["normal"], Terrain(), evaluator, SCREEN, confirm, keep)
