@@ -60,7 +60,7 @@ from .features import Discretization
 from .ga import GAConfig, RolloutFitness, random_params
 from .library import BehaviorLibrary, learn_example
 from .robot import JointFault, Morphology
-from .search import infer_beams, screen, verify
+from .search import check_screen_budget, infer_beams, screen, verify
 from .sim import Terrain
 
 UNSEEN_METHODS = ("ga", "gm_expanded", "gm_paper", "random")
@@ -81,7 +81,6 @@ ADAPT_METHODS = {"unseen": ("adapt_gm_expanded", "adapt_gm_paper", "adapt_random
                              "adapt_random")}
 LABELS.update({f"adapt_{m}": f"{LABELS[m]}, screened"
                for m in ("gm_expanded", "gm_expanded_blind", "gm_paper", "random")})
-ADAPT_KEYS = ("candidates", "screen_rollouts", "keep")
 ADAPT_CLAIMS = {
     "unseen": [("adapt_gm_expanded", "random"), ("adapt_gm_paper", "random"),
                ("adapt_gm_expanded", "adapt_random"), ("adapt_gm_paper", "adapt_random")],
@@ -115,18 +114,7 @@ class BeyondConfig:
     adapt: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        if self.adapt:
-            if set(self.adapt) != set(ADAPT_KEYS):
-                raise ValueError(f"beyond.adapt: expected keys {', '.join(ADAPT_KEYS)}, got "
-                                 f"{', '.join(sorted(self.adapt))}")
-            bad = [k for k in ADAPT_KEYS if isinstance(self.adapt[k], bool)
-                   or not isinstance(self.adapt[k], int) or self.adapt[k] < 1]
-            if bad:
-                raise ValueError(f"beyond.adapt.{bad[0]}={self.adapt[bad[0]]!r}: need an "
-                                 "integer >= 1")
-            if self.adapt["keep"] > self.adapt["candidates"]:
-                raise ValueError(f"beyond.adapt.keep={self.adapt['keep']} is more than "
-                                 f"beyond.adapt.candidates={self.adapt['candidates']}")
+        check_screen_budget(self.adapt, "beyond.adapt")
 
     def methods(self, case: str) -> tuple[str, ...]:
         """The methods run on a cell of ``case`` ("unseen" or "damaged")."""

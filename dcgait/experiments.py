@@ -12,6 +12,13 @@ by ``rollouts`` seeded simulations (eq. 4):
    the best median is kept;
 4. ``graphical_model``: the ``candidates`` beams of the factor graph; the best median is kept.
 
+Beyond the paper, with ``config.screen`` set, the same budget of rollouts spent on more
+proposals (:func:`dcgait.search.screen`): ``graphical_model_screened`` (the beams, then draws
+from the model's per-parameter distributions) and ``random_screened`` (uniform draws, as
+``random``), each judged on ``screen.screen_rollouts`` seeds and the ``screen.keep`` best on
+the ``rollouts`` seeds too. The paper's beams differ in a few of 48 levels, so its protocol
+judges nearly one gait eight times; the screened rival gets the same budget for choosing.
+
 Every rollout is recorded; the statistics use the kept candidate's rollouts: medians with 95 %
 bootstrap confidence intervals (scipy) and a two-way ANOVA of reward on method x height with
 interaction (statsmodels).
@@ -41,12 +48,22 @@ from .features import Discretization, FeatureSpec, LabelledSet
 from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
 from .library import BehaviorLibrary, Example, learn_example
 from .robot import Morphology
-from .search import infer_beams, infer_candidates, median_reward, verify
+from .search import (
+    check_screen_budget,
+    infer_beams,
+    infer_candidates,
+    median_reward,
+    screen,
+    verify,
+)
 from .sim import Terrain
 
 METHODS = ("ga", "ga_flat", "random", "graphical_model")
+SCREENED_METHODS = ("graphical_model_screened", "random_screened")
 LABELS = {"ga": "GA (in environment)", "ga_flat": "GA (flat ground)", "random": "random",
-          "graphical_model": "graphical model"}
+          "graphical_model": "graphical model",
+          "graphical_model_screened": "graphical model, screened",
+          "random_screened": "random, screened"}
 
 
 @dataclass(frozen=True)
@@ -66,6 +83,15 @@ class ExperimentConfig:
     filmstrip_height: float = 0.05
     bootstrap_resamples: int = 2000
     ga: dict = field(default_factory=dict)
+    #: ``{candidates, screen_rollouts, keep}`` of the screened methods; empty: none
+    screen: dict = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        check_screen_budget(self.screen, "experiment.screen")
+
+    def methods(self) -> tuple[str, ...]:
+        """The paper's four methods, then the screened ones when ``screen`` is set."""
+        return METHODS + (SCREENED_METHODS if self.screen else ())
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -93,6 +119,9 @@ class Experiment:
         self.cache = cache
         self.train_config = train_config
         self.seeds = [config.seed + i for i in range(config.rollouts)]
+        # the screened methods' first round, disjoint from every other evaluation's seeds
+        self.screen_seeds = [config.seed + 100 + i
+                             for i in range(config.screen.get("screen_rollouts", 0))]
         params = torch.stack([ex.params_tensor() for ex in library])
         # "ranges that span the values obtained by the genetic algorithm for each parameter"
         self.random_low, self.random_high = params.min(0).values, params.max(0).values
@@ -133,19 +162,31 @@ class Experiment:
         if method == "graphical_model":
             return infer_beams(self.model, self.spec, self.discretization, robot, height,
                                width=self.config.candidates)[1]
-        raise ValueError(f"method={method!r}: choose one of {list(METHODS)}")
+        if method in SCREENED_METHODS and self.config.screen:
+            n = self.config.screen["candidates"]
+            if method == "random_screened":
+                return random_params(n, generator, symmetric=True, low=self.random_low,
+                                     high=self.random_high)
+            return gm_proposals(self.model, self.discretization, robot, height, n,
+                                self.config.candidates, generator)
+        raise ValueError(f"method={method!r}: choose one of {list(self.config.methods())}")
 
     def figure(self, robot_name: str, progress=None) -> list[dict]:
         """Every rollout of the four methods over the heights, for one robot (Figs. 5–6)."""
         robot = Morphology.preset(robot_name)
         rows = []
         for h_index, height in enumerate(self.config.heights):
-            for m_index, method in enumerate(METHODS):
+            for m_index, method in enumerate(self.config.methods()):
                 generator = torch.Generator().manual_seed(
                     self.config.seed + 1000 * h_index + m_index)
                 params = self.candidates(method, robot, height, generator)
-                results, best = verify(params, robot, self.world(height), self.evaluator,
-                                       self.seeds)
+                if method in SCREENED_METHODS:
+                    results, best = screen(params, robot, self.world(height), self.evaluator,
+                                           self.screen_seeds, self.seeds,
+                                           self.config.screen["keep"])
+                else:
+                    results, best = verify(params, robot, self.world(height),
+                                           self.evaluator, self.seeds)
                 for c, rs in enumerate(results):
                     rows += [{"method": method, "robot": robot_name, "height": height,
                               "candidate": c, "chosen": c == best, "seed": r.seed,
@@ -282,12 +323,14 @@ def summarize(rows: list[dict], resamples: int = 2000, seed: int = 0) -> list[di
 
 
 def anova(rows: list[dict], robot: str):
-    """Two-way ANOVA (type II) of reward on method x height with interaction (statsmodels)."""
+    """Two-way ANOVA (type II) of reward on method x height with interaction (statsmodels),
+    over the paper's four methods (a screened method's kept gait has more rollouts)."""
     import pandas as pd
     import statsmodels.api as sm
     from statsmodels.formula.api import ols
 
-    frame = pd.DataFrame([r for r in rows if r["chosen"] and r["robot"] == robot])
+    frame = pd.DataFrame([r for r in rows if r["chosen"] and r["robot"] == robot
+                          and r["method"] in METHODS])
     fit = ols("reward ~ C(method) * C(height)", data=frame).fit()
     return sm.stats.anova_lm(fit, typ=2)
 
@@ -300,7 +343,7 @@ def plot_figure(summary: list[dict], robot: str, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for k, method in enumerate(METHODS):
+    for k, method in enumerate(METHODS + SCREENED_METHODS):
         cells = sorted((s for s in summary if s["robot"] == robot and s["method"] == method),
                        key=lambda s: s["height"])
         if not cells:

@@ -432,6 +432,27 @@ def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[in
     return results, best
 
 
+SCREEN_KEYS = ("candidates", "screen_rollouts", "keep")
+
+
+def check_screen_budget(budget: dict, where: str) -> dict:
+    """Validate a ``{candidates, screen_rollouts, keep}`` setting of :func:`screen`; an empty
+    one (screening off) passes. Raises ``ValueError`` naming ``where`` and the key."""
+    if not budget:
+        return budget
+    if set(budget) != set(SCREEN_KEYS):
+        raise ValueError(f"{where}: expected keys {', '.join(SCREEN_KEYS)}, got "
+                         f"{', '.join(sorted(budget))}")
+    for key in SCREEN_KEYS:
+        value = budget[key]
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{where}.{key}={value!r}: need an integer >= 1")
+    if budget["keep"] > budget["candidates"]:
+        raise ValueError(f"{where}.keep={budget['keep']} is more than "
+                         f"{where}.candidates={budget['candidates']}")
+    return budget
+
+
 def median_reward(results) -> float:
     """Median eq.-4 reward of one candidate's rollouts (the mean of the middle two if even)."""
     return float(statistics.median(r.reward for r in results))

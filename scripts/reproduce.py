@@ -30,7 +30,6 @@ from dcgait.beyond import ADAPT_METHODS, RIVALS, Beyond, BeyondConfig, plot_cell
 from dcgait.beyond import report as beyond_report
 from dcgait.experiments import (
     LABELS,
-    METHODS,
     Experiment,
     ExperimentConfig,
     anova,
@@ -120,7 +119,7 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
                 out: Path) -> list[str]:
     """Figs. 5-6, ANOVA, sample efficiency, leave-one-morphology-out and the pictures."""
     rows = []
-    with tqdm(total=len(config.robots) * len(config.heights) * len(METHODS),
+    with tqdm(total=len(config.robots) * len(config.heights) * len(config.methods()),
               desc="Figs. 5-6 cells") as bar:
         for robot in config.robots:
             rows += exp.figure(robot, bar)
@@ -187,14 +186,15 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
 def render_report(config, rows, summary, efficiency_rows, generalization) -> list[str]:
     lines = ["## Figs. 5-6: median reward of the kept candidate (95 % bootstrap CI)", ""]
     for robot in config.robots:
-        lines += [f"### {robot}", "", "| height (m) | " + " | ".join(LABELS[m] for m in METHODS)
-                  + " |", "|---" * (len(METHODS) + 1) + "|"]
+        lines += [f"### {robot}", "", "| height (m) | " + " | ".join(
+            LABELS[m] for m in config.methods()) + " |", "|---" * (len(config.methods()) + 1)
+            + "|"]
         for height in config.heights:
             cells = {s["method"]: s for s in summary if s["robot"] == robot
                      and s["height"] == height}
             lines.append(f"| {height:.3f} | " + " | ".join(
                 f"{cells[m]['median']:.3f} [{cells[m]['ci_low']:.3f}, {cells[m]['ci_high']:.3f}]"
-                for m in METHODS) + " |")
+                for m in config.methods()) + " |")
         lines.append("")
 
     def compare(robot, better, worse):
@@ -202,13 +202,13 @@ def render_report(config, rows, summary, efficiency_rows, generalization) -> lis
                 method=better) > median_of(rows, robot=robot, height=h, method=worse)]
         return wins
 
-    def shortfalls(robot, wins):
-        """The heights where the graphical model does not beat random, with both medians."""
+    def shortfalls(robot, wins, better="graphical_model", worse="random"):
+        """The heights where ``better`` does not beat ``worse``, with both medians."""
         def med(height, method):
             return median_of(rows, robot=robot, height=height, method=method)
 
-        return "".join(f"; not at {h:.3f} m ({med(h, 'graphical_model'):.3f} vs "
-                       f"{med(h, 'random'):.3f})" for h in config.heights if h not in wins)
+        return "".join(f"; not at {h:.3f} m ({med(h, better):.3f} vs "
+                       f"{med(h, worse):.3f})" for h in config.heights if h not in wins)
 
     lines += ["## The paper's claims beside this run", ""]
     for robot in config.robots:
@@ -227,6 +227,21 @@ def render_report(config, rows, summary, efficiency_rows, generalization) -> lis
             f"obstacles** (paper: yes). Here: at {len(flat_wins)} of {len(high)} heights "
             f">= 0.03 m.",
         ]
+        for worse in ("random", "random_screened") if config.screen else ():
+            wins = compare(robot, "graphical_model_screened", worse)
+            lines.append(
+                f"- **{robot}: {LABELS['graphical_model_screened']} beats {LABELS[worse]}** "
+                f"(beyond the paper; budget below). Here: at {len(wins)} of "
+                f"{len(config.heights)} heights"
+                f"{shortfalls(robot, wins, 'graphical_model_screened', worse)}.")
+    if config.screen:
+        c = config.screen
+        lines += ["", f"Screened: {c['candidates']} proposals (the {config.candidates} beams, "
+                  f"then draws from the model's distributions; uniform draws for random) on "
+                  f"{c['screen_rollouts']} rollout(s) each (seeds from {config.seed + 100}), the "
+                  f"{c['keep']} best also on the {config.rollouts} rollouts above: "
+                  f"{c['candidates'] * c['screen_rollouts'] + c['keep'] * config.rollouts} "
+                  f"rollouts, the other methods {config.candidates * config.rollouts}."]
     lines += ["", "ANOVA (reward ~ method x height, type II) per robot: see `anova_<robot>.txt`;"
               " the paper reports both factors and their interaction significant (p < 0.01).",
               "", "## Sample efficiency (rollouts to reach 90 % of the GA-in-environment reward)",

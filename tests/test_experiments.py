@@ -56,3 +56,18 @@ def test_random_params_are_symmetric_inside_the_given_range():
     free = random_params(5, torch.Generator().manual_seed(0), symmetric=False)
     free = free.reshape(5, 6, 8)[:, :, 2:]
     assert not torch.equal(free, free.transpose(1, 2))
+
+
+def test_a_bad_screening_budget_is_one_line_naming_the_key():
+    import pytest
+
+    from dcgait.experiments import ExperimentConfig
+
+    with pytest.raises(ValueError, match=r"experiment.screen.keep=9 is more than "
+                                         r"experiment.screen.candidates=4"):
+        ExperimentConfig(screen={"candidates": 4, "screen_rollouts": 1, "keep": 9})
+    with pytest.raises(ValueError, match="experiment.screen: expected keys"):
+        ExperimentConfig(screen={"candidates": 4})
+    assert ExperimentConfig().methods() == METHODS
+    assert ExperimentConfig(screen={"candidates": 4, "screen_rollouts": 1, "keep": 2}
+                            ).methods()[-2:] == ("graphical_model_screened", "random_screened")

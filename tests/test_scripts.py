@@ -106,14 +106,23 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     with (tmp_path / "rollouts.csv").open() as f:
         rows = list(csv.DictReader(f))
-    # 2 heights x (1 + 1 + 2 + 2 candidates) x 2 rollouts
-    assert len(rows) == 24
-    assert {r["method"] for r in rows} == {"ga", "ga_flat", "random", "graphical_model"}
+    # 2 heights x (1 + 1 + 2 + 2 candidates) x 2 rollouts, and per screened method
+    # 2 heights x (3 proposals x 1 rollout + the 2 best x 2)
+    assert len(rows) == 24 + 2 * 2 * 7
+    assert {r["method"] for r in rows} == {"ga", "ga_flat", "random", "graphical_model",
+                                           "graphical_model_screened", "random_screened"}
+    kept = [r for r in rows if r["method"] == "graphical_model_screened" and r["chosen"] == "True"
+            and r["height"] == "0.0"]
+    assert sorted(int(r["seed"]) for r in kept) == [1000000, 1000001, 1000100]
     for name in ("fig5_normal.png", "efficiency.png", "filmstrip.png", "limit_cycles.png",
                  "anova_normal.txt", "report.md", "provenance.json"):
         assert (tmp_path / name).stat().st_size > 0, name
     report = (tmp_path / "report.md").read_text()
     assert "graphical model beats random" in report and "Sample efficiency" in report
+    assert "graphical model, screened beats random, screened" in report
+    assert "7 rollouts, the other methods 4" in report
+    # the ANOVA is over the paper's four methods only
+    assert "screened" not in (tmp_path / "anova_normal.txt").read_text()
 
 
 def test_library_multirun_jobs_share_one_file(tmp_path):
