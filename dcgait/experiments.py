@@ -354,7 +354,7 @@ def plot_figure(summary: list[dict], robot: str, path: Path) -> Path:
                         [c["ci_high"] - c["median"] for c in cells]])
         ax.errorbar(h, med, yerr=err, marker="o", capsize=3, label=LABELS[method])
     ax.set_xlabel("obstacle height (m)")
-    ax.set_ylabel("reward (eq. 4), median of 8 rollouts")
+    ax.set_ylabel("reward (eq. 4), median of the kept candidate")
     ax.set_title(f"{robot} hexapod: median with 95% bootstrap CI")
     ax.axhline(0, color="grey", lw=0.5)
     ax.legend(fontsize=8)
