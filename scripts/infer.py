@@ -88,6 +88,9 @@ def main(cfg: DictConfig) -> None:
         print(f"{mark}{b['rank']:4d} {b['source']:6s} {b['log_likelihood']:8.2f} "
               f"{b['median_reward']:14.3f} {y:16.3f} {sum(b['fell']):5d}/{len(b['fell'])}")
     print(f"chosen candidate {chosen} ({beams[chosen]['source']}); wrote {out}")
+    if robot.faults and search.candidates == search.width:
+        print("hint: search=adapt spends the same rollouts on 16 screened proposals, which "
+              "adapts to a failed joint far more often (README, 'Beyond the paper')")
 
 
 if __name__ == "__main__":

@@ -206,6 +206,7 @@ def test_infer_with_a_failed_joint(expanded, tmp_path):
     assert doc["robot"]["faults"] == [{"leg": "LM", "joint": "femur", "locked": 0.6}]
     # the damage rule of the synthetic library: the locked leg swings wide (a at level 18)
     assert all(b["levels"][8] == 18 for b in doc["beams"][:1])
+    assert "hint: search=adapt" in out.stdout
 
 
 @pytest.mark.parametrize("override,message", [
