@@ -85,8 +85,11 @@ ADAPT_CLAIMS = {
     "unseen": [("adapt_gm_expanded", "random"), ("adapt_gm_paper", "random"),
                ("adapt_gm_expanded", "adapt_random"), ("adapt_gm_paper", "adapt_random")],
     "damaged": [("adapt_gm_expanded", "intact"), ("adapt_gm_paper", "intact"),
+                ("adapt_gm_expanded", "intact_ga"),
                 ("adapt_gm_expanded", "adapt_gm_expanded_blind"),
                 ("adapt_gm_expanded", "adapt_random")]}
+#: The references beside each case's screened methods in the report.
+ADAPT_REFERENCES = {"unseen": ("random",), "damaged": ("intact", "intact_ga")}
 
 
 @dataclass(frozen=True)
@@ -362,7 +365,7 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
                       f"rollouts kept: {budget} rollouts per method (the protocol above: "
                       f"{config.candidates * config.rollouts}).", ""]
             lines += _tables(config, rows, summary, heldout, robots,
-                             (RIVALS[case],) + ADAPT_METHODS[case], ADAPT_CLAIMS[case])
+                             ADAPT_REFERENCES[case] + ADAPT_METHODS[case], ADAPT_CLAIMS[case])
     lines += ["### Sample efficiency", "",
               f"Rollouts ({config.efficiency_rollouts} per candidate, up to "
               f"{config.efficiency_budget} candidates) until the best median reached the "
