@@ -416,6 +416,9 @@ def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[in
     if isinstance(keep, bool) or not isinstance(keep, int) or not 1 <= keep <= len(params):
         raise ValueError(f"keep={keep!r}: need an integer in [1, {len(params)}] (the number "
                          f"of candidates)")
+    if not screen_seeds:
+        raise ValueError("screen_seeds is empty: every candidate needs at least one screening "
+                         "rollout")
     if set(screen_seeds) & set(confirm_seeds):
         raise ValueError("screen_seeds and confirm_seeds overlap; confirmation needs rollouts "
                          "the screening did not choose by")

@@ -32,7 +32,13 @@ from dcgait.factor_graph import DEFAULT_MODEL, EXPANDED_MODEL, load_checkpoint
 from dcgait.library import atomic_write_text
 from dcgait.provenance import provenance
 from dcgait.robot import JointFault, Morphology
-from dcgait.search import infer_candidates, median_reward, screen, verify
+from dcgait.search import (
+    check_screen_budget,
+    infer_candidates,
+    median_reward,
+    screen,
+    verify,
+)
 
 
 @hydra.main(config_path="../conf", config_name="infer", version_base=None)
@@ -54,6 +60,9 @@ def main(cfg: DictConfig) -> None:
     if search.candidates < search.width:
         raise ValueError(f"search.candidates={search.candidates} is less than search.width="
                          f"{search.width}: the candidates are the beams and then draws")
+    if search.candidates > search.width:
+        check_screen_budget({k: search[k] for k in ("candidates", "screen_rollouts", "keep")},
+                            "search")
     start = time.perf_counter()
     levels, params, loglik = infer_candidates(
         model, model.spec, discretization, robot, world.obstacle_height, cfg.behavior,

@@ -60,3 +60,8 @@ def test_screening_without_confirmation_is_one_round(evaluator, candidates):
 def test_screen_rejects_bad_input_in_one_line(evaluator, candidates, keep, confirm, message):
     with pytest.raises(ValueError, match=message.replace("[", r"\[").replace("]", r"\]")):
         screen(candidates, PRESETS["normal"], Terrain(), evaluator, SCREEN, confirm, keep)
+
+
+def test_screen_needs_a_screening_rollout(evaluator, candidates):
+    with pytest.raises(ValueError, match="screen_seeds is empty"):
+        screen(candidates, PRESETS["normal"], Terrain(), evaluator, [], CONFIRM, 2)

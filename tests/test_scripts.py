@@ -83,6 +83,14 @@ def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
               f"hydra.run.dir={tmp_path}/bad", *FAST)
     assert bad.returncode != 0 and "Traceback" not in bad.stderr
     assert "search.candidates=4 is less than search.width=8" in bad.stderr
+    for override, message in (("search.screen_rollouts=0", "search.screen_rollouts=0: need an "
+                                                           "integer >= 1"),
+                              ("search.keep=17", "search.keep=17 is more than "
+                                                 "search.candidates=16")):
+        bad = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search=adapt", override,
+                  f"hydra.run.dir={tmp_path}/bad", *FAST)
+        assert bad.returncode != 0 and "Traceback" not in bad.stderr
+        assert message in bad.stderr
 
 
 @pytest.mark.parametrize("override,message", [
