@@ -26,7 +26,13 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
-from dcgait.beyond import ADAPT_METHODS, RIVALS, Beyond, BeyondConfig, plot_cells
+from dcgait.beyond import (
+    ADAPT_METHODS,
+    ADAPT_REFERENCES,
+    Beyond,
+    BeyondConfig,
+    plot_cells,
+)
 from dcgait.beyond import report as beyond_report
 from dcgait.experiments import (
     LABELS,
@@ -175,7 +181,7 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
             figures.append(plot_cells(summary, rows, case, out / f"beyond_{case}.png"))
             if config.adapt:
                 figures.append(plot_cells(summary, rows, case, out / f"beyond_{case}_adapt.png",
-                                          (RIVALS[case],) + ADAPT_METHODS[case]))
+                                          ADAPT_REFERENCES[case] + ADAPT_METHODS[case]))
     figures.append(plot_efficiency(traces, targets, config.efficiency_rollouts,
                                    out / "beyond_efficiency.png"))
     return beyond_report(config, rows, summary, efficiency_rows) + [
