@@ -77,7 +77,7 @@ def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
     assert doc["chosen"] in [c["rank"] for c in finalists]
     assert candidates[doc["chosen"]]["median_reward"] == max(c["median_reward"]
                                                             for c in finalists)
-    # a draw's log-likelihood is its levels' sum in the same table as the beams'
+    # scored in the same table as the beams: no draw is more likely than the top beam
     assert all(c["log_likelihood"] <= candidates[0]["log_likelihood"] for c in candidates)
     bad = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search.candidates=4",
               f"hydra.run.dir={tmp_path}/bad", *FAST)
