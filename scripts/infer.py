@@ -33,6 +33,7 @@ from dcgait.library import atomic_write_text
 from dcgait.provenance import provenance
 from dcgait.robot import JointFault, Morphology
 from dcgait.search import (
+    SCREEN_KEYS,
     check_screen_budget,
     infer_candidates,
     median_reward,
@@ -61,8 +62,7 @@ def main(cfg: DictConfig) -> None:
         raise ValueError(f"search.candidates={search.candidates} is less than search.width="
                          f"{search.width}: the candidates are the beams and then draws")
     if search.candidates > search.width:
-        check_screen_budget({k: search[k] for k in ("candidates", "screen_rollouts", "keep")},
-                            "search")
+        check_screen_budget({k: search[k] for k in SCREEN_KEYS}, "search")
     start = time.perf_counter()
     levels, params, loglik = infer_candidates(
         model, model.spec, discretization, robot, world.obstacle_height, cfg.behavior,

@@ -83,7 +83,7 @@ def best_beam(model, features, discretization, robot, height, ev) -> tuple:
     return median_reward(results[best]), beams[best:best + 1]
 
 
-def compare_protocols(model, features, discretization, damaged, examples, ev) -> None:
+def compare_protocols(model, features, discretization, examples, damaged, ev) -> None:
     """Print, per way of spending 64 rollouts, its wins and mean gain over the intact gait."""
     chose = [3_000_100 + i for i in range(8)]
     first = [3_000_200 + i for i in range(2)]
@@ -147,21 +147,21 @@ def main() -> None:
         parser.error(f"unknown variant(s) {sorted(unknown)}; choose from {list(variants)}")
     robots, damaged = validation_robots(), validation_damaged(paper)
     with make_evaluator("pool", SimConfig()) as ev:
-        if args.protocols:
-            features, examples, weights, overrides = variants["expanded_adapted_l2x10"]
-            features = FeatureSpec(spec[features])
-            discretization = Discretization(features.levels)
-            data = LabelledSet.from_library(examples, features, discretization, weights)
-            model, _ = train(FactorGraph(features), data, {**defaults, **overrides}, seed=0)
-            compare_protocols(model, features, discretization, damaged, examples, ev)
-            return
-        for name in args.variants or variants:
-            start = time.perf_counter()
+        def trained(name):
+            """(model, features, discretization, examples) of a variant, trained with seed 0."""
             features, examples, weights, overrides = variants[name]
             features = FeatureSpec(spec[features])
             discretization = Discretization(features.levels)
             data = LabelledSet.from_library(examples, features, discretization, weights)
             model, _ = train(FactorGraph(features), data, {**defaults, **overrides}, seed=0)
+            return model, features, discretization, examples
+
+        if args.protocols:
+            compare_protocols(*trained("expanded_adapted_l2x10"), damaged, ev)
+            return
+        for name in args.variants or variants:
+            start = time.perf_counter()
+            model, features, discretization, _ = trained(name)
             scores = [best_beam(model, features, discretization, robot, height, ev)[0]
                       for robot in robots for height in HEIGHTS]
             gains, intact = [], {}  # each preset and height has two faults: one intact gait
