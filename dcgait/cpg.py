@@ -1,60 +1,62 @@
 r"""Batched super-elliptical central pattern generator (the paper's eqs. 1–3).
 
-Each leg :math:`i` carries one oscillator with state :math:`(x_i, y_i)`:
+Each leg :math:`i` carries one oscillator. Its state is kept in coordinates normalized by the
+leg's semi-axes, :math:`u_i = (x_i - c_x)/a_i`, :math:`v_i = (y_i - c_y)/b_i`, where eq. 3
+reads
 
 .. math::
 
-    H_i(x, y) &= \left|\frac{x - c_x}{a_i}\right|^n + \left|\frac{y - c_y}{b_i}\right|^n
-        \qquad (3)
+    H(u, v) = |u|^n + |v|^n \qquad (3)
 
-    \dot x_i &= -\omega\,\partial_y H_i + \gamma\,(1 - H_i)\,\partial_x H_i \qquad (1)
+    \dot u_i = -\omega\,\partial_v H + \gamma\,(1 - H)\,\partial_u H \qquad (1)
 
-    \dot y_i &= \omega\,\partial_x H_i + \gamma\,(1 - H_i)\,\partial_y H_i
-        + \lambda \sum_j K_{ij}\,(y_j - c_y) \qquad (2)
+    \dot v_i = \omega\,\partial_u H + \gamma\,(1 - H)\,\partial_v H
+        + \lambda s \tanh\Big(\frac{1}{s}\sum_j K_{ij}\, v_j\Big) \qquad (2)
 
-The :math:`\gamma` term pulls every oscillator onto its super-ellipse :math:`H_i = 1`; the
-:math:`\omega` term circulates along it, counter-clockwise in :math:`(x, y)` for
-:math:`\omega > 0`; the coupling acts on the *other* legs' :math:`y_j` measured from
-:math:`c_y`. Positive :math:`K_{ij}` pulls legs :math:`i, j` into phase, negative into
-anti-phase (:data:`TRIPOD_K`).
+and the outputs are :math:`x_i = c_x + a_i u_i`, :math:`y_i = c_y + b_i v_i`. The
+:math:`\gamma` term pulls every oscillator onto :math:`H = 1`; the :math:`\omega` term
+circulates along it, counter-clockwise; positive :math:`K_{ij}` pulls legs :math:`i, j`
+into phase, negative into anti-phase (:data:`TRIPOD_K`).
 
-**Period.** On :math:`H = 1` (and :math:`\lambda = 0`) the flow is Hamiltonian-like,
-:math:`\dot x = -\omega H_y,\ \dot y = \omega H_x`, so the period is
-:math:`T = \frac{1}{\omega}\,\frac{dA}{dh}\big|_{h=1}` where :math:`A(h) = h^{2/n}\,ab\,A_n`
-is the area of :math:`\{H \le h\}` and :math:`A_n = 4\,\Gamma(1 + 1/n)^2 / \Gamma(1 + 2/n)` the
-area of the unit super-ellipse: :math:`T = 2ab\,A_n / (n\omega)`; for :math:`n = 2`,
-:math:`T = \pi ab/\omega` (:func:`limit_cycle_period`).
+**Why normalized.** Written on the raw states, the paper's equations make the period
+:math:`2ab\,A_n/(n\omega)` collapse with the axes (a leg with small :math:`a, b` vibrates
+at tens of Hz, and :math:`a = 0` or :math:`b = 0` is undefined), and the coupling of leg
+:math:`j` on leg :math:`i` scale with :math:`b_j`. Here the axes only scale the output: the
+timing of every leg is the same function of :math:`K`, :math:`a_i` is the stride and
+:math:`b_i` the lift, and every value in the paper's ranges is a distinct gait —
+:math:`a_i = 0` is a leg that does not swing, :math:`b_i = 0` one that does not lift.
+
+**Stepping frequency.** The uncoupled period is :math:`T = 2A_n/(n\omega)`
+(:func:`limit_cycle_period`; :math:`A_n = 4\Gamma(1 + 1/n)^2/\Gamma(1 + 2/n)` is the area of
+the unit super-ellipse), 0.5 s (2 Hz) at the defaults. Coupling changes the speed along the
+cycle, and an unbounded drive (:math:`\lambda\sum_j K_{ij} v_j`, up to
+:math:`26\lambda` in the paper's ranges) can whip a leg round in 0.2 s; the saturation
+:math:`s` caps the drive at :math:`\lambda s` so that no coupling in the ranges makes a
+stride shorter than :data:`MIN_STRIDE_PERIOD` (:func:`stride_periods`), while the tripod's
+own drive (:math:`|\sum_j K_{ij} v_j| \le 5`) stays near the linear range.
+
+**Coordination within a second.** With :math:`\lambda = 4` and :math:`s = 2` the tripod
+coupling locks two anti-phase tripods from uniformly random starting phases within 1 s;
+with :math:`\lambda = 0.2` (the public ports' value, for runs of minutes) it takes ~30 s, so
+inside a rollout of seconds the gait's coordination would be the initial condition's, not
+:math:`K`'s.
 
 **Parameters** (48 per candidate, the paper's ranges in :data:`PARAM_RANGES`), leg by leg:
 ``a_i, b_i, K[i, 0], …, K[i, 5]``, so leg :math:`i` occupies ``params[:, 8i:8i+8]``.
 
 **Initial state.** Unless given, oscillator :math:`i` starts on its limit cycle at phase
-:math:`\theta_i = 2\pi i/6`, i.e. where the ray of angle :math:`\theta_i` in normalized
-coordinates meets :math:`H_i = 1`:
-:math:`x_i = c_x + a_i\cos\theta_i / r_i,\ y_i = c_y + b_i\sin\theta_i / r_i` with
-:math:`r_i = (|\cos\theta_i|^n + |\sin\theta_i|^n)^{1/n}` (:math:`r_i = 1` for :math:`n = 2`),
-so that :math:`\operatorname{atan2}((y_i - c_y)/b_i, (x_i - c_x)/a_i) = \theta_i`. The phases
-are distinct because a symmetric network started in sync stays in sync for ever, which would
-hide what the coupling does. (For :data:`TRIPOD_K` they lie close to the unstable splay state,
-so a tripod settles only after ~30 s at :math:`\lambda = 0.2`; simulators add seeded noise.)
+:math:`\theta_i = 2\pi i/6` (:func:`cycle_point`); the simulator draws every phase
+uniformly per rollout seed.
 
-**Guards.** :math:`H` is undefined at :math:`a = 0` or :math:`b = 0`, both inside the paper's
-ranges, so the axes are clamped below at ``min_axis`` = 0.5. The floor is set by the
-integration, not by the physics: the period :math:`2ab\,A_n/(n\omega)` shrinks with the
-axes (0.077 s at :math:`a = b = 0.5`, 0.8 ms at 0.05), and below ~0.5 no fixed step the
-simulator can afford follows the cycle. Measured on 128 uniform candidates against a
-64x finer reference: with ``min_axis`` 0.5 and RK4 at 480 Hz (4 steps per 120 Hz control
-period, as :mod:`dcgait.sim` integrates) no trajectory deviates by more than 0.2 axes; at
-120 Hz 37 % do, and with ``min_axis`` 0.05 62 % still do at 480 Hz — their outputs flip
-between extremes every step, which a GA happily exploits as "vibration gaits". The exact
-flow never leaves :math:`c \pm 1.5\cdot\text{axis}` on those candidates; as a last line
-of defence every step resets non-finite states to the centre and clamps to that box, so any
-parameter vector yields a bounded trajectory rather than NaNs that would poison a batch.
+**Guards.** Every step resets a non-finite state to the centre and clamps :math:`(u, v)` to
+:math:`\pm` :data:`STATE_BOX`, so any parameter vector yields a bounded trajectory rather
+than NaNs that would poison a batch.
 
 **Determinism.** A candidate's trajectory is bit-identical whatever the batch size and its
 position in the batch: only element-wise IEEE operations are used (powers by repeated
 multiplication, the coupling sum as an explicit loop over :math:`j`), never reductions or
-transcendental kernels whose vectorized and scalar paths round differently.
+matrix products whose vectorized and scalar paths round differently (``torch.tanh`` is
+layout-invariant on this build; the batch-invariance test checks it).
 
 **Joint targets** (:meth:`CPG.joint_targets`), 18 per step in URDF joint order
 (``leg0_coxa, leg0_femur, leg0_tibia, leg1_coxa, …``). :math:`x` falls during the upper
@@ -115,8 +117,11 @@ TRIPOD_K: tuple[tuple[float, ...], ...] = (
 STRIDE_SCALE = 0.15
 #: Femur radians per CPG unit of :math:`y - c_y` above the centre (:math:`S_Y`).
 LIFT_SCALE = 0.4
-#: The state is clamped to the centre ± this many axes after every step.
+#: The normalized state is clamped to ± this after every step.
 STATE_BOX = 1.5
+#: No coupling in the paper's ranges makes a stride shorter than this at the default
+#: constants (seconds; 3.5 Hz): measured with :func:`stride_periods` in ``tests/test_cpg.py``.
+MIN_STRIDE_PERIOD = 1.0 / 3.5
 
 
 def param_names() -> list[str]:
@@ -216,21 +221,63 @@ def tripod_params(dtype: torch.dtype = torch.float64) -> Tensor:
     return pack_params(3.0 * ones, 0.6 * ones, torch.tensor([TRIPOD_K], dtype=dtype))[0]
 
 
-def limit_cycle_period(
-    a: float | Tensor, b: float | Tensor, n: int, omega: float
-) -> float | Tensor:
-    """Period of one uncoupled oscillator on its limit cycle, :math:`2ab\\,A_n/(n\\omega)`.
+def limit_cycle_period(n: int, omega: float) -> float:
+    """Period of one uncoupled oscillator on its limit cycle, :math:`2A_n/(n\\omega)` seconds.
 
-    Args:
-        a, b: semi-axes (floats or tensors of any shape).
-        n: shape exponent.
-        omega: phase speed :math:`\\omega`.
-
-    Returns:
-        Seconds, of the shape of ``a * b``; :math:`\\pi ab/\\omega` for ``n = 2``.
+    The same for every :math:`a, b` (the axes only scale the output); :math:`\\pi/\\omega`
+    for ``n = 2``.
     """
     unit_area = 4.0 * math.gamma(1.0 + 1.0 / n) ** 2 / math.gamma(1.0 + 2.0 / n)
-    return 2.0 * a * b * unit_area / (n * omega)
+    return 2.0 * unit_area / (n * omega)
+
+
+def phases(x: Tensor, y: Tensor, params: Tensor, cx: float = 0.0, cy: float = 0.0) -> Tensor:
+    """Each oscillator's phase :math:`\\operatorname{atan2}(v, u)` along a trajectory.
+
+    Args:
+        x, y: ``B x T x 6`` from :meth:`CPG.integrate`.
+        params: ``B x 48``; legs with a zero axis have no defined phase (NaN).
+
+    Returns:
+        ``B x T x 6`` radians in :math:`(-\\pi, \\pi]`.
+    """
+    a, b, _ = unpack_params(params)
+    a, b = a.unsqueeze(1), b.unsqueeze(1)
+    return torch.atan2((y - cy) / b, (x - cx) / a)
+
+
+def wrap(angle: Tensor) -> Tensor:
+    """Angles wrapped to :math:`[-\\pi, \\pi)`."""
+    return torch.remainder(angle + math.pi, 2.0 * math.pi) - math.pi
+
+
+def stride_periods(v: Tensor, dt: float, threshold: float = 0.5) -> list[list[list[float]]]:
+    """Durations of every complete stride of every leg.
+
+    A stride starts each time the normalized lift :math:`v` rises through ``+threshold``
+    after having been below ``-threshold`` (hysteresis: jitter about the centre is no step).
+
+    Args:
+        v: ``B x T x 6`` normalized lifts, :math:`(y - c_y)/b`.
+        dt: seconds between samples.
+
+    Returns:
+        ``[candidate][leg]`` lists of stride durations, seconds.
+    """
+    out = []
+    for trace in v.detach().to(torch.float64).cpu().numpy():
+        legs = []
+        for s in trace.T:
+            starts, armed = [], False
+            for t, value in enumerate(s):
+                if value < -threshold:
+                    armed = True
+                elif armed and value > threshold:
+                    starts.append(t)
+                    armed = False
+            legs.append([(t1 - t0) * dt for t0, t1 in zip(starts, starts[1:])])
+        out.append(legs)
+    return out
 
 
 def cycle_point(theta: float, n: int) -> tuple[float, float]:
@@ -238,7 +285,8 @@ def cycle_point(theta: float, n: int) -> tuple[float, float]:
 
     ``(u, v) = (cos θ, sin θ) / r`` with :math:`r = (|\\cos θ|^n + |\\sin θ|^n)^{1/n}`, so that
     ``atan2(v, u) = θ``. Scalar math, so the result never depends on how a batch is laid out;
-    the simulator starts each oscillator at ``c + axis * cycle_point(θ_i + noise, n)``.
+    the simulator starts oscillator ``i`` at ``cycle_point(θ_i, n)`` with a seeded uniform
+    :math:`θ_i`.
     """
     cos, sin = math.cos(theta), math.sin(theta)
     radius = (abs(cos) ** n + abs(sin) ** n) ** (1.0 / n)
@@ -256,39 +304,32 @@ def _abs_pow(u: Tensor, k: int) -> Tensor:
     return r
 
 
-def superellipse(
-    x: Tensor, y: Tensor, a: Tensor, b: Tensor, cx: float, cy: float, n: int
-) -> tuple[Tensor, Tensor, Tensor]:
-    """The shape function :math:`H` of eq. 3 and its gradient, offsets included.
+def superellipse(u: Tensor, v: Tensor, n: int) -> tuple[Tensor, Tensor, Tensor]:
+    """The shape function :math:`H` of eq. 3 in normalized coordinates, and its gradient.
 
     Args:
-        x, y: oscillator states, ``B x 6``.
-        a, b: semi-axes, ``B x 6`` (positive).
-        cx, cy: centre :math:`(c_x, c_y)`.
+        u, v: :math:`(x - c_x)/a` and :math:`(y - c_y)/b`, any shape.
         n: shape exponent, an integer ``>= 2``.
 
     Returns:
-        ``(H, dH/dx, dH/dy)``, each ``B x 6``.
+        ``(H, dH/du, dH/dv)``, each of the shape of ``u``.
     """
-    u = (x - cx) / a
-    v = (y - cy) / b
     # sign(u) |u|^(n-1) written as u |u|^(n-2): exact for odd n too, and no sign() kernel.
     su = u * _abs_pow(u, n - 2)
     sv = v * _abs_pow(v, n - 2)
-    h = su * u + sv * v
-    return h, (n * su) / a, (n * sv) / b
+    return su * u + sv * v, n * su, n * sv
 
 
 class CPG(torch.nn.Module):
     """Six coupled super-elliptical oscillators, integrated for a batch of candidates.
 
     Args:
-        omega: phase speed :math:`\\omega` (rad/s scale of the circulation).
+        omega: phase speed :math:`\\omega`; the uncoupled period is :math:`2A_n/(n\\omega)`.
         gamma: forcing :math:`\\gamma` towards the limit cycle.
         lam: coupling strength :math:`\\lambda`.
+        saturation: :math:`s`, the coupling drive is :math:`\\lambda s \\tanh(\\sum_j K_{ij} v_j / s)`.
         n: shape exponent, an integer ``>= 2`` (2: ellipse, 4: rounded rectangle).
         cx, cy: centre :math:`(c_x, c_y)` of every oscillator (the nominal posture).
-        min_axis: lower clamp of the semi-axes :math:`a, b` (:math:`H` is undefined at 0).
 
     The constants are plain Python attributes so that ``torch.jit.script(CPG(...))`` bakes
     them in; the module has no learnable parameters and its dtype follows ``params``.
@@ -296,30 +337,32 @@ class CPG(torch.nn.Module):
 
     def __init__(
         self,
-        omega: float = 6.0,
-        gamma: float = 3.0,
-        lam: float = 0.2,
+        omega: float = 3.708,
+        gamma: float = 4.0,
+        lam: float = 4.0,
+        saturation: float = 2.0,
         n: int = 4,
         cx: float = 0.0,
         cy: float = 0.0,
-        min_axis: float = 0.5,
     ) -> None:
         super().__init__()
-        for name, value in (("omega", omega), ("gamma", gamma), ("lam", lam), ("cx", cx),
-                            ("cy", cy), ("min_axis", min_axis)):
+        for name, value in (("omega", omega), ("gamma", gamma), ("lam", lam),
+                            ("saturation", saturation), ("cx", cx), ("cy", cy)):
             if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
                 raise ValueError(f"cpg.{name}={value!r}: expected a finite number")
         if isinstance(n, bool) or not isinstance(n, Integral) or n < 2:
             raise ValueError(f"cpg.n={n!r}: expected an integer >= 2 (powers are exact products)")
-        if min_axis <= 0:
-            raise ValueError(f"cpg.min_axis={min_axis!r}: expected > 0 (H is undefined at 0)")
+        if omega <= 0:
+            raise ValueError(f"cpg.omega={omega!r}: expected > 0 (the cycle's direction is fixed)")
+        if saturation <= 0:
+            raise ValueError(f"cpg.saturation={saturation!r}: expected > 0")
         self.omega = float(omega)
         self.gamma = float(gamma)
         self.lam = float(lam)
+        self.saturation = float(saturation)
         self.n = int(n)
         self.cx = float(cx)
         self.cy = float(cy)
-        self.min_axis = float(min_axis)
         # Integers: TorchScript's torch.tensor(List[float]) rounds through float32.
         self.side_sign = [int(s) for s in SIDE_SIGN]
         self.stride_scale = STRIDE_SCALE
@@ -330,50 +373,47 @@ class CPG(torch.nn.Module):
         self.state_box = STATE_BOX
 
     def extra_repr(self) -> str:
-        return (f"omega={self.omega}, gamma={self.gamma}, lam={self.lam}, n={self.n}, "
-                f"cx={self.cx}, cy={self.cy}, min_axis={self.min_axis}")
+        return (f"omega={self.omega}, gamma={self.gamma}, lam={self.lam}, "
+                f"saturation={self.saturation}, n={self.n}, cx={self.cx}, cy={self.cy}")
 
     def forward(
         self,
         params: Tensor,
         steps: int,
         dt: float,
-        x0: Tensor | None = None,
-        y0: Tensor | None = None,
+        u0: Tensor | None = None,
+        v0: Tensor | None = None,
     ) -> tuple[Tensor, Tensor]:
         """Same as :meth:`integrate`."""
-        return self.integrate(params, steps, dt, x0, y0)
+        return self.integrate(params, steps, dt, u0, v0)
 
     @torch.jit.export
-    def vector_field(
-        self, x: Tensor, y: Tensor, a: Tensor, b: Tensor, coupling: Tensor
-    ) -> tuple[Tensor, Tensor]:
-        """Right-hand side of eqs. 1–2.
+    def vector_field(self, u: Tensor, v: Tensor, coupling: Tensor) -> tuple[Tensor, Tensor]:
+        """Right-hand side of eqs. 1–2 in normalized coordinates.
 
         Args:
-            x, y: states, ``B x 6``.
-            a, b: semi-axes, ``B x 6`` (already clamped to ``min_axis``).
+            u, v: normalized states :math:`((x - c_x)/a, (y - c_y)/b)`, ``B x 6``.
             coupling: ``B x 6 x 6``, row ``i`` drives leg ``i``.
 
         Returns:
-            ``(dx/dt, dy/dt)``, each ``B x 6``.
+            ``(du/dt, dv/dt)``, each ``B x 6``.
         """
-        return self._vector_field(x, y, a, b, [coupling[:, :, j] for j in range(6)])
+        return self._vector_field(u, v, [coupling[:, :, j] for j in range(6)])
 
-    def _vector_field(
-        self, x: Tensor, y: Tensor, a: Tensor, b: Tensor, columns: list[Tensor]
-    ) -> tuple[Tensor, Tensor]:
+    def _vector_field(self, u: Tensor, v: Tensor, columns: list[Tensor]) -> tuple[Tensor, Tensor]:
         # ``columns[j]`` is ``coupling[:, :, j]``, sliced once per integration, not per stage.
-        h, h_x, h_y = superellipse(x, y, a, b, self.cx, self.cy, self.n)
+        h, h_u, h_v = superellipse(u, v, self.n)
         forcing = self.gamma * (1.0 - h)
         # An explicit loop in fixed order, not a matmul: its sums would round by batch layout.
-        drive = torch.zeros_like(y)
-        relative = y - self.cy
+        drive = torch.zeros_like(v)
         for j in range(6):
-            drive = drive + columns[j] * relative[:, j : j + 1]
-        dx = forcing * h_x - self.omega * h_y
-        dy = self.omega * h_x + forcing * h_y + self.lam * drive
-        return dx, dy
+            drive = drive + columns[j] * v[:, j : j + 1]
+        du = forcing * h_u - self.omega * h_v
+        # Saturated: the coupling can pull a leg's phase, never whip it round faster than
+        # lam * saturation allows (see "Stepping frequency" in the module docstring).
+        dv = self.omega * h_u + forcing * h_v \
+            + (self.lam * self.saturation) * torch.tanh(drive / self.saturation)
+        return du, dv
 
     @torch.jit.export
     def integrate(
@@ -381,8 +421,8 @@ class CPG(torch.nn.Module):
         params: Tensor,
         steps: int,
         dt: float,
-        x0: Tensor | None = None,
-        y0: Tensor | None = None,
+        u0: Tensor | None = None,
+        v0: Tensor | None = None,
     ) -> tuple[Tensor, Tensor]:
         """Integrate eqs. 1–3 with fixed-step RK4.
 
@@ -391,51 +431,49 @@ class CPG(torch.nn.Module):
                 accepted, :func:`validate_params` checks the paper's ranges.
             steps: number of RK4 steps (``>= 0``).
             dt: step, seconds (``> 0``), e.g. ``1/120`` at the control rate.
-            x0, y0: optional ``B x 6`` initial states; by default each leg starts on its limit
-                cycle at phase :math:`2\\pi i/6`. They are returned as given at index 0.
+            u0, v0: optional ``B x 6`` initial normalized states; by default leg :math:`i`
+                starts on its limit cycle at phase :math:`2\\pi i/6`.
 
         Returns:
-            ``(x, y)``, each ``B x (steps + 1) x 6``; index 0 is the initial state. Every later
-            state is finite and inside the box :math:`c \\pm 1.5\\cdot\\text{axis}`.
+            ``(x, y)``, each ``B x (steps + 1) x 6``: :math:`c + \\text{axis}\\cdot(u, v)`,
+            index 0 the initial state. Every later :math:`(u, v)` is finite and inside
+            :math:`\\pm 1.5`.
         """
         if params.dim() != 2 or params.size(1) != 48:
             raise ValueError("params: expected shape B x 48")
         if steps < 0 or not dt > 0.0:
             raise ValueError("integrate: expected steps >= 0 and dt > 0")
         a, b, coupling = unpack_params(params)
-        a = torch.clamp(a, min=self.min_axis)
-        b = torch.clamp(b, min=self.min_axis)
         # From a fixed 6-vector, never from the batch: the same bits whatever B is.
         phase = torch.arange(6, dtype=torch.float64, device=a.device) * (math.pi / 3.0)
         cos, sin = torch.cos(phase), torch.sin(phase)
         radius = (_abs_pow(cos, self.n) + _abs_pow(sin, self.n)) ** (1.0 / self.n)
-        if x0 is None:
-            x = self.cx + a * (cos / radius).to(a.dtype)
+        if u0 is None:
+            u = (cos / radius).to(a.dtype).expand_as(a)
         else:
-            x = x0.to(dtype=a.dtype, device=a.device).expand_as(a)
-        if y0 is None:
-            y = self.cy + b * (sin / radius).to(b.dtype)
+            u = u0.to(dtype=a.dtype, device=a.device).expand_as(a)
+        if v0 is None:
+            v = (sin / radius).to(a.dtype).expand_as(a)
         else:
-            y = y0.to(dtype=b.dtype, device=b.device).expand_as(b)
-        x_lo, x_hi = self.cx - self.state_box * a, self.cx + self.state_box * a
-        y_lo, y_hi = self.cy - self.state_box * b, self.cy + self.state_box * b
+            v = v0.to(dtype=a.dtype, device=a.device).expand_as(a)
+        box = self.state_box
         half, sixth = 0.5 * dt, dt / 6.0
         columns = [coupling[:, :, j] for j in range(6)]
-        xs, ys = [x], [y]
+        us, vs = [u], [v]
         for _ in range(steps):
-            k1x, k1y = self._vector_field(x, y, a, b, columns)
-            k2x, k2y = self._vector_field(x + half * k1x, y + half * k1y, a, b, columns)
-            k3x, k3y = self._vector_field(x + half * k2x, y + half * k2y, a, b, columns)
-            k4x, k4y = self._vector_field(x + dt * k3x, y + dt * k3y, a, b, columns)
-            x = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-            y = y + sixth * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
-            x = torch.nan_to_num(x, nan=self.cx, posinf=self.cx, neginf=self.cx)
-            y = torch.nan_to_num(y, nan=self.cy, posinf=self.cy, neginf=self.cy)
-            x = torch.minimum(torch.maximum(x, x_lo), x_hi)
-            y = torch.minimum(torch.maximum(y, y_lo), y_hi)
-            xs.append(x)
-            ys.append(y)
-        return torch.stack(xs, dim=1), torch.stack(ys, dim=1)
+            k1u, k1v = self._vector_field(u, v, columns)
+            k2u, k2v = self._vector_field(u + half * k1u, v + half * k1v, columns)
+            k3u, k3v = self._vector_field(u + half * k2u, v + half * k2v, columns)
+            k4u, k4v = self._vector_field(u + dt * k3u, v + dt * k3v, columns)
+            u = u + sixth * (k1u + 2.0 * k2u + 2.0 * k3u + k4u)
+            v = v + sixth * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+            u = torch.clamp(torch.nan_to_num(u, nan=0.0, posinf=0.0, neginf=0.0), -box, box)
+            v = torch.clamp(torch.nan_to_num(v, nan=0.0, posinf=0.0, neginf=0.0), -box, box)
+            us.append(u)
+            vs.append(v)
+        x = self.cx + a.unsqueeze(1) * torch.stack(us, dim=1)
+        y = self.cy + b.unsqueeze(1) * torch.stack(vs, dim=1)
+        return x, y
 
     @torch.jit.export
     def joint_targets(self, x: Tensor, y: Tensor) -> Tensor:

@@ -14,8 +14,8 @@ Operators (all inside the paper's ranges, :data:`dcgait.cpg.PARAM_RANGES`):
   ``mutation_scale`` times its range, then is clipped to the range;
 - **replacement**: the child replaces the worst member if strictly fitter.
 
-The initial population is uniform in the ranges, plus :func:`dcgait.cpg.tripod_params` when
-``include_tripod`` (a hand-designed gait every run can start from). A *warm start*
+The initial population is uniform in the ranges, as the paper's; ``include_tripod`` puts
+the hand-designed :func:`dcgait.cpg.tripod_params` into it as well. A *warm start*
 (``initial``, e.g. the intact robot's gait when learning for a damaged one) replaces it:
 the given gaits, then mutants of them in turn (the mutation operator below) up to
 ``population`` — a local search around what already works. Fitness is any callable
@@ -78,8 +78,10 @@ class GAConfig:
     tournament: int = 3
     mutation_rate: float = 0.15
     mutation_scale: float = 0.1
-    include_tripod: bool = True
-    rollouts: int = 2
+    include_tripod: bool = False
+    rollouts: int = 3
+    reselect: int = 0
+    reselect_rollouts: int = 8
 
     def __post_init__(self) -> None:
         if not 2 <= self.population:
@@ -97,6 +99,10 @@ class GAConfig:
             raise ValueError("ga.mutation_rate must be in [0, 1] and ga.mutation_scale >= 0")
         if self.rollouts < 1:
             raise ValueError(f"ga.rollouts={self.rollouts}: expected >= 1")
+        if not 0 <= self.reselect <= self.population:
+            raise ValueError(f"ga.reselect={self.reselect}: expected in [0, population]")
+        if not 1 <= self.reselect_rollouts <= 50:
+            raise ValueError(f"ga.reselect_rollouts={self.reselect_rollouts}: expected 1..50")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -260,6 +266,11 @@ class SteadyStateGA:
             self._writer = None
         best = int(torch.argmax(self.scores))
         return self.population[best].clone(), float(self.scores[best])
+
+    def leaders(self, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The ``k`` fittest members, best first: ``k x 48`` and their ``k`` fitnesses."""
+        order = torch.argsort(self.scores, descending=True, stable=True)[:k]
+        return self.population[order].clone(), self.scores[order].clone()
 
     def _evaluate(self, params: torch.Tensor) -> torch.Tensor:
         scores = torch.as_tensor(self.fitness(params), dtype=torch.float64)

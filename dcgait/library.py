@@ -280,6 +280,13 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
     ``warm_start`` the GA starts from that example's gait and mutants of it (its id is kept
     in the example's ``ga`` record as ``warm_start``).
 
+    With ``ga.reselect`` = k, the entry's gait is chosen at the end among the k fittest of
+    the final population by their median over ``ga.reselect_rollouts`` seeds the GA never
+    trained on (:func:`confirmation_seeds`), and that median is the example's reward: the
+    GA's own fitness is the best of hundreds of candidates on the same few rollouts, an
+    optimistic estimate. The record's ``reselected`` holds every candidate's training fitness
+    and fresh median.
+
     With ``confirm_rollouts`` (a warm start only), the GA's best and the warm start are
     rolled out again on that many fresh seeds (:func:`confirmation_seeds`) and the better of
     the two is kept, its confirmation median as the reward: the GA picks its best on 2
@@ -291,9 +298,21 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
         raise ValueError(f"behavior={behavior!r}: choose one of {list(BEHAVIORS)}")
     fitness = RolloutFitness(evaluator, morphology, terrain, ga_rollout_seeds(seed, ga.rollouts))
     initial = None if warm_start is None else warm_start.params_tensor()[None]
-    best, score = SteadyStateGA(fitness, ga, seed=seed, checkpoint=checkpoint,
-                                log_dir=log_dir, initial=initial).run(progress=progress)
+    search = SteadyStateGA(fitness, ga, seed=seed, checkpoint=checkpoint, log_dir=log_dir,
+                           initial=initial)
+    best, score = search.run(progress=progress)
     record = ga.to_dict() | ({} if warm_start is None else {"warm_start": warm_start.id})
+    record["training_fitness"] = score
+    if ga.reselect:
+        leaders, trained = search.leaders(ga.reselect)
+        again = RolloutFitness(evaluator, morphology, terrain,
+                               confirmation_seeds(seed, ga.reselect_rollouts))
+        fresh = again(leaders)
+        pick = int(torch.argmax(fresh))
+        record["reselected"] = {"training_fitness": trained.tolist(), "fresh": fresh.tolist(),
+                                "kept": pick}
+        record["training_fitness"] = float(trained[pick])
+        best, score = leaders[pick], float(fresh[pick])
     if warm_start is not None and confirm_rollouts:
         again = RolloutFitness(evaluator, morphology, terrain,
                                confirmation_seeds(seed, confirm_rollouts))

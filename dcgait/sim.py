@@ -2,8 +2,9 @@ r"""PyBullet rollouts of a CPG gait over obstacle terrain, scored by the paper's
 
 A rollout places the robot at the origin in its nominal posture, lets it settle for
 ``settle`` seconds holding the CPG's first targets, then plays the CPG's joint targets by
-position control for ``duration`` seconds and measures the body's displacement in the world
-frame:
+position control for ``duration`` seconds. The first ``startup`` seconds of the gait are the
+coupling's transient from random phases; the reward scores the body's displacement in the
+world frame over the rest, the gait itself:
 
 .. math:: \mathrm{Reward}(x_{dist}, y_{dist}) = y_{dist} - 0.5\sqrt{|x_{dist}|} \qquad (4)
 
@@ -12,9 +13,10 @@ batched call for many rollouts at once (:func:`cpg_targets`); the per-step work 
 controller is one motor command per control period.
 
 The paper's "8 simulations" of one parameter set differ only by their seed, which draws
-(:func:`perturbation`): a phase offset of each oscillator's initial state (normal, std
-``phase_noise`` rad), a shift of every obstacle row along +Y (uniform within ``±jitter`` m)
-and the ground's friction coefficient (uniform in ``[friction - friction_band, friction]``).
+(:func:`perturbation`): each oscillator's initial phase on its cycle (uniform in
+:math:`[0, 2\pi)`, so that a coordinated gait is the coupling's doing, not the start's), a
+shift of every obstacle row along +Y (uniform within ``±jitter`` m) and the ground's
+friction coefficient (uniform in ``[friction - friction_band, friction]``).
 
 A rollout in which the body tips by more than 60 degrees, leaves the finite range or produces
 non-finite state is stopped and marked ``fell=True`` with reward :data:`FELL_REWARD`.
@@ -73,7 +75,6 @@ class Terrain:
         friction: ground and obstacle friction coefficient (the top of the seeded band).
         friction_band: the seeded friction is uniform in ``[friction - band, friction]``.
         jitter: each row's seeded shift along +Y is uniform in ``[-jitter, jitter]`` m.
-        phase_noise: std of the seeded phase offset of each oscillator's start, radians.
     """
 
     obstacle_height: float = 0.0
@@ -85,7 +86,6 @@ class Terrain:
     friction: float = 1.0
     friction_band: float = 0.2
     jitter: float = 0.02
-    phase_noise: float = 0.2
 
     def __post_init__(self) -> None:
         h = self.obstacle_height
@@ -98,8 +98,8 @@ class Terrain:
         if not 0 <= self.friction_band < self.friction:
             raise ValueError(f"terrain.friction_band={self.friction_band!r}: expected in "
                              f"[0, friction)")
-        if self.rows < 0 or self.jitter < 0 or self.phase_noise < 0:
-            raise ValueError("terrain.rows, jitter and phase_noise must be >= 0")
+        if self.rows < 0 or self.jitter < 0:
+            raise ValueError("terrain.rows and jitter must be >= 0")
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -111,20 +111,21 @@ class SimConfig:
 
     Args:
         duration: seconds of gait after settling.
+        startup: the first seconds of the gait, not scored (the coupling's transient).
         settle: seconds holding the first targets before the gait starts.
         control_hz: motor-command rate; the CPG's targets are sampled at this rate.
-        cpg_substeps: RK4 steps of the CPG per control period (4: 480 Hz, which the CPG's
-            ``min_axis`` floor needs to follow its fastest cycles; see :mod:`dcgait.cpg`).
+        cpg_substeps: RK4 steps of the CPG per control period.
         physics_hz: PyBullet step rate (a multiple of ``control_hz``).
         solver_iterations: PyBullet's constraint-solver iterations per step.
         position_gain: PyBullet's position-control gain of every joint.
         cpg: keyword arguments of :class:`dcgait.cpg.CPG`.
     """
 
-    duration: float = 3.0
+    duration: float = 3.5
+    startup: float = 1.0
     settle: float = 0.25
     control_hz: int = 120
-    cpg_substeps: int = 4
+    cpg_substeps: int = 2
     physics_hz: int = 240
     solver_iterations: int = 20
     position_gain: float = 0.5
@@ -138,12 +139,19 @@ class SimConfig:
             raise ValueError(f"sim.cpg_substeps={self.cpg_substeps}: expected >= 1")
         if not self.duration > 0 or self.settle < 0:
             raise ValueError("sim.duration must be > 0 and sim.settle >= 0")
+        if not 0 <= self.startup < self.duration:
+            raise ValueError(f"sim.startup={self.startup}: expected in [0, sim.duration)")
         object.__setattr__(self, "cpg", tuple(sorted(dict(self.cpg).items())))
 
     @property
     def steps(self) -> int:
         """Control steps of the gait."""
         return int(round(self.duration * self.control_hz))
+
+    @property
+    def startup_steps(self) -> int:
+        """Control steps of the unscored start-up."""
+        return int(round(self.startup * self.control_hz))
 
     def make_cpg(self) -> CPG:
         return CPG(**dict(self.cpg))
@@ -172,7 +180,7 @@ class Perturbation:
 def perturbation(seed: int, terrain: Terrain) -> Perturbation:
     """Draw the perturbation of rollout ``seed`` (independent of everything else)."""
     rng = np.random.default_rng(seed)
-    phase = rng.normal(0.0, terrain.phase_noise, size=6) if terrain.phase_noise else np.zeros(6)
+    phase = rng.uniform(0.0, 2.0 * math.pi, size=6)
     shift = rng.uniform(-terrain.jitter, terrain.jitter, size=terrain.rows)
     friction = terrain.friction - rng.uniform(0.0, terrain.friction_band)
     return Perturbation(tuple(phase.tolist()), tuple(shift.tolist()), float(friction))
@@ -183,7 +191,8 @@ class RolloutResult:
     """Outcome of one rollout.
 
     Attributes:
-        x_dist, y_dist: body displacement in the world frame, metres (until the fall, if any).
+        x_dist, y_dist: body displacement in the world frame over the scored window (after
+            ``startup``), metres, until the fall if any.
         reward: eq. 4, or :data:`FELL_REWARD` if ``fell``.
         fell: the body tipped past 60 degrees or the state went non-finite.
         seed: the rollout's seed.
@@ -204,7 +213,7 @@ def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
 
     Args:
         params: ``N x 48`` parameter vectors inside the paper's ranges.
-        seeds: ``N`` rollout seeds (they set the initial CPG phases).
+        seeds: ``N`` rollout seeds (they draw the initial CPG phases).
 
     Raises:
         ValueError: naming the first parameter out of range or not finite.
@@ -219,15 +228,12 @@ def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
     if len(seeds) != params.shape[0]:
         raise ValueError(f"got {params.shape[0]} parameter vectors but {len(seeds)} seeds")
     cpg = config.scripted_cpg()
-    start = torch.tensor([[cycle_point(2.0 * math.pi * i / 6 + noise, cpg.n)
-                           for i, noise in enumerate(perturbation(s, terrain).phase)]
+    start = torch.tensor([[cycle_point(theta, cpg.n) for theta in perturbation(s, terrain).phase]
                           for s in seeds], dtype=torch.float64)  # N x 6 x (u, v)
-    a = params[:, 0::8].clamp(min=cpg.min_axis)
-    b = params[:, 1::8].clamp(min=cpg.min_axis)
-    x0, y0 = cpg.cx + a * start[..., 0], cpg.cy + b * start[..., 1]
     with torch.no_grad():
         sub = config.cpg_substeps
-        x, y = cpg.integrate(params, config.steps * sub, 1.0 / (config.control_hz * sub), x0, y0)
+        x, y = cpg.integrate(params, config.steps * sub, 1.0 / (config.control_hz * sub),
+                             start[..., 0], start[..., 1])
         targets = cpg.joint_targets(x[:, ::sub].contiguous(), y[:, ::sub].contiguous())
         targets = targets + nominal_posture(morphology.lengths()).reshape(18)
         # per-joint limits: a locked joint's lower = upper = its angle, so its target is that
@@ -364,9 +370,11 @@ class World:
         for _ in range(int(round(cfg.settle * cfg.physics_hz))):
             self.command(first)
             p.stepSimulation(physicsClientId=c)
-        start = p.getBasePositionAndOrientation(self.robot, physicsClientId=c)[0]
+        pos = start = p.getBasePositionAndOrientation(self.robot, physicsClientId=c)[0]
         fell, time = False, 0.0
         for k in range(1, targets.shape[0]):
+            if k - 1 == cfg.startup_steps:
+                start = pos
             self.command(targets[k].tolist())
             for _ in range(substeps):
                 p.stepSimulation(physicsClientId=c)

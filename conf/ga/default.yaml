@@ -5,5 +5,7 @@ offspring: 25          # children bred and evaluated per steady-state step (divi
 tournament: 3          # tournament size of parent selection
 mutation_rate: 0.15    # per-gene probability of Gaussian mutation
 mutation_scale: 0.1    # mutation std as a fraction of the parameter's range
-include_tripod: true   # seed the initial population with dcgait.cpg.tripod_params()
-rollouts: 2            # fitness = median reward over this many seeded rollouts
+include_tripod: false  # put dcgait.cpg.tripod_params() into the first population (the paper's GA: off)
+rollouts: 3            # fitness = median reward over this many seeded rollouts (common to all)
+reselect: 4            # the entry's gait: the best of the final population's 4 fittest ...
+reselect_rollouts: 8   # ... by the median over this many seeds the GA never trained on

@@ -7,3 +7,5 @@ mutation_rate: 0.2
 mutation_scale: 0.1
 include_tripod: true
 rollouts: 1
+reselect: 2
+reselect_rollouts: 2

@@ -8,4 +8,3 @@ rows: 8
 friction: 1.0          # top of the seeded friction band
 friction_band: 0.2     # seeded friction is uniform in [friction - band, friction]
 jitter: 0.02           # seeded shift of each row along +Y, uniform in [-jitter, jitter] m
-phase_noise: 0.2       # std of the seeded phase offset of each oscillator's start, rad
