@@ -8,4 +8,5 @@ defaults:
 library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
 random_candidates: 64  # uniform, symmetric K with zero diagonal, the paper's ranges
 rollouts: 8            # seeded rollouts of each GA gait (median)
+coupling_draws: 4      # random symmetric K per entry, with the entry's own a, b
 seed: 1000000          # first evaluation seed (GA runs train on seeds below 1,000,000)

@@ -13,3 +13,6 @@ seed: 0
 torch_threads: 1
 # More library files whose examples join library.path's (e.g. the expanded library).
 extra_libraries: []
+# Also hold out each example, then each context, and compare the model's nearest-level
+# accuracy with the most-common-level predictor's (held_out.md).
+held_out: false

@@ -88,6 +88,7 @@ from __future__ import annotations
 import math
 from numbers import Integral, Real
 
+import numpy as np
 import torch
 from torch import Tensor
 
@@ -251,6 +252,23 @@ def wrap(angle: Tensor) -> Tensor:
     return torch.remainder(angle + math.pi, 2.0 * math.pi) - math.pi
 
 
+def pattern_error(x: Tensor, y: Tensor, params: Tensor, pattern: Tensor) -> Tensor:
+    """How far a trajectory is from a coordination pattern.
+
+    Args:
+        x, y: ``B x T x 6`` from :meth:`CPG.integrate`.
+        params: ``B x 48``.
+        pattern: ``6`` target phases relative to leg 0 (e.g. 0 within a tripod, π across).
+
+    Returns:
+        ``B x T``: the largest :math:`|\\operatorname{wrap}(\\theta_i - \\theta_0 - p_i)|`
+        over the legs, radians.
+    """
+    phase = phases(x, y, params)
+    target = torch.as_tensor(pattern, dtype=phase.dtype, device=phase.device)
+    return wrap(phase - phase[..., :1] - target).abs().amax(dim=-1)
+
+
 def stride_periods(v: Tensor, dt: float, threshold: float = 0.5) -> list[list[list[float]]]:
     """Durations of every complete stride of every leg.
 
@@ -268,14 +286,13 @@ def stride_periods(v: Tensor, dt: float, threshold: float = 0.5) -> list[list[li
     for trace in v.detach().to(torch.float64).cpu().numpy():
         legs = []
         for s in trace.T:
-            starts, armed = [], False
-            for t, value in enumerate(s):
-                if value < -threshold:
-                    armed = True
-                elif armed and value > threshold:
-                    starts.append(t)
-                    armed = False
-            legs.append([(t1 - t0) * dt for t0, t1 in zip(starts, starts[1:])])
+            # -1 below the band, +1 above, 0 inside; a stride starts where, ignoring the
+            # samples inside the band, a -1 is followed by a +1.
+            side = (s > threshold).astype(np.int8) - (s < -threshold).astype(np.int8)
+            where = np.flatnonzero(side)
+            sides = side[where]
+            starts = where[1:][(sides[:-1] == -1) & (sides[1:] == 1)]
+            legs.append((np.diff(starts) * dt).tolist())
         out.append(legs)
     return out
 

@@ -49,6 +49,7 @@ from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
 from .library import BehaviorLibrary, Example, learn_example
 from .robot import Morphology
 from .search import (
+    beam_search,
     check_screen_budget,
     infer_beams,
     infer_candidates,
@@ -60,10 +61,15 @@ from .sim import Terrain
 
 METHODS = ("ga", "ga_flat", "random", "graphical_model")
 SCREENED_METHODS = ("graphical_model_screened", "random_screened")
+#: The baselines that say what the model adds over its own library (:meth:`Experiment.candidates`).
+BASELINES = ("retrieval", "context_free", "ga_snapped")
 LABELS = {"ga": "GA (in environment)", "ga_flat": "GA (flat ground)", "random": "random",
           "graphical_model": "graphical model",
           "graphical_model_screened": "graphical model, screened",
-          "random_screened": "random, screened"}
+          "random_screened": "random, screened",
+          "retrieval": "retrieval (nearest library gaits)",
+          "context_free": "context-free (marginal levels)",
+          "ga_snapped": "GA gait on the 21-level grid"}
 
 
 @dataclass(frozen=True)
@@ -85,13 +91,17 @@ class ExperimentConfig:
     ga: dict = field(default_factory=dict)
     #: ``{candidates, screen_rollouts, keep}`` of the screened methods; empty: none
     screen: dict = field(default_factory=dict)
+    #: also run :data:`BASELINES`
+    baselines: bool = True
 
     def __post_init__(self) -> None:
         check_screen_budget(self.screen, "experiment.screen")
 
     def methods(self) -> tuple[str, ...]:
-        """The paper's four methods, then the screened ones when ``screen`` is set."""
-        return METHODS + (SCREENED_METHODS if self.screen else ())
+        """The paper's four methods, then the screened ones when ``screen`` is set, then the
+        baselines when ``baselines`` is."""
+        return (METHODS + (SCREENED_METHODS if self.screen else ())
+                + (BASELINES if self.baselines else ()))
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -119,6 +129,8 @@ class Experiment:
         self.cache = cache
         self.train_config = train_config
         self.seeds = [config.seed + i for i in range(config.rollouts)]
+        # every reported figure: the kept candidate again, on seeds no selection saw
+        self.fresh_seeds = [config.seed + 200 + i for i in range(config.rollouts)]
         # the screened methods' first round, disjoint from every other evaluation's seeds
         self.screen_seeds = [config.seed + 100 + i
                              for i in range(config.screen.get("screen_rollouts", 0))]
@@ -141,7 +153,7 @@ class Experiment:
         if cached:
             return cached[0]
         template = self.library.select(robot.name)[0].ga
-        ga = GAConfig(**{**template, **self.config.ga})
+        ga = GAConfig(**{**GAConfig.from_record(template).to_dict(), **self.config.ga})
         example = learn_example(robot, self.world(height), ga, 0, self.evaluator,
                                 progress=False)
         side.add(example)
@@ -162,6 +174,15 @@ class Experiment:
         if method == "graphical_model":
             return infer_beams(self.model, self.spec, self.discretization, robot, height,
                                width=self.config.candidates)[1]
+        if method == "retrieval":
+            return retrieve(self.library, self.spec, robot, height, self.config.candidates)
+        if method == "context_free":
+            levels, _ = beam_search(marginal_table(self.library, self.discretization),
+                                    self.config.candidates)
+            return self.discretization.to_values(levels).double()
+        if method == "ga_snapped":
+            gait = self.ga_gait(robot, height).params_tensor()
+            return self.discretization.to_values(self.discretization.to_levels(gait))[None]
         if method in SCREENED_METHODS and self.config.screen:
             n = self.config.screen["candidates"]
             if method == "random_screened":
@@ -187,11 +208,15 @@ class Experiment:
                 else:
                     results, best = verify(params, robot, self.world(height),
                                            self.evaluator, self.seeds)
-                for c, rs in enumerate(results):
-                    rows += [{"method": method, "robot": robot_name, "height": height,
-                              "candidate": c, "chosen": c == best, "seed": r.seed,
-                              "x_dist": r.x_dist, "y_dist": r.y_dist, "reward": r.reward,
-                              "fell": r.fell} for r in rs]
+                fresh, _ = verify(params[best:best + 1], robot, self.world(height),
+                                  self.evaluator, self.fresh_seeds)
+                for phase, runs in (("protocol", enumerate(results)), ("fresh", [(best,
+                                                                                  fresh[0])])):
+                    for c, rs in runs:
+                        rows += [{"method": method, "robot": robot_name, "height": height,
+                                  "phase": phase, "candidate": c, "chosen": c == best,
+                                  "seed": r.seed, "x_dist": r.x_dist, "y_dist": r.y_dist,
+                                  "reward": r.reward, "fell": r.fell} for r in rs]
                 if progress:
                     progress.update(1)
         return rows
@@ -239,6 +264,73 @@ class Experiment:
                 rows.append({"robot": robot_name, "height": height, "method": method,
                              "median_reward": median_reward(results[best])})
         return rows
+
+
+def retrieve(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology, height: float,
+             n: int, behavior: str = "walk") -> torch.Tensor:
+    """Nearest-neighbour retrieval: the library gaits of the contexts nearest to the query,
+    ``n x 48`` (fewer if the library is smaller), nearest first.
+
+    The distance is the model's own: the number of the spec's boolean context features
+    (behavior, height thresholds, leg-geometry thresholds, damage) on which the two contexts
+    differ; ties go to the nearer obstacle height, then to the better-rewarded gait.
+    """
+    query = spec.context_features(robot, height, behavior)
+    scored = sorted(library, key=lambda ex: (
+        int((spec.context_features(ex.morphology, ex.obstacle_height, ex.behavior) != query)
+            .sum()), abs(ex.obstacle_height - height), -ex.reward))
+    return torch.stack([ex.params_tensor() for ex in scored[:n]])
+
+
+def marginal_table(library: BehaviorLibrary, discretization: Discretization) -> torch.Tensor:
+    """The context-free model: each parameter's level frequencies in the library (add-one
+    smoothed), as a ``48 x L`` log-probability table for :func:`dcgait.search.beam_search`;
+    its top beam is every parameter's most common level."""
+    levels = discretization.to_levels(torch.stack([ex.params_tensor() for ex in library]))
+    counts = torch.stack([torch.bincount(levels[:, j], minlength=discretization.levels)
+                          for j in range(levels.shape[1])]).double() + 1.0
+    return (counts / counts.sum(dim=1, keepdim=True)).log()
+
+
+def _in_phase(row: dict, phase: str | None) -> bool:
+    return phase is None or row.get("phase") == phase
+
+
+def paired_tests(rows: list[dict], method: str, baselines: tuple[str, ...],
+                 phase: str | None = "fresh") -> list[dict]:
+    """Per (robot, height) cell, ``method``'s kept gait against each baseline's on the same
+    seeds: scipy's Wilcoxon signed-rank test (two-sided), Holm-corrected across the cells of
+    each baseline (statsmodels). A cell counts as a win only with ``holm_p < 0.05`` and a
+    positive median difference.
+    """
+    from scipy.stats import wilcoxon
+    from statsmodels.stats.multitest import multipletests
+
+    kept: dict[tuple, dict[int, float]] = {}
+    for r in rows:
+        if r["chosen"] and _in_phase(r, phase):
+            kept.setdefault((r["robot"], r["height"], r["method"]), {})[r["seed"]] = r["reward"]
+    out = []
+    for baseline in baselines:
+        cells = sorted({(robot, h) for robot, h, m in kept if m == method
+                        and (robot, h, baseline) in kept})
+        tests = []
+        for robot, height in cells:
+            ours, theirs = kept[(robot, height, method)], kept[(robot, height, baseline)]
+            seeds = sorted(set(ours) & set(theirs))
+            diff = np.array([ours[s] - theirs[s] for s in seeds])
+            p = 1.0 if not np.any(diff) else float(wilcoxon(diff).pvalue)
+            tests.append({"robot": robot, "height": height, "method": method,
+                          "baseline": baseline, "median_difference": float(np.median(diff)),
+                          "p": p, "n": len(seeds)})
+        if tests:
+            holm = multipletests([t["p"] for t in tests], method="holm")[1]
+            for t, q in zip(tests, holm):
+                t["holm_p"] = float(q)
+                t["win"] = bool(q < 0.05 and t["median_difference"] > 0)
+                t["loss"] = bool(q < 0.05 and t["median_difference"] < 0)
+        out += tests
+    return out
 
 
 def running_best(scores: torch.Tensor) -> list[float]:
@@ -299,13 +391,16 @@ def rollouts_to_reach(trace: list[float], target: float, rollouts_per_candidate:
 # -- statistics and plots ----------------------------------------------------------------
 
 
-def summarize(rows: list[dict], resamples: int = 2000, seed: int = 0) -> list[dict]:
-    """Median and 95 % bootstrap CI (scipy) of the kept candidate's rewards per cell."""
+def summarize(rows: list[dict], resamples: int = 2000, seed: int = 0,
+              phase: str | None = None) -> list[dict]:
+    """Median and 95 % bootstrap CI (scipy) of the kept candidate's rewards per cell, on the
+    ``phase`` rollouts only when given (``fresh``: seeds no selection saw; ``protocol``: the
+    choosing ones)."""
     from scipy.stats import bootstrap
 
     cells: dict[tuple, list[float]] = {}
     for r in rows:
-        if r["chosen"]:
+        if r["chosen"] and _in_phase(r, phase):
             cells.setdefault((r["robot"], r["method"], r["height"]), []).append(r["reward"])
     out = []
     for (robot, method, height), rewards in sorted(cells.items()):
@@ -322,15 +417,17 @@ def summarize(rows: list[dict], resamples: int = 2000, seed: int = 0) -> list[di
     return out
 
 
-def anova(rows: list[dict], robot: str):
+def anova(rows: list[dict], robot: str, methods: tuple[str, ...] = METHODS,
+          phase: str | None = None):
     """Two-way ANOVA (type II) of reward on method x height with interaction (statsmodels),
-    over the paper's four methods (a screened method's kept gait has more rollouts)."""
+    over ``methods`` (default the paper's four), on the kept gaits' ``phase`` rollouts."""
     import pandas as pd
     import statsmodels.api as sm
     from statsmodels.formula.api import ols
 
     frame = pd.DataFrame([r for r in rows if r["chosen"] and r["robot"] == robot
-                          and r["method"] in METHODS])
+                          and r["method"] in methods
+                          and _in_phase(r, phase)])
     fit = ols("reward ~ C(method) * C(height)", data=frame).fit()
     return sm.stats.anova_lm(fit, typ=2)
 
@@ -343,18 +440,18 @@ def plot_figure(summary: list[dict], robot: str, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    for k, method in enumerate(METHODS + SCREENED_METHODS):
+    present = [m for m in METHODS + SCREENED_METHODS + BASELINES
+               if any(s["robot"] == robot and s["method"] == m for s in summary)]
+    for k, method in enumerate(present):
         cells = sorted((s for s in summary if s["robot"] == robot and s["method"] == method),
                        key=lambda s: s["height"])
-        if not cells:
-            continue
-        h = np.array([c["height"] for c in cells]) + (k - 1.5) * 0.0006  # dodge the bars
+        h = np.array([c["height"] for c in cells]) + (k - (len(present) - 1) / 2) * 0.0004
         med = np.array([c["median"] for c in cells])
         err = np.array([[c["median"] - c["ci_low"] for c in cells],
                         [c["ci_high"] - c["median"] for c in cells]])
         ax.errorbar(h, med, yerr=err, marker="o", capsize=3, label=LABELS[method])
     ax.set_xlabel("obstacle height (m)")
-    ax.set_ylabel("reward (eq. 4), median of the kept candidate")
+    ax.set_ylabel("reward (eq. 4), kept gait, fresh rollouts")
     ax.set_title(f"{robot} hexapod: median with 95% bootstrap CI")
     ax.axhline(0, color="grey", lw=0.5)
     ax.legend(fontsize=8)
@@ -394,8 +491,10 @@ def plot_efficiency(traces: dict, targets: dict, rollouts_per_candidate: int,
     return path
 
 
-def median_of(rows: list[dict], **match) -> float:
-    values = [r["reward"] for r in rows if r["chosen"]
+def median_of(rows: list[dict], phase: str | None = None, **match) -> float:
+    """Median reward of the kept gait's rollouts (of ``phase`` only, when given) in the rows
+    matching ``match``."""
+    values = [r["reward"] for r in rows if r["chosen"] and _in_phase(r, phase)
               and all(r[k] == v for k, v in match.items())]
     return float(statistics.median(values)) if values else float("nan")
 

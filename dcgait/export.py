@@ -397,7 +397,7 @@ def _cpg(training: Mapping) -> tuple[CPG, dict, str]:
                                       f"{e}") from None
     cpg = CPG()
     constants = {name: getattr(cpg, name)
-                 for name in ("omega", "gamma", "lam", "n", "cx", "cy", "min_axis")}
+                 for name in ("omega", "gamma", "lam", "saturation", "n", "cx", "cy")}
     return cpg, constants, "dcgait.cpg.CPG defaults (the checkpoint records no cpg config)"
 
 

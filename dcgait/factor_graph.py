@@ -440,26 +440,52 @@ def nearest_level_accuracy(model: FactorGraph, labelled_set: LabelledSet) -> flo
     return float((hits * weight).sum() / weight.sum())
 
 
+def context_key(example: Example) -> tuple:
+    """What the model sees of an example: behavior, robot (lengths and faults) and height."""
+    robot = {k: v for k, v in example.morphology.to_dict().items() if k != "name"}
+    return example.behavior, json.dumps(robot, sort_keys=True), round(example.obstacle_height, 9)
+
+
 def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
                   discretization: Discretization, cfg: TrainConfig | Mapping | None = None,
-                  seed: int = 0) -> dict:
-    """Train on all examples but one, score the held-out one; for every example.
+                  seed: int = 0, by: str = "example") -> dict:
+    """Hold out each example (or each context with all its examples), train on the rest and
+    score the held-out gaits' nearest levels — beside the context-free predictor that
+    answers every parameter's most common level among the training examples (ties: the
+    lowest level), which a model must beat to have learned anything from the context.
+
+    Args:
+        by: ``"example"`` (one GA run out at a time) or ``"context"`` (every example of
+            the same behavior, robot and height out at once, :func:`context_key`).
 
     Returns:
-        ``accuracy`` (mean held-out nearest-level accuracy) and ``per_example``
-        (``{id: accuracy}``).
+        ``accuracy`` and ``context_free`` (mean held-out nearest-level accuracies) and
+        ``per_example`` (``{id: (model, context-free)}``).
     """
+    if by not in ("example", "context"):
+        raise ValueError(f"leave_one_out: by={by!r}, choose 'example' or 'context'")
     examples = list(library.examples if isinstance(library, BehaviorLibrary) else library)
-    if len(examples) < 2:
-        raise ValueError("leave_one_out: needs at least two examples")
+    key = (lambda e: e.id) if by == "example" else context_key
+    groups = list(dict.fromkeys(key(e) for e in examples))
+    if len(groups) < 2:
+        raise ValueError(f"leave_one_out: needs at least two {by}s")
     per_example = {}
-    for i, held_out in enumerate(examples):
-        rest = examples[:i] + examples[i + 1:]
+    for group in groups:
+        held_out = [e for e in examples if key(e) == group]
+        rest = [e for e in examples if key(e) != group]
         model, _ = train(FactorGraph(spec), LabelledSet.from_library(rest, spec, discretization),
                          cfg, seed=seed)
-        test = LabelledSet.from_library([held_out], spec, discretization)
-        per_example[held_out.id] = nearest_level_accuracy(model, test)
-    return {"accuracy": sum(per_example.values()) / len(per_example),
+        levels = torch.stack([discretization.to_levels(e.params_tensor()) for e in rest])
+        common = torch.stack([torch.bincount(levels[:, j], minlength=discretization.levels)
+                              .argmax() for j in range(levels.shape[1])])
+        for example in held_out:
+            test = LabelledSet.from_library([example], spec, discretization)
+            truth = discretization.to_levels(example.params_tensor())
+            per_example[example.id] = (nearest_level_accuracy(model, test),
+                                       float((truth == common).double().mean()))
+    n = len(per_example)
+    return {"accuracy": sum(m for m, _ in per_example.values()) / n,
+            "context_free": sum(c for _, c in per_example.values()) / n,
             "per_example": per_example}
 
 

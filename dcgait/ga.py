@@ -32,7 +32,7 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 
 import numpy as np
@@ -106,6 +106,11 @@ class GAConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    @classmethod
+    def from_record(cls, record: dict) -> GAConfig:
+        """The settings inside a library example's ``ga`` record (which also holds results)."""
+        return cls(**{f.name: record[f.name] for f in fields(cls) if f.name in record})
 
 
 class RolloutFitness:

@@ -60,9 +60,10 @@ class Example:
         behavior: the task, one of :data:`BEHAVIORS`.
         terrain: terrain settings; ``obstacle_height`` (metres) is the one the model sees.
         morphology: the robot.
-        params: the 48 CPG parameters (DESIGN.md order).
-        reward: the GA's fitness of ``params`` (median of its seeded rollouts, eq. 4).
-        ga: the GA settings that produced it.
+        params: the 48 CPG parameters (leg by leg ``a_i, b_i, K[i, 0..5]``).
+        reward: median eq.-4 reward of ``params``: over the fresh re-selection rollouts when
+            the GA re-selected (``ga["reselected"]``), else the GA's fitness.
+        ga: the GA settings that produced it, its ``training_fitness`` and any re-selection.
         seed: the GA's seed.
         provenance: config, git revision and date of the run.
     """
@@ -141,6 +142,8 @@ class Example:
         for key in ("ga", "provenance"):
             if not isinstance(entry.get(key, {}), dict):
                 raise LibraryError(f"{where}.{key}: expected an object")
+        # the initial phases are uniform per seed: a per-terrain phase noise no longer exists
+        terrain = {k: v for k, v in terrain.items() if k != "phase_noise"}
         return cls(entry["id"], entry["behavior"], dict(terrain), morphology,
                    tuple(float(v) for v in params), float(entry["reward"]),
                    entry.get("ga", {}), seed, entry.get("provenance", {}))
@@ -314,8 +317,9 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
         record["training_fitness"] = float(trained[pick])
         best, score = leaders[pick], float(fresh[pick])
     if warm_start is not None and confirm_rollouts:
+        used = ga.reselect_rollouts if ga.reselect else 0  # the seeds after the re-selection's
         again = RolloutFitness(evaluator, morphology, terrain,
-                               confirmation_seeds(seed, confirm_rollouts))
+                               confirmation_seeds(seed, used + confirm_rollouts)[used:])
         before, after = again(torch.stack([warm_start.params_tensor(), best])).tolist()
         kept = "adapted" if after > before else "warm_start"
         record["confirmed"] = {"rollouts": int(confirm_rollouts), "warm_start": before,

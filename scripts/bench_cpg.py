@@ -29,47 +29,43 @@ def _abs_pow(u: np.ndarray, k: int) -> np.ndarray:
 
 
 def numpy_rk4(cpg: CPG, params: np.ndarray, steps: int, dt: float,
-              x0: np.ndarray, y0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+              u0: np.ndarray, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """One candidate, eqs. 1–3 with the guards of :meth:`CPG.integrate`.
 
     Args:
-        params: ``48``; x0, y0: ``6``.
+        params: ``48``; u0, v0: ``6`` normalized initial states.
 
     Returns:
         ``(x, y)``, each ``(steps + 1) x 6``.
     """
     legs = params.reshape(6, 8)
-    a = np.maximum(legs[:, 0], cpg.min_axis)
-    b = np.maximum(legs[:, 1], cpg.min_axis)
-    coupling = legs[:, 2:]
-    cx, cy, n = cpg.cx, cpg.cy, cpg.n
+    a, b, coupling = legs[:, 0], legs[:, 1], legs[:, 2:]
+    n, s = cpg.n, cpg.saturation
 
-    def field(x, y):
-        u, v = (x - cx) / a, (y - cy) / b
+    def field(u, v):
         su, sv = u * _abs_pow(u, n - 2), v * _abs_pow(v, n - 2)
-        h, h_x, h_y = su * u + sv * v, (n * su) / a, (n * sv) / b
+        h, h_u, h_v = su * u + sv * v, n * su, n * sv
         forcing = cpg.gamma * (1.0 - h)
         drive = np.zeros(6)
         for j in range(6):
-            drive = drive + coupling[:, j] * (y[j] - cy)
-        return (forcing * h_x - cpg.omega * h_y,
-                cpg.omega * h_x + forcing * h_y + cpg.lam * drive)
+            drive = drive + coupling[:, j] * v[j]
+        return (forcing * h_u - cpg.omega * h_v,
+                cpg.omega * h_u + forcing * h_v + cpg.lam * s * np.tanh(drive / s))
 
     half, sixth = 0.5 * dt, dt / 6.0
-    xs, ys = np.empty((steps + 1, 6)), np.empty((steps + 1, 6))
-    xs[0], ys[0] = x, y = x0, y0
-    with np.errstate(all="ignore"):  # stiff candidates overflow; the guards catch it
-        for t in range(steps):
-            k1x, k1y = field(x, y)
-            k2x, k2y = field(x + half * k1x, y + half * k1y)
-            k3x, k3y = field(x + half * k2x, y + half * k2y)
-            k4x, k4y = field(x + dt * k3x, y + dt * k3y)
-            x = x + sixth * (k1x + 2.0 * k2x + 2.0 * k3x + k4x)
-            y = y + sixth * (k1y + 2.0 * k2y + 2.0 * k3y + k4y)
-            x = np.clip(np.where(np.isfinite(x), x, cx), cx - STATE_BOX * a, cx + STATE_BOX * a)
-            y = np.clip(np.where(np.isfinite(y), y, cy), cy - STATE_BOX * b, cy + STATE_BOX * b)
-            xs[t + 1], ys[t + 1] = x, y
-    return xs, ys
+    us, vs = np.empty((steps + 1, 6)), np.empty((steps + 1, 6))
+    us[0], vs[0] = u, v = u0, v0
+    for t in range(steps):
+        k1u, k1v = field(u, v)
+        k2u, k2v = field(u + half * k1u, v + half * k1v)
+        k3u, k3v = field(u + half * k2u, v + half * k2v)
+        k4u, k4v = field(u + dt * k3u, v + dt * k3v)
+        u = u + sixth * (k1u + 2.0 * k2u + 2.0 * k3u + k4u)
+        v = v + sixth * (k1v + 2.0 * k2v + 2.0 * k3v + k4v)
+        u = np.clip(np.where(np.isfinite(u), u, 0.0), -STATE_BOX, STATE_BOX)
+        v = np.clip(np.where(np.isfinite(v), v, 0.0), -STATE_BOX, STATE_BOX)
+        us[t + 1], vs[t + 1] = u, v
+    return cpg.cx + a * us, cpg.cy + b * vs
 
 
 def main() -> None:
@@ -94,15 +90,14 @@ def main() -> None:
     g = torch.Generator().manual_seed(args.seed)
     params = lo + (hi - lo) * torch.rand(args.candidates, 48, generator=g, dtype=torch.float64)
 
-    # The check: numpy and torch in float64 on the subset, from torch's default start.
+    # The check: numpy and torch in float64 on the subset, from random normalized starts.
     subset = params[: args.numpy_subset]
-    x_ref, y_ref = cpg.integrate(subset, steps, dt)
+    u0 = torch.rand(len(subset), 6, generator=g, dtype=torch.float64) * 2 - 1
+    v0 = torch.rand(len(subset), 6, generator=g, dtype=torch.float64) * 2 - 1
+    x_ref, y_ref = cpg.integrate(subset, steps, dt, u0, v0)
     start = time.perf_counter()
-    results = [
-        numpy_rk4(cpg, p, steps, dt, x0, y0)
-        for p, x0, y0 in zip(subset.numpy(), x_ref[:, 0].numpy(), y_ref[:, 0].numpy(),
-                             strict=True)
-    ]
+    results = [numpy_rk4(cpg, p, steps, dt, u, v)
+               for p, u, v in zip(subset.numpy(), u0.numpy(), v0.numpy(), strict=True)]
     numpy_s = time.perf_counter() - start
     error = max(
         max(np.abs(xs - xr).max(), np.abs(ys - yr).max())

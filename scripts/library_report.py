@@ -2,11 +2,15 @@
 
     python scripts/library_report.py [evaluator=serial] [library=path/to/library.json]
 
-For every entry: the GA gait's median reward over ``rollouts`` seeded rollouts against the
-median (and best) of ``random_candidates`` uniformly random gaits, one rollout each, on the
-same terrain. Then, when the library has the ``normal`` robot at 0 and 0.05 m, the paper's
-Fig. 5 red-versus-blue claim: the GA gait for 0.05 m obstacles against the flat-ground gait,
-both on 0.05 m obstacles.
+For every entry, on seeds no GA run or re-selection saw: the GA gait's median reward over
+``rollouts`` seeded rollouts against its GA training fitness (how optimistic the label is),
+against the median (and best) of ``random_candidates`` uniformly random gaits, one rollout
+each, on the same terrain, and against its own axes with the coupling replaced — by K = 0
+and by ``coupling_draws`` random symmetric zero-diagonal K (the median of their medians) —
+which says whether the coordination the GA found is worth anything. Then, when the library
+has the ``normal`` robot at 0 and 0.05 m, the paper's Fig. 5 red-versus-blue claim (the GA
+gait for 0.05 m obstacles against the flat-ground gait, both on 0.05 m obstacles), and the
+hand-designed tripod gait from random phases on flat ground.
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 from tqdm import tqdm
 
+from dcgait.cpg import tripod_params
 from dcgait.ga import RolloutFitness, random_params
 from dcgait.library import BehaviorLibrary, atomic_write_text
 from dcgait.provenance import git_revision
@@ -31,19 +36,33 @@ from dcgait.provenance import git_revision
 def main(cfg: DictConfig) -> None:
     library = BehaviorLibrary.load(cfg.library_file)
     seeds = [cfg.seed + i for i in range(cfg.rollouts)]
-    rows, wins = [], 0
+    rows, wins, gaps, coupling_matters = [], 0, [], [0, 0]
     with evaluator(cfg, sim_config(cfg)) as ev:
         for k, ex in enumerate(tqdm(library, desc="library entries")):
             world = terrain(cfg, **ex.terrain)
-            ga = float(RolloutFitness(ev, ex.morphology, world, seeds)(ex.params_tensor()[None]))
+            gait = ex.params_tensor()
+            recoupled = gait.repeat(1 + cfg.coupling_draws, 1).reshape(-1, 6, 8)
+            recoupled[0, :, 2:] = 0.0
+            draws = random_params(cfg.coupling_draws,
+                                  torch.Generator().manual_seed(cfg.seed + 500 + k))
+            recoupled[1:, :, 2:] = draws.reshape(-1, 6, 8)[:, :, 2:]
+            medians = RolloutFitness(ev, ex.morphology, world, seeds)(
+                torch.cat([gait[None], recoupled.reshape(-1, 48)]))
+            ga, k_zero = float(medians[0]), float(medians[1])
+            k_random = float(medians[2:].median())
+            coupling_matters[0] += ga - k_zero >= 0.1
+            coupling_matters[1] += ga - k_random >= 0.1
+            trained = float(ex.ga.get("training_fitness", ex.reward))
+            gaps.append(trained - ga)
             rand = random_params(cfg.random_candidates, torch.Generator().manual_seed(cfg.seed + k))
             rand_seeds = [cfg.seed + i for i in range(cfg.random_candidates)]
             results = ev.evaluate(ex.morphology, world, rand, rand_seeds)
             rewards = [r.reward for r in results]
             random_median = statistics.median(rewards)
             wins += ga > random_median
-            rows.append(f"| {ex.id} | {ex.reward:.3f} | {ga:.3f} | {random_median:.3f} | "
-                        f"{max(rewards):.3f} | {'yes' if ga > random_median else 'NO'} |")
+            rows.append(f"| {ex.id} | {trained:.3f} | {ga:.3f} | {k_zero:.3f} | {k_random:.3f} "
+                        f"| {random_median:.3f} | {max(rewards):.3f} | "
+                        f"{'yes' if ga > random_median else 'NO'} |")
         claim = []
         if library.select("normal", 0.0) and library.select("normal", 0.05):
             normal = {h: max(library.select("normal", h), key=lambda e: e.reward)
@@ -55,6 +74,16 @@ def main(cfg: DictConfig) -> None:
                      f"{cfg.rollouts}): gait learned for 0.05 m {on_obstacles[0]:.3f} vs gait "
                      f"learned on flat ground {on_obstacles[1]:.3f} ({normal[0.05].id} vs "
                      f"{normal[0.0].id}).\n"]
+        normal_robot = library.select("normal")[0].morphology if library.select("normal") \
+            else None
+        if normal_robot is not None:
+            walks = ev.evaluate(normal_robot, terrain(cfg, obstacle_height=0.0),
+                                tripod_params().repeat(len(seeds), 1), seeds)
+            claim.append(f"The tripod gait (`dcgait.cpg.tripod_params`) from random phases on "
+                         f"flat ground walks a median "
+                         f"{statistics.median(r.y_dist for r in walks):.3f} m along +Y in the "
+                         f"scored window (reward "
+                         f"{statistics.median(r.reward for r in walks):.3f}).\n")
     lines = ["# Behavior library report\n",
              f"library `{cfg.library_file}` ({len(library)} entries, git "
              f"{library.provenance.get('git_revision', '?')}); report code git "
@@ -62,10 +91,16 @@ def main(cfg: DictConfig) -> None:
              f"GA gait: median of {cfg.rollouts} seeded rollouts (seeds {seeds[0]}..{seeds[-1]}); "
              f"random: {cfg.random_candidates} uniform gaits (symmetric K, zero diagonal), one "
              f"rollout each.\n",
-             "| entry | GA fitness (training) | GA median | random median | random best "
-             "| GA > random median |",
-             "|---|---|---|---|---|---|", *rows,
-             f"\nGA beats the random median on {wins} of {len(library)} entries.\n", *claim]
+             "| entry | GA fitness (training) | GA median | same a, b, K = 0 | same a, b, random K "
+             "| random median | random best | GA > random median |",
+             "|---|---|---|---|---|---|---|---|", *rows,
+             f"\nGA beats the random median on {wins} of {len(library)} entries.\n",
+             f"Mean GA training fitness minus fresh median: {statistics.mean(gaps):+.3f} "
+             f"(max {max(gaps):+.3f}).\n",
+             f"Replacing the coupling lowers the fresh median by at least 0.1 in "
+             f"{coupling_matters[0]} of {len(library)} entries with K = 0 and in "
+             f"{coupling_matters[1]} of {len(library)} with random symmetric K (the median of "
+             f"{cfg.coupling_draws} draws).\n", *claim]
     out = Path(HydraConfig.get().runtime.output_dir) / "library_report.md"
     atomic_write_text(out, "\n".join(lines))
     print("\n".join(lines))

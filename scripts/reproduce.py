@@ -35,7 +35,9 @@ from dcgait.beyond import (
 )
 from dcgait.beyond import report as beyond_report
 from dcgait.experiments import (
+    BASELINES,
     LABELS,
+    SCREENED_METHODS,
     Experiment,
     ExperimentConfig,
     anova,
@@ -43,6 +45,7 @@ from dcgait.experiments import (
     median_of,
     plot_efficiency,
     plot_figure,
+    paired_tests,
     plot_limit_cycles,
     rollouts_to_reach,
     summarize,
@@ -130,18 +133,28 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
         for robot in config.robots:
             rows += exp.figure(robot, bar)
     write_csv(out / "rollouts.csv", rows)
-    summary = summarize(rows, config.bootstrap_resamples)
+    summary = summarize(rows, config.bootstrap_resamples, phase="fresh")
     for k, robot in enumerate(config.robots):
         plot_figure(summary, robot, out / f"fig{5 + k}_{robot}.png")
         if len(config.heights) > 1:
-            (out / f"anova_{robot}.txt").write_text(anova(rows, robot).to_string() + "\n")
+            atomic_write_text(out / f"anova_{robot}.txt",
+                              anova(rows, robot, phase="fresh").to_string() + "\n")
+            atomic_write_text(out / f"anova_gm_random_{robot}.txt", anova(
+                rows, robot, ("graphical_model", "random"), phase="fresh").to_string() + "\n")
+    rivals = tuple(m for m in ("random", *BASELINES, "ga") if m in config.methods())
+    tests = paired_tests(rows, "graphical_model", rivals)
+    if config.screen:
+        tests += paired_tests(rows, "graphical_model_screened",
+                              tuple(m for m in ("random_screened", *rivals)))
+    if tests:
+        write_csv(out / "paired_tests.csv", tests)
 
     traces, targets, efficiency_rows = {}, {}, []
     for robot in config.robots:
         for height in tqdm(config.efficiency_heights, desc=f"sample efficiency {robot}"):
             key = (robot, height)
             traces[key] = exp.efficiency(robot, height)
-            targets[key] = median_of(rows, robot=robot, height=height, method="ga")
+            targets[key] = median_of(rows, "fresh", robot=robot, height=height, method="ga")
             for method, trace in traces[key].items():
                 need = rollouts_to_reach(trace, 0.9 * targets[key], config.efficiency_rollouts)
                 efficiency_rows.append({"robot": robot, "height": height, "method": method,
@@ -165,7 +178,7 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
     filmstrip(robot, exp.world(height), gaits, out / "filmstrip.png", sim)
     plot_limit_cycles(gaits[LABELS["graphical_model"]], out / "limit_cycles.png",
                       sim.make_cpg(), sim.duration, sim.control_hz, sim.cpg_substeps)
-    return render_report(config, rows, summary, efficiency_rows, generalization)
+    return render_report(config, rows, summary, tests, efficiency_rows, generalization)
 
 
 def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
@@ -189,67 +202,91 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
         "`beyond_rollouts.csv`.", ""]
 
 
-def render_report(config, rows, summary, efficiency_rows, generalization) -> list[str]:
-    lines = ["## Figs. 5-6: median reward of the kept candidate (95 % bootstrap CI)", ""]
+def render_report(config, rows, summary, tests, efficiency_rows, generalization) -> list[str]:
+    methods = config.methods()
+    lines = ["## Figs. 5-6: median reward of the kept candidate on fresh rollouts (95 % "
+             "bootstrap CI)", "",
+             f"Each method chooses its gait on the protocol's {config.rollouts} rollouts (seeds "
+             f"from {config.seed}); the figures are that gait's {config.rollouts} rollouts on "
+             f"seeds no choice saw (from {config.seed + 200}).", ""]
     for robot in config.robots:
         lines += [f"### {robot}", "", "| height (m) | " + " | ".join(
-            LABELS[m] for m in config.methods()) + " |", "|---" * (len(config.methods()) + 1)
-            + "|"]
+            LABELS[m] for m in methods) + " |", "|---" * (len(methods) + 1) + "|"]
         for height in config.heights:
             cells = {s["method"]: s for s in summary if s["robot"] == robot
                      and s["height"] == height}
             lines.append(f"| {height:.3f} | " + " | ".join(
                 f"{cells[m]['median']:.3f} [{cells[m]['ci_low']:.3f}, {cells[m]['ci_high']:.3f}]"
-                for m in config.methods()) + " |")
+                for m in methods) + " |")
         lines.append("")
 
+    optimism = []
+    for m in methods:
+        gaps = [median_of(rows, "protocol", robot=robot, height=h, method=m)
+                - median_of(rows, "fresh", robot=robot, height=h, method=m)
+                for robot in config.robots for h in config.heights]
+        optimism.append(f"{LABELS[m]} {sum(gaps) / len(gaps):+.3f}")
+    lines += ["Choosing on the judging rollouts is optimistic: mean (protocol median - fresh "
+              "median) of the kept gait, " + "; ".join(optimism) + ".", ""]
+
+    lines += ["## What the graphical model adds: paired tests on the fresh rollouts", "",
+              "Per cell, the model's kept gait against each rival's on the same seeds "
+              "(Wilcoxon signed-rank, two-sided; Holm-corrected across the cells of each "
+              "comparison). A win or a loss counts only at Holm p < 0.05.", "",
+              "| model | rival | cells | significant wins | significant losses | "
+              "median difference > 0 |", "|---|---|---|---|---|---|"]
+    pairs = list(dict.fromkeys((t["method"], t["baseline"]) for t in tests))
+    for method, rival in pairs:
+        cells = [t for t in tests if (t["method"], t["baseline"]) == (method, rival)]
+        lines.append(f"| {LABELS[method]} | {LABELS[rival]} | {len(cells)} | "
+                     f"{sum(t['win'] for t in cells)} | {sum(t['loss'] for t in cells)} | "
+                     f"{sum(t['median_difference'] > 0 for t in cells)} |")
+    lines += ["", "Every cell's difference and p-values: `paired_tests.csv`.", ""]
+
     def compare(robot, better, worse):
-        wins = [h for h in config.heights if median_of(rows, robot=robot, height=h,
-                method=better) > median_of(rows, robot=robot, height=h, method=worse)]
-        return wins
+        return [h for h in config.heights
+                if median_of(rows, "fresh", robot=robot, height=h, method=better)
+                > median_of(rows, "fresh", robot=robot, height=h, method=worse)]
 
-    def shortfalls(robot, wins, better="graphical_model", worse="random"):
-        """The heights where ``better`` does not beat ``worse``, with both medians."""
-        def med(height, method):
-            return median_of(rows, robot=robot, height=height, method=method)
-
-        return "".join(f"; not at {h:.3f} m ({med(h, better):.3f} vs "
-                       f"{med(h, worse):.3f})" for h in config.heights if h not in wins)
-
-    lines += ["## The paper's claims beside this run", ""]
+    lines += ["## The paper's claims beside this run (fresh rollouts)", ""]
     for robot in config.robots:
+        significant = {(t["baseline"], t["height"]) for t in tests
+                       if t["robot"] == robot and t["method"] == "graphical_model" and t["win"]}
         gm_wins = compare(robot, "graphical_model", "random")
         ga_wins = compare(robot, "ga", "graphical_model")
         high = [h for h in config.heights if h >= 0.03]
-        flat_wins = [h for h in high if median_of(rows, robot=robot, height=h, method="ga")
-                     > median_of(rows, robot=robot, height=h, method="ga_flat")]
+        flat_wins = [h for h in high if h in compare(robot, "ga", "ga_flat")]
         lines += [
             f"- **{robot}: graphical model beats random** (paper: only at low heights on the "
-            f"normal robot). Here: at {len(gm_wins)} of {len(config.heights)} heights "
-            f"({', '.join(f'{h:.3f}' for h in gm_wins) or 'none'}){shortfalls(robot, gm_wins)}.",
+            f"normal robot). Here: higher median at {len(gm_wins)} of {len(config.heights)} "
+            f"heights, significantly at "
+            f"{sum(1 for b, _ in significant if b == 'random')}.",
             f"- **{robot}: GA outperforms the graphical model** (paper: yes). Here: at "
             f"{len(ga_wins)} of {len(config.heights)} heights.",
             f"- **{robot}: GA trained with obstacles beats the flat-ground GA at higher "
             f"obstacles** (paper: yes). Here: at {len(flat_wins)} of {len(high)} heights "
             f">= 0.03 m.",
         ]
-        for worse in ("random", "random_screened") if config.screen else ():
-            wins = compare(robot, "graphical_model_screened", worse)
-            lines.append(
-                f"- **{robot}: {LABELS['graphical_model_screened']} beats {LABELS[worse]}** "
-                f"(beyond the paper; budget below). Here: at {len(wins)} of "
-                f"{len(config.heights)} heights"
-                f"{shortfalls(robot, wins, 'graphical_model_screened', worse)}.")
     if config.screen:
         c = config.screen
-        lines += ["", f"Screened: {c['candidates']} proposals (the {config.candidates} beams, "
-                  f"then draws from the model's distributions; uniform draws for random) on "
-                  f"{c['screen_rollouts']} rollout(s) each (seeds from {config.seed + 100}), the "
-                  f"{c['keep']} best also on the {config.rollouts} rollouts above: "
+        lines += ["", f"{LABELS[SCREENED_METHODS[0]]}: {c['candidates']} proposals (the "
+                  f"{config.candidates} beams, then draws from the model's distributions; "
+                  f"uniform draws for random) on {c['screen_rollouts']} rollout(s) each (seeds "
+                  f"from {config.seed + 100}), the {c['keep']} best also on the "
+                  f"{config.rollouts} protocol rollouts: "
                   f"{c['candidates'] * c['screen_rollouts'] + c['keep'] * config.rollouts} "
-                  f"rollouts, the other methods {config.candidates * config.rollouts}."]
-    lines += ["", "ANOVA (reward ~ method x height, type II) per robot: see `anova_<robot>.txt`;"
-              " the paper reports both factors and their interaction significant (p < 0.01).",
+                  f"rollouts, the paper's methods {config.candidates * config.rollouts}."]
+    if config.baselines:
+        lines += ["", "Baselines: retrieval = the library gaits of the "
+                  f"{config.candidates} nearest contexts (Hamming distance over the model's "
+                  "own boolean context features; ties by height, then reward); context-free ="
+                  f" the {config.candidates} most likely joint levels under each parameter's "
+                  "level frequencies in the library; GA on the grid = the GA gait snapped to "
+                  "the 21 levels (what any model on this grid can at best propose)."]
+    lines += ["", "ANOVA (reward ~ method x height, type II, fresh rollouts) per robot over the "
+              "paper's four methods: `anova_<robot>.txt`; the paper reports both factors and "
+              "their interaction significant (p < 0.01). Over the graphical model and random "
+              "alone: `anova_gm_random_<robot>.txt`.",
               "", "## Sample efficiency (rollouts to reach 90 % of the GA-in-environment reward)",
               "", "| robot | height | method | best reached | GA reward | rollouts to 90 % |",
               "|---|---|---|---|---|---|"]
@@ -266,8 +303,9 @@ def render_report(config, rows, summary, efficiency_rows, generalization) -> lis
         for robot, height in sorted({(g["robot"], g["height"]) for g in generalization}):
             gm, rand = (cells[(robot, height, m)] for m in ("graphical_model", "random"))
             lines.append(f"| {robot} | {height:.3f} | {gm:.3f} | {rand:.3f} |")
-    lines += ["", "Figures: `fig5_normal.png`, `fig6_tall.png`, `efficiency.png`, "
-              "`filmstrip.png`, `limit_cycles.png`.", ""]
+    figures = [f"fig{5 + k}_{robot}.png" for k, robot in enumerate(config.robots)]
+    lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures + [
+        "efficiency.png", "filmstrip.png", "limit_cycles.png"]) + ".", ""]
     return lines
 
 

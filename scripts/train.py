@@ -4,6 +4,7 @@
     python scripts/train.py library.path=runs/library.json seed=3
     python scripts/train.py features=small train.lr=0.05 train.epochs=200
     python scripts/train.py --config-name train_expanded   # paper + expanded library, damage
+    python scripts/train.py held_out=true                  # also leave-one-out accuracies
 
 Writes ``model.pt`` (checkpoint with provenance) and TensorBoard events (``tensorboard/``) into
 the Hydra run directory (``outputs/<date>/<time>/``).
@@ -19,7 +20,8 @@ from _cli import exit_on_user_error
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from dcgait.factor_graph import FactorGraph, TrainConfig, save_checkpoint, train
+from dcgait._io import atomic_write_text
+from dcgait.factor_graph import FactorGraph, TrainConfig, leave_one_out, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.library import load_libraries
 from dcgait.provenance import file_sha256, provenance
@@ -51,6 +53,16 @@ def main(cfg: DictConfig) -> None:
           f"loss {metrics['loss']:.5f}, nearest-level accuracy "
           f"{metrics['nearest_level_accuracy']:.4f}")
     print(f"wrote {path}")
+    if cfg.held_out:
+        lines = ["| held out | model | context-free (most common level) |", "|---|---|---|"]
+        for by in ("example", "context"):
+            result = leave_one_out(library, spec, discretization, train_cfg, seed=cfg.seed, by=by)
+            lines.append(f"| one {by} at a time | {result['accuracy']:.3f} | "
+                         f"{result['context_free']:.3f} |")
+        table = "\n".join(lines) + "\n"
+        atomic_write_text(out / "held_out.md", "Nearest-level accuracy on held-out gaits "
+                          f"(chance {1 / spec.levels:.3f}):\n\n" + table)
+        print(table, end="")
 
 
 if __name__ == "__main__":

@@ -113,7 +113,7 @@ def test_build_the_adapted_library_from_the_intact_gaits(tmp_path):
     warm = plan[0][3]
     assert all(ex.ga["warm_start"] == warm.id for ex in library)
     # the better of the GA's best and the intact gait on fresh seeds is kept, at its median
-    sim = SimConfig(duration=0.5, settle=0.05)
+    sim = SimConfig(duration=0.5, startup=0.1, settle=0.05)  # as FAST
     for example in library:
         confirmed = example.ga["confirmed"]
         assert confirmed["rollouts"] == ADAPTED_CONFIRM
@@ -122,8 +122,10 @@ def test_build_the_adapted_library_from_the_intact_gaits(tmp_path):
             assert example.params == warm.params
         fitness = RolloutFitness(SerialEvaluator(sim), example.morphology,
                                  Terrain(obstacle_height=0.0),
-                                 confirmation_seeds(example.seed, ADAPTED_CONFIRM))
+                                 confirmation_seeds(example.seed, 2 + ADAPTED_CONFIRM)[2:])
         assert float(fitness(example.params_tensor()[None])[0]) == example.reward
         assert set(fitness.seeds).isdisjoint(ga_rollout_seeds(example.seed, 50))
+        # ga=tiny re-selects among its 2 fittest on the 2 seeds before the confirmation's
+        assert len(example.ga["reselected"]["fresh"]) == 2
     assert "2 of 2 entries done" in run("build_library.py", *args,
                                         f"hydra.run.dir={tmp_path}/b").stdout

@@ -15,20 +15,27 @@ from omegaconf import OmegaConf
 
 from dcgait.cpg import (
     CPG,
+    MIN_STRIDE_PERIOD,
     PARAM_RANGES,
     TRIPOD_K,
     TRIPODS,
+    cycle_point,
     limit_cycle_period,
     pack_params,
     param_bounds,
     param_kinds,
     param_names,
+    pattern_error,
+    phases,
+    stride_periods,
     superellipse,
     tripod_params,
     unpack_params,
     validate_params,
+    wrap,
 )
 from dcgait.robot import JOINT_LIMITS, SIDE_SIGN, joint_names
+from dcgait.sim import Terrain, perturbation
 
 DTYPES = [torch.float32, torch.float64]
 DT = 1 / 120  # the control rate
@@ -46,15 +53,6 @@ def scripted(cpg: CPG) -> torch.jit.ScriptModule:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # TorchScript is deprecated but is the robot's format
         return torch.jit.script(cpg)
-
-
-def phases(x: torch.Tensor, y: torch.Tensor, a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
-    """Oscillator phases ``atan2((y - cy)/b, (x - cx)/a)``, ``B x T x 6``."""
-    return torch.atan2((y - CY) / b[:, None], (x - CX) / a[:, None])
-
-
-def wrapped(angle: torch.Tensor) -> torch.Tensor:
-    return torch.remainder(angle + math.pi, 2 * math.pi) - math.pi
 
 
 # --- parameter vector -------------------------------------------------------------------------
@@ -151,98 +149,135 @@ def test_tripod_coupling_and_sanity_gait():
 
 
 @settings(max_examples=30, deadline=None)
-@given(
-    n=st.integers(2, 6),
-    cx=st.floats(-2, 2),
-    cy=st.floats(-2, 2),
-    seed=st.integers(0, 2**16),
-)
-def test_gradient_of_H_matches_autograd(n, cx, cy, seed):
+@given(n=st.integers(2, 6), seed=st.integers(0, 2**16))
+def test_gradient_of_H_matches_autograd(n, seed):
     g = torch.Generator().manual_seed(seed)
-    x = (4 * torch.rand(3, 6, generator=g, dtype=torch.float64) - 2).requires_grad_()
-    y = (4 * torch.rand(3, 6, generator=g, dtype=torch.float64) - 2).requires_grad_()
-    a = 0.2 + 3 * torch.rand(3, 6, generator=g, dtype=torch.float64)
-    b = 0.2 + 2 * torch.rand(3, 6, generator=g, dtype=torch.float64)
-    h, h_x, h_y = superellipse(x, y, a, b, cx, cy, n)
-    want = ((x - cx) / a).abs() ** n + ((y - cy) / b).abs() ** n  # eq. 3 literally
+    u = (4 * torch.rand(3, 6, generator=g, dtype=torch.float64) - 2).requires_grad_()
+    v = (4 * torch.rand(3, 6, generator=g, dtype=torch.float64) - 2).requires_grad_()
+    h, h_u, h_v = superellipse(u, v, n)
+    want = u.abs() ** n + v.abs() ** n  # eq. 3 literally, in normalized coordinates
     torch.testing.assert_close(h, want, rtol=1e-12, atol=1e-12)
-    auto_x, auto_y = torch.autograd.grad(want.sum(), [x, y])
-    torch.testing.assert_close(h_x, auto_x, rtol=1e-10, atol=1e-12)
-    torch.testing.assert_close(h_y, auto_y, rtol=1e-10, atol=1e-12)
+    auto_u, auto_v = torch.autograd.grad(want.sum(), [u, v])
+    torch.testing.assert_close(h_u, auto_u, rtol=1e-10, atol=1e-12)
+    torch.testing.assert_close(h_v, auto_v, rtol=1e-10, atol=1e-12)
 
 
 @pytest.mark.parametrize("dtype", DTYPES)
 def test_vector_field_is_eqs_1_and_2(dtype):
-    cpg = CPG(omega=2.5, gamma=1.7, lam=0.3, n=4, cx=CX, cy=CY)
+    cpg = CPG(omega=2.5, gamma=1.7, lam=0.3, saturation=0.8, n=4, cx=CX, cy=CY)
     g = torch.Generator().manual_seed(3)
-    x = torch.randn(4, 6, generator=g, dtype=dtype)
-    y = torch.randn(4, 6, generator=g, dtype=dtype)
-    a = 0.5 + torch.rand(4, 6, generator=g, dtype=dtype)
-    b = 0.5 + torch.rand(4, 6, generator=g, dtype=dtype)
-    K = torch.randn(4, 6, 6, generator=g, dtype=dtype)  # asymmetric: y_j vs y_i matters
-    dx, dy = cpg.vector_field(x, y, a, b, K)
-    h, h_x, h_y = superellipse(x, y, a, b, CX, CY, 4)
-    coupling = torch.einsum("bij,bj->bi", K, y - CY)
-    torch.testing.assert_close(dx, -2.5 * h_y + 1.7 * (1 - h) * h_x)
-    torch.testing.assert_close(dy, 2.5 * h_x + 1.7 * (1 - h) * h_y + 0.3 * coupling)
+    u = torch.randn(4, 6, generator=g, dtype=dtype)
+    v = torch.randn(4, 6, generator=g, dtype=dtype)
+    K = torch.randn(4, 6, 6, generator=g, dtype=dtype)  # asymmetric: v_j vs v_i matters
+    du, dv = cpg.vector_field(u, v, K)
+    h, h_u, h_v = superellipse(u, v, 4)
+    drive = torch.einsum("bij,bj->bi", K, v)
+    torch.testing.assert_close(du, -2.5 * h_v + 1.7 * (1 - h) * h_u)
+    torch.testing.assert_close(dv, 2.5 * h_u + 1.7 * (1 - h) * h_v
+                               + 0.3 * 0.8 * torch.tanh(drive / 0.8))
 
 
 def test_limit_cycle_period_closed_forms():
-    assert limit_cycle_period(2.0, 0.5, 2, 3.0) == pytest.approx(math.pi * 2.0 * 0.5 / 3.0)
+    assert limit_cycle_period(2, 3.0) == pytest.approx(math.pi / 3.0)
     # n -> infinity: the unit super-ellipse becomes the square of area 4.
-    assert limit_cycle_period(1.0, 1.0, 400, 1.0) == pytest.approx(2 * 4 / 400, rel=1e-2)
-    a = torch.tensor([1.0, 2.0])
-    assert torch.allclose(limit_cycle_period(a, 1.0, 4, 6.0), a * limit_cycle_period(1, 1, 4, 6))
+    assert limit_cycle_period(400, 1.0) == pytest.approx(2 * 4 / 400, rel=1e-2)
+    assert limit_cycle_period(4, CPG().omega) == pytest.approx(0.5, rel=1e-3)  # 2 Hz
 
 
 @pytest.mark.parametrize("dtype", DTYPES)
 @pytest.mark.parametrize("n", [2, 4])
 def test_uncoupled_oscillators_reach_H_1_with_the_predicted_period(n, dtype):
+    """Whatever the axes: the period depends on n and omega alone."""
     cpg = CPG(lam=0.0, n=n, cx=CX, cy=CY)
-    a = torch.tensor([[1.2, 1.5, 1.8, 2.1, 2.4, 1.4]], dtype=dtype)
-    b = torch.tensor([[0.9, 1.0, 1.2, 1.4, 1.6, 1.1]], dtype=dtype)
+    a = torch.tensor([[0.0, 0.2, 1.8, 2.1, 4.5, 1.4]], dtype=dtype)
+    b = torch.tensor([[0.9, 0.0, 0.1, 1.4, 2.5, 1.1]], dtype=dtype)
     K = torch.full((1, 6, 6), 3.0, dtype=dtype)  # inert at lam = 0
     # Start off the cycle, inside and outside, so that convergence is what is tested.
-    x0 = CX + a * torch.tensor([0.5, 1.1, 0.0, -0.6, 0.3, -1.1], dtype=dtype)
-    y0 = CY + b * torch.tensor([0.0, 0.2, 0.7, -0.3, 1.1, 0.4], dtype=dtype)
-    x, y = cpg.integrate(pack_params(a, b, K), 1200, DT, x0, y0)
+    u0 = torch.tensor([[0.5, 1.1, 0.0, -0.6, 0.3, -1.1]], dtype=dtype)
+    v0 = torch.tensor([[0.0, 0.2, 0.7, -0.3, 1.1, 0.4]], dtype=dtype)
+    x, y = cpg.integrate(pack_params(a, b, K), 1200, DT, u0, v0)
     tail = slice(600, None)  # after a 5 s transient
-    h = superellipse(x[:, tail], y[:, tail], a[:, None], b[:, None], CX, CY, n)[0]
+    legs = [i for i in range(6) if a[0, i] > 0 and b[0, i] > 0]
+    u = (x[:, tail, legs] - CX) / a[:, None, legs]
+    v = (y[:, tail, legs] - CY) / b[:, None, legs]
+    h = superellipse(u, v, n)[0]
     assert (h - 1).abs().max().item() < 1e-3
-    v = (y[0, tail] - CY).double()
-    for leg in range(6):
-        s = v[:, leg]
+    assert torch.equal(x[0, :, 0], torch.full_like(x[0, :, 0], CX))  # a = 0: never swings
+    assert torch.equal(y[0, :, 1], torch.full_like(y[0, :, 1], CY))  # b = 0: never lifts
+    for leg in range(len(legs)):
+        s = v[0, :, leg].double()
         k = ((s[:-1] < 0) & (s[1:] >= 0)).nonzero().flatten()
         crossings = (k + s[k] / (s[k] - s[k + 1])) * DT  # linear interpolation
         assert len(crossings) >= 2
         measured = (crossings[-1] - crossings[0]).item() / (len(crossings) - 1)
-        predicted = limit_cycle_period(a[0, leg].item(), b[0, leg].item(), n, cpg.omega)
-        assert measured == pytest.approx(predicted, rel=0.05)
+        assert measured == pytest.approx(limit_cycle_period(n, cpg.omega), rel=0.05)
 
 
-@pytest.mark.parametrize("dtype", DTYPES)
-def test_tripod_coupling_settles_into_two_antiphase_tripods(dtype):
-    """Default lam = 0.2 and n = 4, the sanity gait from 8 seeded random phases, after 25 s.
+def random_starts(seeds: range, n: int = 4) -> tuple[torch.Tensor, torch.Tensor]:
+    """The simulator's seeded initial states: every phase uniform on its cycle."""
+    start = torch.tensor([[cycle_point(t, n) for t in perturbation(s, Terrain()).phase]
+                          for s in seeds], dtype=torch.float64)
+    return start[..., 0], start[..., 1]
 
-    The coupling is weak at lam = 0.2 (about 0.1 rad/s per link), hence the long run.
-    """
-    cpg = CPG(cx=CX, cy=CY)
-    params = tripod_params(dtype).repeat(8, 1)
+
+def fraction_locked(coupling, pattern, seconds: float = 1.0, seeds=range(64)) -> float:
+    """Share of random starts whose every phase relative to leg 0 is within 0.3 rad of
+    ``pattern`` (``6`` radians) after ``seconds``, at the simulator's CPG rate."""
+    cpg, dt = CPG(), 1 / 240
+    params = pack_params(torch.full((1, 6), 3.0, dtype=torch.float64),
+                         torch.full((1, 6), 0.6, dtype=torch.float64),
+                         torch.tensor([coupling], dtype=torch.float64)).repeat(len(seeds), 1)
+    x, y = cpg.integrate(params, round(seconds / dt), dt, *random_starts(seeds))
+    error = pattern_error(x[:, -1:], y[:, -1:], params, torch.tensor(pattern))[:, 0]
+    return (error < 0.3).double().mean().item()
+
+
+def test_coupling_sets_the_coordination_within_a_second():
+    tripod = [0.0 if leg in TRIPODS[0] else math.pi for leg in range(6)]
+    assert fraction_locked(TRIPOD_K, tripod) >= 0.95
+    assert fraction_locked(torch.zeros(6, 6).tolist(), tripod) <= 0.2
+    # A second pattern: the left legs in phase, the right legs in anti-phase to them.
+    sides = [[0.0 if i == j else (1.0 if (i < 3) == (j < 3) else -1.0) for j in range(6)]
+             for i in range(6)]
+    side_pattern = [0.0] * 3 + [math.pi] * 3
+    assert fraction_locked(sides, side_pattern) >= 0.95
+    assert fraction_locked(sides, tripod) <= 0.05
+
+
+def test_no_coupling_in_the_ranges_strides_faster_than_the_bound():
+    """1,000 uniform parameter vectors from random phases, 3 s at the simulator's CPG rate."""
+    params = random_params(1000, torch.float64, seed=21)
+    cpg, dt = CPG(), 1 / 240
+    x, y = cpg.integrate(params, 720, dt, *random_starts(range(1000)))
+    strides = stride_periods(cpg_state(x, y, params)[1], dt)
+    durations = [d for legs in strides for leg in legs for d in leg]
+    assert len(durations) > 1000 * 6 * 3  # most legs step, ~2 Hz
+    assert min(durations) >= MIN_STRIDE_PERIOD
+
+
+def cpg_state(x, y, params):
+    """Normalized ``(u, v)`` of a trajectory (axes set to 1 where they are 0)."""
     a, b, _ = unpack_params(params)
-    theta = 2 * math.pi * torch.rand(8, 6, generator=torch.Generator().manual_seed(4))
-    x0, y0 = CX + a * torch.cos(theta), CY + b * torch.sin(theta)
-    x, y = cpg.integrate(params, 3000, DT, x0, y0)
-    phase = phases(x[:, -120:], y[:, -120:], a, b).double()  # the last second
-    for legs in TRIPODS:
-        within = wrapped(phase[..., legs] - phase[..., legs[:1]])
-        assert within.abs().max().item() < 0.2
-    across = wrapped(phase[..., TRIPODS[1]] - phase[..., TRIPODS[0]])
-    assert (across.abs() - math.pi).abs().max().item() < 0.2
+    one = torch.ones_like(a)
+    a, b = torch.where(a > 0, a, one).unsqueeze(1), torch.where(b > 0, b, one).unsqueeze(1)
+    return (x - CPG().cx) / a, (y - CPG().cy) / b
+
+
+@pytest.mark.parametrize("kind", ["a", "b"])
+def test_adjacent_levels_of_every_axis_are_different_gaits(kind):
+    cpg = CPG()
+    levels = torch.linspace(*PARAM_RANGES[kind], 21, dtype=torch.float64)
+    params = tripod_params().repeat(21, 1)
+    params[:, (0 if kind == "a" else 1)::8] = levels[:, None]
+    x, y = cpg.integrate(params, 240, DT)
+    q = cpg.joint_targets(x, y)
+    step = (q[1:] - q[:-1]).abs().amax(dim=(1, 2))  # each level against the next
+    assert (step > 0.02).all(), step  # radians of coxa swing or femur lift
 
 
 def test_rk4_is_fourth_order():
-    """float64, n = 2 and gamma = 1 (smooth and far from stiff), 1 s, coupling on."""
-    cpg = CPG(gamma=1.0, n=2, cx=CX, cy=CY)
+    """float64, n = 2, gamma = 1 and lam = 0.5 (smooth, inside the state box), 1 s."""
+    cpg = CPG(gamma=1.0, lam=0.5, n=2, cx=CX, cy=CY)
     g = torch.Generator().manual_seed(1)
     a = 1.5 + 1.5 * torch.rand(1, 6, generator=g, dtype=torch.float64)
     b = 0.8 + 0.7 * torch.rand(1, 6, generator=g, dtype=torch.float64)
@@ -263,26 +298,22 @@ def test_rk4_is_fourth_order():
 def test_default_initial_state_and_override(dtype):
     cpg = CPG(cx=CX, cy=CY)
     params = random_params(3, dtype, seed=5)
-    params[0, 0] = 0.0  # clamped to min_axis
+    params[0, 0] = 0.0  # a leg that does not swing
     a, b, _ = unpack_params(params)
-    a, b = a.clamp(min=cpg.min_axis), b.clamp(min=cpg.min_axis)
     x, y = cpg.integrate(params, 2, DT)
     assert x.shape == y.shape == (3, 3, 6) and x.dtype == dtype
     theta = [2 * math.pi * i / 6 for i in range(6)]
-    # The ray at angle theta_i in normalized coordinates, scaled onto H = 1 (n = 4).
-    r = [(math.cos(t) ** 4 + math.sin(t) ** 4) ** 0.25 for t in theta]
-    cos = torch.tensor([math.cos(t) / ri for t, ri in zip(theta, r, strict=True)], dtype=dtype)
-    sin = torch.tensor([math.sin(t) / ri for t, ri in zip(theta, r, strict=True)], dtype=dtype)
-    torch.testing.assert_close(x[:, 0], CX + a * cos)
-    torch.testing.assert_close(y[:, 0], CY + b * sin)
-    h = superellipse(x[:, 0], y[:, 0], a, b, CX, CY, cpg.n)[0]
+    point = torch.tensor([cycle_point(t, 4) for t in theta], dtype=dtype)
+    torch.testing.assert_close(x[:, 0], CX + a * point[:, 0])
+    torch.testing.assert_close(y[:, 0], CY + b * point[:, 1])
+    h = superellipse(point[:, 0], point[:, 1], cpg.n)[0]
     torch.testing.assert_close(h, torch.ones_like(h))
-    phase = phases(x[:, :1], y[:, :1], a, b)[:, 0].double()
+    phase = phases(x[1:, :1], y[1:, :1], params[1:], CX, CY)[:, 0].double()
     want = torch.tensor(theta, dtype=torch.float64).expand_as(phase)
-    torch.testing.assert_close(wrapped(phase - want), torch.zeros_like(phase), atol=1e-5, rtol=0)
-    x0, y0 = torch.full((3, 6), 0.1, dtype=dtype), torch.full((3, 6), -0.4, dtype=dtype)
-    x, y = cpg.integrate(params, 2, DT, x0, y0)
-    assert torch.equal(x[:, 0], x0) and torch.equal(y[:, 0], y0)
+    torch.testing.assert_close(wrap(phase - want), torch.zeros_like(phase), atol=1e-5, rtol=0)
+    u0, v0 = torch.full((3, 6), 0.1, dtype=dtype), torch.full((3, 6), -0.4, dtype=dtype)
+    x, y = cpg.integrate(params, 2, DT, u0, v0)
+    assert torch.equal(x[:, 0], CX + a * u0) and torch.equal(y[:, 0], CY + b * v0)
 
 
 @pytest.mark.parametrize("dtype", DTYPES)
@@ -306,14 +337,14 @@ def test_output_is_bounded_for_any_parameters_in_the_ranges(dtype, gamma):
     params[2, 0::8] = hi[0::8]  # huge a with b = 0
     cpg = CPG(gamma=gamma, cx=CX, cy=CY)
     a, b, _ = unpack_params(params)
-    a, b = a.clamp(min=cpg.min_axis)[:, None], b.clamp(min=cpg.min_axis)[:, None]
+    a, b = a[:, None], b[:, None]
     x0 = torch.full((64, 6), 1e30, dtype=dtype)  # far outside the box at the start
     for start in [(None, None), (x0, -x0)]:
         x, y = cpg.integrate(params, 240, DT, *start)
         x, y = x[:, 1:], y[:, 1:]
         assert torch.isfinite(x).all() and torch.isfinite(y).all()
-        assert ((x - CX).abs() <= 3 * a * (1 + 1e-6)).all()
-        assert ((y - CY).abs() <= 3 * b * (1 + 1e-6)).all()
+        assert ((x - CX).abs() <= 1.5 * a * (1 + 1e-6)).all()
+        assert ((y - CY).abs() <= 1.5 * b * (1 + 1e-6)).all()
 
 
 # --- module, TorchScript and configuration ----------------------------------------------------
@@ -347,7 +378,8 @@ def test_integrate_rejects_bad_arguments():
         ({"n": 2.5}, "cpg.n"),
         ({"n": 1}, "cpg.n"),
         ({"n": True}, "cpg.n"),
-        ({"min_axis": 0.0}, "cpg.min_axis"),
+        ({"saturation": 0.0}, "cpg.saturation"),
+        ({"omega": -1.0}, "cpg.omega"),
         ({"omega": math.nan}, "cpg.omega"),
         ({"gamma": "3"}, "cpg.gamma"),
     ],
@@ -424,4 +456,5 @@ def test_swing_half_moves_the_foot_forward_within_the_limits():
     lifted = q[1:, :, 1] > 0.05
     assert lifted.any()
     assert ((forward[1:] - forward[:-1])[lifted] > 0).all()
-    assert ((forward[1:] - forward[:-1])[~lifted & (q[1:, :, 1] == 0)] <= 1e-6).all()
+    stance = (q[1:, :, 1] == 0) & (q[:-1, :, 1] == 0)  # both ends of the interval on the ground
+    assert ((forward[1:] - forward[:-1])[stance] <= 1e-6).all()

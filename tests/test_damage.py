@@ -97,7 +97,7 @@ def test_the_urdf_of_a_damaged_robot_locks_and_weakens_its_joints(tmp_path):
 
 def _joint_angles_during(robot: Morphology, params: torch.Tensor, steps: int = 120):
     """Joint angles (18) after every control step of a real PyBullet rollout."""
-    config = SimConfig(duration=steps / 120, settle=0.05)
+    config = SimConfig(duration=steps / 120, startup=0.0, settle=0.05)
     terrain = Terrain()
     targets = cpg_targets(params.reshape(1, 48), [0], robot, terrain, config)[0]
     world = World(robot, terrain, config)

@@ -17,7 +17,7 @@ from dcgait.evaluators import (
 from dcgait.robot import PRESETS
 from dcgait.sim import SimConfig, Terrain
 
-CONFIG = SimConfig(duration=0.5)
+CONFIG = SimConfig(duration=0.5, startup=0.0)
 ROBOT, TERRAIN = PRESETS["tall"], Terrain(obstacle_height=0.02)
 
 

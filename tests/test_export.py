@@ -44,7 +44,7 @@ CONTEXTS = [(robot, height) for robot in ("normal", "tall", "asymmetric")
             for height in (0.0, 0.02, 0.05)]
 #: What the GA ran with, as train.py stores it: non-default, so the export must read it.
 LIBRARY_PROVENANCE = {"config": {"cpg": {"omega": 5.0, "gamma": 2.5, "lam": 0.15, "n": 2,
-                                         "cx": 0.0, "cy": 0.0, "min_axis": 0.05},
+                                         "saturation": 1.5, "cx": 0.0, "cy": 0.0},
                                  "sim": {"control_hz": 120}}}
 #: The robot's interpreter: -I ignores PYTHON* variables, the user site and the working
 #: directory; -S skips site, so no .pth file installs dcgait's editable-install finder. Only

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import os
 import subprocess
 import sys
@@ -278,7 +280,18 @@ def test_nearest_level_accuracy_and_leave_one_out(small_data):
     library = synthetic_library(4, seed=1)
     result = leave_one_out(library, small_data.spec, Discretization(), FAST | {"epochs": 5})
     assert set(result["per_example"]) == set(library.ids())
-    assert 0.0 <= result["accuracy"] <= 1.0
+    assert 0.0 <= result["accuracy"] <= 1.0 and 0.0 <= result["context_free"] <= 1.0
+    # Every example with one gait: the most common level is always right.
+    same = [dataclasses.replace(e, params=library.examples[0].params) for e in library]
+    assert leave_one_out(same, small_data.spec, Discretization(), FAST | {"epochs": 1},
+                         by="context")["context_free"] == 1.0
+    # Two GA runs of one context leave together: the other one's gait is not in training.
+    twin = dataclasses.replace(library.examples[0], id="twin", params=library.examples[1].params)
+    held = leave_one_out([*library, twin], small_data.spec, Discretization(),
+                         FAST | {"epochs": 1}, by="context")["per_example"]
+    assert set(held) == {*library.ids(), "twin"}
+    with pytest.raises(ValueError, match="by="):
+        leave_one_out(library, small_data.spec, Discretization(), by="robot")
 
 
 def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):

@@ -94,9 +94,10 @@ def test_tensorboard_logs_fitness_and_histograms(tmp_path):
 
 
 def test_tiny_real_simulation_run_resumes_exactly(tmp_path):
-    sim = SimConfig(duration=0.5)
+    sim = SimConfig(duration=0.5, startup=0.0)
     fitness = RolloutFitness(SerialEvaluator(sim), PRESETS["normal"], Terrain(), [0])
-    tiny = GAConfig(population=4, generations=2, offspring=2, tournament=2, rollouts=1)
+    tiny = GAConfig(population=4, generations=2, offspring=2, tournament=2, rollouts=1,
+                    include_tripod=True)
     full = SteadyStateGA(fitness, tiny, seed=1).run(progress=False)
     ckpt = tmp_path / "ga.pt"
     first = SteadyStateGA(fitness, GAConfig(**{**tiny.to_dict()}), seed=1, checkpoint=ckpt)

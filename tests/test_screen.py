@@ -17,7 +17,7 @@ SCREEN, CONFIRM = [11], [12, 13]
 
 @pytest.fixture(scope="module")
 def evaluator():
-    with make_evaluator("serial", SimConfig(duration=0.5, settle=0.05)) as ev:
+    with make_evaluator("serial", SimConfig(duration=0.5, startup=0.0, settle=0.05)) as ev:
         yield ev
 
 

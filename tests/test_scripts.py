@@ -16,7 +16,7 @@ from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.robot import PRESETS
 
 REPO = Path(__file__).resolve().parent.parent
-FAST = ["evaluator=serial", "sim.duration=0.5", "sim.settle=0.05"]
+FAST = ["evaluator=serial", "sim.duration=0.5", "sim.startup=0.1", "sim.settle=0.05"]
 
 
 def run(script: str, *args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:

@@ -22,7 +22,7 @@ from dcgait.sim import (
 )
 
 NORMAL = PRESETS["normal"]
-SHORT = SimConfig(duration=1.0)
+SHORT = SimConfig(duration=1.0, startup=0.0)
 #: A higher step than the tripod's (b = 1.25 instead of 0.6, a = 4): found by a grid search
 #: over (a, b) with the tripod coupling on 0.05 m obstacles (README, "Obstacles").
 HIGH_STEP = tripod_params().clone()
