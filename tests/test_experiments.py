@@ -3,7 +3,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from dcgait.experiments import METHODS, anova, rollouts_to_reach, summarize
+from dcgait.experiments import BASELINES, METHODS, anova, rollouts_to_reach, summarize
 from dcgait.ga import random_params
 
 
@@ -68,6 +68,8 @@ def test_a_bad_screening_budget_is_one_line_naming_the_key():
         ExperimentConfig(screen={"candidates": 4, "screen_rollouts": 1, "keep": 9})
     with pytest.raises(ValueError, match="experiment.screen: expected keys"):
         ExperimentConfig(screen={"candidates": 4})
-    assert ExperimentConfig().methods() == METHODS
-    assert ExperimentConfig(screen={"candidates": 4, "screen_rollouts": 1, "keep": 2}
-                            ).methods()[-2:] == ("graphical_model_screened", "random_screened")
+    assert ExperimentConfig(baselines=False).methods() == METHODS
+    assert ExperimentConfig().methods() == METHODS + BASELINES
+    assert ExperimentConfig(screen={"candidates": 4, "screen_rollouts": 1, "keep": 2},
+                            baselines=False).methods()[-2:] == ("graphical_model_screened",
+                                                                "random_screened")

@@ -114,23 +114,40 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     with (tmp_path / "rollouts.csv").open() as f:
         rows = list(csv.DictReader(f))
-    # 2 heights x (1 + 1 + 2 + 2 candidates) x 2 rollouts, and per screened method
-    # 2 heights x (3 proposals x 1 rollout + the 2 best x 2)
-    assert len(rows) == 24 + 2 * 2 * 7
-    assert {r["method"] for r in rows} == {"ga", "ga_flat", "random", "graphical_model",
-                                           "graphical_model_screened", "random_screened"}
-    kept = [r for r in rows if r["method"] == "graphical_model_screened" and r["chosen"] == "True"
-            and r["height"] == "0.0"]
+    protocol = [r for r in rows if r["phase"] == "protocol"]
+    fresh = [r for r in rows if r["phase"] == "fresh"]
+    # 2 heights x (1 + 1 + 2 + 2 candidates) x 2 rollouts; per screened method 2 heights x
+    # (3 proposals x 1 rollout + the 2 best x 2); the baselines 2 heights x (2 + 2 + 1) x 2
+    assert len(protocol) == 24 + 2 * 2 * 7 + 20
+    methods = {"ga", "ga_flat", "random", "graphical_model", "graphical_model_screened",
+               "random_screened", "retrieval", "context_free", "ga_snapped"}
+    assert {r["method"] for r in rows} == methods
+    # every method's kept gait again on 2 fresh seeds no choice saw
+    for method in methods:
+        for height in ("0.0", "0.05"):
+            again = [r for r in fresh if r["method"] == method and r["height"] == height]
+            assert sorted(int(r["seed"]) for r in again) == [1000200, 1000201]
+            kept = {r["candidate"] for r in protocol if r["method"] == method
+                    and r["height"] == height and r["chosen"] == "True"}
+            assert {r["candidate"] for r in again} == kept and len(kept) == 1
+    kept = [r for r in protocol if r["method"] == "graphical_model_screened"
+            and r["chosen"] == "True" and r["height"] == "0.0"]
     assert sorted(int(r["seed"]) for r in kept) == [1000000, 1000001, 1000100]
     for name in ("fig5_normal.png", "efficiency.png", "filmstrip.png", "limit_cycles.png",
-                 "anova_normal.txt", "report.md", "provenance.json"):
+                 "anova_normal.txt", "anova_gm_random_normal.txt", "paired_tests.csv",
+                 "report.md", "provenance.json"):
         assert (tmp_path / name).stat().st_size > 0, name
+    with (tmp_path / "paired_tests.csv").open() as f:
+        tests = list(csv.DictReader(f))
+    rivals = {(t["method"], t["baseline"]) for t in tests}
+    assert {("graphical_model", b) for b in ("random", "retrieval", "context_free",
+                                             "ga_snapped", "ga")} <= rivals
+    assert all(0.0 <= float(t["p"]) <= float(t["holm_p"]) <= 1.0 for t in tests)
     report = (tmp_path / "report.md").read_text()
-    assert "graphical model beats random" in report and "Sample efficiency" in report
-    assert "graphical model, screened beats random, screened" in report
-    assert "7 rollouts, the other methods 4" in report
-    # the ANOVA is over the paper's four methods only
+    assert "fig6_tall.png" not in report  # the quick run has one robot
+    # the ANOVAs are over the paper's four methods and over the model and random alone
     assert "screened" not in (tmp_path / "anova_normal.txt").read_text()
+    assert "retrieval" not in (tmp_path / "anova_gm_random_normal.txt").read_text()
 
 
 def test_library_multirun_jobs_share_one_file(tmp_path):
