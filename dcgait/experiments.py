@@ -43,7 +43,7 @@ import torch
 
 from .cpg import param_bounds
 from .evaluators import Evaluator
-from .factor_graph import FactorGraph, train
+from .factor_graph import FactorGraph, context_key, train
 from .features import Discretization, FeatureSpec, LabelledSet
 from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
 from .library import BehaviorLibrary, Example, learn_example
@@ -93,6 +93,8 @@ class ExperimentConfig:
     screen: dict = field(default_factory=dict)
     #: also run :data:`BASELINES`
     baselines: bool = True
+    #: leave-one-context-out over this many of the library's contexts (None: all; 0: none)
+    held_out_contexts: int | None = None
 
     def __post_init__(self) -> None:
         check_screen_budget(self.screen, "experiment.screen")
@@ -201,22 +203,8 @@ class Experiment:
                 generator = torch.Generator().manual_seed(
                     self.config.seed + 1000 * h_index + m_index)
                 params = self.candidates(method, robot, height, generator)
-                if method in SCREENED_METHODS:
-                    results, best = screen(params, robot, self.world(height), self.evaluator,
-                                           self.screen_seeds, self.seeds,
-                                           self.config.screen["keep"])
-                else:
-                    results, best = verify(params, robot, self.world(height),
-                                           self.evaluator, self.seeds)
-                fresh, _ = verify(params[best:best + 1], robot, self.world(height),
-                                  self.evaluator, self.fresh_seeds)
-                for phase, runs in (("protocol", enumerate(results)), ("fresh", [(best,
-                                                                                  fresh[0])])):
-                    for c, rs in runs:
-                        rows += [{"method": method, "robot": robot_name, "height": height,
-                                  "phase": phase, "candidate": c, "chosen": c == best,
-                                  "seed": r.seed, "x_dist": r.x_dist, "y_dist": r.y_dist,
-                                  "reward": r.reward, "fell": r.fell} for r in rs]
+                rows += self._judge(method, robot_name, robot, height, params,
+                                    screened=method in SCREENED_METHODS)
                 if progress:
                     progress.update(1)
         return rows
@@ -239,6 +227,63 @@ class Experiment:
         traces["ga_scratch"] = ga_trace(fitness, budget, cfg.seed,
                                         population=max(4, min(20, budget // 4 // 2 * 2)))
         return traces
+
+    # -- contexts the model never saw ------------------------------------------------
+    def held_out_contexts(self) -> list[tuple]:
+        """The library's contexts (:func:`dcgait.factor_graph.context_key`) that
+        :meth:`leave_one_context_out` holds out, in library order."""
+        keys = list(dict.fromkeys(context_key(ex) for ex in self.library))
+        n = self.config.held_out_contexts
+        return keys if n is None else keys[:n]
+
+    def leave_one_context_out(self, key: tuple) -> list[dict]:
+        """Every example of one context removed, the model retrained on the rest; its gaits
+        for that context against the rest's retrieval and context-free gaits and random
+        sampling, each chosen on the protocol's rollouts and judged on fresh ones, beside the
+        held-out GA gait (the reference; chosen by its re-selection median).
+
+        Returns rows as :meth:`figure`'s, ``robot`` the held-out robot's name.
+        """
+        held = [ex for ex in self.library if context_key(ex) == key]
+        rest = [ex for ex in self.library if context_key(ex) != key]
+        model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
+            rest, self.spec, self.discretization), self.train_config, seed=0)
+        robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.candidates
+        generator = torch.Generator().manual_seed(self.config.seed + 300)
+        levels, _ = beam_search(marginal_table(rest, self.discretization), n)
+        proposals = {
+            "ga": max(held, key=lambda ex: ex.reward).params_tensor()[None],
+            "random": random_params(n, generator, symmetric=True, low=self.random_low,
+                                    high=self.random_high),
+            "graphical_model": infer_beams(model, self.spec, self.discretization, robot, height,
+                                           width=n)[1],
+            "retrieval": retrieve(rest, self.spec, robot, height, n),
+            "context_free": self.discretization.to_values(levels).double()}
+        rows = []
+        for method, params in proposals.items():
+            rows += self._judge(method, robot.name, robot, height, params)
+        return rows
+
+    def _judge(self, method: str, name: str, robot: Morphology, height: float,
+               params: torch.Tensor, screened: bool = False) -> list[dict]:
+        """Choose among ``params`` on the protocol's seeds (in two rounds when
+        ``screened``), then re-roll the kept one on the fresh seeds; one row per rollout."""
+        if screened:
+            results, best = screen(params, robot, self.world(height), self.evaluator,
+                                   self.screen_seeds, self.seeds, self.config.screen["keep"])
+        else:
+            results, best = verify(params, robot, self.world(height), self.evaluator,
+                                   self.seeds)
+        fresh, _ = verify(params[best:best + 1], robot, self.world(height), self.evaluator,
+                          self.fresh_seeds)
+        rows = []
+        for phase, runs in (("protocol", enumerate(results)), ("fresh", [(best, fresh[0])])):
+            for c, rs in runs:
+                rows += [{"method": method, "robot": name, "height": height, "phase": phase,
+                          "candidate": c, "chosen": c == best, "seed": r.seed,
+                          "x_dist": r.x_dist, "y_dist": r.y_dist, "reward": r.reward,
+                          "fell": r.fell} for r in rs]
+        return rows
 
     # -- generalization --------------------------------------------------------------
     def leave_one_morphology_out(self, robot_name: str) -> list[dict]:

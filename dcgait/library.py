@@ -17,6 +17,8 @@ hand-edited or truncated file fails with one line instead of deep inside trainin
 
 from __future__ import annotations
 
+import inspect
+
 import json
 import math
 from dataclasses import dataclass, field
@@ -25,7 +27,7 @@ from pathlib import Path
 import torch
 
 from ._io import atomic_write_text
-from .cpg import PARAM_RANGES, param_kinds, param_names
+from .cpg import CPG, PARAM_RANGES, param_kinds, param_names
 from .evaluators import Evaluator
 from .ga import GAConfig, RolloutFitness, SteadyStateGA
 from .robot import LINKS, PRESETS, SYMMETRIES, JointFault, Morphology, sample_morphology
@@ -229,6 +231,16 @@ class BehaviorLibrary:
         except (json.JSONDecodeError, UnicodeDecodeError) as e:
             raise LibraryError(f"library {path}: not valid JSON ({e})") from None
         return cls.from_dict(doc, source=f"library {path.name}")
+
+
+def cpg_mismatch(library: BehaviorLibrary) -> str | None:
+    """Why ``library``'s gaits were found with other CPG constants than the defaults of
+    :class:`dcgait.cpg.CPG` (the same 48 numbers then make another gait), or None."""
+    recorded = (library.provenance.get("config") or {}).get("cpg")
+    current = {name: p.default for name, p in inspect.signature(CPG).parameters.items()}
+    if not isinstance(recorded, dict) or recorded == current:
+        return None
+    return f"its gaits were found with the CPG constants {recorded}, not the current {current}"
 
 
 def load_libraries(paths: list[Path | str]) -> BehaviorLibrary:

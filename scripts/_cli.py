@@ -68,6 +68,15 @@ def expanded_model(path, *overrides: str):
     import tempfile
     from pathlib import Path
 
+    from dcgait.library import ADAPTED_LIBRARY, EXPANDED_LIBRARY, BehaviorLibrary, cpg_mismatch
+
+    for library in (EXPANDED_LIBRARY, ADAPTED_LIBRARY):
+        reason = cpg_mismatch(BehaviorLibrary.load(library)) if library.is_file() else None
+        if reason:
+            print(f"warning: {library.name}: {reason}; the expanded model learns gaits of "
+                  f"another CPG until it is rebuilt (scripts/build_library.py "
+                  f"library={'expanded' if library == EXPANDED_LIBRARY else 'adapted'})",
+                  file=sys.stderr)
     path = Path(path)
     if path.is_file():
         reason = _stale(path, expect_shipped=not overrides)

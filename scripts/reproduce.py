@@ -149,6 +149,16 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
     if tests:
         write_csv(out / "paired_tests.csv", tests)
 
+    held_rows = []
+    for key in tqdm(exp.held_out_contexts(), desc="leave one context out"):
+        held_rows += exp.leave_one_context_out(key)
+    held_tests = []
+    if held_rows:
+        write_csv(out / "held_out_rollouts.csv", held_rows)
+        held_tests = paired_tests(held_rows, "graphical_model",
+                                  ("random", "retrieval", "context_free", "ga"))
+        write_csv(out / "held_out_tests.csv", held_tests)
+
     traces, targets, efficiency_rows = {}, {}, []
     for robot in config.robots:
         for height in tqdm(config.efficiency_heights, desc=f"sample efficiency {robot}"):
@@ -178,7 +188,8 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
     filmstrip(robot, exp.world(height), gaits, out / "filmstrip.png", sim)
     plot_limit_cycles(gaits[LABELS["graphical_model"]], out / "limit_cycles.png",
                       sim.make_cpg(), sim.duration, sim.control_hz, sim.cpg_substeps)
-    return render_report(config, rows, summary, tests, efficiency_rows, generalization)
+    return (render_report(config, rows, summary, tests, efficiency_rows, generalization)
+            + held_out_report(held_rows, held_tests))
 
 
 def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
@@ -306,6 +317,40 @@ def render_report(config, rows, summary, tests, efficiency_rows, generalization)
     figures = [f"fig{5 + k}_{robot}.png" for k, robot in enumerate(config.robots)]
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures + [
         "efficiency.png", "filmstrip.png", "limit_cycles.png"]) + ".", ""]
+    return lines
+
+
+def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
+    """Leave one context out: the model against the library's own answers, cell by cell."""
+    if not rows:
+        return []
+    methods = ("graphical_model", "retrieval", "context_free", "random", "ga")
+    p = {(t["robot"], t["height"], t["baseline"]): t for t in tests}
+    lines = ["## Contexts the model never saw: leave one context out", "",
+             "Every example of one (robot, height) is removed and the model retrained on the "
+             "rest; retrieval and the context-free model answer from the same rest. Fresh-"
+             "rollout medians of the kept gait; p: the model against that rival (Wilcoxon, "
+             "Holm across cells); the held-out GA gait is the reference.", "",
+             "| context | " + " | ".join(LABELS[m] for m in methods)
+             + " | p vs retrieval | p vs random |", "|---" * (len(methods) + 3) + "|"]
+    cells = sorted({(r["robot"], r["height"]) for r in rows})
+    for robot, height in cells:
+        med = [median_of(rows, "fresh", robot=robot, height=height, method=m) for m in methods]
+        lines.append(f"| {robot} {height:.3f} m | " + " | ".join(f"{m:.3f}" for m in med)
+                     + f" | {p[(robot, height, 'retrieval')]['holm_p']:.3g} | "
+                     f"{p[(robot, height, 'random')]['holm_p']:.3g} |")
+    lines.append("")
+    for rival in ("retrieval", "context_free", "random"):
+        mine = [t for t in tests if t["baseline"] == rival]
+        short = [f"{t['robot']} {t['height']:.3f} m ({t['median_difference']:+.3f})"
+                 for t in mine if not t["win"]]
+        lines.append(f"- **Graphical model vs {LABELS[rival]}**: significant wins in "
+                     f"{sum(t['win'] for t in mine)} of {len(mine)} cells, significant losses in "
+                     f"{sum(t['loss'] for t in mine)}; higher median in "
+                     f"{sum(t['median_difference'] > 0 for t in mine)}. Not a significant win: "
+                     + ("; ".join(short) or "none") + " (median paired difference, model - "
+                     "rival).")
+    lines += ["", "Every rollout: `held_out_rollouts.csv`; every test: `held_out_tests.csv`.", ""]
     return lines
 
 

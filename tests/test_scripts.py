@@ -143,6 +143,13 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     assert {("graphical_model", b) for b in ("random", "retrieval", "context_free",
                                              "ga_snapped", "ga")} <= rivals
     assert all(0.0 <= float(t["p"]) <= float(t["holm_p"]) <= 1.0 for t in tests)
+    # one context left out: the model retrained without it, against the rest's answers
+    with (tmp_path / "held_out_rollouts.csv").open() as f:
+        held = list(csv.DictReader(f))
+    assert {r["method"] for r in held} == {"ga", "random", "graphical_model", "retrieval",
+                                           "context_free"}
+    assert len({(r["robot"], r["height"]) for r in held}) == 1
+    assert (tmp_path / "held_out_tests.csv").stat().st_size > 0
     report = (tmp_path / "report.md").read_text()
     assert "fig6_tall.png" not in report  # the quick run has one robot
     # the ANOVAs are over the paper's four methods and over the model and random alone

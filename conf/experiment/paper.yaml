@@ -17,3 +17,5 @@ ga: {}                   # overrides of the library's GA settings for heights it
 # "graphical model, screened" (8 beams, 8 draws) and "random, screened" (16 uniform draws),
 # 2 rollouts each, the 4 best on the 8 rollouts above. {} leaves only the paper's methods.
 screen: {candidates: 16, screen_rollouts: 2, keep: 4}
+held_out_contexts: null    # leave-one-context-out over every library context (0: none)
+baselines: true           # retrieval, context-free and the GA gait on the grid beside them
