@@ -50,6 +50,7 @@ from .library import BehaviorLibrary, Example, learn_example
 from .robot import Morphology
 from .search import (
     beam_search,
+    rank_gaits,
     check_screen_budget,
     infer_beams,
     infer_candidates,
@@ -69,7 +70,8 @@ LABELS = {"ga": "GA (in environment)", "ga_flat": "GA (flat ground)", "random": 
           "random_screened": "random, screened",
           "retrieval": "retrieval (nearest library gaits)",
           "context_free": "context-free (marginal levels)",
-          "ga_snapped": "GA gait on the 21-level grid"}
+          "ga_snapped": "GA gait on the 21-level grid",
+          "graphical_model_modes": "graphical model, whole library gaits"}
 
 
 @dataclass(frozen=True)
@@ -258,7 +260,10 @@ class Experiment:
             "graphical_model": infer_beams(model, self.spec, self.discretization, robot, height,
                                            width=n)[1],
             "retrieval": retrieve(rest, self.spec, robot, height, n),
-            "context_free": self.discretization.to_values(levels).double()}
+            "context_free": self.discretization.to_values(levels).double(),
+            "graphical_model_modes": rank_gaits(
+                model, self.spec, self.discretization,
+                torch.stack([ex.params_tensor() for ex in rest]), robot, height, n=n)[0]}
         rows = []
         for method, params in proposals.items():
             rows += self._judge(method, robot.name, robot, height, params)

@@ -368,6 +368,27 @@ def infer_candidates(model, spec, discretization, morphology, obstacle_height: f
     return levels, discretization.to_values(levels).double(), log_likelihood
 
 
+def rank_gaits(model, spec, discretization, gaits: Tensor, morphology, obstacle_height: float,
+               behavior: str = "walk", n: int = 8) -> tuple[Tensor, Tensor]:
+    """Whole gaits ranked by the model: a latent gait mode whose values are ``gaits`` (e.g.
+    a library's), scored for one context by the sum over parameters of the model's log p of
+    each gait's level. Unlike the beams, every candidate is one coherent gait rather than
+    per-parameter levels combined from different ones.
+
+    Args:
+        gaits: ``G x 48`` parameter vectors; each is snapped to the grid.
+
+    Returns:
+        ``(params, log_likelihood)``: the ``min(n, G')`` best distinct snapped gaits
+        (``float64``, best first; ``G'`` distinct ones) and their scores.
+    """
+    table = _context_table(model, spec, morphology, obstacle_height, behavior)
+    levels = torch.unique(discretization.to_levels(gaits), dim=0)
+    scores = table.gather(1, levels.T).sum(0)
+    order = torch.argsort(scores, descending=True, stable=True)[:n]
+    return discretization.to_values(levels[order]).double(), scores[order]
+
+
 def _context_table(model, spec, morphology, obstacle_height: float, behavior: str) -> Tensor:
     """The model's ``P x L`` float64 ``log_p_true`` table for one context."""
     context = spec.context_features(morphology, obstacle_height, behavior)

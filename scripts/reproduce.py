@@ -155,8 +155,9 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
     held_tests = []
     if held_rows:
         write_csv(out / "held_out_rollouts.csv", held_rows)
-        held_tests = paired_tests(held_rows, "graphical_model",
-                                  ("random", "retrieval", "context_free", "ga"))
+        rivals = ("random", "retrieval", "context_free", "ga")
+        held_tests = (paired_tests(held_rows, "graphical_model", rivals)
+                      + paired_tests(held_rows, "graphical_model_modes", rivals))
         write_csv(out / "held_out_tests.csv", held_tests)
 
     traces, targets, efficiency_rows = {}, {}, []
@@ -324,8 +325,10 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
     """Leave one context out: the model against the library's own answers, cell by cell."""
     if not rows:
         return []
-    methods = ("graphical_model", "retrieval", "context_free", "random", "ga")
-    p = {(t["robot"], t["height"], t["baseline"]): t for t in tests}
+    methods = ("graphical_model", "graphical_model_modes", "retrieval", "context_free",
+               "random", "ga")
+    p = {(t["robot"], t["height"], t["baseline"]): t for t in tests
+         if t["method"] == "graphical_model"}
     lines = ["## Contexts the model never saw: leave one context out", "",
              "Every example of one (robot, height) is removed and the model retrained on the "
              "rest; retrieval and the context-free model answer from the same rest. Fresh-"
@@ -340,17 +343,22 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
                      + f" | {p[(robot, height, 'retrieval')]['holm_p']:.3g} | "
                      f"{p[(robot, height, 'random')]['holm_p']:.3g} |")
     lines.append("")
-    for rival in ("retrieval", "context_free", "random"):
-        mine = [t for t in tests if t["baseline"] == rival]
+    for model, rival in [(m, r) for m in ("graphical_model", "graphical_model_modes")
+                         for r in ("retrieval", "context_free", "random")]:
+        mine = [t for t in tests if t["baseline"] == rival and t["method"] == model]
         short = [f"{t['robot']} {t['height']:.3f} m ({t['median_difference']:+.3f})"
                  for t in mine if not t["win"]]
-        lines.append(f"- **Graphical model vs {LABELS[rival]}**: significant wins in "
+        lines.append(f"- **{LABELS[model]} vs {LABELS[rival]}**: significant wins in "
                      f"{sum(t['win'] for t in mine)} of {len(mine)} cells, significant losses in "
                      f"{sum(t['loss'] for t in mine)}; higher median in "
                      f"{sum(t['median_difference'] > 0 for t in mine)}. Not a significant win: "
                      + ("; ".join(short) or "none") + " (median paired difference, model - "
                      "rival).")
-    lines += ["", "Every rollout: `held_out_rollouts.csv`; every test: `held_out_tests.csv`.", ""]
+    lines += ["", f"{LABELS['graphical_model_modes']}: the training examples' gaits, snapped "
+              "to the grid, ranked by the retrained model's log-likelihood for the held-out "
+              "context (`dcgait.search.rank_gaits`, a latent gait mode whose beams are whole "
+              "gaits); a variant, judged on these cells only.", "",
+              "Every rollout: `held_out_rollouts.csv`; every test: `held_out_tests.csv`.", ""]
     return lines
 
 

@@ -147,7 +147,7 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     with (tmp_path / "held_out_rollouts.csv").open() as f:
         held = list(csv.DictReader(f))
     assert {r["method"] for r in held} == {"ga", "random", "graphical_model", "retrieval",
-                                           "context_free"}
+                                           "context_free", "graphical_model_modes"}
     assert len({(r["robot"], r["height"]) for r in held}) == 1
     assert (tmp_path / "held_out_tests.csv").stat().st_size > 0
     report = (tmp_path / "report.md").read_text()

@@ -384,3 +384,13 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
                                                    example.behavior)[None].float())[0].double()
     assert torch.allclose(loglik[8:], table.gather(1, levels[8:].T).sum(0))
     assert torch.equal(params, discretization.to_values(levels).double())
+    # whole library gaits ranked for the context: its own gait first, each a library gait
+    gaits = torch.stack([ex.params_tensor() for ex in library])
+    ranked, scores = search.rank_gaits(model, spec, discretization, gaits, example.morphology,
+                                       example.obstacle_height, example.behavior, n=5)
+    snapped = discretization.to_values(discretization.to_levels(gaits)).double()
+    assert ranked.shape == (5, 48) and (scores[:-1] >= scores[1:]).all()
+    assert torch.equal(ranked[0], snapped[0])
+    assert all(any(torch.equal(r, s) for s in snapped) for r in ranked)
+    assert torch.allclose(scores, table.gather(
+        1, discretization.to_levels(ranked).T).sum(0))
