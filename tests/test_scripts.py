@@ -172,3 +172,31 @@ def test_library_multirun_jobs_share_one_file(tmp_path):
                 f"library.checkpoint_dir={tmp_path}/ck", "library.only_robot=normal",
                 "library.only_height=0.0", f"hydra.run.dir={tmp_path}/r", *FAST)
     assert "2 of 2 entries done" in rerun.stdout
+
+
+def test_library_report_checks_gaits_coupling_and_labels(trained, tmp_path):
+    from dcgait.library import BehaviorLibrary
+
+    library = BehaviorLibrary.load(trained / "library.json")
+    small = BehaviorLibrary([library.select("normal", 0.0)[0], library.select("normal",
+                                                                              0.05)[0]])
+    small.save(tmp_path / "lib.json")
+    out = run("library_report.py", f"library_file={tmp_path / 'lib.json'}",
+              "random_candidates=4", "rollouts=2", "coupling_draws=2",
+              f"hydra.run.dir={tmp_path}/r", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    report = (tmp_path / "r" / "library_report.md").read_text()
+    rows = [line for line in report.splitlines() if line.startswith("| normal_")]
+    assert len(rows) == 2 and all(len(r.split("|")) == 10 for r in rows)
+    assert "Replacing the coupling lowers the fresh median" in report
+    assert "The tripod gait" in report and "Fig. 5 claim" in report
+
+
+def test_coordination_figure_and_table(tmp_path):
+    out = run("coordination.py", "seeds=8", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert (tmp_path / "coordination.png").stat().st_size > 0
+    table = (tmp_path / "coordination.md").read_text().splitlines()
+    assert [line.split(" | ")[0] for line in table[2:]] == [
+        "| tripod K", "| side K", "| K = 0 (tripod pattern)"]
+    assert table[-1].endswith("| 0% | 0% | 0% |")
