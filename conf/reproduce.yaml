@@ -12,7 +12,7 @@ library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
 checkpoint: ${hydra:runtime.cwd}/dcgait/data/model.pt
 # GA gaits for heights the library lacks are learned once and kept here.
 cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
-# Which parts to run: "paper" (Figs. 5-6 and the paper's open questions), "beyond" (issue 9:
+# Which parts to run: "paper" (Figs. 5-6 and the paper's open questions), "beyond" (the
 # unseen robots, failed joints; needs the expanded library and model below).
 stages: [paper, beyond]
 # the libraries the expanded model learns from besides the paper's (conf/train_expanded.yaml)

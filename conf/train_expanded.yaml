@@ -1,4 +1,4 @@
-# scripts/train.py --config-name train_expanded: the expanded model (issue 9) — the paper's
+# scripts/train.py --config-name train_expanded: the expanded model — the paper's
 # library, the expanded one (sampled and damaged robots) and the damage adaptation one (the
 # paper's robots with failed joints, warm-started from their intact gaits), with damage
 # features.

@@ -1,7 +1,7 @@
 """dcgait: infer CPG gait parameters for legged robots from a distributed-correspondence
 factor graph trained on gaits a genetic algorithm found offline in PyBullet.
 
-The public surface, in data-flow order (see DESIGN.md):
+The public surface, in data-flow order (see docs/design.md):
 
 >>> from dcgait import Morphology, CPG, tripod_params
 >>> Morphology.preset("normal").lengths().shape

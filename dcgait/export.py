@@ -278,7 +278,7 @@ def export_torchscript(checkpoint_path: str | Path, out_path: str | Path,
     }
     with warnings.catch_warnings():
         # TorchScript is deprecated since torch 2.9 and warns on every call, but it is the
-        # format the robot runs (DESIGN.md); the torch.export program is the forward path.
+        # format the robot runs (docs/design.md); the torch.export program is the forward path.
         warnings.filterwarnings("ignore", _TORCHSCRIPT_DEPRECATED, DeprecationWarning)
         scripted = torch.jit.script(module)
         scripted_cpg = torch.jit.script(cpg)

@@ -1,5 +1,5 @@
 # scripts/reproduce.py stage "beyond" (dcgait.beyond.BeyondConfig).
-# Beyond the paper (issue 9): robots and heights neither library contains, and robots with a
+# Beyond the paper: robots and heights neither library contains, and robots with a
 # failed joint. Chosen once, before the expanded model was trained, and fixed: the three
 # asymmetric robots are dcgait.robot.sample_morphology draws with seed 2027 (symmetries
 # pairs, sides, free; the expanded library draws with seed 9), "medium" sits between the

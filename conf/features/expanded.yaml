@@ -1,4 +1,4 @@
-# The expanded libraries' features (issue 9): the paper's (conf/features/paper.yaml) with one
+# The expanded libraries' features: the paper's (conf/features/paper.yaml) with one
 # more leg threshold just inside each corner of the sampled ranges, plus damage features on
 # every joint, 2 x 180 x 48 x 366 = 6,324,480 weights.
 # Value features, per kind (a, b, k) on the parameter's level: 21 + 20 + 19 = 60.

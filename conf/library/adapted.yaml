@@ -1,5 +1,5 @@
 # @package _global_
-# The damage adaptation library (issue 9): the paper's normal and tall robots, each with one
+# The damage adaptation library: the paper's normal and tall robots, each with one
 # failed joint, 20 draws per obstacle height = 240 examples, each learned by a GA that starts
 # from the intact robot's gait at that height (the best of the paper's library there) and
 # confirmed on fresh rollouts against it (the better of the two is kept). It

@@ -1,5 +1,5 @@
 # @package _global_
-# The expanded library (issue 9): 150 examples over sampled robots, 40 of them with a failed
+# The expanded library: 150 examples over sampled robots, 40 of them with a failed
 # joint, beside the paper's 27 (conf/library/paper.yaml). Build it with
 #   python scripts/build_library.py library=expanded            # evaluator=pool, ~1 h on 2 cores
 #   python scripts/build_library.py library=expanded evaluator=ray evaluator.address=auto
