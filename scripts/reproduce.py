@@ -253,7 +253,8 @@ def render_report(config, rows, summary, tests, efficiency_rows, generalization)
         lines.append(f"| {LABELS[method]} | {LABELS[rival]} | {len(cells)} | "
                      f"{sum(t['win'] for t in cells)} | {sum(t['loss'] for t in cells)} | "
                      f"{sum(t['median_difference'] > 0 for t in cells)} |")
-    lines += ["", "Every cell's difference and p-values: `paired_tests.csv`.", ""]
+    lines += ["", "Every cell's difference and p-values: `paired_tests.csv`.", "",
+              resolution(config.rollouts, len(config.robots) * len(config.heights)), ""]
 
     def compare(robot, better, worse):
         return [h for h in config.heights
@@ -321,6 +322,16 @@ def render_report(config, rows, summary, tests, efficiency_rows, generalization)
     return lines
 
 
+def resolution(rollouts: int, cells: int) -> str:
+    """What the paired tests can resolve: the smallest two-sided Wilcoxon p of ``rollouts``
+    pairs against the first Holm threshold over ``cells``."""
+    smallest, needed = 2.0 / 2 ** rollouts, 0.05 / cells
+    verdict = "can" if smallest < needed else "cannot"
+    return (f"With {rollouts} paired rollouts the smallest two-sided Wilcoxon p is "
+            f"{smallest:.4f}; Holm over {cells} cells needs p < {needed:.4f} for a first win, so "
+            f"this protocol {verdict} declare a significant win in any cell.")
+
+
 def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
     """Leave one context out: the model against the library's own answers, cell by cell."""
     if not rows:
@@ -354,7 +365,9 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
                      f"{sum(t['median_difference'] > 0 for t in mine)}. Not a significant win: "
                      + ("; ".join(short) or "none") + " (median paired difference, model - "
                      "rival).")
-    lines += ["", f"{LABELS['graphical_model_modes']}: the training examples' gaits, snapped "
+    lines += ["", resolution(len({r["seed"] for r in rows if r["phase"] == "fresh"}),
+                             len(cells)),
+              "", f"{LABELS['graphical_model_modes']}: the training examples' gaits, snapped "
               "to the grid, ranked by the retrained model's log-likelihood for the held-out "
               "context (`dcgait.search.rank_gaits`, a latent gait mode whose beams are whole "
               "gaits); a variant, judged on these cells only.", "",

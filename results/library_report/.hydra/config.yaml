@@ -1,19 +1,20 @@
 sim:
-  duration: 3.0
+  duration: 3.5
+  startup: 1.0
   settle: 0.25
   control_hz: 120
-  cpg_substeps: 4
+  cpg_substeps: 2
   physics_hz: 240
   solver_iterations: 20
   position_gain: 0.5
 cpg:
-  omega: 6.0
-  gamma: 3.0
-  lam: 0.2
+  omega: 3.708
+  gamma: 4.0
+  lam: 4.0
+  saturation: 2.0
   'n': 4
   cx: 0.0
   cy: 0.0
-  min_axis: 0.5
 terrain:
   obstacle_height: 0.0
   first_row: 0.2
@@ -24,7 +25,6 @@ terrain:
   friction: 1.0
   friction_band: 0.2
   jitter: 0.02
-  phase_noise: 0.2
 evaluator:
   kind: pool
   workers: null
@@ -34,4 +34,5 @@ evaluator:
 library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
 random_candidates: 64
 rollouts: 8
+coupling_draws: 4
 seed: 1000000

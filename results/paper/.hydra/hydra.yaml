@@ -112,11 +112,12 @@ hydra:
     hydra:
     - hydra.run.dir=results/paper
     - hydra.mode=RUN
-    task: []
+    task:
+    - stages=[paper]
   job:
     name: reproduce
     chdir: null
-    override_dirname: ''
+    override_dirname: stages=[paper]
     id: ???
     num: ???
     config_name: reproduce
@@ -148,6 +149,7 @@ hydra:
       terrain: flat
       cpg: default
       sim: default
+      beyond: default
       experiment: paper
       hydra/env: default
       hydra/callbacks: null

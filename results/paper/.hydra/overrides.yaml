@@ -1,1 +1,1 @@
-[]
+- stages=[paper]
