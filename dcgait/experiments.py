@@ -97,6 +97,10 @@ class ExperimentConfig:
     baselines: bool = True
     #: leave-one-context-out over this many of the library's contexts (None: all; 0: none)
     held_out_contexts: int | None = None
+    #: rollouts of every kept gait on fresh seeds (None: ``rollouts``); with n of them the
+    #: smallest two-sided Wilcoxon p is 2 / 2**n, which Holm's first threshold over the
+    #: cells must exceed for any win to be declared
+    fresh_rollouts: int | None = None
 
     def __post_init__(self) -> None:
         check_screen_budget(self.screen, "experiment.screen")
@@ -134,7 +138,8 @@ class Experiment:
         self.train_config = train_config
         self.seeds = [config.seed + i for i in range(config.rollouts)]
         # every reported figure: the kept candidate again, on seeds no selection saw
-        self.fresh_seeds = [config.seed + 200 + i for i in range(config.rollouts)]
+        self.fresh_seeds = [config.seed + 200 + i
+                            for i in range(config.fresh_rollouts or config.rollouts)]
         # the screened methods' first round, disjoint from every other evaluation's seeds
         self.screen_seeds = [config.seed + 100 + i
                              for i in range(config.screen.get("screen_rollouts", 0))]

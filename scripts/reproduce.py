@@ -219,8 +219,9 @@ def render_report(config, rows, summary, tests, efficiency_rows, generalization)
     lines = ["## Figs. 5-6: median reward of the kept candidate on fresh rollouts (95 % "
              "bootstrap CI)", "",
              f"Each method chooses its gait on the protocol's {config.rollouts} rollouts (seeds "
-             f"from {config.seed}); the figures are that gait's {config.rollouts} rollouts on "
-             f"seeds no choice saw (from {config.seed + 200}).", ""]
+             f"from {config.seed}); the figures are that gait's "
+             f"{config.fresh_rollouts or config.rollouts} rollouts on seeds no choice saw (from "
+             f"{config.seed + 200}).", ""]
     for robot in config.robots:
         lines += [f"### {robot}", "", "| height (m) | " + " | ".join(
             LABELS[m] for m in methods) + " |", "|---" * (len(methods) + 1) + "|"]
@@ -254,7 +255,8 @@ def render_report(config, rows, summary, tests, efficiency_rows, generalization)
                      f"{sum(t['win'] for t in cells)} | {sum(t['loss'] for t in cells)} | "
                      f"{sum(t['median_difference'] > 0 for t in cells)} |")
     lines += ["", "Every cell's difference and p-values: `paired_tests.csv`.", "",
-              resolution(config.rollouts, len(config.robots) * len(config.heights)), ""]
+              resolution(config.fresh_rollouts or config.rollouts,
+                         len(config.robots) * len(config.heights)), ""]
 
     def compare(robot, better, worse):
         return [h for h in config.heights

@@ -110,7 +110,8 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     out = run("reproduce.py", "stages=[paper]", "experiment=quick",
               f"library_file={trained / 'library.json'}",
               f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
-              "train.epochs=5", f"hydra.run.dir={tmp_path}", *FAST)
+              "train.epochs=5", "experiment.fresh_rollouts=3", f"hydra.run.dir={tmp_path}",
+              *FAST)
     assert out.returncode == 0, out.stderr[-2000:]
     with (tmp_path / "rollouts.csv").open() as f:
         rows = list(csv.DictReader(f))
@@ -122,11 +123,11 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     methods = {"ga", "ga_flat", "random", "graphical_model", "graphical_model_screened",
                "random_screened", "retrieval", "context_free", "ga_snapped"}
     assert {r["method"] for r in rows} == methods
-    # every method's kept gait again on 2 fresh seeds no choice saw
+    # every method's kept gait again on 3 fresh seeds no choice saw
     for method in methods:
         for height in ("0.0", "0.05"):
             again = [r for r in fresh if r["method"] == method and r["height"] == height]
-            assert sorted(int(r["seed"]) for r in again) == [1000200, 1000201]
+            assert sorted(int(r["seed"]) for r in again) == [1000200, 1000201, 1000202]
             kept = {r["candidate"] for r in protocol if r["method"] == method
                     and r["height"] == height and r["chosen"] == "True"}
             assert {r["candidate"] for r in again} == kept and len(kept) == 1
@@ -152,6 +153,7 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     assert (tmp_path / "held_out_tests.csv").stat().st_size > 0
     report = (tmp_path / "report.md").read_text()
     assert "fig6_tall.png" not in report  # the quick run has one robot
+    assert "With 3 paired rollouts the smallest two-sided Wilcoxon p is 0.2500" in report
     # the ANOVAs are over the paper's four methods and over the model and random alone
     assert "screened" not in (tmp_path / "anova_normal.txt").read_text()
     assert "retrieval" not in (tmp_path / "anova_gm_random_normal.txt").read_text()

@@ -19,3 +19,4 @@ ga: {}                   # overrides of the library's GA settings for heights it
 screen: {candidates: 16, screen_rollouts: 2, keep: 4}
 held_out_contexts: null    # leave-one-context-out over every library context (0: none)
 baselines: true           # retrieval, context-free and the GA gait on the grid beside them
+fresh_rollouts: null      # rollouts of each kept gait on fresh seeds (null: rollouts); 12 lets Holm over 14 cells declare a win

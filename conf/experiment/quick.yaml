@@ -15,3 +15,4 @@ ga: {population: 4, generations: 1, offspring: 2, tournament: 2, rollouts: 1}
 screen: {candidates: 3, screen_rollouts: 1, keep: 2}
 held_out_contexts: 1
 baselines: true
+fresh_rollouts: null
