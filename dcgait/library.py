@@ -144,7 +144,7 @@ class Example:
         for key in ("ga", "provenance"):
             if not isinstance(entry.get(key, {}), dict):
                 raise LibraryError(f"{where}.{key}: expected an object")
-        # the initial phases are uniform per seed: a per-terrain phase noise no longer exists
+        # phase_noise: a terrain key of older library files that no rollout reads
         terrain = {k: v for k, v in terrain.items() if k != "phase_noise"}
         return cls(entry["id"], entry["behavior"], dict(terrain), morphology,
                    tuple(float(v) for v in params), float(entry["reward"]),
