@@ -344,7 +344,8 @@ class CPG(torch.nn.Module):
         omega: phase speed :math:`\\omega`; the uncoupled period is :math:`2A_n/(n\\omega)`.
         gamma: forcing :math:`\\gamma` towards the limit cycle.
         lam: coupling strength :math:`\\lambda`.
-        saturation: :math:`s`, the coupling drive is :math:`\\lambda s \\tanh(\\sum_j K_{ij} v_j / s)`.
+        saturation: :math:`s`; the coupling drive is
+            :math:`\\lambda s \\tanh(\\sum_j K_{ij} v_j / s)`.
         n: shape exponent, an integer ``>= 2`` (2: ellipse, 4: rounded rectangle).
         cx, cy: centre :math:`(c_x, c_y)` of every oscillator (the nominal posture).
 

@@ -50,11 +50,11 @@ from .library import BehaviorLibrary, Example, learn_example
 from .robot import Morphology
 from .search import (
     beam_search,
-    rank_gaits,
     check_screen_budget,
     infer_beams,
     infer_candidates,
     median_reward,
+    rank_gaits,
     screen,
     verify,
 )

@@ -18,7 +18,6 @@ hand-edited or truncated file fails with one line instead of deep inside trainin
 from __future__ import annotations
 
 import inspect
-
 import json
 import math
 from dataclasses import dataclass, field
