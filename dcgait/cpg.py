@@ -252,19 +252,21 @@ def wrap(angle: Tensor) -> Tensor:
     return torch.remainder(angle + math.pi, 2.0 * math.pi) - math.pi
 
 
-def pattern_error(x: Tensor, y: Tensor, params: Tensor, pattern: Tensor) -> Tensor:
+def pattern_error(x: Tensor, y: Tensor, params: Tensor, pattern: Tensor, cx: float = 0.0,
+                  cy: float = 0.0) -> Tensor:
     """How far a trajectory is from a coordination pattern.
 
     Args:
         x, y: ``B x T x 6`` from :meth:`CPG.integrate`.
         params: ``B x 48``.
         pattern: ``6`` target phases relative to leg 0 (e.g. 0 within a tripod, π across).
+        cx, cy: the oscillators' centre, as for :func:`phases`.
 
     Returns:
         ``B x T``: the largest :math:`|\\operatorname{wrap}(\\theta_i - \\theta_0 - p_i)|`
         over the legs, radians.
     """
-    phase = phases(x, y, params)
+    phase = phases(x, y, params, cx, cy)
     target = torch.as_tensor(pattern, dtype=phase.dtype, device=phase.device)
     return wrap(phase - phase[..., :1] - target).abs().amax(dim=-1)
 

@@ -43,7 +43,7 @@ import torch
 
 from .cpg import param_bounds
 from .evaluators import Evaluator
-from .factor_graph import FactorGraph, context_key, train
+from .factor_graph import FactorGraph, context_key, marginal_table, train
 from .features import Discretization, FeatureSpec, LabelledSet
 from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
 from .library import BehaviorLibrary, Example, learn_example
@@ -335,16 +335,6 @@ def retrieve(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology, hei
         int((spec.context_features(ex.morphology, ex.obstacle_height, ex.behavior) != query)
             .sum()), abs(ex.obstacle_height - height), -ex.reward))
     return torch.stack([ex.params_tensor() for ex in scored[:n]])
-
-
-def marginal_table(library: BehaviorLibrary, discretization: Discretization) -> torch.Tensor:
-    """The context-free model: each parameter's level frequencies in the library (add-one
-    smoothed), as a ``48 x L`` log-probability table for :func:`dcgait.search.beam_search`;
-    its top beam is every parameter's most common level."""
-    levels = discretization.to_levels(torch.stack([ex.params_tensor() for ex in library]))
-    counts = torch.stack([torch.bincount(levels[:, j], minlength=discretization.levels)
-                          for j in range(levels.shape[1])]).double() + 1.0
-    return (counts / counts.sum(dim=1, keepdim=True)).log()
 
 
 def _in_phase(row: dict, phase: str | None) -> bool:

@@ -440,6 +440,17 @@ def nearest_level_accuracy(model: FactorGraph, labelled_set: LabelledSet) -> flo
     return float((hits * weight).sum() / weight.sum())
 
 
+def marginal_table(library: BehaviorLibrary | list[Example],
+                   discretization: Discretization) -> Tensor:
+    """The context-free model: each parameter's level frequencies in the library (add-one
+    smoothed), as a ``48 x L`` log-probability table for :func:`dcgait.search.beam_search`;
+    its argmax (ties: the lowest level) is every parameter's most common level."""
+    levels = discretization.to_levels(torch.stack([ex.params_tensor() for ex in library]))
+    counts = torch.stack([torch.bincount(levels[:, j], minlength=discretization.levels)
+                          for j in range(levels.shape[1])]).double() + 1.0
+    return (counts / counts.sum(dim=1, keepdim=True)).log()
+
+
 def context_key(example: Example) -> tuple:
     """What the model sees of an example: behavior, robot (lengths and faults) and height."""
     robot = {k: v for k, v in example.morphology.to_dict().items() if k != "name"}
@@ -475,9 +486,7 @@ def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
         rest = [e for e in examples if key(e) != group]
         model, _ = train(FactorGraph(spec), LabelledSet.from_library(rest, spec, discretization),
                          cfg, seed=seed)
-        levels = torch.stack([discretization.to_levels(e.params_tensor()) for e in rest])
-        common = torch.stack([torch.bincount(levels[:, j], minlength=discretization.levels)
-                              .argmax() for j in range(levels.shape[1])])
+        common = marginal_table(rest, discretization).argmax(dim=1)
         for example in held_out:
             test = LabelledSet.from_library([example], spec, discretization)
             truth = discretization.to_levels(example.params_tensor())

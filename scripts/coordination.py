@@ -59,7 +59,7 @@ def main(cfg: DictConfig) -> None:
                              torch.tensor([coupling] * len(seeds), dtype=torch.float64))
         with torch.no_grad():
             x, y = cpg.integrate(params, steps, dt, start[..., 0], start[..., 1])
-        error = pattern_error(x, y, params, torch.tensor(pattern))  # seeds x T
+        error = pattern_error(x, y, params, torch.tensor(pattern), cpg.cx, cpg.cy)  # seeds x T
         shares = [float((error[:, round(t / dt)] < cfg.tolerance).double().mean())
                   for t in (0.5, 1.0, 2.0) if round(t / dt) <= steps]
         rows.append(f"| {label} | " + " | ".join(f"{s:.0%}" for s in shares) + " |")
