@@ -22,6 +22,16 @@ the given gaits, then mutants of them in turn (the mutation operator below) up t
 ``N x 48 -> N``; :class:`RolloutFitness` is the median eq.-4 reward over seeded rollouts,
 the same seeds for every candidate (common random numbers make candidates comparable).
 
+With ``reevaluate`` = k > 0 the fitness is *resampled*: every steady-state step rolls its
+children out on seeds of its own, and the k fittest members again on the same seeds, each
+member's fitness being the median over all the rollouts it has had. On a fixed handful of
+seeds, hundreds of candidates select the gait that those seeds favour (its training fitness
+exceeded a fresh 8-rollout median by 0.375 on average over the paper's library); a member
+that stays on top now earns its place on tens of rollouts, and a child that was lucky once
+is re-rolled as soon as it is among the k fittest. After the last step, the k fittest that
+rest on their first rollouts alone are re-rolled until none does.
+The fitness must then offer ``rewards(params, step) -> N x R`` (:class:`RolloutFitness`).
+
 A run checkpoints atomically after every generation (population, fitness, RNG state,
 history); resuming from a checkpoint continues exactly where the run stopped, so an
 interrupted-and-resumed run ends with the same result as an uninterrupted one.
@@ -82,6 +92,7 @@ class GAConfig:
     rollouts: int = 3
     reselect: int = 0
     reselect_rollouts: int = 8
+    reevaluate: int = 0
 
     def __post_init__(self) -> None:
         if not 2 <= self.population:
@@ -101,6 +112,8 @@ class GAConfig:
             raise ValueError(f"ga.rollouts={self.rollouts}: expected >= 1")
         if not 0 <= self.reselect <= self.population:
             raise ValueError(f"ga.reselect={self.reselect}: expected in [0, population]")
+        if not 0 <= self.reevaluate <= self.population:
+            raise ValueError(f"ga.reevaluate={self.reevaluate}: expected in [0, population]")
         if not 1 <= self.reselect_rollouts <= 50:
             raise ValueError(f"ga.reselect_rollouts={self.reselect_rollouts}: expected 1..50")
 
@@ -120,19 +133,28 @@ class RolloutFitness:
         evaluator: where the rollouts run.
         morphology, terrain: the world.
         seeds: the rollout seeds, shared by every candidate.
+        step_seeds: ``step -> seeds`` for a resampled GA (``GAConfig.reevaluate``); None:
+            every step uses ``seeds``.
     """
 
     def __init__(self, evaluator: Evaluator, morphology: Morphology, terrain: Terrain,
-                 seeds: list[int]) -> None:
+                 seeds: list[int], step_seeds: Callable[[int], list[int]] | None = None,
+                 ) -> None:
         self.evaluator, self.morphology, self.terrain = evaluator, morphology, terrain
         self.seeds = [int(s) for s in seeds]
+        self.step_seeds = step_seeds
+
+    def rewards(self, params: torch.Tensor, step: int | None = None) -> torch.Tensor:
+        """``N x R`` rewards of ``params`` (``N x 48``) on the seeds of ``step``."""
+        seeds = self.seeds if step is None or self.step_seeds is None else \
+            [int(s) for s in self.step_seeds(step)]
+        n, r = params.shape[0], len(seeds)
+        results = self.evaluator.evaluate(self.morphology, self.terrain,
+                                          params.repeat_interleave(r, dim=0), seeds * n)
+        return torch.tensor([res.reward for res in results], dtype=torch.float64).reshape(n, r)
 
     def __call__(self, params: torch.Tensor) -> torch.Tensor:
-        n, r = params.shape[0], len(self.seeds)
-        results = self.evaluator.evaluate(self.morphology, self.terrain,
-                                          params.repeat_interleave(r, dim=0), self.seeds * n)
-        rewards = np.array([res.reward for res in results]).reshape(n, r)
-        return torch.from_numpy(np.median(rewards, axis=1))
+        return torch.from_numpy(np.median(self.rewards(params).numpy(), axis=1))
 
 
 class SteadyStateGA:
@@ -162,6 +184,9 @@ class SteadyStateGA:
         self.population = torch.empty(0, 48, dtype=torch.float64)
         self.scores = torch.empty(0, dtype=torch.float64)
         self.generation = 0
+        self.step = 0  # steady-state steps taken; the initial population is step 0
+        self.samples: list[torch.Tensor] = []  # resampled GA: each member's rewards so far
+        self.closed = False  # resampled GA: the leaders' closing re-evaluation is done
         self.history: list[dict] = []
         self._writer = None
 
@@ -170,7 +195,8 @@ class SteadyStateGA:
         return {"format": CHECKPOINT_FORMAT, "config": self.config.to_dict(), "seed": self.seed,
                 "population": self.population, "scores": self.scores,
                 "generation": self.generation, "rng": self.generator.get_state(),
-                "history": self.history}
+                "history": self.history, "step": self.step, "samples": self.samples,
+                "closed": self.closed}
 
     def load_state_dict(self, state: dict) -> None:
         if state.get("format") != CHECKPOINT_FORMAT:
@@ -181,6 +207,8 @@ class SteadyStateGA:
         self.population, self.scores = state["population"], state["scores"]
         self.generation, self.history = int(state["generation"]), list(state["history"])
         self.generator.set_state(state["rng"])
+        self.step, self.samples = int(state.get("step", 0)), list(state.get("samples", []))
+        self.closed = bool(state.get("closed", False))
 
     def _save(self) -> None:
         if self.checkpoint is None:
@@ -247,7 +275,12 @@ class SteadyStateGA:
             self._writer = SummaryWriter(str(self.log_dir))
         if not self._resume():
             self.population = self._initial_population()
-            self.scores = self._evaluate(self.population)
+            if cfg.reevaluate:
+                self.samples = list(self._sample(self.population))
+                self.scores = torch.tensor([_median(r) for r in self.samples],
+                                           dtype=torch.float64)
+            else:
+                self.scores = self._evaluate(self.population)
             self._log()
             self._save()
         steps_per_generation = cfg.population // cfg.offspring
@@ -256,6 +289,9 @@ class SteadyStateGA:
         while self.generation < cfg.generations:
             for _ in range(steps_per_generation):
                 children = torch.stack([self._child() for _ in range(cfg.offspring)])
+                if cfg.reevaluate:
+                    self._resampled_step(children)
+                    continue
                 for child, score in zip(children, self._evaluate(children)):
                     worst = int(torch.argmin(self.scores))
                     if score > self.scores[worst]:
@@ -266,6 +302,8 @@ class SteadyStateGA:
             bar.update(1)
             bar.set_postfix(best=f"{self.scores.max():.3f}")
         bar.close()
+        if cfg.reevaluate and not self.closed:
+            self._close()
         if self._writer is not None:
             self._writer.close()
             self._writer = None
@@ -274,8 +312,52 @@ class SteadyStateGA:
 
     def leaders(self, k: int) -> tuple[torch.Tensor, torch.Tensor]:
         """The ``k`` fittest members, best first: ``k x 48`` and their ``k`` fitnesses."""
-        order = torch.argsort(self.scores, descending=True, stable=True)[:k]
+        order = self._order()[:k]
         return self.population[order].clone(), self.scores[order].clone()
+
+    def rollout_counts(self, k: int) -> list[int]:
+        """How many rollouts the fitness of each of the ``k`` fittest rests on, best first."""
+        if not self.config.reevaluate:
+            return [self.config.rollouts] * min(k, len(self.scores))
+        return [len(self.samples[int(i)]) for i in self._order()[:k]]
+
+    def _order(self) -> torch.Tensor:
+        return torch.argsort(self.scores, descending=True, stable=True)
+
+    def _close(self) -> None:
+        """Re-roll the ``reevaluate`` fittest that rest on their first rollouts only, until
+        none does: a re-rolled leader that falls back lets such a member rise."""
+        k, first = self.config.reevaluate, self.config.rollouts
+        empty = torch.empty(0, 48, dtype=torch.float64)
+        for _ in range(self.config.population):
+            unconfirmed = [m for m in self._order()[:k].tolist() if len(self.samples[m]) <= first]
+            if not unconfirmed:
+                break
+            self._resampled_step(empty, torch.tensor(unconfirmed))
+        self.closed = True
+        self._save()
+
+    def _resampled_step(self, children: torch.Tensor, members: torch.Tensor | None = None,
+                        ) -> None:
+        """One step of the resampled GA: the children and ``members`` (default: the
+        ``reevaluate`` fittest), all on the new step's seeds; then each child replaces the
+        worst if fitter."""
+        self.step += 1
+        leaders = self._order()[:self.config.reevaluate] if members is None else members
+        rewards = self._sample(torch.cat([children, self.population[leaders]]), self.step)
+        n = children.shape[0]
+        for i, member in enumerate(leaders.tolist()):
+            self.samples[member] = torch.cat([self.samples[member], rewards[n + i]])
+            self.scores[member] = _median(self.samples[member])
+        for child, sample in zip(children, rewards[:n]):
+            worst, score = int(torch.argmin(self.scores)), _median(sample)
+            if score > self.scores[worst]:
+                self.population[worst], self.scores[worst] = child, score
+                self.samples[worst] = sample.clone()
+
+    def _sample(self, params: torch.Tensor, step: int = 0) -> torch.Tensor:
+        rewards = torch.as_tensor(self.fitness.rewards(params, step), dtype=torch.float64)
+        return torch.nan_to_num(rewards, nan=-torch.inf)
 
     def _evaluate(self, params: torch.Tensor) -> torch.Tensor:
         scores = torch.as_tensor(self.fitness(params), dtype=torch.float64)
@@ -293,6 +375,11 @@ class SteadyStateGA:
         for k, name in enumerate(("a", "b", "k")):
             self._writer.add_histogram(f"params/{name}", self.population[:, self.kinds == k],
                                        self.generation)
+
+
+def _median(rewards: torch.Tensor) -> float:
+    """The median of a 1-D tensor, the mean of the two middle values for an even count."""
+    return float(np.median(rewards.numpy()))
 
 
 def _check_initial(initial, config: GAConfig) -> torch.Tensor:

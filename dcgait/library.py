@@ -17,6 +17,7 @@ hand-edited or truncated file fails with one line instead of deep inside trainin
 
 from __future__ import annotations
 
+import functools
 import inspect
 import json
 import math
@@ -275,6 +276,14 @@ def ga_rollout_seeds(seed: int, rollouts: int) -> list[int]:
     return [100 * int(seed) + r for r in range(rollouts)]
 
 
+def resampled_seeds(seed: int, rollouts: int, step: int) -> list[int]:
+    """Rollout seeds of step ``step`` of a resampled GA run (``ga.reevaluate``) with seed
+    ``seed``: ``10,000,000 + 10,000 * seed + rollouts * step + r``, apart from every other
+    seed range here and from the experiments' (1,000,000 up)."""
+    first = 10_000_000 + 10_000 * int(seed) + int(rollouts) * int(step)
+    return list(range(first, first + int(rollouts)))
+
+
 def confirmation_seeds(seed: int, rollouts: int) -> list[int]:
     """Fresh seeds that confirm a warm-started run's result: ``100 * seed + 50 + r``, apart
     from the GA's own (:func:`ga_rollout_seeds`, ``r < 50``)."""
@@ -294,6 +303,10 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
     ``warm_start`` the GA starts from that example's gait and mutants of it (its id is kept
     in the example's ``ga`` record as ``warm_start``).
 
+    With ``ga.reevaluate`` the GA's fitness is resampled (:class:`dcgait.ga.SteadyStateGA`),
+    each step on its own seeds (:func:`resampled_seeds`), and the record's ``training_fitness``
+    is the kept gait's median over every rollout the GA gave it.
+
     With ``ga.reselect`` = k, the entry's gait is chosen at the end among the k fittest of
     the final population by their median over ``ga.reselect_rollouts`` seeds the GA never
     trained on (:func:`confirmation_seeds`), and that median is the example's reward: the
@@ -310,7 +323,9 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
     """
     if behavior not in BEHAVIORS:
         raise ValueError(f"behavior={behavior!r}: choose one of {list(BEHAVIORS)}")
-    fitness = RolloutFitness(evaluator, morphology, terrain, ga_rollout_seeds(seed, ga.rollouts))
+    step_seeds = functools.partial(resampled_seeds, seed, ga.rollouts) if ga.reevaluate else None
+    fitness = RolloutFitness(evaluator, morphology, terrain, ga_rollout_seeds(seed, ga.rollouts),
+                             step_seeds)
     initial = None if warm_start is None else warm_start.params_tensor()[None]
     search = SteadyStateGA(fitness, ga, seed=seed, checkpoint=checkpoint, log_dir=log_dir,
                            initial=initial)
@@ -324,6 +339,7 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
         fresh = again(leaders)
         pick = int(torch.argmax(fresh))
         record["reselected"] = {"training_fitness": trained.tolist(), "fresh": fresh.tolist(),
+                                "training_rollouts": search.rollout_counts(ga.reselect),
                                 "kept": pick}
         record["training_fitness"] = float(trained[pick])
         best, score = leaders[pick], float(fresh[pick])

@@ -110,3 +110,95 @@ def test_tiny_real_simulation_run_resumes_exactly(tmp_path):
     assert torch.equal(resumed[0], full[0]) and resumed[1] == full[1]
     assert torch.equal(full[0], tripod_params()) or full[1] >= fitness(
         tripod_params()[None])[0]
+
+
+class NoisyQuadratic:
+    """:func:`quadratic` plus, per rollout seed, a smooth random function of the parameters
+    (random Fourier features): a gait's luck depends on the gait and the seed, so a GA that
+    scores every step on the same seeds can learn those seeds' favourites."""
+
+    def __init__(self, scale: float = 0.5, rollouts: int = 3) -> None:
+        self.scale, self.rollouts = scale, rollouts
+
+    def rewards(self, params: torch.Tensor, step: int | None = None) -> torch.Tensor:
+        x = (params - LO) / (HI - LO)
+        columns = []
+        for r in range(self.rollouts):
+            g = torch.Generator().manual_seed(r if step is None else 1000 * (step + 1) + r)
+            w = 4.0 * torch.randn(48, generator=g, dtype=torch.float64)
+            phase = 2 * torch.pi * torch.rand(1, generator=g, dtype=torch.float64)
+            columns.append(quadratic(params) + self.scale * torch.cos(x @ w + phase))
+        return torch.stack(columns, dim=1)
+
+    def __call__(self, params: torch.Tensor) -> torch.Tensor:
+        return self.rewards(params).median(dim=1).values
+
+
+NOISY = GAConfig(population=20, generations=8, offspring=5, rollouts=3)
+
+
+def test_resampling_shrinks_the_overfit_of_the_training_fitness():
+    """On fixed seeds the GA's best fitness overstates its true fitness by more than when
+    each step resamples and the leaders are re-rolled (averaged over six GA seeds)."""
+    def overfit(config):
+        gaps = []
+        for seed in range(6):
+            best, score = SteadyStateGA(NoisyQuadratic(), config, seed=seed).run(progress=False)
+            gaps.append(score - float(quadratic(best[None])[0]))
+        return sum(gaps) / len(gaps)
+
+    fixed = overfit(NOISY)
+    resampled = overfit(GAConfig(**{**NOISY.to_dict(), "reevaluate": 5}))
+    assert fixed > 0.3
+    assert resampled < 0.7 * fixed
+
+
+def test_resampled_leaders_rest_on_many_rollouts_and_resume_exactly(tmp_path):
+    config = GAConfig(**{**NOISY.to_dict(), "reevaluate": 3})
+    ga = SteadyStateGA(NoisyQuadratic(), config, seed=2)
+    full = ga.run(progress=False)
+    counts = ga.rollout_counts(3)
+    assert all(c > config.rollouts and c % config.rollouts == 0 for c in counts)
+    assert max(len(r) for r in ga.samples) > 3 * config.rollouts
+    assert full[1] == pytest.approx(float(ga.samples[int(torch.argmax(ga.scores))].median()),
+                                    abs=1.0) and full[1] == float(ga.scores.max())
+
+    fitness = NoisyQuadratic()
+    original = fitness.rewards
+
+    def dies_in_generation_3(params, step=None):
+        if step == 2 * 4 + 1:  # the first step of generation 3
+            raise Interrupt
+        return original(params, step)
+
+    fitness.rewards = dies_in_generation_3
+    ckpt = tmp_path / "ga.pt"
+    with pytest.raises(Interrupt):
+        SteadyStateGA(fitness, config, seed=2, checkpoint=ckpt).run(progress=False)
+    assert torch.load(ckpt, weights_only=True)["generation"] == 2
+    resumed = SteadyStateGA(NoisyQuadratic(), config, seed=2, checkpoint=ckpt).run(progress=False)
+    assert torch.equal(resumed[0], full[0]) and resumed[1] == full[1]
+    again = SteadyStateGA(NoisyQuadratic(), config, seed=2, checkpoint=ckpt)
+    assert again.run(progress=False)[1] == full[1]  # a finished run is not re-rolled again
+    assert again.step == ga.step
+
+
+def test_resampled_real_rollouts_use_each_steps_seeds():
+    from dcgait.library import confirmation_seeds, ga_rollout_seeds, resampled_seeds
+
+    sim = SimConfig(duration=0.5, startup=0.0)
+    seen = []
+
+    class Recording(SerialEvaluator):
+        def evaluate(self, morphology, terrain, params, seeds):
+            seen.append(sorted(set(seeds)))
+            return super().evaluate(morphology, terrain, params, seeds)
+
+    fitness = RolloutFitness(Recording(sim), PRESETS["normal"], Terrain(), [0],
+                             lambda step: resampled_seeds(7, 1, step))
+    tiny = GAConfig(population=4, generations=1, offspring=2, tournament=2, rollouts=1,
+                    reevaluate=2)
+    SteadyStateGA(fitness, tiny, seed=1).run(progress=False)
+    assert seen == [[resampled_seeds(7, 1, step)[0]] for step in range(4)]
+    assert set(resampled_seeds(7, 3, 40)).isdisjoint(
+        ga_rollout_seeds(7, 50) + confirmation_seeds(7, 50) + list(range(1_000_000, 1_100_000)))
