@@ -10,7 +10,8 @@ defaults:
   - _self_
 library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
 checkpoint: ${hydra:runtime.cwd}/dcgait/data/model.pt
-# GA gaits for heights the library lacks are learned once and kept here.
+# GA gaits for heights the library lacks are learned once and kept here (the file name gets
+# the library file's digest, so another library never reuses them).
 cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
 # Which parts to run: "paper" (Figs. 5-6 and the paper's open questions), "beyond" (the
 # unseen robots, failed joints; needs the expanded library and model below).

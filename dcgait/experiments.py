@@ -25,10 +25,12 @@ interaction (statsmodels).
 
 **Sample efficiency.** The best median reward reached against rollouts spent, for sampling
 from the graphical model's distribution (its beams first), uniform random sampling, CMA-ES
-and the GA from scratch.
+and the GA from scratch; each method's incumbent re-rolled on fresh seeds at a few budgets,
+since the best-so-far of many candidates on 2 rollouts is mostly their luck.
 
 **Generalization.** Leave one morphology out: train without any example of one robot, infer
-for it, compare with random sampling under the same protocol.
+for it, compare with random sampling under the same protocol (chosen on the protocol's
+rollouts, judged on fresh ones).
 """
 
 from __future__ import annotations
@@ -53,7 +55,6 @@ from .search import (
     check_screen_budget,
     infer_beams,
     infer_candidates,
-    median_reward,
     rank_gaits,
     screen,
     verify,
@@ -217,23 +218,39 @@ class Experiment:
         return rows
 
     # -- sample efficiency -----------------------------------------------------------
-    def efficiency(self, robot_name: str, height: float) -> dict[str, list[float]]:
-        """Best median reward so far after each candidate, per method (same budget)."""
+    def efficiency(self, robot_name: str, height: float) -> tuple[dict, dict]:
+        """Best median reward so far after each candidate, per method (same budget), and the
+        incumbent (the best candidate so far) at each of :data:`EFFICIENCY_POINTS` re-rolled on
+        the fresh seeds.
+
+        Returns:
+            ``traces`` ``{method: [best so far after candidate 1..budget]}`` (on the choosing
+            rollouts) and ``fresh`` ``{method: [(candidates, fresh median), ...]}``.
+        """
         cfg = self.config
         robot, world = Morphology.preset(robot_name), self.world(height)
         seeds = [cfg.seed + 500 + i for i in range(cfg.efficiency_rollouts)]
         fitness = RolloutFitness(self.evaluator, robot, world, seeds)
-        budget, traces = cfg.efficiency_budget, {}
+        budget = cfg.efficiency_budget
         generator = torch.Generator().manual_seed(cfg.seed + 7)
-
-        traces["graphical_model"] = running_best(fitness(gm_proposals(
-            self.model, self.discretization, robot, height, budget, cfg.candidates,
-            generator)))
-        traces["random"] = running_best(fitness(random_params(budget, generator)))
-        traces["cma_es"] = cma_trace(fitness, budget, cfg.seed)
-        traces["ga_scratch"] = ga_trace(fitness, budget, cfg.seed,
-                                        population=max(4, min(20, budget // 4 // 2 * 2)))
-        return traces
+        recorded = {method: Recorded(fitness) for method in EFFICIENCY_METHODS}
+        recorded["graphical_model"](gm_proposals(self.model, self.discretization, robot,
+                                                 height, budget, cfg.candidates, generator))
+        recorded["random"](random_params(budget, generator))
+        cma_trace(recorded["cma_es"], budget, cfg.seed)
+        ga_trace(recorded["ga_scratch"], budget, cfg.seed,
+                 population=max(4, min(20, budget // 4 // 2 * 2)))
+        points = [c for c in EFFICIENCY_POINTS if c < budget] + [budget]
+        again = RolloutFitness(self.evaluator, robot, world, self.fresh_seeds)
+        traces, fresh = {}, {}
+        for method, record in recorded.items():
+            params, scores = record.candidates(budget)
+            traces[method] = running_best(scores)
+            incumbents = [int(torch.argmax(scores[:c])) for c in points]
+            distinct = sorted(set(incumbents))
+            medians = dict(zip(distinct, again(params[distinct]).tolist()))
+            fresh[method] = [(c, medians[i]) for c, i in zip(points, incumbents)]
+        return traces, fresh
 
     # -- contexts the model never saw ------------------------------------------------
     def held_out_contexts(self) -> list[tuple]:
@@ -297,7 +314,9 @@ class Experiment:
 
     # -- generalization --------------------------------------------------------------
     def leave_one_morphology_out(self, robot_name: str) -> list[dict]:
-        """Train without ``robot_name``'s examples, infer for it; against random sampling."""
+        """Train without ``robot_name``'s examples, infer for it; against random sampling,
+        each chosen on the protocol's rollouts and judged on fresh ones (rows as
+        :meth:`figure`'s)."""
         rest = [ex for ex in self.library if ex.morphology.name != robot_name]
         held = [ex for ex in self.library if ex.morphology.name == robot_name]
         if not held or not rest:
@@ -314,11 +333,27 @@ class Experiment:
                 "random": random_params(self.config.candidates, generator,
                                         low=self.random_low, high=self.random_high)}
             for method, params in proposals.items():
-                results, best = verify(params, robot, self.world(height), self.evaluator,
-                                       self.seeds)
-                rows.append({"robot": robot_name, "height": height, "method": method,
-                             "median_reward": median_reward(results[best])})
+                rows += self._judge(method, robot_name, robot, height, params)
         return rows
+
+
+class Recorded:
+    """A fitness that keeps every candidate it scores, in order (for incumbents)."""
+
+    def __init__(self, fitness: RolloutFitness) -> None:
+        self.fitness, self.seeds = fitness, fitness.seeds
+        self._params: list[torch.Tensor] = []
+        self._scores: list[torch.Tensor] = []
+
+    def __call__(self, params: torch.Tensor) -> torch.Tensor:
+        scores = self.fitness(params)
+        self._params.append(params.detach().clone())
+        self._scores.append(torch.as_tensor(scores, dtype=torch.float64))
+        return scores
+
+    def candidates(self, budget: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """The first ``budget`` candidates (``n x 48``) and their scores (``n``)."""
+        return torch.cat(self._params)[:budget], torch.cat(self._scores)[:budget]
 
 
 def retrieve(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology, height: float,
@@ -335,6 +370,11 @@ def retrieve(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology, hei
         int((spec.context_features(ex.morphology, ex.obstacle_height, ex.behavior) != query)
             .sum()), abs(ex.obstacle_height - height), -ex.reward))
     return torch.stack([ex.params_tensor() for ex in scored[:n]])
+
+
+#: candidates after which the efficiency study re-rolls each method's incumbent on fresh seeds
+EFFICIENCY_POINTS = (4, 8, 16, 32)
+EFFICIENCY_METHODS = ("graphical_model", "random", "cma_es", "ga_scratch")
 
 
 def _in_phase(row: dict, phase: str | None) -> bool:
@@ -507,12 +547,16 @@ def plot_figure(summary: list[dict], robot: str, path: Path) -> Path:
 
 
 def plot_efficiency(traces: dict, targets: dict, rollouts_per_candidate: int,
-                    path: Path) -> Path:
-    """Best median reward so far against rollouts spent, one panel per (robot, height)."""
+                    path: Path, fresh: dict | None = None, target_label: str = "90 % of GA",
+                    ) -> Path:
+    """Best median reward so far against rollouts spent, one panel per (robot, height); with
+    ``fresh`` (``{key: {method: [(candidates, median), ...]}}``) the incumbents' fresh-seed
+    medians as markers in the line's colour."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import ScalarFormatter
 
     keys = sorted(traces)
     cols = min(3, len(keys))
@@ -521,13 +565,21 @@ def plot_efficiency(traces: dict, targets: dict, rollouts_per_candidate: int,
     for ax, key in zip(axes.flat, keys):
         for method, trace in traces[key].items():
             x = rollouts_per_candidate * (np.arange(len(trace)) + 1)
-            ax.plot(x, trace, label=method)
-        ax.axhline(0.9 * targets[key], color="k", ls="--", lw=0.8, label="90% of GA")
+            line, = ax.plot(x, trace, label=method)
+            if fresh and method in fresh.get(key, {}):
+                points = np.array(fresh[key][method], dtype=float)
+                ax.plot(points[:, 0] * rollouts_per_candidate, points[:, 1], "o", ms=4,
+                        color=line.get_color())
+        ax.axhline(0.9 * targets[key], color="k", ls="--", lw=0.8, label=target_label)
         ax.set_title(f"{key[0]}, {key[1]:.3f} m", fontsize=9)
         ax.set_xscale("log")
+        ax.xaxis.set_major_formatter(ScalarFormatter())
+        ax.xaxis.set_minor_formatter(ScalarFormatter())
+        ax.tick_params(axis="x", which="minor", labelsize=6)
         ax.set_xlabel("rollouts")
         ax.set_ylabel("best median reward")
-    axes.flat[0].legend(fontsize=7)
+    axes.flat[0].legend(fontsize=7, title="lines: choosing rollouts\ndots: fresh rollouts"
+                        if fresh else None, title_fontsize=6)
     for ax in list(axes.flat)[len(keys):]:
         ax.set_visible(False)
     fig.tight_layout()

@@ -36,6 +36,7 @@ from dcgait.beyond import (
 from dcgait.beyond import report as beyond_report
 from dcgait.experiments import (
     BASELINES,
+    EFFICIENCY_POINTS,
     LABELS,
     SCREENED_METHODS,
     Experiment,
@@ -52,7 +53,7 @@ from dcgait.experiments import (
 )
 from dcgait.factor_graph import EXPANDED_MODEL, load_checkpoint
 from dcgait.library import BehaviorLibrary, atomic_write_text, load_libraries
-from dcgait.provenance import provenance
+from dcgait.provenance import file_sha256, provenance
 from dcgait.robot import Morphology
 
 STAGES = ("paper", "beyond")
@@ -102,8 +103,12 @@ def main(cfg: DictConfig) -> None:
                 f"tuned by hand.", ""]
     with evaluator(cfg, sim) as ev:
         if "paper" in stages:
+            # GA gaits learned for heights the library lacks belong to that library
+            cache = Path(cfg.cache)
+            cache = cache.with_name(f"{cache.stem}_{file_sha256(cfg.library_file)[:12]}"
+                                    f"{cache.suffix}")
             exp = Experiment(library, model, model.spec, discretization, ev, config,
-                             base_terrain, Path(cfg.cache),
+                             base_terrain, cache,
                              OmegaConf.to_container(cfg.train, resolve=True))
             sections += paper_stage(exp, config, library, sim, out)
         if "beyond" in stages:
@@ -160,27 +165,35 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
                       + paired_tests(held_rows, "graphical_model_modes", rivals))
         write_csv(out / "held_out_tests.csv", held_tests)
 
-    traces, targets, efficiency_rows = {}, {}, []
+    traces, fresh, targets, efficiency_rows = {}, {}, {}, []
+    per = config.efficiency_rollouts
     for robot in config.robots:
         for height in tqdm(config.efficiency_heights, desc=f"sample efficiency {robot}"):
             key = (robot, height)
-            traces[key] = exp.efficiency(robot, height)
+            traces[key], fresh[key] = exp.efficiency(robot, height)
             targets[key] = median_of(rows, "fresh", robot=robot, height=height, method="ga")
             for method, trace in traces[key].items():
-                need = rollouts_to_reach(trace, 0.9 * targets[key], config.efficiency_rollouts)
-                efficiency_rows.append({"robot": robot, "height": height, "method": method,
-                                        "best": trace[-1], "ga_reward": targets[key],
-                                        "rollouts_to_90pct": need})
+                reached = [c * per for c, m in fresh[key][method] if m >= 0.9 * targets[key]]
+                efficiency_rows.append({
+                    "robot": robot, "height": height, "method": method, "best": trace[-1],
+                    "fresh_best": fresh[key][method][-1][1], "ga_reward": targets[key],
+                    "rollouts_to_90pct": rollouts_to_reach(trace, 0.9 * targets[key], per),
+                    "fresh_rollouts_to_90pct": reached[0] if reached else None})
     write_csv(out / "efficiency.csv", efficiency_rows)
-    plot_efficiency(traces, targets, config.efficiency_rollouts, out / "efficiency.png")
+    write_csv(out / "efficiency_fresh.csv", [
+        {"robot": k[0], "height": k[1], "method": m, "candidates": c, "rollouts": c * per,
+         "fresh_median": v} for k, methods in fresh.items() for m, pts in methods.items()
+        for c, v in pts])
+    plot_efficiency(traces, targets, per, out / "efficiency.png", fresh)
 
-    generalization = []
+    generalization, generalization_tests = [], []
     if config.generalization:
         names = sorted({ex.morphology.name for ex in library})
         for name in tqdm(names, desc="leave one morphology out"):
             generalization += exp.leave_one_morphology_out(name)
         if generalization:
             write_csv(out / "generalization.csv", generalization)
+            generalization_tests = paired_tests(generalization, "graphical_model", ("random",))
 
     robot = Morphology.preset(config.robots[0])
     height = config.filmstrip_height
@@ -189,8 +202,8 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
     filmstrip(robot, exp.world(height), gaits, out / "filmstrip.png", sim)
     plot_limit_cycles(gaits[LABELS["graphical_model"]], out / "limit_cycles.png",
                       sim.make_cpg(), sim.duration, sim.control_hz, sim.cpg_substeps)
-    return (render_report(config, rows, summary, tests, efficiency_rows, generalization)
-            + held_out_report(held_rows, held_tests))
+    return (render_report(config, rows, summary, tests, efficiency_rows, generalization,
+                          generalization_tests) + held_out_report(held_rows, held_tests))
 
 
 def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
@@ -214,7 +227,8 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
         "`beyond_rollouts.csv`.", ""]
 
 
-def render_report(config, rows, summary, tests, efficiency_rows, generalization) -> list[str]:
+def render_report(config, rows, summary, tests, efficiency_rows, generalization,
+                  generalization_tests) -> list[str]:
     methods = config.methods()
     lines = ["## Figs. 5-6: median reward of the kept candidate on fresh rollouts (95 % "
              "bootstrap CI)", "",
@@ -303,21 +317,38 @@ def render_report(config, rows, summary, tests, efficiency_rows, generalization)
               "their interaction significant (p < 0.01). Over the graphical model and random "
               "alone: `anova_gm_random_<robot>.txt`.",
               "", "## Sample efficiency (rollouts to reach 90 % of the GA-in-environment reward)",
-              "", "| robot | height | method | best reached | GA reward | rollouts to 90 % |",
-              "|---|---|---|---|---|---|"]
+              "", "Every method's best candidate so far is judged on the "
+              f"{config.efficiency_rollouts} rollouts that "
+              "chose it (optimistic: the best of many on few rollouts) and, at "
+              f"{', '.join(str(c) for c in EFFICIENCY_POINTS)} candidates and the whole budget,"
+              " re-rolled on the fresh seeds (`efficiency_fresh.csv`, the dots in "
+              "`efficiency.png`); the GA reward is the library gait's fresh median.", "",
+              "| robot | height | method | best (choosing rollouts) | best, fresh | GA reward | "
+              "rollouts to 90 % (choosing) | rollouts to 90 % (fresh) |",
+              "|---|---|---|---|---|---|---|---|"]
     for r in efficiency_rows:
-        need = r["rollouts_to_90pct"] if r["rollouts_to_90pct"] is not None else "not reached"
+        need, fresh_need = (r[k] if r[k] is not None else "not reached"
+                            for k in ("rollouts_to_90pct", "fresh_rollouts_to_90pct"))
         lines.append(f"| {r['robot']} | {r['height']:.3f} | {r['method']} | {r['best']:.3f} | "
-                     f"{r['ga_reward']:.3f} | {need} |")
+                     f"{r['fresh_best']:.3f} | {r['ga_reward']:.3f} | {need} | {fresh_need} |")
     if generalization:
-        lines += ["", "## Generalization: leave one morphology out (median reward of the kept "
-                  "candidate)", "", "| held-out robot | height | graphical model | random |",
-                  "|---|---|---|---|"]
-        cells = {(g["robot"], g["height"], g["method"]): g["median_reward"] for g in
-                 generalization}
+        p = {(t["robot"], t["height"]): t for t in generalization_tests}
+        lines += ["", "## Generalization: leave one morphology out", "",
+                  "The model retrained without any example of the robot; its beams and random "
+                  "sampling each chosen on the protocol's rollouts; medians of the kept gait on "
+                  "fresh rollouts, p: Wilcoxon by seed, Holm across cells.", "",
+                  "| held-out robot | height | graphical model | random | p (Holm) |",
+                  "|---|---|---|---|---|"]
         for robot, height in sorted({(g["robot"], g["height"]) for g in generalization}):
-            gm, rand = (cells[(robot, height, m)] for m in ("graphical_model", "random"))
-            lines.append(f"| {robot} | {height:.3f} | {gm:.3f} | {rand:.3f} |")
+            gm, rand = (median_of(generalization, "fresh", robot=robot, height=height,
+                                  method=m) for m in ("graphical_model", "random"))
+            test = p.get((robot, height))
+            lines.append(f"| {robot} | {height:.3f} | {gm:.3f} | {rand:.3f} | "
+                         + (f"{test['holm_p']:.3g}" if test else "–") + " |")
+        wins = sum(t["win"] for t in generalization_tests)
+        losses = sum(t["loss"] for t in generalization_tests)
+        lines += ["", f"The model's gait beats random significantly in {wins} of "
+                  f"{len(generalization_tests)} cells and loses significantly in {losses}."]
     figures = [f"fig{5 + k}_{robot}.png" for k, robot in enumerate(config.robots)]
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures + [
         "efficiency.png", "filmstrip.png", "limit_cycles.png"]) + ".", ""]

@@ -1,5 +1,7 @@
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import torch
 
@@ -73,3 +75,43 @@ def test_a_bad_screening_budget_is_one_line_naming_the_key():
     assert ExperimentConfig(screen={"candidates": 4, "screen_rollouts": 1, "keep": 2},
                             baselines=False).methods()[-2:] == ("graphical_model_screened",
                                                                 "random_screened")
+
+
+def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
+    """The incumbents of the efficiency study and the gaits kept when a robot is held out
+    are rolled out again on the experiment's fresh seeds (real PyBullet, a tiny budget)."""
+    import yaml
+    from conftest import synthetic_library
+
+    from dcgait.evaluators import SerialEvaluator
+    from dcgait.experiments import EFFICIENCY_METHODS, Experiment, ExperimentConfig
+    from dcgait.factor_graph import FactorGraph, train
+    from dcgait.features import Discretization, FeatureSpec, LabelledSet
+    from dcgait.robot import PRESETS
+    from dcgait.sim import SimConfig
+
+    small = yaml.safe_load((Path(__file__).parents[1] / "conf" / "features" / "small.yaml")
+                           .read_text())
+    library = synthetic_library(6, robots=(PRESETS["normal"], PRESETS["tall"]))
+    spec, grid = FeatureSpec(small), Discretization()
+    model, _ = train(FactorGraph(spec), LabelledSet.from_library(library, spec, grid),
+                     {"epochs": 5})
+    config = ExperimentConfig(robots=("normal",), heights=(0.0,), rollouts=1, candidates=2,
+                              efficiency_heights=(0.0,), efficiency_budget=8,
+                              efficiency_rollouts=1, generalization_heights=(0.0,),
+                              fresh_rollouts=2, screen={}, baselines=False)
+    exp = Experiment(library, model, spec, grid, SerialEvaluator(SimConfig(duration=0.3,
+                                                                           startup=0.0)),
+                     config, train_config={"epochs": 5})
+    traces, fresh = exp.efficiency("normal", 0.0)
+    assert set(traces) == set(fresh) == set(EFFICIENCY_METHODS)
+    for method in EFFICIENCY_METHODS:
+        assert len(traces[method]) == 8
+        assert [c for c, _ in fresh[method]] == [4, 8]
+        assert all(np.isfinite(m) for _, m in fresh[method])
+
+    rows = exp.leave_one_morphology_out("tall")
+    assert {r["method"] for r in rows} == {"graphical_model", "random"}
+    assert {r["robot"] for r in rows} == {"tall"}
+    assert sorted({r["seed"] for r in rows if r["phase"] == "fresh"}) == exp.fresh_seeds
+    assert all(r["chosen"] for r in rows if r["phase"] == "fresh")
