@@ -457,9 +457,23 @@ def context_key(example: Example) -> tuple:
     return example.behavior, json.dumps(robot, sort_keys=True), round(example.obstacle_height, 9)
 
 
+def split_contexts(library: BehaviorLibrary | list[Example], seed: int = 0,
+                   ) -> tuple[list[tuple], list[tuple]]:
+    """The library's contexts (:func:`context_key`) in two seeded halves: *validation*
+    contexts, on which every design is chosen (the regularization, the proposer), and *test*
+    contexts, looked at once with the chosen design. Validation gets the larger half; each
+    half keeps library order."""
+    keys = list(dict.fromkeys(context_key(e) for e in library))
+    order = torch.randperm(len(keys), generator=torch.Generator().manual_seed(seed)).tolist()
+    chosen = set(order[:(len(keys) + 1) // 2])
+    return ([k for i, k in enumerate(keys) if i in chosen],
+            [k for i, k in enumerate(keys) if i not in chosen])
+
+
 def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
                   discretization: Discretization, cfg: TrainConfig | Mapping | None = None,
-                  seed: int = 0, by: str = "example") -> dict:
+                  seed: int = 0, by: str = "example", contexts: list[tuple] | None = None,
+                  ) -> dict:
     """Hold out each example (or each context with all its examples), train on the rest and
     score the held-out gaits' nearest levels — beside the context-free predictor that
     answers every parameter's most common level among the training examples (ties: the
@@ -468,6 +482,8 @@ def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
     Args:
         by: ``"example"`` (one GA run out at a time) or ``"context"`` (every example of
             the same behavior, robot and height out at once, :func:`context_key`).
+        contexts: hold out only the examples of these contexts (e.g. one half of
+            :func:`split_contexts`); the rest of the library always trains.
 
     Returns:
         ``accuracy`` and ``context_free`` (mean held-out nearest-level accuracies) and
@@ -477,9 +493,12 @@ def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
         raise ValueError(f"leave_one_out: by={by!r}, choose 'example' or 'context'")
     examples = list(library.examples if isinstance(library, BehaviorLibrary) else library)
     key = (lambda e: e.id) if by == "example" else context_key
-    groups = list(dict.fromkeys(key(e) for e in examples))
-    if len(groups) < 2:
+    groups = list(dict.fromkeys(key(e) for e in examples if contexts is None
+                                or context_key(e) in contexts))
+    if len(dict.fromkeys(key(e) for e in examples)) < 2:
         raise ValueError(f"leave_one_out: needs at least two {by}s")
+    if not groups:
+        raise ValueError("leave_one_out: none of the given contexts is in the library")
     per_example = {}
     for group in groups:
         held_out = [e for e in examples if key(e) == group]

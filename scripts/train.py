@@ -12,6 +12,7 @@ the Hydra run directory (``outputs/<date>/<time>/``).
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import hydra
@@ -19,9 +20,18 @@ import torch
 from _cli import exit_on_user_error
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
+from tqdm import tqdm
 
 from dcgait._io import atomic_write_text
-from dcgait.factor_graph import FactorGraph, TrainConfig, leave_one_out, save_checkpoint, train
+from dcgait.factor_graph import (
+    FactorGraph,
+    TrainConfig,
+    context_key,
+    leave_one_out,
+    save_checkpoint,
+    split_contexts,
+    train,
+)
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.library import load_libraries
 from dcgait.provenance import file_sha256, provenance
@@ -54,15 +64,48 @@ def main(cfg: DictConfig) -> None:
           f"{metrics['nearest_level_accuracy']:.4f}")
     print(f"wrote {path}")
     if cfg.held_out:
-        lines = ["| held out | model | context-free (most common level) |", "|---|---|---|"]
-        for by in ("example", "context"):
-            result = leave_one_out(library, spec, discretization, train_cfg, seed=cfg.seed, by=by)
-            lines.append(f"| one {by} at a time | {result['accuracy']:.3f} | "
-                         f"{result['context_free']:.3f} |")
-        table = "\n".join(lines) + "\n"
-        atomic_write_text(out / "held_out.md", "Nearest-level accuracy on held-out gaits "
-                          f"(chance {1 / spec.levels:.3f}):\n\n" + table)
-        print(table, end="")
+        report = held_out_report(library, spec, discretization, train_cfg, cfg)
+        atomic_write_text(out / "held_out.md", report)
+        print(report, end="")
+
+
+def held_out_report(library, spec: FeatureSpec, discretization: Discretization,
+                    train_cfg: TrainConfig, cfg: DictConfig) -> str:
+    """Held-out nearest-level accuracy beside the most-common-level predictor: one example
+    at a time and one context at a time with the configured L2; then the L2 chosen on the
+    validation contexts (:func:`dcgait.factor_graph.split_contexts`) and judged once on the
+    test contexts."""
+    def run(by, config=train_cfg, contexts=None):
+        return leave_one_out(library, spec, discretization, config, seed=cfg.seed, by=by,
+                             contexts=contexts)
+
+    lines = [f"Nearest-level accuracy on held-out gaits (chance {1 / spec.levels:.3f}).", "",
+             "| held out | L2 | model | context-free (most common level) |", "|---|---|---|---|"]
+    for by in ("example", "context"):
+        result = run(by)
+        lines.append(f"| one {by} at a time | {train_cfg.l2:g} | {result['accuracy']:.3f} | "
+                     f"{result['context_free']:.3f} |")
+    validation, test = split_contexts(library, seed=cfg.split_seed)
+    names = {context_key(e): f"{e.morphology.name} {e.obstacle_height:.3f} m" for e in library}
+    scores = {}
+    for l2 in tqdm(sorted(cfg.held_out_l2), desc="L2 on validation contexts"):
+        config = dataclasses.replace(train_cfg, l2=float(l2))
+        scores[float(l2)] = run("context", config, validation)
+    best = max(scores, key=lambda l2: (scores[l2]["accuracy"], l2))
+    for l2, result in scores.items():
+        lines.append(f"| {len(validation)} validation contexts, one at a time | {l2:g}"
+                     f"{' (chosen)' if l2 == best else ''} | {result['accuracy']:.3f} | "
+                     f"{result['context_free']:.3f} |")
+    final = run("context", dataclasses.replace(train_cfg, l2=best), test)
+    lines.append(f"| **{len(test)} test contexts, one at a time** | {best:g} | "
+                 f"**{final['accuracy']:.3f}** | **{final['context_free']:.3f}** |")
+    verdict = "above" if final["accuracy"] > final["context_free"] else "not above"
+    lines += ["", f"On the test contexts, with the L2 the validation contexts chose, the model "
+              f"is {verdict} the context-free predictor ({final['accuracy']:.3f} vs "
+              f"{final['context_free']:.3f}). Split seed {cfg.split_seed}; validation: "
+              + ", ".join(names[k] for k in validation) + "; test: "
+              + ", ".join(names[k] for k in test) + "."]
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

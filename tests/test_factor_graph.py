@@ -21,10 +21,12 @@ from dcgait.factor_graph import (
     FactorGraph,
     Scorer,
     TrainConfig,
+    context_key,
     leave_one_out,
     load_checkpoint,
     nearest_level_accuracy,
     save_checkpoint,
+    split_contexts,
     train,
 )
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
@@ -293,6 +295,21 @@ def test_nearest_level_accuracy_and_leave_one_out(small_data):
         leave_one_out(library, small_data.spec, Discretization(), by="robot")
 
 
+def test_validation_and_test_contexts_split_and_hold_out_only_their_own(small_data):
+    library = synthetic_library(9, seed=2)
+    keys = list(dict.fromkeys(context_key(e) for e in library))
+    validation, test = split_contexts(library, seed=0)
+    assert sorted(validation + test) == sorted(keys) and not set(validation) & set(test)
+    assert len(validation) == (len(keys) + 1) // 2
+    assert split_contexts(library, seed=0) == (validation, test)
+    assert split_contexts(library, seed=1) != (validation, test)
+    result = leave_one_out(library, small_data.spec, Discretization(), FAST | {"epochs": 2},
+                           by="context", contexts=test)
+    assert {context_key(e) for e in library if e.id in result["per_example"]} == set(test)
+    with pytest.raises(ValueError, match="none of the given contexts"):
+        leave_one_out(library, small_data.spec, Discretization(), contexts=[("run", "{}", 0)])
+
+
 def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
     library = tmp_path / "library.json"
     synthetic_library(3, seed=0, robots=tuple(random_robots(3))).save(library)
@@ -311,3 +328,10 @@ def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
     assert bad.returncode == 2
     assert bad.stderr.strip().startswith("error: library") and "\n" not in bad.stderr.strip()
+    held = subprocess.run(script + [f"library.path={library}", "held_out=true",
+                                    "held_out_l2=[1e-4,1e-1]", f"hydra.run.dir={tmp_path}/h"],
+                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
+    assert held.returncode == 0, held.stderr[-2000:]
+    report = (tmp_path / "h" / "held_out.md").read_text()
+    assert "| one example at a time |" in report and report.count("(chosen)") == 1
+    assert "test contexts, one at a time" in report and "validation:" in report
