@@ -72,7 +72,18 @@ LABELS = {"ga": "GA (in environment)", "ga_flat": "GA (flat ground)", "random": 
           "retrieval": "retrieval (nearest library gaits)",
           "context_free": "context-free (marginal levels)",
           "ga_snapped": "GA gait on the 21-level grid",
-          "graphical_model_modes": "graphical model, whole library gaits"}
+          "graphical_model_modes": "graphical model, whole library gaits",
+          "graphical_model_first": "graphical model, first beam only",
+          "graphical_model_modes_first": "graphical model, top library gait only",
+          "retrieval_first": "retrieval, nearest gait only",
+          "context_free_first": "context-free, first beam only"}
+#: proposers of :meth:`Experiment.leave_one_context_out` that choose among several candidates,
+#: and their one-candidate forms (what a robot gets from one query, without rollouts)
+HELD_OUT_CHOOSING = ("graphical_model", "graphical_model_modes", "retrieval", "context_free",
+                     "random")
+HELD_OUT_FIRST = {"graphical_model": "graphical_model_first",
+                  "graphical_model_modes": "graphical_model_modes_first",
+                  "retrieval": "retrieval_first", "context_free": "context_free_first"}
 
 
 @dataclass(frozen=True)
@@ -102,6 +113,9 @@ class ExperimentConfig:
     #: smallest two-sided Wilcoxon p is 2 / 2**n, which Holm's first threshold over the
     #: cells must exceed for any win to be declared
     fresh_rollouts: int | None = None
+    #: :func:`dcgait.factor_graph.split_contexts`: which held-out contexts choose the
+    #: proposer (validation) and which judge it (test)
+    split_seed: int = 0
 
     def __post_init__(self) -> None:
         check_screen_budget(self.screen, "experiment.screen")
@@ -264,7 +278,9 @@ class Experiment:
         """Every example of one context removed, the model retrained on the rest; its gaits
         for that context against the rest's retrieval and context-free gaits and random
         sampling, each chosen on the protocol's rollouts and judged on fresh ones, beside the
-        held-out GA gait (the reference; chosen by its re-selection median).
+        held-out GA gait (the reference; chosen by its re-selection median). The first
+        candidate of each proposer (:data:`HELD_OUT_FIRST`) is judged on the fresh rollouts
+        too, without any choosing: what one query gives a robot.
 
         Returns rows as :meth:`figure`'s, ``robot`` the held-out robot's name.
         """
@@ -289,13 +305,20 @@ class Experiment:
         rows = []
         for method, params in proposals.items():
             rows += self._judge(method, robot.name, robot, height, params)
+            if method in HELD_OUT_FIRST:
+                rows += self._judge(HELD_OUT_FIRST[method], robot.name, robot, height,
+                                    params[:1], choose=False)
         return rows
 
     def _judge(self, method: str, name: str, robot: Morphology, height: float,
-               params: torch.Tensor, screened: bool = False) -> list[dict]:
+               params: torch.Tensor, screened: bool = False, choose: bool = True,
+               ) -> list[dict]:
         """Choose among ``params`` on the protocol's seeds (in two rounds when
-        ``screened``), then re-roll the kept one on the fresh seeds; one row per rollout."""
-        if screened:
+        ``screened``), then re-roll the kept one on the fresh seeds; one row per rollout.
+        Without ``choose`` the first candidate is kept and only the fresh rollouts run."""
+        if not choose:
+            results, best = [], 0
+        elif screened:
             results, best = screen(params, robot, self.world(height), self.evaluator,
                                    self.screen_seeds, self.seeds, self.config.screen["keep"])
         else:

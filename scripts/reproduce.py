@@ -20,6 +20,7 @@ import json
 from pathlib import Path
 
 import hydra
+import numpy as np
 import torch
 from _cli import evaluator, exit_on_user_error, expanded_model, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
@@ -51,7 +52,7 @@ from dcgait.experiments import (
     rollouts_to_reach,
     summarize,
 )
-from dcgait.factor_graph import EXPANDED_MODEL, load_checkpoint
+from dcgait.factor_graph import EXPANDED_MODEL, context_key, load_checkpoint, split_contexts
 from dcgait.library import BehaviorLibrary, atomic_write_text, load_libraries
 from dcgait.provenance import file_sha256, provenance
 from dcgait.robot import Morphology
@@ -159,10 +160,13 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
         held_rows += exp.leave_one_context_out(key)
     held_tests = []
     if held_rows:
+        validation, test = split_contexts(library, seed=config.split_seed)
+        split = {(e.morphology.name, e.obstacle_height): "validation"
+                 if context_key(e) in validation else "test" for e in library}
+        for r in held_rows:
+            r["split"] = split[(r["robot"], r["height"])]
         write_csv(out / "held_out_rollouts.csv", held_rows)
-        rivals = ("random", "retrieval", "context_free", "ga")
-        held_tests = (paired_tests(held_rows, "graphical_model", rivals)
-                      + paired_tests(held_rows, "graphical_model_modes", rivals))
+        held_tests = held_out_tests(held_rows)
         write_csv(out / "held_out_tests.csv", held_tests)
 
     traces, fresh, targets, efficiency_rows = {}, {}, {}, []
@@ -365,48 +369,89 @@ def resolution(rollouts: int, cells: int) -> str:
             f"this protocol {verdict} declare a significant win in any cell.")
 
 
+#: per proposer family of the leave-one-context-out study: the model's variants, the rivals
+HELD_OUT_FAMILIES = {
+    "choosing among 8": (("graphical_model", "graphical_model_modes"),
+                         ("retrieval", "context_free", "random", "ga")),
+    "one query, no rollouts": (("graphical_model_first", "graphical_model_modes_first"),
+                               ("retrieval_first", "context_free_first", "ga")),
+}
+
+
+def held_out_tests(rows: list[dict]) -> list[dict]:
+    """Every model variant against its family's rivals, Holm across the cells of each split
+    (validation, test) separately; each test dict gets its ``split``."""
+    tests = []
+    for split in ("validation", "test"):
+        mine = [r for r in rows if r["split"] == split]
+        for variants, rivals in HELD_OUT_FAMILIES.values():
+            for variant in variants:
+                tests += [t | {"split": split} for t in paired_tests(mine, variant, rivals)]
+    return tests
+
+
 def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
-    """Leave one context out: the model against the library's own answers, cell by cell."""
+    """Leave one context out: the model variant chosen on the validation contexts against
+    the library's own answers on the test contexts, cell by cell."""
     if not rows:
         return []
-    methods = ("graphical_model", "graphical_model_modes", "retrieval", "context_free",
-               "random", "ga")
-    p = {(t["robot"], t["height"], t["baseline"]): t for t in tests
-         if t["method"] == "graphical_model"}
+    shown = ("ga", "graphical_model", "graphical_model_modes", "retrieval", "context_free",
+             "random", "graphical_model_first", "graphical_model_modes_first",
+             "retrieval_first")
     lines = ["## Contexts the model never saw: leave one context out", "",
              "Every example of one (robot, height) is removed and the model retrained on the "
-             "rest; retrieval and the context-free model answer from the same rest. Fresh-"
-             "rollout medians of the kept gait; p: the model against that rival (Wilcoxon, "
-             "Holm across cells); the held-out GA gait is the reference.", "",
-             "| context | " + " | ".join(LABELS[m] for m in methods)
-             + " | p vs retrieval | p vs random |", "|---" * (len(methods) + 3) + "|"]
-    cells = sorted({(r["robot"], r["height"]) for r in rows})
-    for robot, height in cells:
-        med = [median_of(rows, "fresh", robot=robot, height=height, method=m) for m in methods]
-        lines.append(f"| {robot} {height:.3f} m | " + " | ".join(f"{m:.3f}" for m in med)
-                     + f" | {p[(robot, height, 'retrieval')]['holm_p']:.3g} | "
-                     f"{p[(robot, height, 'random')]['holm_p']:.3g} |")
+             "rest; retrieval and the context-free model answer from the same rest. The "
+             "contexts are split once (`experiment.split_seed`): the validation contexts "
+             "choose which variant of the model is *the* model, the test contexts judge that "
+             "choice. Two families: choosing the best of 8 candidates on the protocol's "
+             "rollouts, and the first candidate alone (one query, no rollouts). Fresh-rollout "
+             "medians of the kept gait; the held-out GA gait is the reference.", "",
+             "| context | split | " + " | ".join(LABELS[m] for m in shown) + " |",
+             "|---|---" + "|---" * len(shown) + "|"]
+    cells = sorted({(r["robot"], r["height"], r["split"]) for r in rows},
+                   key=lambda c: (c[2] != "validation", c[0], c[1]))
+    for robot, height, split in cells:
+        med = [median_of(rows, "fresh", robot=robot, height=height, method=m) for m in shown]
+        lines.append(f"| {robot} {height:.3f} m | {split} | "
+                     + " | ".join(f"{m:.3f}" for m in med) + " |")
     lines.append("")
-    for model, rival in [(m, r) for m in ("graphical_model", "graphical_model_modes")
-                         for r in ("retrieval", "context_free", "random")]:
-        mine = [t for t in tests if t["baseline"] == rival and t["method"] == model]
-        short = [f"{t['robot']} {t['height']:.3f} m ({t['median_difference']:+.3f})"
-                 for t in mine if not t["win"]]
-        lines.append(f"- **{LABELS[model]} vs {LABELS[rival]}**: significant wins in "
-                     f"{sum(t['win'] for t in mine)} of {len(mine)} cells, significant losses in "
-                     f"{sum(t['loss'] for t in mine)}; higher median in "
-                     f"{sum(t['median_difference'] > 0 for t in mine)}. Not a significant win: "
-                     + ("; ".join(short) or "none") + " (median paired difference, model - "
-                     "rival).")
-    lines += ["", resolution(len({r["seed"] for r in rows if r["phase"] == "fresh"}),
-                             len(cells)),
+
+    def verdict(variant: str, rival: str, split: str) -> str:
+        mine = [t for t in tests if t["method"] == variant and t["baseline"] == rival
+                and t["split"] == split]
+        if not mine:
+            return "no cells"
+        return (f"significant wins in {sum(t['win'] for t in mine)} of {len(mine)} cells, "
+                f"losses in {sum(t['loss'] for t in mine)}, higher median in "
+                f"{sum(t['median_difference'] > 0 for t in mine)} (mean paired median "
+                f"difference {np.mean([t['median_difference'] for t in mine]):+.3f})")
+
+    for family, (variants, rivals) in HELD_OUT_FAMILIES.items():
+        retrieval = rivals[0]
+
+        on_validation = {v: float(np.mean([t["median_difference"] for t in tests
+                                           if t["method"] == v and t["baseline"] == retrieval
+                                           and t["split"] == "validation"] or [-np.inf]))
+                         for v in variants}
+        chosen = max(variants, key=on_validation.get)
+        lines += [f"**{family.capitalize()}.** On the validation contexts, against "
+                  f"{LABELS[retrieval]}: "
+                  + "; ".join(f"{LABELS[v]}: {verdict(v, retrieval, 'validation')}"
+                              for v in variants)
+                  + f". Chosen: **{LABELS[chosen]}**"
+                  + ("" if np.isfinite(on_validation[chosen]) else " (no validation cells: "
+                     "the first variant)") + ". On the test contexts:", ""]
+        lines += [f"- vs {LABELS[rival]}: {verdict(chosen, rival, 'test')}" for rival in rivals]
+        lines.append("")
+    fresh = len({r["seed"] for r in rows if r["phase"] == "fresh"})
+    test_cells = len({(r["robot"], r["height"]) for r in rows if r["split"] == "test"})
+    lines += [resolution(fresh, test_cells) + " (Holm runs over the test cells alone.)",
               "", f"{LABELS['graphical_model_modes']}: the training examples' gaits, snapped "
               "to the grid, ranked by the retrained model's log-likelihood for the held-out "
               "context (`dcgait.search.rank_gaits`, a latent gait mode whose beams are whole "
-              "gaits); a variant, judged on these cells only.", "",
+              "gaits).", "",
               "Every rollout: `held_out_rollouts.csv`; every test: `held_out_tests.csv`.", ""]
     return lines
-
 
 if __name__ == "__main__":
     main()

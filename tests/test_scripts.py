@@ -152,13 +152,19 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     # one context left out: the model retrained without it, against the rest's answers
     with (tmp_path / "held_out_rollouts.csv").open() as f:
         held = list(csv.DictReader(f))
-    assert {r["method"] for r in held} == {"ga", "random", "graphical_model", "retrieval",
-                                           "context_free", "graphical_model_modes"}
+    assert {r["method"] for r in held} == {
+        "ga", "random", "graphical_model", "retrieval", "context_free", "graphical_model_modes",
+        "graphical_model_first", "graphical_model_modes_first", "retrieval_first",
+        "context_free_first"}
+    first = [r for r in held if r["method"].endswith("_first")]
+    assert {r["phase"] for r in first} == {"fresh"} and {r["candidate"] for r in first} == {"0"}
+    assert {r["split"] for r in held} <= {"validation", "test"}
     assert len({(r["robot"], r["height"]) for r in held}) == 1
     assert (tmp_path / "held_out_tests.csv").stat().st_size > 0
     report = (tmp_path / "report.md").read_text()
     assert "fig6_tall.png" not in report  # the quick run has one robot
     assert "With 3 paired rollouts the smallest two-sided Wilcoxon p is 0.2500" in report
+    assert report.count("Chosen: **") == 2
     # the ANOVAs are over the paper's four methods and over the model and random alone
     assert "screened" not in (tmp_path / "anova_normal.txt").read_text()
     assert "retrieval" not in (tmp_path / "anova_gm_random_normal.txt").read_text()

@@ -13,6 +13,7 @@ filmstrip_height: 0.05
 bootstrap_resamples: 200
 ga: {population: 4, generations: 1, offspring: 2, tournament: 2, rollouts: 1}
 screen: {candidates: 3, screen_rollouts: 1, keep: 2}
+split_seed: 0             # which held-out contexts choose the model variant (validation), which judge it (test)
 held_out_contexts: 1
 baselines: true
 fresh_rollouts: null
