@@ -245,8 +245,9 @@ class TrainConfig:
     """Settings of :func:`train` (``conf/train/default.yaml``).
 
     Attributes:
-        optimizer: ``adam`` or ``sgd`` (with Nesterov momentum ``momentum``).
-        lr: learning rate.
+        optimizer: ``lbfgs`` (full batch, strong-Wolfe line search: the optimum of the convex
+            objective), ``adam`` or ``sgd`` (with Nesterov momentum ``momentum``).
+        lr: learning rate (``lbfgs``: the initial step, 1 for a quasi-Newton step).
         momentum: SGD momentum (ignored by Adam).
         batch_size: rows per minibatch; 0 = all rows. Rows stay grouped by context (contexts
             are shuffled, not rows), so a minibatch scores only the few contexts it holds.
@@ -255,10 +256,13 @@ class TrainConfig:
             the mean objective (module docstring).
         true_class_weight: :math:`\\omega_1`, the weight of the rare true rows (1 of 21) relative
             to false rows.
-        tol: converged when the epoch loss changes by less than ``tol`` relative to the
-            previous epoch's, ``patience`` epochs in a row (Adam's early overshoot can make one
-            flat epoch on the way).
+        tol: ``adam``/``sgd``: converged when the epoch loss changes by less than ``tol``
+            relative to the previous epoch's, ``patience`` epochs in a row (Adam's early
+            overshoot can make one flat epoch on the way).
         patience: see ``tol``.
+        grad_tol: ``lbfgs``: converged when the objective's gradient has an L2 norm below
+            this; the objective is strongly convex, so its value is then within
+            ``grad_tol**2 / l2`` of the optimum (``metrics["gap_bound"]``).
         dtype: ``float32`` or ``float64`` of the weights while training.
         log_every: epochs between TensorBoard scalars (and the accuracy evaluation).
         histogram_every: epochs between weight histograms.
@@ -273,18 +277,20 @@ class TrainConfig:
     true_class_weight: float = 1.0
     tol: float = 1e-4
     patience: int = 3
+    grad_tol: float = 1e-6
     dtype: str = "float32"
     log_every: int = 10
     histogram_every: int = 25
 
     def __post_init__(self) -> None:
         checks = {
-            "optimizer": self.optimizer in ("adam", "sgd"),
+            "optimizer": self.optimizer in ("lbfgs", "adam", "sgd"),
             "lr": self.lr > 0, "momentum": 0 <= self.momentum < 1,
             "batch_size": isinstance(self.batch_size, int) and self.batch_size >= 0,
             "epochs": isinstance(self.epochs, int) and self.epochs >= 1,
             "l2": self.l2 >= 0, "true_class_weight": self.true_class_weight > 0,
-            "tol": self.tol >= 0, "patience": isinstance(self.patience, int) and self.patience >= 1,
+            "tol": self.tol >= 0, "grad_tol": self.grad_tol > 0,
+            "patience": isinstance(self.patience, int) and self.patience >= 1,
             "dtype": self.dtype in ("float32", "float64"),
             "log_every": self.log_every >= 1, "histogram_every": self.histogram_every >= 1,
         }
@@ -341,13 +347,15 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
     # initialisation and L2 keeps it there. Optimizing that third alone spares each step a
     # gather, a fresh full-size gradient (page faults on 9 MB) and 2/3 of the optimizer's work.
     active = torch.nn.Parameter(model._active_weights().detach().clone())
+    writer = _writer(log_dir)
+    if cfg.optimizer == "lbfgs":
+        return _train_lbfgs(model, labelled_set, cfg, data, active, writer, seed)
     # weight_decay adds l2 * W to the gradient: the penalty's gradient, without autograd.
     if cfg.optimizer == "adam":
         optimizer = torch.optim.Adam([active], lr=cfg.lr, weight_decay=cfg.l2, fused=True)
     else:
         optimizer = torch.optim.SGD([active], lr=cfg.lr, momentum=cfg.momentum,
                                     nesterov=cfg.momentum > 0, weight_decay=cfg.l2)
-    writer = _writer(log_dir)
     start = time.perf_counter()
     previous, flat, converged = math.inf, 0, False
     for epoch in range(1, cfg.epochs + 1):
@@ -378,12 +386,77 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
     seconds = time.perf_counter() - start
     metrics = {"loss": loss, "nearest_level_accuracy": nearest_level_accuracy(model,
                labelled_set), "epochs": epoch, "converged": converged, "seconds": seconds}
-    if writer is not None:
-        hparams = asdict(cfg) | {"seed": seed}
-        writer.add_hparams(hparams, {"hparam/loss": loss, "hparam/nearest_level_accuracy":
-                                     metrics["nearest_level_accuracy"]}, run_name=".")
-        writer.close()
+    _close(writer, cfg, seed, metrics)
     return model, metrics
+
+
+def _train_lbfgs(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig,
+                 data: _TrainingData, active: torch.nn.Parameter, writer, seed: int,
+                 ) -> tuple[FactorGraph, dict]:
+    """Full-batch L-BFGS on the whole objective (mean NLL + L2), ``log_every`` iterations per
+    call so that TensorBoard sees the descent; stops at ``epochs`` iterations or when the
+    gradient's norm is below ``grad_tol`` (the gradient test).
+
+    The likelihood sees only ``d = W[true] - W[false]``, and for a given ``d`` the penalty is
+    least at ``W = (-d/2, d/2)``, so the optimum is found over ``d`` alone (half the
+    variables) with the penalty ``(l2/4) ||d||^2``; it is ``l2/2``-strongly convex, which
+    bounds the gap to the optimum by ``||grad||^2 / l2``.
+    """
+    rows = torch.arange(len(data.label))
+    half = torch.nn.Parameter((active[:, :, 1:] - active[:, :, :1]).detach().clone())
+    optimizer = torch.optim.LBFGS([half], lr=cfg.lr, max_iter=cfg.log_every, history_size=10,
+                                  tolerance_grad=0.0, tolerance_change=0.0,
+                                  line_search_fn="strong_wolfe")
+
+    def weights(d: Tensor) -> Tensor:
+        return torch.cat([-0.5 * d, 0.5 * d], dim=2)
+
+    def objective() -> Tensor:
+        optimizer.zero_grad(set_to_none=True)
+        nll, _ = data.nll(model, weights(half), rows)
+        d = half.flatten()
+        loss = nll + 0.25 * cfg.l2 * torch.dot(d, d)
+        loss.backward()
+        return loss
+
+    start = time.perf_counter()
+    iterations, converged, loss, grad_norm = 0, False, math.inf, math.inf
+    while iterations < cfg.epochs:
+        before = optimizer.state[half].get("n_iter", 0)
+        optimizer.step(objective)
+        after = optimizer.state[half].get("n_iter", 0)
+        iterations += max(1, after - before)
+        loss = float(objective().detach())
+        grad_norm = float(half.grad.norm())
+        converged = grad_norm <= cfg.grad_tol
+        stalled = after == before  # the line search found no decrease: at float precision
+        if writer is not None:
+            model._set_active_weights(weights(half.detach()))
+            nll = loss - 0.25 * cfg.l2 * float(half.detach().square().sum())
+            _log_scalars(writer, model, iterations, loss, nll,
+                         nearest_level_accuracy(model, labelled_set))
+            writer.add_scalar("train/gradient_norm", grad_norm, iterations)
+        if converged or stalled:
+            break
+    model._set_active_weights(weights(half.detach()))
+    if writer is not None:
+        for kind, w in model.factor_weights().items():
+            writer.add_histogram(f"factor/{kind}", w, iterations)
+    metrics = {"loss": loss, "nearest_level_accuracy": nearest_level_accuracy(model,
+               labelled_set), "epochs": iterations, "converged": converged,
+               "seconds": time.perf_counter() - start, "gradient_norm": grad_norm,
+               "gap_bound": grad_norm ** 2 / cfg.l2 if cfg.l2 > 0 else math.inf}
+    _close(writer, cfg, seed, metrics)
+    return model, metrics
+
+
+def _close(writer, cfg: TrainConfig, seed: int, metrics: dict) -> None:
+    if writer is None:
+        return
+    hparams = asdict(cfg) | {"seed": seed}
+    writer.add_hparams(hparams, {"hparam/loss": metrics["loss"], "hparam/nearest_level_accuracy":
+                                 metrics["nearest_level_accuracy"]}, run_name=".")
+    writer.close()
 
 
 class _TrainingData:

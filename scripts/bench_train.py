@@ -2,6 +2,7 @@
 
     python scripts/bench_train.py                       # 27, 270 and 2700 examples, 1 thread
     python scripts/bench_train.py --scales 1 10 --threads 2
+    python scripts/bench_train.py --optimum              # the shipped library: gap to the optimum
 
 Each size trains to convergence (conf/train/default.yaml settings) with the paper's features
 (2,280,960 weights) on a synthetic library of distinct robots (``tests/conftest.py``), so 27
@@ -49,12 +50,46 @@ def run_size(examples: int, threads: int, queue) -> None:
                **metrics})
 
 
+def optimum(threads: int) -> None:
+    """Train on the shipped library with the configured optimizer and with L-BFGS to the
+    gradient test; print both objectives, the relative gap and the top-1 levels that differ."""
+    torch.set_num_threads(threads)
+    from dcgait.factor_graph import FactorGraph, train
+    from dcgait.features import Discretization, FeatureSpec, LabelledSet
+    from dcgait.library import BehaviorLibrary
+
+    spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/paper.yaml").read_text()))
+    cfg = yaml.safe_load((REPO / "conf/train/default.yaml").read_text())
+    data = LabelledSet.from_library(BehaviorLibrary.load(REPO / "dcgait/data/library.json"),
+                                    spec, Discretization(spec.levels))
+    configured, c = train(FactorGraph(spec), data, cfg)
+    best, b = train(FactorGraph(spec), data, cfg | {"optimizer": "lbfgs", "lr": 1.0,
+                                                    "dtype": "float64", "epochs": 5000,
+                                                    "log_every": 50})
+    with torch.no_grad():
+        x = data.contexts.double()
+        differ = (configured.double().log_p_true(x).argmax(-1)
+                  != best.log_p_true(x).argmax(-1))
+    print(f"threads={threads}, shipped library, {len(data):,} rows")
+    print(f"{cfg['optimizer']}: objective {c['loss']:.6f} in {c['seconds']:.1f} s "
+          f"({c['epochs']} epochs)")
+    print(f"lbfgs: objective {b['loss']:.6f} in {b['seconds']:.1f} s ({b['epochs']} iterations, "
+          f"gradient norm {b['gradient_norm']:.1e}, gap bound {b['gap_bound']:.1e})")
+    print(f"relative gap of {cfg['optimizer']}: {(c['loss'] - b['loss']) / b['loss']:.2e}; "
+          f"top-1 levels that differ: {int(differ.sum())} of {differ.numel()}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scales", type=int, nargs="+", default=[1, 10, 100],
                         help="library sizes as multiples of 27 examples")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
+    parser.add_argument("--optimum", action="store_true",
+                        help="the shipped library's gap to its objective's optimum instead")
     args = parser.parse_args()
+    if args.optimum:
+        optimum(args.threads)
+        return
     context = multiprocessing.get_context("spawn")
     results = []
     print(f"threads={args.threads}, paper features, conf/train/default.yaml")

@@ -335,3 +335,34 @@ def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
     report = (tmp_path / "h" / "held_out.md").read_text()
     assert "| one example at a time |" in report and report.count("(chosen)") == 1
     assert "test contexts, one at a time" in report and "validation:" in report
+
+
+def test_lbfgs_reaches_the_optimum_that_scikit_learn_finds():
+    """The objective is 48 independent L2-regularized logistic regressions (one per
+    parameter, rows = context x level, features = value features x context features):
+    scikit-learn's LogisticRegression on those product features gives the same weights'
+    probabilities, and the L-BFGS trainer's gradient test certifies it is at the optimum."""
+    from sklearn.linear_model import LogisticRegression
+
+    spec = FeatureSpec(TINY)
+    data = LabelledSet.from_library(synthetic_library(10, seed=3), spec, Discretization(4))
+    l2 = 1e-3
+    model, metrics = train(FactorGraph(spec), data, {"optimizer": "lbfgs", "lr": 1.0,
+                                                     "dtype": "float64", "l2": l2,
+                                                     "epochs": 2000, "grad_tol": 1e-9})
+    assert metrics["converged"] and metrics["gap_bound"] < 1e-12
+    g = model._active_values  # 48 x L x V'
+    x = data.contexts.double()  # contexts x C
+    total = float(data.weight.sum())
+    with torch.no_grad():
+        ours = model.log_p_true(x).exp()  # contexts x 48 x L
+    for p in range(48):
+        rows = data.parameter == p
+        features = (g[p, data.level[rows]][:, :, None] * x[data.context[rows]][:, None, :])
+        sk = LogisticRegression(C=2.0 / (total * l2), fit_intercept=False, tol=1e-12,
+                                max_iter=10_000)
+        sk.fit(features.flatten(1).numpy(), data.label[rows].numpy(),
+               sample_weight=data.weight[rows].double().numpy())
+        theirs = sk.predict_proba(features.flatten(1).numpy())[:, 1]
+        mine = ours[data.context[rows], p, data.level[rows]].numpy()
+        assert abs(mine - theirs).max() < 1e-5, p
