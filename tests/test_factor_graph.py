@@ -269,7 +269,7 @@ def test_train_rejects_bad_settings_and_mismatched_specs(small_data, paper):
     with pytest.raises(ValueError, match=r"unknown setting\(s\) \['learning_rate'\]"):
         TrainConfig.from_mapping({"learning_rate": 0.1})
     with pytest.raises(ValueError, match="train.optimizer"):
-        TrainConfig(optimizer="lbfgs")
+        TrainConfig(optimizer="newton")
     with pytest.raises(ValueError, match="encoded with"):
         train(FactorGraph(paper), small_data, FAST)
 
