@@ -35,6 +35,7 @@ import copy
 import datetime
 import hashlib
 import json
+import math
 import os
 import tempfile
 import warnings
@@ -116,8 +117,11 @@ class ContextScorer(torch.nn.Module):
 class RobotInference(torch.nn.Module):
     """The whole online query, context to beams, as one fixed-shape scriptable module.
 
-    No input validation happens here (it would not script and the robot knows its inputs);
-    :func:`query_beams` validates before calling it.
+    Every call validates its inputs first (:meth:`check_inputs`, a few microseconds): a
+    wrong shape or dtype, a non-finite value, a length, height, behavior index or actuation
+    outside its bound raises one line naming the input, the offending entry and the bound,
+    the same from Python and from C++ (``torch::jit::load``), where dcgait is not there to
+    check. The bounds are the module's attributes.
 
     Args:
         model: the trained factor graph, folded by :meth:`ContextScorer.from_model`.
@@ -131,6 +135,10 @@ class RobotInference(torch.nn.Module):
         behaviors: the spec's behavior names; ``behavior`` indexes this list.
         param_names: the 48 parameter names in output order (``a0, b0, k0_0, …``).
         max_obstacle_height: upper end of the obstacle-height domain, metres.
+        min_length, max_length: the bounds of every leg length, metres.
+        leg_names, link_names: the rows and columns of ``lengths`` (for the messages).
+        joint_limits: ``3 x 2`` float64 buffer, (lower, upper) angle of coxa, femur and tibia
+            joints, radians: the range of a locked joint's angle in ``actuation``.
         beam_width: ``width``.
 
     Raises:
@@ -163,6 +171,10 @@ class RobotInference(torch.nn.Module):
         self.behaviors = list(spec.behaviors)
         self.param_names = param_names()
         self.max_obstacle_height = MAX_OBSTACLE_HEIGHT
+        self.min_length, self.max_length = MIN_LENGTH, MAX_LENGTH
+        self.leg_names, self.link_names = list(LEG_NAMES), list(LINKS)
+        self.register_buffer("joint_limits", torch.tensor([JOINT_LIMITS[link] for link in LINKS],
+                                                          dtype=torch.float64))
         self.beam_width = width
 
     @classmethod
@@ -191,9 +203,99 @@ class RobotInference(torch.nn.Module):
             ``params`` (``B x width x 48`` float64, parameter values in :attr:`param_names`
             order) and ``log_likelihood`` (``B x width`` float64), best first.
         """
+        self.check_inputs(lengths, obstacle_height, behavior, actuation)
         levels, log_likelihood = self.search(
             self.scoring(lengths, obstacle_height, behavior, actuation))
         return torch.take(self.level_values, levels + self.level_offsets), log_likelihood
+
+    @torch.jit.export
+    def check_inputs(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor,
+                     actuation: Tensor | None = None) -> None:
+        """Raise ``ValueError`` (one line: the input, the entry, the bound) unless the inputs
+        are what :meth:`forward` documents."""
+        if lengths.dim() != 3 or lengths.size(1) != 6 or lengths.size(2) != 3:
+            raise ValueError("lengths: shape " + str(lengths.shape) + ", expected B x 6 x 3 "
+                             "(legs LF..RB x coxa, femur, tibia), metres")
+        if not lengths.is_floating_point():
+            raise ValueError("lengths: an integer tensor, expected float64 or float32 metres")
+        batch = lengths.size(0)
+        if obstacle_height.dim() != 1 or obstacle_height.size(0) != batch:
+            raise ValueError("obstacle_height: shape " + str(obstacle_height.shape)
+                             + ", expected " + str(batch) + " (one height per context)")
+        if not obstacle_height.is_floating_point():
+            raise ValueError("obstacle_height: an integer tensor, expected float64 or float32 "
+                             "metres")
+        if behavior.dim() != 1 or behavior.size(0) != batch:
+            raise ValueError("behavior: shape " + str(behavior.shape) + ", expected "
+                             + str(batch) + " (one index per context)")
+        if behavior.dtype != torch.long:
+            raise ValueError("behavior: expected an int64 tensor of indices into "
+                             + str(self.behaviors))
+        # NaN fails both comparisons, so it is caught with the out-of-range values.
+        bad = ~((lengths >= self.min_length) & (lengths <= self.max_length))
+        if bool(bad.any()):
+            b, leg, link = _first(bad)
+            raise ValueError("lengths[" + str(b) + ", " + str(leg) + ", " + str(link) + "] ("
+                             + self.leg_names[leg] + " " + self.link_names[link] + ") = "
+                             + _fmt(float(lengths[b, leg, link])) + " is outside ["
+                             + _fmt(self.min_length) + ", " + _fmt(self.max_length) + "] m")
+        bad = ~((obstacle_height >= 0.0) & (obstacle_height <= self.max_obstacle_height))
+        if bool(bad.any()):
+            b = int(bad.nonzero()[0, 0])
+            raise ValueError("obstacle_height[" + str(b) + "] = "
+                             + _fmt(float(obstacle_height[b])) + " is outside [0.0, "
+                             + _fmt(self.max_obstacle_height) + "] m")
+        bad = (behavior < 0) | (behavior >= len(self.behaviors))
+        if bool(bad.any()):
+            b = int(bad.nonzero()[0, 0])
+            raise ValueError("behavior[" + str(b) + "] = " + str(int(behavior[b]))
+                             + " is not an index into " + str(self.behaviors))
+        if actuation is not None:
+            self._check_actuation(actuation, batch)
+
+    def _check_actuation(self, actuation: Tensor, batch: int) -> None:
+        if (actuation.dim() != 4 or actuation.size(0) != batch or actuation.size(1) != 6
+                or actuation.size(2) != 3 or actuation.size(3) != 2):
+            raise ValueError("actuation: shape " + str(actuation.shape) + ", expected "
+                             + str(batch) + " x 6 x 3 x 2 (torque fraction, locked angle)")
+        if not actuation.is_floating_point():
+            raise ValueError("actuation: an integer tensor, expected float64 or float32")
+        fraction, angle = actuation[..., 0], actuation[..., 1]
+        bad = ~((fraction >= 0.0) & (fraction <= 1.0))
+        if bool(bad.any()):
+            b, leg, link = _first(bad)
+            raise ValueError("actuation[" + str(b) + ", " + str(leg) + ", " + str(link)
+                             + ", 0] (" + self.leg_names[leg] + " " + self.link_names[link]
+                             + " torque fraction) = " + _fmt(float(fraction[b, leg, link]))
+                             + " is outside [0.0, 1.0]")
+        low, high = self.joint_limits[:, 0], self.joint_limits[:, 1]
+        bad = ~((angle >= low) & (angle <= high))
+        if bool(bad.any()):
+            b, leg, link = _first(bad)
+            raise ValueError("actuation[" + str(b) + ", " + str(leg) + ", " + str(link)
+                             + ", 1] (" + self.leg_names[leg] + " " + self.link_names[link]
+                             + " locked angle) = " + _fmt(float(angle[b, leg, link]))
+                             + " is outside [" + _fmt(float(low[link])) + ", "
+                             + _fmt(float(high[link])) + "] rad")
+
+
+def _fmt(x: float) -> str:
+    """``x`` with at most 4 decimals, as a person would write it (TorchScript's ``str`` of a
+    float prints 17 digits)."""
+    if math.isnan(x) or math.isinf(x) or abs(x) >= 1e9:
+        return str(x)
+    scaled = int(round(abs(x) * 10000.0))
+    text = str(scaled // 10000)
+    fraction = str(10000 + scaled % 10000)[1:]  # zero-padded to 4 digits
+    while fraction.endswith("0"):
+        fraction = fraction[:-1]
+    return ("-" if x < 0 and scaled > 0 else "") + text + ("." + fraction if fraction else "")
+
+
+def _first(bad: Tensor) -> tuple[int, int, int]:
+    """The index of the first true entry of a ``B x 6 x 3`` mask."""
+    where = bad.nonzero()[0]
+    return int(where[0]), int(where[1]), int(where[2])
 
 
 def query_beams(model_or_checkpoint: RobotInference | FactorGraph | str | Path,
@@ -457,7 +559,12 @@ Needs torch only, not dcgait:
 
 {usage}
 
-## Inputs (batch B; not validated inside, so check them before calling)
+## Inputs (batch B)
+
+{"The module checks every call's inputs against these bounds (its attributes `min_length`, "
+ "`max_length`, `max_obstacle_height`, `joint_limits`) and raises one line naming the input "
+ "and the bound, e.g. `lengths[0, 4, 2] (RM tibia) = -0.12 is outside [0.005, 0.5] m`." if width
+ else "The program does not check its inputs: keep them inside these bounds."}
 
 - `lengths`: B x 6 x 3 float, metres; rows are legs {", ".join(LEG_NAMES)}, columns
   {", ".join(LINKS)} (the paper's L_x1, L_x2, L_x3), each in [{MIN_LENGTH}, {MAX_LENGTH}].

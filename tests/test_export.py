@@ -195,10 +195,30 @@ def test_torchscript_artifact_runs_without_dcgait(trained, artifacts, tmp_path):
         cpg_extra = {{"cpg.json": "", "joint_targets.md": ""}}
         cpg = torch.jit.load("cpg.pt", _extra_files=cpg_extra)
         x, y = cpg.integrate(inputs["params"], 120, 1.0 / 120)
+        lengths, heights, behavior = (t[:2] for t in inputs["contexts"])
+        nan = lengths.clone()
+        nan[1, 4, 0] = float("nan")
+        cases = {{"negative": (-lengths, heights, behavior), "nan": (nan, heights, behavior),
+                  "height": (lengths, heights + 5.0, behavior),
+                  "nan height": (lengths, heights * float("nan"), behavior),
+                  "behavior": (lengths, heights, behavior + 3),
+                  "shape": (lengths[:, :5], heights, behavior),
+                  "integer": (lengths.long(), heights, behavior),
+                  "actuation": (lengths, heights, behavior, torch.full((2, 6, 3, 2), 2.0))}}
+        errors = {{}}
+        for name, args in cases.items():
+            try:
+                module(*args)
+                errors[name] = "accepted"
+            except Exception as e:
+                errors[name] = str(e).strip().splitlines()[-1]
         program = torch.export.load("scoring_program.pt2").module()
         torch.save({{"beams": beams, "x": x, "y": y, "targets": cpg.joint_targets(x, y),
                     "log_p_true": program(*inputs["contexts"]),
-                    "behaviors": module.behaviors, "width": module.beam_width}}, "outputs.pt")
+                    "behaviors": module.behaviors, "width": module.beam_width,
+                    "errors": errors,
+                    "bounds": (module.min_length, module.max_length,
+                               module.max_obstacle_height)}}, "outputs.pt")
         docs = {{k: v.decode() for k, v in (extra | cpg_extra).items()}}
         open("docs.json", "w").write(json.dumps(docs))
         assert not [m for m in sys.modules if m.startswith("dcgait")]
@@ -211,6 +231,19 @@ def test_torchscript_artifact_runs_without_dcgait(trained, artifacts, tmp_path):
     assert_python_beams(out["beams"], model)
     torch.testing.assert_close(out["log_p_true"], python_log_p_true(model), rtol=0, atol=1e-6)
     assert out["behaviors"] == ["walk"] and out["width"] == 8
+    assert out["bounds"] == (0.005, 0.5, 0.1)
+    prefix = "builtins.ValueError: "
+    assert out["errors"] == {k: prefix + v for k, v in {
+        "negative": "lengths[0, 0, 0] (LF coxa) = -0.05 is outside [0.005, 0.5] m",
+        "nan": "lengths[1, 4, 0] (RM coxa) = nan is outside [0.005, 0.5] m",
+        "height": "obstacle_height[0] = 5 is outside [0.0, 0.1] m",
+        "nan height": "obstacle_height[0] = nan is outside [0.0, 0.1] m",
+        "behavior": "behavior[0] = 3 is not an index into [walk]",
+        "shape": "lengths: shape [2, 5, 3], expected B x 6 x 3 (legs LF..RB x coxa, femur, "
+                 "tibia), metres",
+        "integer": "lengths: an integer tensor, expected float64 or float32 metres",
+        "actuation": "actuation[0, 0, 0, 0] (LF coxa torque fraction) = 2 is outside "
+                     "[0.0, 1.0]"}.items()}
     x, y = cpg.integrate(params, 120, 1.0 / 120)
     assert torch.equal(out["x"], x) and torch.equal(out["y"], y)
     assert torch.equal(out["targets"], cpg.joint_targets(x, y))
