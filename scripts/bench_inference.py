@@ -10,20 +10,28 @@ Measures, on one thread, the median latency of a single query and the batched th
   context and the value-feature table per query (no folded table), then a sequential
   48-step beam search;
 
-and prints them against the paper's 0.075 s per query (Sec. V)::
+and prints them against the paper's 0.075 s per query (Sec. V); then the single query's
+median and p99 from Python (TorchScript) and from the C++ client (``examples/robot_client``,
+when built) with one thread, and torch's default threads beside one thread while every core
+is kept busy by other processes (a robot's controller shares its cores)::
 
     python scripts/bench_inference.py                 # dcgait/data/model.pt, else random weights
     python scripts/bench_inference.py --checkpoint outputs/.../model.pt
+    python scripts/bench_inference.py --cpp build/robot_client/robot_client
 """
 
 from __future__ import annotations
 
 import argparse
+import multiprocessing
 import os
+import subprocess
 import tempfile
+import time
 import warnings
 from pathlib import Path
 
+import numpy as np
 import torch
 import yaml
 from bench_beam import median_seconds, sequential_beam_search
@@ -51,6 +59,33 @@ def paper_model(checkpoint: Path, seed: int) -> tuple[FactorGraph, str]:
     return model, f"random weights (no checkpoint at {checkpoint})"
 
 
+def latencies(call, repeats: int, warmup: int = 100) -> np.ndarray:
+    """Wall times of ``repeats`` calls after ``warmup``, seconds."""
+    for _ in range(warmup):
+        call()
+    times = np.empty(repeats)
+    for i in range(repeats):
+        start = time.perf_counter()
+        call()
+        times[i] = time.perf_counter() - start
+    return times
+
+
+def _spin(seconds: float) -> None:
+    end = time.perf_counter() + seconds
+    while time.perf_counter() < end:
+        pass
+
+
+def cpp_latency(binary: Path, inference: Path, cpg: Path, lengths, repeats: int) -> tuple:
+    """The C++ client's median and p99 of one query, ms (its ``--bench``)."""
+    out = subprocess.run([str(binary), str(inference), str(cpg), "0.02", "0",
+                          *(repr(float(v)) for v in lengths), "--bench", str(repeats)],
+                         capture_output=True, text=True, timeout=600, check=True)
+    words = out.stdout.split()
+    return float(words[3]), float(words[5])
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, default=REPO / "dcgait/data/model.pt")
@@ -61,8 +96,11 @@ def main() -> None:
     parser.add_argument("--batch-repeats", type=int, default=20, help="timed batched queries")
     parser.add_argument("--threads", type=int, default=1, help="torch intra-op threads")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--cpp", type=Path, default=REPO / "build/robot_client/robot_client",
+                        help="the built C++ client (skipped when absent)")
     args = parser.parse_args()
 
+    default_threads = torch.get_num_threads()
     torch.set_num_threads(args.threads)
     model, source = paper_model(args.checkpoint, args.seed)
     model.requires_grad_(False)
@@ -79,6 +117,9 @@ def main() -> None:
             scripted = torch.jit.load(str(inference_path))
             scripted_search = torch.jit.script(BeamSearch(width))
         program = torch.export.load(str(program_path)).module()
+        cpp = (cpp_latency(args.cpp, inference_path, inference_path.parent / "cpg.pt",
+                           PRESETS["normal"].lengths().flatten().tolist(), args.repeats * 5)
+               if args.cpp.is_file() else None)
 
     robot, height = PRESETS["normal"], 0.02
     query = (robot.lengths().unsqueeze(0), torch.tensor([height], dtype=torch.float64),
@@ -132,6 +173,35 @@ def main() -> None:
     for name, value in batched.items():
         print(f"  {name:48s} {value * 1e3:9.2f} ms = {value / args.batch * 1e6:.1f} us/query, "
               f"{args.batch / value:,.0f} queries/s")
+
+    print(f"one query, robot_inference.pt, {args.repeats * 5} calls: median and p99, ms")
+    with torch.no_grad():
+        quiet = latencies(lambda: scripted(*query), args.repeats * 5)
+    print(f"  {'Python, ' + str(args.threads) + ' thread(s)':48s} "
+          f"{np.median(quiet) * 1e3:9.3f} {np.percentile(quiet, 99) * 1e3:9.3f}")
+    if cpp:
+        print(f"  {'C++ client, 1 thread':48s} {cpp[0]:9.3f} {cpp[1]:9.3f}")
+    else:
+        print(f"  C++ client: not built ({args.cpp}); see examples/robot_client/CMakeLists.txt")
+    busy = [multiprocessing.Process(target=_spin, args=(3600.0,), daemon=True)
+            for _ in range(os.cpu_count() or 1)]
+    for p in busy:
+        p.start()
+    try:
+        loaded = {}
+        for threads in dict.fromkeys((1, default_threads)):
+            torch.set_num_threads(threads)
+            with torch.no_grad():
+                loaded[threads] = latencies(lambda: scripted(*query), args.repeats, warmup=20)
+    finally:
+        for p in busy:
+            p.terminate()
+        torch.set_num_threads(args.threads)
+    print(f"under load ({len(busy)} busy processes, one per CPU), Python: median and p99, ms")
+    for threads, times in loaded.items():
+        label = f"{threads} thread(s)" + (" (torch's default)" if threads == default_threads
+                                          else "")
+        print(f"  {label:48s} {np.median(times) * 1e3:9.3f} {np.percentile(times, 99) * 1e3:9.3f}")
 
 
 if __name__ == "__main__":
