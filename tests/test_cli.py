@@ -1,0 +1,59 @@
+"""The ``dcgait`` command: one entry point for the jobs, each still a Hydra app."""
+
+from __future__ import annotations
+
+import importlib.metadata
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from conftest import random_robots, synthetic_library
+
+from dcgait.cli import JOBS, SCRIPTS
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def dcgait(*args, cwd=None, timeout=300):
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run([sys.executable, "-m", "dcgait", *args], capture_output=True,
+                          text=True, env=env, cwd=cwd, timeout=timeout)
+
+
+def test_every_job_has_its_script_and_the_console_script_is_declared():
+    assert all((SCRIPTS / script).is_file() for script, _ in JOBS.values())
+    scripts = importlib.metadata.entry_points(group="console_scripts")
+    assert scripts["dcgait"].value == "dcgait.cli:main"
+
+
+def test_usage_lists_the_jobs_and_bad_jobs_fail_in_one_line(tmp_path):
+    bare = dcgait(cwd=tmp_path)
+    assert bare.returncode == 2 and all(f"  {job} " in bare.stdout for job in JOBS)
+    assert dcgait("--help", cwd=tmp_path).returncode == 0
+    bad = dcgait("fly", cwd=tmp_path)
+    assert bad.returncode == 2
+    assert bad.stderr == ("error: dcgait fly: no such job; choose one of "
+                          + ", ".join(JOBS) + "\n")
+
+
+def test_job_help_says_what_it_does_with_examples_and_settings(tmp_path):
+    out = dcgait("infer", "--help", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("dcgait infer: infer 8 gaits")
+    assert "dcgait infer robot=tall" in out.stdout and "python scripts/" not in out.stdout
+    assert "Settings (defaults):" in out.stdout and "obstacle_height: 0.0" in out.stdout
+    assert not list(tmp_path.iterdir())  # help writes no run folder
+
+
+def test_a_job_runs_through_the_command_with_hydra_overrides(tmp_path):
+    library = tmp_path / "library.json"
+    synthetic_library(3, seed=0, robots=tuple(random_robots(3))).save(library)
+    out = dcgait("train", "features=small", "train.epochs=2", f"library.path={library}",
+                 f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "run" / "model.pt").is_file()
+    assert (tmp_path / "run" / ".hydra" / "config.yaml").is_file()
+    bad = dcgait("train", f"library.path={tmp_path / 'none.json'}",
+                 f"hydra.run.dir={tmp_path / 'bad'}", cwd=tmp_path)
+    assert bad.returncode == 2 and bad.stderr.startswith("error: library")
