@@ -5,7 +5,7 @@ defaults:
   - features: paper   # the features the checkpoint must have been trained with
   - _self_
 # The trained model (scripts/train.py writes model.pt into its run directory).
-checkpoint: ${hydra:runtime.cwd}/dcgait/data/model.pt
+checkpoint: ${data:model.pt}
 # Where the artifacts go; by default the Hydra run directory (outputs/<date>/<time>/).
 out_dir: ${hydra:runtime.output_dir}
 beam_width: 8

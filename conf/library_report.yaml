@@ -5,7 +5,7 @@ defaults:
   - terrain: flat
   - evaluator: pool
   - _self_
-library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
+library_file: ${data:library.json}
 random_candidates: 64  # uniform, symmetric K with zero diagonal, the paper's ranges
 rollouts: 8            # seeded rollouts of each GA gait (median)
 coupling_draws: 4      # random symmetric K per entry, with the entry's own a, b

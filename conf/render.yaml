@@ -9,6 +9,8 @@ defaults:
   - _self_
 source: normal_h0.050_s0
 beam: null             # beams.json: which beam (null: the chosen one)
-library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
+library_file: ${data:library.json}
 seed: 1000000
-frames: 6
+frames: 6              # filmstrip frames
+gif: true              # also gait.gif, the whole rollout
+fps: 15                # its frames per second of simulated time

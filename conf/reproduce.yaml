@@ -8,8 +8,8 @@ defaults:
   - evaluator: pool
   - train: default
   - _self_
-library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
-checkpoint: ${hydra:runtime.cwd}/dcgait/data/model.pt
+library_file: ${data:library.json}
+checkpoint: ${data:model.pt}
 # GA gaits for heights the library lacks are learned once and kept here (the file name gets
 # the library file's digest, so another library never reuses them).
 cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
@@ -18,7 +18,7 @@ cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
 stages: [paper, beyond]
 # the libraries the expanded model learns from besides the paper's (conf/train_expanded.yaml)
 expanded_library_files:
-  - ${hydra:runtime.cwd}/dcgait/data/library_expanded.json
-  - ${hydra:runtime.cwd}/dcgait/data/library_adapted.json
+  - ${data:library_expanded.json}
+  - ${data:library_adapted.json}
 # null: dcgait/data/model_expanded.pt, trained from the shipped libraries on first use
 expanded_checkpoint: null

@@ -7,8 +7,8 @@ defaults:
   - override features: expanded
   - _self_
 extra_libraries:
-  - ${hydra:runtime.cwd}/dcgait/data/library_expanded.json
-  - ${hydra:runtime.cwd}/dcgait/data/library_adapted.json
+  - ${data:library_expanded.json}
+  - ${data:library_adapted.json}
 # 10x the paper model's L2, chosen on the validation cells of scripts/validate_models.py
 # (variant expanded_adapted_l2x10; README "Beyond the paper"): with the default 1e-4 the
 # damage weights fit the few examples per joint (damaged-cell mean gain +0.039 against +0.148).

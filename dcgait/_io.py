@@ -14,9 +14,14 @@ def atomic_write_text(path: Path, text: str) -> None:
     robot): each writes a uniquely named temporary file, and readers only ever see a whole
     file.
     """
+    atomic_write_bytes(path, text.encode())
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """:func:`atomic_write_text` for bytes."""
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    with os.fdopen(fd, "w") as f:
-        f.write(text)
+    with os.fdopen(fd, "wb") as f:
+        f.write(data)
     os.chmod(tmp, 0o644)  # mkstemp's files are private; libraries are meant to be shared
     os.replace(tmp, path)

@@ -361,8 +361,10 @@ class World:
         for body in [self.ground, *self.rows]:
             p.changeDynamics(body, -1, lateralFriction=perturb.friction, physicsClientId=c)
 
-    def run(self, targets: np.ndarray, seed: int) -> RolloutResult:
-        """Play ``targets`` (``(steps + 1) x 18``) from the initial state under ``seed``."""
+    def run(self, targets: np.ndarray, seed: int, on_step=None) -> RolloutResult:
+        """Play ``targets`` (``(steps + 1) x 18``) from the initial state under ``seed``;
+        ``on_step(k)``, if given, is called after the settling (``k = 0``) and after each
+        control step ``k`` (e.g. to grab a camera frame)."""
         p, c, cfg = self.p, self.client, self.config
         self.reset(perturbation(seed, self.terrain))
         substeps = cfg.physics_hz // cfg.control_hz
@@ -371,6 +373,8 @@ class World:
             self.command(first)
             p.stepSimulation(physicsClientId=c)
         pos = start = p.getBasePositionAndOrientation(self.robot, physicsClientId=c)[0]
+        if on_step is not None:
+            on_step(0)
         fell, time = False, 0.0
         for k in range(1, targets.shape[0]):
             if k - 1 == cfg.startup_steps:
@@ -380,6 +384,8 @@ class World:
                 p.stepSimulation(physicsClientId=c)
             pos, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=c)
             time = k / cfg.control_hz
+            if on_step is not None:
+                on_step(k)
             upright = 1.0 - 2.0 * (orn[0] * orn[0] + orn[1] * orn[1])
             if not (upright >= MIN_UPRIGHT and all(map(math.isfinite, pos))
                     and abs(pos[2]) < 10.0):

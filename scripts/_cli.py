@@ -4,6 +4,14 @@ from __future__ import annotations
 
 import functools
 import sys
+from pathlib import Path
+
+from omegaconf import OmegaConf
+
+#: ``${data:library.json}`` in a config: the file shipped in dcgait/data, wherever the job
+#: is run from.
+DATA = Path(__file__).resolve().parent.parent / "dcgait" / "data"
+OmegaConf.register_new_resolver("data", lambda name: str(DATA / name), replace=True)
 
 
 def exit_on_user_error(main):

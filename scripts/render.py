@@ -3,7 +3,8 @@
     python scripts/render.py source=outputs/2026-12-13/10-00-00/beams.json [beam=3]
     python scripts/render.py source=normal_h0.050_s0          # a library entry by id
 
-Writes ``filmstrip.png`` and ``limit_cycles.png`` into the Hydra run directory.
+Writes ``gait.gif`` (the rollout from a camera that follows the robot, real time),
+``filmstrip.png`` and ``limit_cycles.png`` into the Hydra run directory.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from _cli import exit_on_user_error, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from dcgait.experiments import filmstrip, plot_limit_cycles
+from dcgait.experiments import animate, filmstrip, plot_limit_cycles
 from dcgait.library import BehaviorLibrary
 from dcgait.robot import Morphology
 
@@ -48,7 +49,11 @@ def main(cfg: DictConfig) -> None:
                       seed=cfg.seed, frames=cfg.frames)
     cycles = plot_limit_cycles(params, out / "limit_cycles.png", sim.make_cpg(), sim.duration,
                                sim.control_hz, sim.cpg_substeps)
-    print(f"wrote {strip} and {cycles}")
+    written = [strip, cycles]
+    if cfg.gif:
+        written.append(animate(robot, terrain(cfg, **world), params, out / "gait.gif", sim,
+                               seed=cfg.seed, fps=cfg.fps))
+    print("wrote " + ", ".join(str(p) for p in written))
 
 
 if __name__ == "__main__":

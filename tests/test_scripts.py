@@ -213,3 +213,26 @@ def test_coordination_figure_and_table(tmp_path):
     assert [line.split(" | ")[0] for line in table[2:]] == [
         "| tripod K", "| side K", "| K = 0 (tripod pattern)"]
     assert table[-1].endswith("| 0% | 0% | 0% |")
+
+
+def test_render_writes_a_gif_of_the_rollout_from_anywhere(trained, tmp_path):
+    """From another folder, a library entry's rollout as an animated GIF (real PyBullet,
+    TinyRenderer), with the filmstrip and limit cycles."""
+    from PIL import Image
+
+    from dcgait.library import BehaviorLibrary
+
+    entry = BehaviorLibrary.load(trained / "library.json").ids()[0]
+    out = subprocess.run([sys.executable, str(REPO / "scripts" / "render.py"), f"source={entry}",
+                          f"library_file={trained / 'library.json'}", "fps=20",
+                          f"hydra.run.dir={tmp_path / 'run'}", *FAST[1:]], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr[-2000:]
+    gif = Image.open(tmp_path / "run" / "gait.gif")
+    assert gif.n_frames == 0.5 * 20 + 1 and gif.size == (384, 256)
+    assert Image.open(tmp_path / "run" / "filmstrip.png").size[1] >= 240
+    bad = subprocess.run([sys.executable, str(REPO / "scripts" / "render.py"), "source=nope",
+                          f"library_file={trained / 'library.json'}",
+                          f"hydra.run.dir={tmp_path / 'bad'}"], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and bad.stderr.startswith("error:")

@@ -10,7 +10,7 @@
 defaults:
   - override /ga: adapt
 library:
-  path: ${oc.env:DCGAIT_ADAPTED_LIBRARY,${hydra:runtime.cwd}/dcgait/data/library_adapted.json}
+  path: ${oc.env:DCGAIT_ADAPTED_LIBRARY,${data:library_adapted.json}}
   checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library_adapted
   behavior: walk
   only_robot: null
@@ -18,7 +18,7 @@ library:
   shards: 1
   shard: 0
   entries: []
-  adapted_from: ${hydra:runtime.cwd}/dcgait/data/library.json   # the intact gaits
+  adapted_from: ${data:library.json}   # the intact gaits
   # after the GA, roll its best and the intact gait out again on this many fresh seeds and
   # keep the better (dcgait.library.learn_example): half the GA's gains on 2 rollouts are luck
   confirm_rollouts: 8

@@ -8,7 +8,7 @@
 defaults:
   - override /ga: expanded
 library:
-  path: ${oc.env:DCGAIT_EXPANDED_LIBRARY,${hydra:runtime.cwd}/dcgait/data/library_expanded.json}
+  path: ${oc.env:DCGAIT_EXPANDED_LIBRARY,${data:library_expanded.json}}
   checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library_expanded
   behavior: walk
   only_robot: null

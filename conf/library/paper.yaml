@@ -1,7 +1,7 @@
 # The paper's composition (Sec. IV): 27 examples = 13 normal + 7 tall + 5 tall_short_middle
 # + 1 normal_long_middle + 1 asymmetric, over obstacle heights 0-0.05 m in 0.01 m steps.
 # Each entry is one GA run; `seeds` lists the GA seeds run at each height.
-path: ${oc.env:DCGAIT_LIBRARY,${hydra:runtime.cwd}/dcgait/data/library.json}
+path: ${oc.env:DCGAIT_LIBRARY,${data:library.json}}
 checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library
 behavior: walk
 only_robot: null     # build only this robot's entries (multirun: one job per robot)
