@@ -27,6 +27,8 @@ from __future__ import annotations
 import functools
 import hashlib
 import math
+import os
+import sys
 import tempfile
 import warnings
 from dataclasses import asdict, dataclass
@@ -301,8 +303,7 @@ class World:
     """
 
     def __init__(self, morphology: Morphology, terrain: Terrain, config: SimConfig) -> None:
-        import pybullet as p
-
+        p = _pybullet()
         self.p, self.morphology, self.terrain, self.config = p, morphology, terrain, config
         self.client = p.connect(p.DIRECT)
         c = self.client
@@ -396,6 +397,24 @@ class World:
             x_dist, y_dist, fell = 0.0, 0.0, True
         score = FELL_REWARD if fell else reward(x_dist, y_dist)
         return RolloutResult(float(x_dist), float(y_dist), float(score), fell, int(seed), time)
+
+
+def _pybullet():
+    """``import pybullet`` without the build-time banner it writes to stderr when first
+    imported (every pool worker would print it)."""
+    if "pybullet" not in sys.modules:
+        sys.stderr.flush()
+        saved = os.dup(2)
+        try:
+            with open(os.devnull, "w") as null:
+                os.dup2(null.fileno(), 2)
+                import pybullet  # noqa: F401
+
+                sys.stderr.flush()
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+    return sys.modules["pybullet"]
 
 
 def rollout(morphology: Morphology, terrain: Terrain, params, seed: int = 0,

@@ -28,9 +28,34 @@ def exit_on_user_error(main):
         except (ValueError, FileNotFoundError, KeyError) as e:
             message = e.args[0] if isinstance(e, KeyError) and e.args else e
             print(f"error: {message}", file=sys.stderr)
+            _remove_empty_run_dir()
             sys.exit(2)
 
     return wrapped
+
+
+def _remove_empty_run_dir() -> None:
+    """A rejected run leaves no output folder: remove the Hydra run directory when it holds
+    nothing but Hydra's own ``.hydra/`` and empty logs (and the two folders above it while
+    they are then empty: ``outputs/<date>/``)."""
+    import shutil
+
+    from hydra.core.hydra_config import HydraConfig
+
+    try:
+        run = Path(HydraConfig.get().runtime.output_dir)
+    except ValueError:  # not inside a Hydra app
+        return
+    if not run.is_dir() or any(f.name != ".hydra" and not (f.suffix == ".log"
+                                                          and f.stat().st_size == 0)
+                               for f in run.iterdir()):
+        return
+    shutil.rmtree(run)
+    for parent in (run.parent, run.parent.parent):
+        try:
+            parent.rmdir()
+        except OSError:
+            break
 
 
 def sim_config(cfg):

@@ -100,10 +100,12 @@ def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
     ("checkpoint=/nonexistent/model.pt", "error: checkpoint /nonexistent/model.pt: no such file"),
 ])
 def test_infer_rejects_bad_input_with_one_line(trained, tmp_path, override, message):
-    args = [f"checkpoint={trained / 'model.pt'}", f"hydra.run.dir={tmp_path}", *FAST]
+    args = [f"checkpoint={trained / 'model.pt'}", f"hydra.run.dir={tmp_path}/run", *FAST]
     out = run("infer.py", *args, override)
     assert out.returncode != 0
     assert message in out.stderr and "Traceback" not in out.stderr
+    if out.returncode == 2:  # rejected by dcgait (not by Hydra's config loader)
+        assert not (tmp_path / "run").exists()  # a rejected run leaves no output folder
 
 
 def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
