@@ -6,4 +6,5 @@ defaults:
   - evaluator: pool
   - ga: default
   - library: paper
+  - override hydra/job_logging: dcgait
   - _self_

@@ -2,6 +2,7 @@
 defaults:
   - cpg: default
   - sim: default
+  - override hydra/job_logging: dcgait
   - _self_
 seeds: 64          # random starts (the simulator's phase draws of seeds first_seed, ...)
 first_seed: 0

@@ -3,6 +3,7 @@
 # scoring_program.pt2 (torch.export: context -> log p(phi = true)). They need torch, not dcgait.
 defaults:
   - features: paper   # the features the checkpoint must have been trained with
+  - override hydra/job_logging: dcgait
   - _self_
 # The trained model (scripts/train.py writes model.pt into its run directory).
 checkpoint: ${data:model.pt}

@@ -9,6 +9,7 @@ defaults:
   - cpg: default
   - evaluator: pool
   - search: default
+  - override hydra/job_logging: dcgait
   - _self_
 # null: the shipped model (dcgait/data/model.pt), or the expanded one with damage features
 # (dcgait/data/model_expanded.pt, trained from the shipped libraries on first use) when

@@ -4,6 +4,7 @@ defaults:
   - cpg: default
   - terrain: flat
   - evaluator: pool
+  - override hydra/job_logging: dcgait
   - _self_
 library_file: ${data:library.json}
 random_candidates: 64  # uniform, symmetric K with zero diagonal, the paper's ranges

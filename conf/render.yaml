@@ -6,6 +6,7 @@ defaults:
   - sim: default
   - cpg: default
   - terrain: flat
+  - override hydra/job_logging: dcgait
   - _self_
 source: normal_h0.050_s0
 beam: null             # beams.json: which beam (null: the chosen one)

@@ -7,6 +7,7 @@ defaults:
   - terrain: flat
   - evaluator: pool
   - train: default
+  - override hydra/job_logging: dcgait
   - _self_
 library_file: ${data:library.json}
 checkpoint: ${data:model.pt}

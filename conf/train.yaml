@@ -5,6 +5,7 @@ defaults:
   - features: paper
   - train: default
   - library: paper
+  - override hydra/job_logging: dcgait
   - _self_
 seed: 0
 # Intra-op threads (null = torch's default). Training is many small ops: on a busy 2-core

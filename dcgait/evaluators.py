@@ -10,11 +10,12 @@ rollout, so a result depends only on its own inputs and never on the worker that
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor, wait
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from .robot import Morphology
 from .sim import RolloutResult, SimConfig, Terrain, World, cpg_targets
@@ -52,11 +53,17 @@ class Evaluator:
     Args:
         config: rollout settings shared by every evaluation.
         chunk_size: rollouts per task sent to a worker (small for load balance).
+
+    Attributes:
+        progress: a description: every :meth:`evaluate` then shows a progress bar (tqdm) of
+            its rollouts under that name; ``None`` (default): silent.
     """
 
     def __init__(self, config: SimConfig | None = None, chunk_size: int = 4) -> None:
         self.config = config or SimConfig()
         self.chunk_size = max(1, int(chunk_size))
+        self.progress: str | None = None
+        self._bar = None
 
     def evaluate(self, morphology: Morphology, terrain: Terrain, params: torch.Tensor,
                  seeds: list[int]) -> list[RolloutResult]:
@@ -68,8 +75,17 @@ class Evaluator:
         targets = cpg_targets(params, seeds, morphology, terrain, self.config)
         chunks = [(targets[i:i + self.chunk_size], seeds[i:i + self.chunk_size])
                   for i in range(0, len(seeds), self.chunk_size)]
-        results = self._run(morphology, terrain, chunks)
+        with tqdm(total=len(seeds), desc=self.progress, unit="rollout", leave=False,
+                  disable=self.progress is None) as self._bar:
+            results = self._run(morphology, terrain, chunks)
+        self._bar = None
         return [r for chunk in results for r in chunk]
+
+    def _done(self, chunk: list) -> list:
+        """Count a finished chunk on the progress bar; returns it."""
+        if self._bar is not None:
+            self._bar.update(len(chunk))
+        return chunk
 
     def _run(self, morphology, terrain, chunks) -> list[list[RolloutResult]]:
         raise NotImplementedError
@@ -88,7 +104,7 @@ class SerialEvaluator(Evaluator):
     """Everything in this process."""
 
     def _run(self, morphology, terrain, chunks):
-        return [run_chunk(morphology, terrain, self.config, t, s) for t, s in chunks]
+        return [self._done(run_chunk(morphology, terrain, self.config, t, s)) for t, s in chunks]
 
 
 class ProcessPoolEvaluator(Evaluator):
@@ -143,11 +159,10 @@ class ProcessPoolEvaluator(Evaluator):
             futures = {pool.submit(run_chunk, morphology, terrain, self.config, *chunks[i]): i
                        for i in pending}
             self._tasks += len(futures)
-            wait(futures)
             broken = False
-            for future, i in futures.items():
+            for future in as_completed(futures):
                 try:
-                    results[i] = future.result()
+                    results[futures[future]] = self._done(future.result())
                 except BrokenProcessPool:
                     broken = True
             if broken:
@@ -199,8 +214,8 @@ class RayEvaluator(Evaluator):
         from ray.util import ActorPool
 
         pool = ActorPool(self._actors)
-        return list(pool.map(lambda actor, c: actor.run.remote(morphology, terrain, self.config,
-                                                               *c), chunks))
+        return [self._done(chunk) for chunk in pool.map(
+            lambda actor, c: actor.run.remote(morphology, terrain, self.config, *c), chunks)]
 
     def close(self) -> None:
         import ray

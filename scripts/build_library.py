@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import logging
 from pathlib import Path
 
 import hydra
@@ -90,6 +91,8 @@ def locked(path: Path):
             fcntl.flock(lock, fcntl.LOCK_UN)
 
 
+log = logging.getLogger("dcgait.build-library")
+
 @hydra.main(config_path="../conf", config_name="build_library", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
@@ -100,7 +103,7 @@ def main(cfg: DictConfig) -> None:
     library = BehaviorLibrary.load(path) if path.exists() else BehaviorLibrary()
     library.provenance = provenance(OmegaConf.to_container(cfg, resolve=True))
     todo = [e for e in plan if example_id(e[0].name, e[1], e[2]) not in library.ids()]
-    print(f"library {path}: {len(plan) - len(todo)} of {len(plan)} entries done")
+    log.info(f"library {path}: {len(plan) - len(todo)} of {len(plan)} entries done")
     checkpoints = Path(cfg.library.checkpoint_dir)
     with evaluator(cfg, sim) as ev:
         for robot, height, seed, warm in tqdm(todo, desc="library entries"):
@@ -117,7 +120,7 @@ def main(cfg: DictConfig) -> None:
                 library.add(example)
                 library.save(path)
             tqdm.write(f"{key}: reward {example.reward:.3f}")
-    print(f"library {path}: {len(library)} entries")
+    log.info(f"library {path}: {len(library)} entries")
 
 
 if __name__ == "__main__":

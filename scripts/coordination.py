@@ -12,6 +12,7 @@ at 0.5, 1 and 2 s).
 
 from __future__ import annotations
 
+import logging
 import math
 from pathlib import Path
 
@@ -33,6 +34,8 @@ SIDES = [0.0] * 3 + [math.pi] * 3
 COUPLINGS = [("tripod K", TRIPOD_K, TRIPOD), ("side K", SIDES_K, SIDES),
              ("K = 0 (tripod pattern)", [[0.0] * 6] * 6, TRIPOD)]
 
+
+log = logging.getLogger("dcgait.coordination")
 
 @hydra.main(config_path="../conf", config_name="coordination", version_base=None)
 @exit_on_user_error
@@ -76,8 +79,8 @@ def main(cfg: DictConfig) -> None:
     fig.savefig(out / "coordination.png", dpi=110)
     plt.close(fig)
     atomic_write_text(out / "coordination.md", "\n".join(rows) + "\n")
-    print("\n".join(rows))
-    print(f"wrote {out / 'coordination.png'}")
+    log.info("\n".join(rows))
+    log.info(f"wrote {out / 'coordination.png'}")
 
 
 if __name__ == "__main__":

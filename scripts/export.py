@@ -10,6 +10,7 @@ default the Hydra run directory); see their ``context.md`` and ``joint_targets.m
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 
 import hydra
@@ -20,6 +21,7 @@ from dcgait.export import export_program, export_torchscript
 from dcgait.features import FeatureSpec
 from dcgait.provenance import provenance
 
+log = logging.getLogger("dcgait.export")
 
 @hydra.main(config_path="../conf", config_name="export", version_base=None)
 @exit_on_user_error
@@ -32,7 +34,7 @@ def main(cfg: DictConfig) -> None:
                                         cfg.beam_width, record)
     program = export_program(cfg.checkpoint, out_dir / "scoring_program.pt2", spec, record)
     for path in (inference, cpg, program):
-        print(f"wrote {path}")
+        log.info(f"wrote {path}")
 
 
 if __name__ == "__main__":

@@ -8,12 +8,15 @@
 
 from __future__ import annotations
 
+import logging
+
 import hydra
 from _cli import exit_on_user_error
 from omegaconf import DictConfig, OmegaConf
 
 from dcgait.robot import LEG_FEATURE_NAMES, LEG_NAMES, PRESETS, Morphology, leg_features, write_urdf
 
+log = logging.getLogger("dcgait.urdf")
 
 @hydra.main(config_path="../conf", config_name="generate_urdf", version_base=None)
 @exit_on_user_error
@@ -26,10 +29,10 @@ def main(cfg: DictConfig) -> None:
     features = [leg_features(m) for m in robots]
     for morphology, feats in zip(robots, features):
         path = write_urdf(morphology)
-        print(f"{path}")
-        print("  leg  " + "  ".join(f"{n:>7}" for n in LEG_FEATURE_NAMES) + "  (metres)")
+        log.info(f"{path}")
+        log.info("  leg  " + "  ".join(f"{n:>7}" for n in LEG_FEATURE_NAMES) + "  (metres)")
         for leg, row in zip(LEG_NAMES, feats.tolist()):
-            print(f"  {leg:<4} " + "  ".join(f"{v:7.4f}" for v in row))
+            log.info(f"  {leg:<4} " + "  ".join(f"{v:7.4f}" for v in row))
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ and median, the chosen one, provenance) into the Hydra run directory and prints 
 from __future__ import annotations
 
 import json
+import logging
 import time
 from pathlib import Path
 
@@ -40,6 +41,8 @@ from dcgait.search import (
     screen,
     verify,
 )
+
+log = logging.getLogger("dcgait.infer")
 
 
 @hydra.main(config_path="../conf", config_name="infer", version_base=None)
@@ -69,7 +72,11 @@ def main(cfg: DictConfig) -> None:
         search.width, search.candidates, torch.Generator().manual_seed(search.seed))
     query_ms = 1e3 * (time.perf_counter() - start)
     seeds = [search.seed + i for i in range(search.rollouts)]
+    log.info(f"{robot.name} robot, obstacles {world.obstacle_height:.3f} m: {len(params)} "
+             f"candidates inferred in {query_ms:.2f} ms; rolling each out on "
+             f"{search.rollouts} seeds")
     with evaluator(cfg, sim_config(cfg)) as ev:
+        ev.progress = "rollouts"
         if search.candidates > search.width:  # screened: seeds after the confirmation's
             first = [search.seed + search.rollouts + i for i in range(search.screen_rollouts)]
             results, chosen = screen(params, robot, world, ev, first, seeds, search.keep)
@@ -88,18 +95,18 @@ def main(cfg: DictConfig) -> None:
                                     cfg.search.seed, checkpoint=str(checkpoint),
                                     model=model_provenance.get("git_revision"))}
     atomic_write_text(out, json.dumps(doc, indent=1) + "\n")
-    print(f"{robot.name} robot, obstacles {world.obstacle_height:.3f} m, behavior "
-          f"{cfg.behavior}: {len(beams)} candidates in {query_ms:.2f} ms (Python, first call)")
-    print(" rank source  log-lik  median reward  y_dist (median)  fell")
+    log.info(f"{robot.name} robot, obstacles {world.obstacle_height:.3f} m, behavior "
+             f"{cfg.behavior}: {len(beams)} candidates in {query_ms:.2f} ms (Python, first call)")
+    log.info(" rank source  log-lik  median reward  y_dist (median)  fell")
     for b in beams:
         mark = "*" if b["rank"] == chosen else " "
         y = sorted(b["y_dist"])[len(b["y_dist"]) // 2]
-        print(f"{mark}{b['rank']:4d} {b['source']:6s} {b['log_likelihood']:8.2f} "
-              f"{b['median_reward']:14.3f} {y:16.3f} {sum(b['fell']):5d}/{len(b['fell'])}")
-    print(f"chosen candidate {chosen} ({beams[chosen]['source']}); wrote {out}")
+        log.info(f"{mark}{b['rank']:4d} {b['source']:6s} {b['log_likelihood']:8.2f} "
+                 f"{b['median_reward']:14.3f} {y:16.3f} {sum(b['fell']):5d}/{len(b['fell'])}")
+    log.info(f"chosen candidate {chosen} ({beams[chosen]['source']}); wrote {out}")
     if robot.faults and search.candidates == search.width:
-        print("hint: search=adapt spends the same rollouts on 16 screened proposals, which "
-              "adapts to a failed joint far more often (README, 'Beyond the paper')")
+        log.info("hint: search=adapt spends the same rollouts on 16 screened proposals, which "
+                 "adapts to a failed joint far more often (README, 'Beyond the paper')")
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ hand-designed tripod gait from random phases on flat ground.
 
 from __future__ import annotations
 
+import logging
 import statistics
 from pathlib import Path
 
@@ -30,6 +31,7 @@ from dcgait.ga import RolloutFitness, random_params
 from dcgait.library import BehaviorLibrary, atomic_write_text
 from dcgait.provenance import git_revision
 
+log = logging.getLogger("dcgait.report")
 
 @hydra.main(config_path="../conf", config_name="library_report", version_base=None)
 @exit_on_user_error
@@ -103,8 +105,8 @@ def main(cfg: DictConfig) -> None:
              f"{cfg.coupling_draws} draws).\n", *claim]
     out = Path(HydraConfig.get().runtime.output_dir) / "library_report.md"
     atomic_write_text(out, "\n".join(lines))
-    print("\n".join(lines))
-    print(f"wrote {out}")
+    log.info("\n".join(lines))
+    log.info(f"wrote {out}")
 
 
 if __name__ == "__main__":

@@ -10,6 +10,7 @@ Writes ``gait.gif`` (the rollout from a camera that follows the robot, real time
 from __future__ import annotations
 
 import json
+import logging
 from pathlib import Path
 
 import hydra
@@ -39,6 +40,8 @@ def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:
     return example.id, example.morphology, example.terrain, example.params_tensor()
 
 
+log = logging.getLogger("dcgait.render")
+
 @hydra.main(config_path="../conf", config_name="render", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
@@ -53,7 +56,7 @@ def main(cfg: DictConfig) -> None:
     if cfg.gif:
         written.append(animate(robot, terrain(cfg, **world), params, out / "gait.gif", sim,
                                seed=cfg.seed, fps=cfg.fps))
-    print("wrote " + ", ".join(str(p) for p in written))
+    log.info("wrote " + ", ".join(str(p) for p in written))
 
 
 if __name__ == "__main__":

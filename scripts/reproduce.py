@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import json
+import logging
 from pathlib import Path
 
 import hydra
@@ -58,6 +59,7 @@ from dcgait.provenance import file_sha256, provenance
 from dcgait.robot import Morphology
 
 STAGES = ("paper", "beyond")
+log = logging.getLogger("dcgait.reproduce")
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
@@ -121,8 +123,10 @@ def main(cfg: DictConfig) -> None:
     report = "\n".join(["# Reproduction of the paper's experiments, and beyond", "",
                         *sections]) + "\n"
     atomic_write_text(out / "report.md", report)
-    print(report)
-    print(f"wrote {out}")
+    for line in report.splitlines():  # the claims; the tables are in the report
+        if line.startswith(("**", "- vs ", "The model's gait beats", "With ")):
+            log.info(line)
+    log.info(f"wrote {out / 'report.md'} and its figures and tables")
 
 
 def _tuples(node) -> dict:

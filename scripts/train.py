@@ -13,6 +13,7 @@ the Hydra run directory (``outputs/<date>/<time>/``).
 from __future__ import annotations
 
 import dataclasses
+import logging
 from pathlib import Path
 
 import hydra
@@ -36,6 +37,7 @@ from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.library import load_libraries
 from dcgait.provenance import file_sha256, provenance
 
+log = logging.getLogger("dcgait.train")
 
 @hydra.main(config_path="../conf", config_name="train", version_base=None)
 @exit_on_user_error
@@ -50,7 +52,7 @@ def main(cfg: DictConfig) -> None:
     library = load_libraries(paths)
     data = LabelledSet.from_library(library, spec, discretization)
     out = Path(HydraConfig.get().runtime.output_dir)
-    print(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
+    log.info(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
     model, metrics = train(FactorGraph(spec), data, train_cfg, log_dir=out / "tensorboard",
                            seed=cfg.seed)
     record = provenance(config, cfg.seed, library=str(paths[0].resolve()),
@@ -59,14 +61,14 @@ def main(cfg: DictConfig) -> None:
                         library_sha256={str(p.resolve()): file_sha256(p) for p in paths})
     path = save_checkpoint(out / "model.pt", model, discretization, record)
     state = "converged" if metrics["converged"] else "not converged"
-    print(f"epochs {metrics['epochs']} ({state}, {metrics['seconds']:.1f} s): "
+    log.info(f"epochs {metrics['epochs']} ({state}, {metrics['seconds']:.1f} s): "
           f"loss {metrics['loss']:.5f}, nearest-level accuracy "
           f"{metrics['nearest_level_accuracy']:.4f}")
-    print(f"wrote {path}")
+    log.info(f"wrote {path}")
     if cfg.held_out:
         report = held_out_report(library, spec, discretization, train_cfg, cfg)
         atomic_write_text(out / "held_out.md", report)
-        print(report, end="")
+        log.info(report.rstrip())
 
 
 def held_out_report(library, spec: FeatureSpec, discretization: Discretization,

@@ -59,6 +59,8 @@ def test_infer_writes_beams_and_chooses_the_best_median(trained, tmp_path):
     assert [b["log_likelihood"] for b in beams] == sorted(
         (b["log_likelihood"] for b in beams), reverse=True)
     assert doc["provenance"]["git_revision"] and "chosen candidate" in out.stdout
+    # the terminal's lines are in the run's log file too, timestamped
+    assert "chosen candidate" in (tmp_path / "infer.log").read_text()
     assert {b["source"] for b in beams} == {"beam"}
 
 
