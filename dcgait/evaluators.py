@@ -10,6 +10,7 @@ rollout, so a result depends only on its own inputs and never on the worker that
 from __future__ import annotations
 
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from concurrent.futures.process import BrokenProcessPool
 
@@ -45,6 +46,9 @@ def run_chunk(morphology: Morphology, terrain: Terrain, config: SimConfig,
 def _init_worker() -> None:
     # One simulator per core: torch's intra-op threads would only fight over it.
     torch.set_num_threads(1)
+    # Ctrl-C reaches the whole process group: the parent stops the pool, the workers must
+    # not die mid-task on their own (tracebacks, leaked semaphores).
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 class Evaluator:

@@ -30,6 +30,10 @@ def exit_on_user_error(main):
             print(f"error: {message}", file=sys.stderr)
             _remove_empty_run_dir()
             sys.exit(2)
+        except KeyboardInterrupt:
+            print("interrupted: workers stopped; long jobs resume from their checkpoints when "
+                  "the same command is run again", file=sys.stderr)
+            sys.exit(130)
 
     return wrapped
 

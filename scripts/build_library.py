@@ -93,6 +93,7 @@ def locked(path: Path):
 
 log = logging.getLogger("dcgait.build-library")
 
+
 @hydra.main(config_path="../conf", config_name="build_library", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:

@@ -37,6 +37,7 @@ COUPLINGS = [("tripod K", TRIPOD_K, TRIPOD), ("side K", SIDES_K, SIDES),
 
 log = logging.getLogger("dcgait.coordination")
 
+
 @hydra.main(config_path="../conf", config_name="coordination", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:

@@ -23,6 +23,7 @@ from dcgait.provenance import provenance
 
 log = logging.getLogger("dcgait.export")
 
+
 @hydra.main(config_path="../conf", config_name="export", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:

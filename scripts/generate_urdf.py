@@ -18,6 +18,7 @@ from dcgait.robot import LEG_FEATURE_NAMES, LEG_NAMES, PRESETS, Morphology, leg_
 
 log = logging.getLogger("dcgait.urdf")
 
+
 @hydra.main(config_path="../conf", config_name="generate_urdf", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:

@@ -33,6 +33,7 @@ from dcgait.provenance import git_revision
 
 log = logging.getLogger("dcgait.report")
 
+
 @hydra.main(config_path="../conf", config_name="library_report", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:

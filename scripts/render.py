@@ -42,6 +42,7 @@ def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:
 
 log = logging.getLogger("dcgait.render")
 
+
 @hydra.main(config_path="../conf", config_name="render", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:

@@ -39,6 +39,7 @@ from dcgait.provenance import file_sha256, provenance
 
 log = logging.getLogger("dcgait.train")
 
+
 @hydra.main(config_path="../conf", config_name="train", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:

@@ -240,3 +240,40 @@ def test_render_writes_a_gif_of_the_rollout_from_anywhere(trained, tmp_path):
                           f"hydra.run.dir={tmp_path / 'bad'}"], cwd=tmp_path,
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.startswith("error:")
+
+
+def test_ctrl_c_stops_a_library_build_cleanly_and_it_resumes_to_the_same_result(tmp_path):
+    """SIGINT in the middle of a pool-evaluated build: one line, exit 130, no worker
+    tracebacks or leaked semaphores; the same command then finishes with the library an
+    uninterrupted build writes."""
+    import signal
+    import time
+
+    from dcgait.library import BehaviorLibrary
+
+    def build(name, **kw):
+        return subprocess.Popen(
+            [sys.executable, "scripts/build_library.py", "ga=tiny", "ga.generations=8",
+             "evaluator=pool", "evaluator.workers=2", f"library.path={tmp_path / name}.json",
+             f"library.checkpoint_dir={tmp_path / name}", "library.only_robot=normal",
+             "library.only_height=0.0", f"hydra.run.dir={tmp_path / name}_run", *FAST[1:]],
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
+
+    job = build("interrupted")
+    checkpoint = tmp_path / "interrupted" / "normal_h0.000_s0.pt"
+    deadline = time.time() + 300
+    while not checkpoint.exists() and time.time() < deadline and job.poll() is None:
+        time.sleep(0.2)
+    assert job.poll() is None, "the build ended before it could be interrupted"
+    job.send_signal(signal.SIGINT)
+    _, stderr = job.communicate(timeout=120)
+    assert job.returncode == 130, stderr[-2000:]
+    assert "interrupted: workers stopped" in stderr
+    assert "Traceback" not in stderr and "leaked semaphore" not in stderr
+    resumed = build("interrupted")
+    assert resumed.wait(timeout=600) == 0, resumed.stderr.read()[-2000:]
+    whole = build("whole")
+    assert whole.wait(timeout=600) == 0, whole.stderr.read()[-2000:]
+    a, b = (BehaviorLibrary.load(tmp_path / f"{n}.json") for n in ("interrupted", "whole"))
+    assert a.ids() == b.ids() == ["normal_h0.000_s0", "normal_h0.000_s1"]
+    assert all(a[i].params == b[i].params and a[i].reward == b[i].reward for i in a.ids())
