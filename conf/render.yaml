@@ -6,11 +6,11 @@ defaults:
   - sim: default
   - cpg: default
   - terrain: flat
+  - library: paper     # library.path: the library file (as for train and build-library)
   - override hydra/job_logging: dcgait
   - _self_
 source: normal_h0.050_s0
 beam: null             # beams.json: which beam (null: the chosen one)
-library_file: ${data:library.json}
 seed: 1000000
 frames: 6              # filmstrip frames
 gif: true              # also gait.gif, the whole rollout

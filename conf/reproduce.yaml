@@ -7,9 +7,9 @@ defaults:
   - terrain: flat
   - evaluator: pool
   - train: default
+  - library: paper     # library.path: the library file (as for train and build-library)
   - override hydra/job_logging: dcgait
   - _self_
-library_file: ${data:library.json}
 checkpoint: ${data:model.pt}
 # GA gaits for heights the library lacks are learned once and kept here (the file name gets
 # the library file's digest, so another library never reuses them).

@@ -37,7 +37,7 @@ log = logging.getLogger("dcgait.report")
 @hydra.main(config_path="../conf", config_name="library_report", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
-    library = BehaviorLibrary.load(cfg.library_file)
+    library = BehaviorLibrary.load(cfg.library.path)
     seeds = [cfg.seed + i for i in range(cfg.rollouts)]
     rows, wins, gaps, coupling_matters = [], 0, [], [0, 0]
     with evaluator(cfg, sim_config(cfg)) as ev:
@@ -88,7 +88,7 @@ def main(cfg: DictConfig) -> None:
                          f"scored window (reward "
                          f"{statistics.median(r.reward for r in walks):.3f}).\n")
     lines = ["# Behavior library report\n",
-             f"library `{cfg.library_file}` ({len(library)} entries, git "
+             f"library `{cfg.library.path}` ({len(library)} entries, git "
              f"{library.provenance.get('git_revision', '?')}); report code git "
              f"{git_revision()}\n",
              f"GA gait: median of {cfg.rollouts} seeded rollouts (seeds {seeds[0]}..{seeds[-1]}); "

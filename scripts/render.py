@@ -36,7 +36,7 @@ def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:
             raise ValueError(f"beam={index}: the file has beams 0..{len(doc['beams']) - 1}")
         return (f"beam {index}", Morphology(**doc["robot"]), doc["terrain"],
                 torch.tensor(doc["beams"][index]["params"], dtype=torch.float64))
-    example = BehaviorLibrary.load(cfg.library_file)[str(cfg.source)]
+    example = BehaviorLibrary.load(cfg.library.path)[str(cfg.source)]
     return example.id, example.morphology, example.terrain, example.params_tensor()
 
 

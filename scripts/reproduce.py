@@ -81,12 +81,12 @@ def main(cfg: DictConfig) -> None:
         raise ValueError(f"stages={stages}: choose from {list(STAGES)}")
     config = ExperimentConfig(**_tuples(cfg.experiment))
     beyond_config = BeyondConfig(**_tuples(cfg.beyond))
-    library = BehaviorLibrary.load(cfg.library_file)
+    library = BehaviorLibrary.load(cfg.library.path)
     model, discretization, model_provenance = load_checkpoint(cfg.checkpoint)
     sim = sim_config(cfg)
     base_terrain = terrain(cfg).to_dict()
     record = provenance(OmegaConf.to_container(cfg, resolve=True), config.seed,
-                        library=str(cfg.library_file),
+                        library=str(cfg.library.path),
                         library_git_revision=library.provenance.get("git_revision"),
                         checkpoint=str(cfg.checkpoint),
                         model_git_revision=model_provenance.get("git_revision"))
@@ -108,7 +108,7 @@ def main(cfg: DictConfig) -> None:
         if "paper" in stages:
             # GA gaits learned for heights the library lacks belong to that library
             cache = Path(cfg.cache)
-            cache = cache.with_name(f"{cache.stem}_{file_sha256(cfg.library_file)[:12]}"
+            cache = cache.with_name(f"{cache.stem}_{file_sha256(cfg.library.path)[:12]}"
                                     f"{cache.suffix}")
             exp = Experiment(library, model, model.spec, discretization, ev, config,
                              base_terrain, cache,

@@ -232,7 +232,7 @@ def test_infer_refuses_damage_with_a_model_blind_to_it(expanded, tmp_path):
 
 def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
     out = run("reproduce.py", "stages=[beyond]", "beyond=quick",
-              f"library_file={expanded / 'paper.json'}", f"checkpoint={expanded / 'paper.pt'}",
+              f"library.path={expanded / 'paper.json'}", f"checkpoint={expanded / 'paper.pt'}",
               f"expanded_library_files=[{expanded / 'expanded.json'}]",
               f"expanded_checkpoint={expanded / 'expanded.pt'}", f"hydra.run.dir={tmp_path}",
               *FAST)

@@ -112,7 +112,7 @@ def test_infer_rejects_bad_input_with_one_line(trained, tmp_path, override, mess
 
 def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     out = run("reproduce.py", "stages=[paper]", "experiment=quick",
-              f"library_file={trained / 'library.json'}",
+              f"library.path={trained / 'library.json'}",
               f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
               "train.epochs=5", "experiment.fresh_rollouts=3", f"hydra.run.dir={tmp_path}",
               *FAST)
@@ -198,7 +198,7 @@ def test_library_report_checks_gaits_coupling_and_labels(trained, tmp_path):
     small = BehaviorLibrary([library.select("normal", 0.0)[0], library.select("normal",
                                                                               0.05)[0]])
     small.save(tmp_path / "lib.json")
-    out = run("library_report.py", f"library_file={tmp_path / 'lib.json'}",
+    out = run("library_report.py", f"library.path={tmp_path / 'lib.json'}",
               "random_candidates=4", "rollouts=2", "coupling_draws=2",
               f"hydra.run.dir={tmp_path}/r", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -228,7 +228,7 @@ def test_render_writes_a_gif_of_the_rollout_from_anywhere(trained, tmp_path):
 
     entry = BehaviorLibrary.load(trained / "library.json").ids()[0]
     out = subprocess.run([sys.executable, str(REPO / "scripts" / "render.py"), f"source={entry}",
-                          f"library_file={trained / 'library.json'}", "fps=20",
+                          f"library.path={trained / 'library.json'}", "fps=20",
                           f"hydra.run.dir={tmp_path / 'run'}", *FAST[1:]], cwd=tmp_path,
                          capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -236,7 +236,7 @@ def test_render_writes_a_gif_of_the_rollout_from_anywhere(trained, tmp_path):
     assert gif.n_frames == 0.5 * 20 + 1 and gif.size == (384, 256)
     assert Image.open(tmp_path / "run" / "filmstrip.png").size[1] >= 240
     bad = subprocess.run([sys.executable, str(REPO / "scripts" / "render.py"), "source=nope",
-                          f"library_file={trained / 'library.json'}",
+                          f"library.path={trained / 'library.json'}",
                           f"hydra.run.dir={tmp_path / 'bad'}"], cwd=tmp_path,
                          capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.startswith("error:")
