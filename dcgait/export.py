@@ -37,15 +37,14 @@ import hashlib
 import json
 import math
 import os
-import tempfile
 import warnings
-from collections.abc import Callable, Mapping
+from collections.abc import Mapping
 from pathlib import Path
-from typing import BinaryIO
 
 import torch
 from torch import Tensor
 
+from ._io import atomic_write
 from .cpg import CPG, param_names
 from .factor_graph import CheckpointError, FactorGraph, Scorer, load_checkpoint
 from .features import ContextEncoder, Discretization, FeatureSpec, validate_height
@@ -384,8 +383,8 @@ def export_torchscript(checkpoint_path: str | Path, out_path: str | Path,
         warnings.filterwarnings("ignore", _TORCHSCRIPT_DEPRECATED, DeprecationWarning)
         scripted = torch.jit.script(module)
         scripted_cpg = torch.jit.script(cpg)
-        _atomic_save(out_path, lambda f: torch.jit.save(scripted, f, _extra_files=extra))
-        _atomic_save(cpg_path, lambda f: torch.jit.save(scripted_cpg, f,
+        atomic_write(out_path, lambda f: torch.jit.save(scripted, f, _extra_files=extra))
+        atomic_write(cpg_path, lambda f: torch.jit.save(scripted_cpg, f,
                                                         _extra_files=cpg_extra))
     return out_path, cpg_path
 
@@ -426,7 +425,7 @@ def export_program(checkpoint_path: str | Path, out_path: str | Path,
     program = torch.export.export(ContextScorer.from_model(model), example,
                                   dynamic_shapes=({0: batch},) * len(example))
     extra = _documentation(model.spec, discretization, record, out_path.name)
-    _atomic_save(out_path, lambda f: torch.export.save(program, f, extra_files=extra))
+    atomic_write(out_path, lambda f: torch.export.save(program, f, extra_files=extra))
     return out_path
 
 
@@ -632,18 +631,3 @@ def _sha256(path: Path) -> str:
         for block in iter(lambda: f.read(1 << 20), b""):
             digest.update(block)
     return digest.hexdigest()
-
-
-def _atomic_save(path: Path, write: Callable[[BinaryIO], None]) -> None:
-    """Run ``write`` on a temporary file beside ``path``, then rename it over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            write(f)
-        # mkstemp makes the file private (0600); artifacts are meant to be copied and shared.
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise

@@ -39,8 +39,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields
@@ -50,6 +48,7 @@ import torch
 import torch.nn.functional as F
 from torch import Tensor
 
+from ._io import atomic_write
 from .cpg import param_kinds
 from .features import KINDS, Discretization, FeatureSpec, LabelledSet
 from .library import BehaviorLibrary, Example
@@ -608,15 +607,7 @@ def save_checkpoint(path: str | Path, model: FactorGraph, discretization: Discre
     payload = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
                "state_dict": model.state_dict(), "spec": model.spec.to_dict(),
                "discretization": discretization.to_dict(), "provenance": provenance}
-    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            torch.save(payload, f)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write(path, lambda f: torch.save(payload, f))
 
 
 def load_checkpoint(path: str | Path, spec: FeatureSpec | None = None,

@@ -39,8 +39,6 @@ interrupted-and-resumed run ends with the same result as an uninterrupted one.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
 from pathlib import Path
@@ -49,6 +47,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from ._io import atomic_write
 from .cpg import param_bounds, param_kinds, tripod_params
 from .evaluators import Evaluator
 from .robot import Morphology
@@ -213,11 +212,8 @@ class SteadyStateGA:
     def _save(self) -> None:
         if self.checkpoint is None:
             return
-        self.checkpoint.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=self.checkpoint.parent, suffix=".tmp")
-        os.close(fd)
-        torch.save(self.state_dict(), tmp)
-        os.replace(tmp, self.checkpoint)
+        state = self.state_dict()
+        atomic_write(self.checkpoint, lambda f: torch.save(state, f))
 
     def _resume(self) -> bool:
         if self.checkpoint is None or not self.checkpoint.exists():

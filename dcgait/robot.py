@@ -23,12 +23,13 @@ import contextlib
 import functools
 import io
 import math
-import tempfile
 import types
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import torch
+
+from ._io import atomic_write_text
 
 LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LB", "RF", "RM", "RB")
 LINKS: tuple[str, ...] = ("coxa", "femur", "tibia")
@@ -356,14 +357,7 @@ def _template_constants() -> dict[str, float]:
 
 def write_urdf(morphology: Morphology, directory: Path | str = URDF_DIR) -> Path:
     """Write ``<directory>/<name>.urdf`` atomically and return its path."""
-    directory = Path(directory)
-    directory.mkdir(parents=True, exist_ok=True)
-    text = render_urdf(morphology)
-    path = directory / f"{morphology.name}.urdf"
-    with tempfile.NamedTemporaryFile("w", dir=directory, suffix=".tmp", delete=False) as f:
-        f.write(text)
-    Path(f.name).replace(path)
-    return path
+    return atomic_write_text(Path(directory) / f"{morphology.name}.urdf", render_urdf(morphology))
 
 
 def foot_chains(urdf: str, dtype: torch.dtype = torch.float64) -> list:
