@@ -542,28 +542,46 @@ def anova(rows: list[dict], robot: str, methods: tuple[str, ...] = METHODS,
 
 
 def plot_figure(summary: list[dict], robot: str, path: Path) -> Path:
-    """Figs. 5–6: median reward with 95 % CI per method over obstacle height."""
+    """Figs. 5–6: median reward with 95 % CI per method at each obstacle height; the paper's
+    four methods on the left, the model against the library's own answers on the right.
+    Heights sit at even spacing (their values on the ticks), methods side by side."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    present = [m for m in METHODS + SCREENED_METHODS + BASELINES
-               if any(s["robot"] == robot and s["method"] == m for s in summary)]
-    for k, method in enumerate(present):
-        cells = sorted((s for s in summary if s["robot"] == robot and s["method"] == method),
-                       key=lambda s: s["height"])
-        h = np.array([c["height"] for c in cells]) + (k - (len(present) - 1) / 2) * 0.0004
-        med = np.array([c["median"] for c in cells])
-        err = np.array([[c["median"] - c["ci_low"] for c in cells],
-                        [c["ci_high"] - c["median"] for c in cells]])
-        ax.errorbar(h, med, yerr=err, marker="o", capsize=3, label=LABELS[method])
-    ax.set_xlabel("obstacle height (m)")
-    ax.set_ylabel("reward (eq. 4), kept gait, fresh rollouts")
-    ax.set_title(f"{robot} hexapod: median with 95% bootstrap CI")
-    ax.axhline(0, color="grey", lw=0.5)
-    ax.legend(fontsize=8)
+    mine = [s for s in summary if s["robot"] == robot]
+    heights = sorted({s["height"] for s in mine})
+    every = METHODS + SCREENED_METHODS + BASELINES
+    colors = {m: plt.get_cmap("tab10")(i % 10) for i, m in enumerate(every)}
+    panels = [("the paper's methods", METHODS),
+              ("against the library's own answers",
+               ("graphical_model",) + SCREENED_METHODS[:1] + BASELINES + ("ga",))]
+    panels = [(title, [m for m in methods if any(s["method"] == m for s in mine)])
+              for title, methods in panels]
+    panels = [(title, methods) for title, methods in panels if methods]
+    fig, axes = plt.subplots(1, len(panels), figsize=(6.0 * len(panels), 4.2), sharey=True,
+                             squeeze=False)
+    for ax, (title, methods) in zip(axes[0], panels):
+        spread = 0.7 / max(1, len(methods))
+        for k, method in enumerate(methods):
+            cells = {c["height"]: c for c in mine if c["method"] == method}
+            x = np.array([i for i, h in enumerate(heights) if h in cells], dtype=float)
+            x += (k - (len(methods) - 1) / 2) * spread
+            c = [cells[h] for h in heights if h in cells]
+            med = np.array([v["median"] for v in c])
+            err = np.array([[v["median"] - v["ci_low"] for v in c],
+                            [v["ci_high"] - v["median"] for v in c]])
+            ax.errorbar(x, med, yerr=err, marker="o", ms=4, capsize=2, ls="none",
+                        label=LABELS[method], color=colors[method])
+        ax.set_xticks(range(len(heights)), [f"{h:.3f}" for h in heights])
+        ax.set_xlim(-0.6, len(heights) - 0.4)
+        ax.set_xlabel("obstacle height (m)")
+        ax.set_title(title, fontsize=10)
+        ax.axhline(0, color="grey", lw=0.5)
+        ax.legend(fontsize=7, loc="best")
+    axes[0, 0].set_ylabel("reward (eq. 4) of the kept gait, fresh rollouts")
+    fig.suptitle(f"{robot} hexapod: median with 95 % bootstrap CI", fontsize=11)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
