@@ -9,6 +9,7 @@ rollout, so a result depends only on its own inputs and never on the worker that
 
 from __future__ import annotations
 
+import logging
 import os
 import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -190,8 +191,9 @@ class RayEvaluator(Evaluator):
 
     Args:
         workers: actors (default: the CPUs Ray reports).
-        address: ``None`` starts (or joins) a local Ray instance; ``"auto"`` or
-            ``"ray://host:port"`` joins a cluster.
+        address: ``None`` starts a local Ray instance of its own (even if another one runs
+            on this machine); ``"auto"`` joins the running one, ``"ray://host:port"`` a
+            cluster.
     """
 
     def __init__(self, config: SimConfig | None = None, workers: int | None = None,
@@ -200,8 +202,14 @@ class RayEvaluator(Evaluator):
         import ray
 
         if not ray.is_initialized():
-            kwargs = {"address": address} if address else {"num_cpus": workers or os.cpu_count()}
+            # "local" starts a private instance even when another one runs on this machine
+            # (plain ray.init() would join that one and then refuse num_cpus).
+            kwargs = {"address": address} if address else {
+                "address": "local", "num_cpus": workers or os.cpu_count()}
             ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
+            logging.getLogger(__name__).info(
+                "ray: joined the cluster at %s" if address else
+                "ray: started a local instance with %s CPUs", address or kwargs["num_cpus"])
         self.workers = int(workers or ray.cluster_resources().get("CPU", 1))
 
         @ray.remote(num_cpus=1)
