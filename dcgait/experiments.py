@@ -598,7 +598,7 @@ def plot_efficiency(traces: dict, targets: dict, rollouts_per_candidate: int,
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    from matplotlib.ticker import ScalarFormatter
+    from matplotlib.ticker import FuncFormatter
 
     keys = sorted(traces)
     cols = min(3, len(keys))
@@ -615,8 +615,9 @@ def plot_efficiency(traces: dict, targets: dict, rollouts_per_candidate: int,
         ax.axhline(0.9 * targets[key], color="k", ls="--", lw=0.8, label=target_label)
         ax.set_title(f"{key[0]}, {key[1]:.3f} m", fontsize=9)
         ax.set_xscale("log")
-        ax.xaxis.set_major_formatter(ScalarFormatter())
-        ax.xaxis.set_minor_formatter(ScalarFormatter())
+        plain = FuncFormatter(lambda v, _: f"{v:g}")
+        ax.xaxis.set_major_formatter(plain)
+        ax.xaxis.set_minor_formatter(plain)
         ax.tick_params(axis="x", which="minor", labelsize=6)
         ax.set_xlabel("rollouts")
         ax.set_ylabel("best median reward")
