@@ -339,8 +339,8 @@ class Experiment:
     # -- generalization --------------------------------------------------------------
     def leave_one_morphology_out(self, robot_name: str) -> list[dict]:
         """Train without ``robot_name``'s examples, infer for it; against random sampling,
-        each chosen on the protocol's rollouts and judged on fresh ones (rows as
-        :meth:`figure`'s)."""
+        retrieval and the context-free model from the rest of the library, each chosen on
+        the protocol's rollouts and judged on fresh ones (rows as :meth:`figure`'s)."""
         rest = [ex for ex in self.library if ex.morphology.name != robot_name]
         held = [ex for ex in self.library if ex.morphology.name == robot_name]
         if not held or not rest:
@@ -348,6 +348,8 @@ class Experiment:
         model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
             rest, self.spec, self.discretization), self.train_config, seed=0)
         robot = held[0].morphology
+        levels, _ = beam_search(marginal_table(rest, self.discretization), self.config.candidates)
+        context_free = self.discretization.to_values(levels).double()
         rows = []
         for h_index, height in enumerate(self.config.generalization_heights):
             generator = torch.Generator().manual_seed(self.config.seed + 77 + h_index)
@@ -355,7 +357,9 @@ class Experiment:
                 "graphical_model": infer_beams(model, self.spec, self.discretization, robot,
                                                height, width=self.config.candidates)[1],
                 "random": random_params(self.config.candidates, generator,
-                                        low=self.random_low, high=self.random_high)}
+                                        low=self.random_low, high=self.random_high),
+                "retrieval": retrieve(rest, self.spec, robot, height, self.config.candidates),
+                "context_free": context_free}
             for method, params in proposals.items():
                 rows += self._judge(method, robot_name, robot, height, params)
         return rows

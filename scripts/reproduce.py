@@ -59,6 +59,7 @@ from dcgait.provenance import file_sha256, provenance
 from dcgait.robot import Morphology
 
 STAGES = ("paper", "beyond")
+GENERALIZATION_RIVALS = ("random", "retrieval", "context_free")
 log = logging.getLogger("dcgait.reproduce")
 
 
@@ -124,7 +125,7 @@ def main(cfg: DictConfig) -> None:
                         *sections]) + "\n"
     atomic_write_text(out / "report.md", report)
     for line in report.splitlines():  # the claims; the tables are in the report
-        if line.startswith(("**", "- vs ", "The model's gait beats", "With ")):
+        if line.startswith(("**", "- vs ", "- **unseen", "With ")):
             log.info(line)
     log.info(f"wrote {out / 'report.md'} and its figures and tables")
 
@@ -201,7 +202,8 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
             generalization += exp.leave_one_morphology_out(name)
         if generalization:
             write_csv(out / "generalization.csv", generalization)
-            generalization_tests = paired_tests(generalization, "graphical_model", ("random",))
+            generalization_tests = paired_tests(generalization, "graphical_model",
+                                                GENERALIZATION_RIVALS)
 
     robot = Morphology.preset(config.robots[0])
     height = config.filmstrip_height
@@ -340,23 +342,31 @@ def render_report(config, rows, summary, tests, efficiency_rows, generalization,
         lines.append(f"| {r['robot']} | {r['height']:.3f} | {r['method']} | {r['best']:.3f} | "
                      f"{r['fresh_best']:.3f} | {r['ga_reward']:.3f} | {need} | {fresh_need} |")
     if generalization:
-        p = {(t["robot"], t["height"]): t for t in generalization_tests}
+        p = {(t["robot"], t["height"], t["baseline"]): t for t in generalization_tests}
         lines += ["", "## Generalization: leave one morphology out", "",
-                  "The model retrained without any example of the robot; its beams and random "
-                  "sampling each chosen on the protocol's rollouts; medians of the kept gait on "
-                  "fresh rollouts, p: Wilcoxon by seed, Holm across cells.", "",
-                  "| held-out robot | height | graphical model | random | p (Holm) |",
-                  "|---|---|---|---|---|"]
+                  "The model retrained without any example of the robot; its beams, random "
+                  "sampling, retrieval and the context-free model (both from the rest of the "
+                  "library) each chosen on the protocol's rollouts; medians of the kept gait on "
+                  "fresh rollouts, p: the model against that rival (Wilcoxon by seed, Holm "
+                  "across cells).", "",
+                  "| held-out robot | height | graphical model | "
+                  + " | ".join(LABELS[m] for m in GENERALIZATION_RIVALS) + " | "
+                  + " | ".join(f"p vs {m}" for m in GENERALIZATION_RIVALS) + " |",
+                  "|---|---|---" + "|---" * 2 * len(GENERALIZATION_RIVALS) + "|"]
         for robot, height in sorted({(g["robot"], g["height"]) for g in generalization}):
-            gm, rand = (median_of(generalization, "fresh", robot=robot, height=height,
-                                  method=m) for m in ("graphical_model", "random"))
-            test = p.get((robot, height))
-            lines.append(f"| {robot} | {height:.3f} | {gm:.3f} | {rand:.3f} | "
-                         + (f"{test['holm_p']:.3g}" if test else "–") + " |")
-        wins = sum(t["win"] for t in generalization_tests)
-        losses = sum(t["loss"] for t in generalization_tests)
-        lines += ["", f"The model's gait beats random significantly in {wins} of "
-                  f"{len(generalization_tests)} cells and loses significantly in {losses}."]
+            medians = [median_of(generalization, "fresh", robot=robot, height=height, method=m)
+                       for m in ("graphical_model", *GENERALIZATION_RIVALS)]
+            ps = [p.get((robot, height, m)) for m in GENERALIZATION_RIVALS]
+            lines.append(f"| {robot} | {height:.3f} | " + " | ".join(f"{v:.3f}" for v in medians)
+                         + " | " + " | ".join(f"{t['holm_p']:.3g}" if t else "–" for t in ps)
+                         + " |")
+        lines.append("")
+        for rival in GENERALIZATION_RIVALS:
+            mine = [t for t in generalization_tests if t["baseline"] == rival]
+            lines.append(f"- **unseen robots, graphical model vs {LABELS[rival]}**: significant "
+                         f"wins in {sum(t['win'] for t in mine)} of {len(mine)} cells, losses "
+                         f"in {sum(t['loss'] for t in mine)}, higher median in "
+                         f"{sum(t['median_difference'] > 0 for t in mine)}.")
     figures = [f"fig{5 + k}_{robot}.png" for k, robot in enumerate(config.robots)]
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures + [
         "efficiency.png", "filmstrip.png", "limit_cycles.png"]) + ".", ""]

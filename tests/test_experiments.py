@@ -111,7 +111,8 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
         assert all(np.isfinite(m) for _, m in fresh[method])
 
     rows = exp.leave_one_morphology_out("tall")
-    assert {r["method"] for r in rows} == {"graphical_model", "random"}
+    assert {r["method"] for r in rows} == {"graphical_model", "random", "retrieval",
+                                          "context_free"}
     assert {r["robot"] for r in rows} == {"tall"}
     assert sorted({r["seed"] for r in rows if r["phase"] == "fresh"}) == exp.fresh_seeds
     assert all(r["chosen"] for r in rows if r["phase"] == "fresh")
