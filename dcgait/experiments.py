@@ -24,8 +24,9 @@ bootstrap confidence intervals (scipy) and a two-way ANOVA of reward on method x
 interaction (statsmodels).
 
 **Sample efficiency.** The best median reward reached against rollouts spent, for sampling
-from the graphical model's distribution (its beams first), uniform random sampling, CMA-ES
-and the GA from scratch; each method's incumbent re-rolled on fresh seeds at a few budgets,
+from the graphical model's distribution (its beams first), uniform random sampling, CMA-ES,
+the GA from scratch and the library's own gaits nearest context first (retrieval, as many as
+the library has); each method's incumbent re-rolled on fresh seeds at a few budgets,
 since the best-so-far of many candidates on 2 rollouts is mostly their luck.
 
 **Generalization.** Leave one morphology out: train without any example of one robot, infer
@@ -255,11 +256,13 @@ class Experiment:
         cma_trace(recorded["cma_es"], budget, cfg.seed)
         ga_trace(recorded["ga_scratch"], budget, cfg.seed,
                  population=max(4, min(20, budget // 4 // 2 * 2)))
-        points = [c for c in EFFICIENCY_POINTS if c < budget] + [budget]
+        recorded["retrieval"](retrieve(self.library, self.spec, robot, height, budget))
         again = RolloutFitness(self.evaluator, robot, world, self.fresh_seeds)
         traces, fresh = {}, {}
         for method, record in recorded.items():
             params, scores = record.candidates(budget)
+            n = len(scores)  # retrieval has at most the library's gaits
+            points = [c for c in EFFICIENCY_POINTS if c < n] + [n]
             traces[method] = running_best(scores)
             incumbents = [int(torch.argmax(scores[:c])) for c in points]
             distinct = sorted(set(incumbents))
@@ -402,7 +405,7 @@ def retrieve(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology, hei
 
 #: candidates after which the efficiency study re-rolls each method's incumbent on fresh seeds
 EFFICIENCY_POINTS = (4, 8, 16, 32)
-EFFICIENCY_METHODS = ("graphical_model", "random", "cma_es", "ga_scratch")
+EFFICIENCY_METHODS = ("graphical_model", "random", "cma_es", "ga_scratch", "retrieval")
 
 
 def _in_phase(row: dict, phase: str | None) -> bool:

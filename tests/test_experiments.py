@@ -106,8 +106,9 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
     traces, fresh = exp.efficiency("normal", 0.0)
     assert set(traces) == set(fresh) == set(EFFICIENCY_METHODS)
     for method in EFFICIENCY_METHODS:
-        assert len(traces[method]) == 8
-        assert [c for c, _ in fresh[method]] == [4, 8]
+        n = min(8, len(library)) if method == "retrieval" else 8  # the library has 6 gaits
+        assert len(traces[method]) == n
+        assert [c for c, _ in fresh[method]] == [4, n]
         assert all(np.isfinite(m) for _, m in fresh[method])
 
     rows = exp.leave_one_morphology_out("tall")
