@@ -596,9 +596,10 @@ def plot_figure(summary: list[dict], robot: str, path: Path) -> Path:
 
 
 def plot_efficiency(traces: dict, targets: dict, rollouts_per_candidate: int,
-                    path: Path, fresh: dict | None = None, target_label: str = "90 % of GA",
+                    path: Path, fresh: dict | None = None, target_label: str = "target",
                     ) -> Path:
-    """Best median reward so far against rollouts spent, one panel per (robot, height); with
+    """Best median reward so far against rollouts spent, one panel per (robot, height), the
+    panel's target (``targets[key]``) dashed; with
     ``fresh`` (``{key: {method: [(candidates, median), ...]}}``) the incumbents' fresh-seed
     medians as markers in the line's colour."""
     import matplotlib
@@ -619,7 +620,7 @@ def plot_efficiency(traces: dict, targets: dict, rollouts_per_candidate: int,
                 points = np.array(fresh[key][method], dtype=float)
                 ax.plot(points[:, 0] * rollouts_per_candidate, points[:, 1], "o", ms=4,
                         color=line.get_color())
-        ax.axhline(0.9 * targets[key], color="k", ls="--", lw=0.8, label=target_label)
+        ax.axhline(targets[key], color="k", ls="--", lw=0.8, label=target_label)
         ax.set_title(f"{key[0]}, {key[1]:.3f} m", fontsize=9)
         ax.set_xscale("log")
         plain = FuncFormatter(lambda v, _: f"{v:g}")

@@ -193,7 +193,8 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
         {"robot": k[0], "height": k[1], "method": m, "candidates": c, "rollouts": c * per,
          "fresh_median": v} for k, methods in fresh.items() for m, pts in methods.items()
         for c, v in pts])
-    plot_efficiency(traces, targets, per, out / "efficiency.png", fresh)
+    plot_efficiency(traces, {k: 0.9 * v for k, v in targets.items()}, per,
+                    out / "efficiency.png", fresh, "90 % of the GA gait's fresh median")
 
     generalization, generalization_tests = [], []
     if config.generalization:
@@ -231,7 +232,9 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
                 figures.append(plot_cells(summary, rows, case, out / f"beyond_{case}_adapt.png",
                                           ADAPT_REFERENCES[case] + ADAPT_METHODS[case]))
     figures.append(plot_efficiency(traces, targets, config.efficiency_rollouts,
-                                   out / "beyond_efficiency.png"))
+                                   out / "beyond_efficiency.png", target_label=(
+                                       "target: 90 % of GA (unseen robot), the intact gait "
+                                       "(failed joint)")))
     return beyond_report(config, rows, summary, efficiency_rows) + [
         "Figures: " + ", ".join(f"`{Path(f).name}`" for f in figures) + "; every rollout in "
         "`beyond_rollouts.csv`.", ""]
