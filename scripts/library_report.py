@@ -39,7 +39,7 @@ log = logging.getLogger("dcgait.report")
 def main(cfg: DictConfig) -> None:
     library = BehaviorLibrary.load(cfg.library.path)
     seeds = [cfg.seed + i for i in range(cfg.rollouts)]
-    rows, wins, gaps, coupling_matters = [], 0, [], [0, 0]
+    rows, wins, gaps, label_gaps, coupling_matters = [], 0, [], [], [0, 0]
     with evaluator(cfg, sim_config(cfg)) as ev:
         for k, ex in enumerate(tqdm(library, desc="library entries")):
             world = terrain(cfg, **ex.terrain)
@@ -57,13 +57,15 @@ def main(cfg: DictConfig) -> None:
             coupling_matters[1] += ga - k_random >= 0.1
             trained = float(ex.ga.get("training_fitness", ex.reward))
             gaps.append(trained - ga)
+            label_gaps.append(ex.reward - ga)
             rand = random_params(cfg.random_candidates, torch.Generator().manual_seed(cfg.seed + k))
             rand_seeds = [cfg.seed + i for i in range(cfg.random_candidates)]
             results = ev.evaluate(ex.morphology, world, rand, rand_seeds)
             rewards = [r.reward for r in results]
             random_median = statistics.median(rewards)
             wins += ga > random_median
-            rows.append(f"| {ex.id} | {trained:.3f} | {ga:.3f} | {k_zero:.3f} | {k_random:.3f} "
+            rows.append(f"| {ex.id} | {trained:.3f} | {ex.reward:.3f} | {ga:.3f} | {k_zero:.3f} "
+                        f"| {k_random:.3f} "
                         f"| {random_median:.3f} | {max(rewards):.3f} | "
                         f"{'yes' if ga > random_median else 'NO'} |")
         claim = []
@@ -94,12 +96,14 @@ def main(cfg: DictConfig) -> None:
              f"GA gait: median of {cfg.rollouts} seeded rollouts (seeds {seeds[0]}..{seeds[-1]}); "
              f"random: {cfg.random_candidates} uniform gaits (symmetric K, zero diagonal), one "
              f"rollout each.\n",
-             "| entry | GA fitness (training) | GA median | same a, b, K = 0 | same a, b, random K "
-             "| random median | random best | GA > random median |",
-             "|---|---|---|---|---|---|---|---|", *rows,
+             "| entry | GA fitness (training) | reward (re-selection median) | GA median | "
+             "same a, b, K = 0 | same a, b, random K | random median | random best | "
+             "GA > random median |",
+             "|---|---|---|---|---|---|---|---|---|", *rows,
              f"\nGA beats the random median on {wins} of {len(library)} entries.\n",
              f"Mean GA training fitness minus fresh median: {statistics.mean(gaps):+.3f} "
-             f"(max {max(gaps):+.3f}).\n",
+             f"(max {max(gaps):+.3f}); the entry's reward (its re-selection median) minus "
+             f"fresh median: {statistics.mean(label_gaps):+.3f}.\n",
              f"Replacing the coupling lowers the fresh median by at least 0.1 in "
              f"{coupling_matters[0]} of {len(library)} entries with K = 0 and in "
              f"{coupling_matters[1]} of {len(library)} with random symmetric K (the median of "
