@@ -19,3 +19,4 @@ checkpoint: null
 # LF LM LB RF RM RB, joints coxa femur tibia, e.g. 'damage=[LM.femur:locked:0.3]'.
 damage: []
 behavior: walk
+render: false          # also gait.gif: the chosen gait's first rollout, camera following the robot

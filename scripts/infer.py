@@ -6,6 +6,7 @@
     python scripts/infer.py 'damage=[LM.femur:locked:0.3]'    # a seized joint (expanded model)
     python scripts/infer.py 'damage=[RF.tibia:torque:0.1]'    # a motor at 10 % of its torque
     python scripts/infer.py search=adapt 'damage=[LM.femur:locked:0.3]'  # 16 screened proposals
+    python scripts/infer.py render=true                  # and gait.gif of the chosen gait
 
 With ``search=adapt`` (``conf/search/adapt.yaml``) the same 64 rollouts judge 16 proposals
 (the 8 beams, then 8 draws from the model's distributions) on 2 rollouts each and the 4 best
@@ -29,6 +30,7 @@ from _cli import evaluator, exit_on_user_error, expanded_model, sim_config, terr
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from dcgait.experiments import animate
 from dcgait.factor_graph import DEFAULT_MODEL, EXPANDED_MODEL, load_checkpoint
 from dcgait.library import atomic_write_text
 from dcgait.provenance import provenance
@@ -104,6 +106,10 @@ def main(cfg: DictConfig) -> None:
         log.info(f"{mark}{b['rank']:4d} {b['source']:6s} {b['log_likelihood']:8.2f} "
                  f"{b['median_reward']:14.3f} {y:16.3f} {sum(b['fell']):5d}/{len(b['fell'])}")
     log.info(f"chosen candidate {chosen} ({beams[chosen]['source']}); wrote {out}")
+    if cfg.render:
+        gif = animate(robot, world, params[chosen], out.parent / "gait.gif", sim_config(cfg),
+                      seed=seeds[0])
+        log.info(f"wrote {gif} (the chosen gait, seed {seeds[0]})")
     if robot.faults and search.candidates == search.width:
         log.info("hint: search=adapt spends the same rollouts on 16 screened proposals, which "
                  "adapts to a failed joint far more often (README, 'Beyond the paper')")

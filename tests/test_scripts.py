@@ -48,7 +48,7 @@ def trained(tmp_path_factory):
 
 def test_infer_writes_beams_and_chooses_the_best_median(trained, tmp_path):
     out = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search.rollouts=3",
-              f"hydra.run.dir={tmp_path}", *FAST)
+              "render=true", f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr
     doc = json.loads((tmp_path / "beams.json").read_text())
     beams = doc["beams"]
@@ -61,6 +61,7 @@ def test_infer_writes_beams_and_chooses_the_best_median(trained, tmp_path):
     assert doc["provenance"]["git_revision"] and "chosen candidate" in out.stdout
     # the terminal's lines are in the run's log file too, timestamped
     assert "chosen candidate" in (tmp_path / "infer.log").read_text()
+    assert (tmp_path / "gait.gif").read_bytes()[:6] == b"GIF89a"
     assert {b["source"] for b in beams} == {"beam"}
 
 
