@@ -1,0 +1,1 @@
+- source=normal_h0.050_s2
