@@ -120,7 +120,7 @@ train:
   log_every: 10
   histogram_every: 25
 library:
-  path: ${oc.env:DCGAIT_LIBRARY,${hydra:runtime.cwd}/dcgait/data/library.json}
+  path: ${oc.env:DCGAIT_LIBRARY,${data:library.json}}
   checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library
   behavior: walk
   only_robot: null
@@ -182,3 +182,10 @@ seed: 0
 torch_threads: 1
 extra_libraries: []
 held_out: true
+held_out_l2:
+- 1.0e-05
+- 0.0001
+- 0.001
+- 0.01
+- 0.1
+split_seed: 0

@@ -31,7 +31,65 @@ evaluator:
   chunk_size: 4
   recycle_after: 200
   max_retries: 3
-library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
+library:
+  path: ${oc.env:DCGAIT_LIBRARY,${data:library.json}}
+  checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library
+  behavior: walk
+  only_robot: null
+  only_height: null
+  shards: 1
+  shard: 0
+  entries:
+  - robot: normal
+    heights:
+    - 0.0
+    - 0.01
+    - 0.02
+    - 0.03
+    - 0.04
+    - 0.05
+    seeds:
+    - 0
+    - 1
+  - robot: normal
+    heights:
+    - 0.05
+    seeds:
+    - 2
+  - robot: tall
+    heights:
+    - 0.0
+    - 0.01
+    - 0.02
+    - 0.03
+    - 0.04
+    - 0.05
+    seeds:
+    - 0
+  - robot: tall
+    heights:
+    - 0.05
+    seeds:
+    - 1
+  - robot: tall_short_middle
+    heights:
+    - 0.0
+    - 0.01
+    - 0.02
+    - 0.03
+    - 0.05
+    seeds:
+    - 0
+  - robot: normal_long_middle
+    heights:
+    - 0.0
+    seeds:
+    - 0
+  - robot: asymmetric
+    heights:
+    - 0.0
+    seeds:
+    - 0
 random_candidates: 64
 rollouts: 8
 coupling_draws: 4
