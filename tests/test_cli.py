@@ -8,6 +8,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
 from conftest import random_robots, synthetic_library
 
 from dcgait.cli import JOBS, SCRIPTS
@@ -35,6 +36,14 @@ def test_usage_lists_the_jobs_and_bad_jobs_fail_in_one_line(tmp_path):
     assert bad.returncode == 2
     assert bad.stderr == ("error: dcgait fly: no such job; choose one of "
                           + ", ".join(JOBS) + "\n")
+
+
+@pytest.mark.parametrize("job", list(JOBS))
+def test_every_jobs_help(job, tmp_path):
+    out = dcgait(job, "--help", cwd=tmp_path)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.startswith(f"dcgait {job}: ") and "Settings (defaults):" in out.stdout
+    assert f"dcgait {job}" in out.stdout.split("Settings (defaults):")[0].split("\n", 1)[1]
 
 
 def test_job_help_says_what_it_does_with_examples_and_settings(tmp_path):
