@@ -173,6 +173,10 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     # the ANOVAs are over the paper's four methods and over the model and random alone
     assert "screened" not in (tmp_path / "anova_normal.txt").read_text()
     assert "retrieval" not in (tmp_path / "anova_gm_random_normal.txt").read_text()
+    tables = run("results_tables.py", str(tmp_path))
+    assert tables.returncode == 0, tables.stderr[-2000:]
+    assert "| normal: height (m) | GA |" in tables.stdout
+    assert "| Figs. 5-6 | graphical_model | random: " in tables.stdout
 
 
 def test_library_multirun_jobs_share_one_file(tmp_path):
