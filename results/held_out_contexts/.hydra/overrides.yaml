@@ -1,7 +1,0 @@
-- stages=[paper]
-- experiment.robots=[normal]
-- experiment.heights=[0.0]
-- experiment.efficiency_heights=[0.0]
-- experiment.efficiency_budget=4
-- experiment.generalization=false
-- experiment.fresh_rollouts=12
