@@ -20,4 +20,4 @@ screen: {candidates: 16, screen_rollouts: 2, keep: 4}
 split_seed: 0             # which held-out contexts choose the model variant (validation), which judge it (test)
 held_out_contexts: null    # leave-one-context-out over every library context (0: none)
 baselines: true           # retrieval, context-free and the GA gait on the grid beside them
-fresh_rollouts: null      # rollouts of each kept gait on fresh seeds (null: rollouts); 12 lets Holm over 14 cells declare a win
+fresh_rollouts: 12        # rollouts of each kept gait on fresh seeds (null: rollouts); 12 lets Holm over 14 cells declare a win
