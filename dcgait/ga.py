@@ -371,6 +371,27 @@ class SteadyStateGA:
         for k, name in enumerate(("a", "b", "k")):
             self._writer.add_histogram(f"params/{name}", self.population[:, self.kinds == k],
                                        self.generation)
+        best = self.population[int(torch.argmax(self.scores))]
+        self._writer.add_image("ga/best_gait_cycles", gait_image(best), self.generation,
+                               dataformats="HW")
+
+
+def gait_image(params: torch.Tensor, seconds: float = 2.0, size: int = 64) -> torch.Tensor:
+    """The six oscillators' trajectories of a gait (``48``), one ``size x size`` panel per leg
+    side by side, white on black (``size x 6 size`` uint8; for TensorBoard). Each panel spans
+    the paper's axis ranges, so a leg that does not swing is a vertical line, one that does
+    not lift a horizontal one."""
+    from .cpg import CPG, PARAM_RANGES
+
+    steps = int(seconds * 120)
+    x, y = CPG().integrate(params.reshape(1, 48).double(), steps, 1.0 / 120)
+    a_max, b_max = PARAM_RANGES["a"][1], PARAM_RANGES["b"][1]
+    col = ((x[0] / (1.5 * a_max) + 0.5) * (size - 1)).round().long().clamp(0, size - 1)
+    row = ((0.5 - y[0] / (1.5 * b_max)) * (size - 1)).round().long().clamp(0, size - 1)
+    image = torch.zeros(size, 6 * size, dtype=torch.uint8)
+    for leg in range(6):
+        image[row[:, leg], col[:, leg] + leg * size] = 255
+    return image
 
 
 def _median(rewards: torch.Tensor) -> float:

@@ -86,10 +86,14 @@ def test_tensorboard_logs_fitness_and_histograms(tmp_path):
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     SteadyStateGA(quadratic, CONFIG, seed=0, log_dir=tmp_path).run(progress=False)
-    acc = EventAccumulator(str(tmp_path), size_guidance={"histograms": 0, "scalars": 0})
+    acc = EventAccumulator(str(tmp_path), size_guidance={"histograms": 0, "scalars": 0,
+                                                         "images": 0})
     acc.Reload()
     assert {"ga/best_fitness", "ga/median_fitness"} <= set(acc.Tags()["scalars"])
     assert {"params/a", "params/b", "params/k"} <= set(acc.Tags()["histograms"])
+    assert "ga/best_gait_cycles" in acc.Tags()["images"]
+    image = acc.Images("ga/best_gait_cycles")[-1]
+    assert (image.width, image.height) == (6 * 64, 64)
     assert len(acc.Scalars("ga/best_fitness")) == CONFIG.generations + 1
 
 
