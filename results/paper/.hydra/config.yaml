@@ -31,8 +31,10 @@ experiment:
     candidates: 16
     screen_rollouts: 2
     keep: 4
+  split_seed: 0
   held_out_contexts: null
   baselines: true
+  fresh_rollouts: 12
 beyond:
   robots:
   - name: medium
@@ -213,12 +215,70 @@ train:
   dtype: float32
   log_every: 10
   histogram_every: 25
-library_file: ${hydra:runtime.cwd}/dcgait/data/library.json
-checkpoint: ${hydra:runtime.cwd}/dcgait/data/model.pt
+library:
+  path: ${oc.env:DCGAIT_LIBRARY,${data:library.json}}
+  checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library
+  behavior: walk
+  only_robot: null
+  only_height: null
+  shards: 1
+  shard: 0
+  entries:
+  - robot: normal
+    heights:
+    - 0.0
+    - 0.01
+    - 0.02
+    - 0.03
+    - 0.04
+    - 0.05
+    seeds:
+    - 0
+    - 1
+  - robot: normal
+    heights:
+    - 0.05
+    seeds:
+    - 2
+  - robot: tall
+    heights:
+    - 0.0
+    - 0.01
+    - 0.02
+    - 0.03
+    - 0.04
+    - 0.05
+    seeds:
+    - 0
+  - robot: tall
+    heights:
+    - 0.05
+    seeds:
+    - 1
+  - robot: tall_short_middle
+    heights:
+    - 0.0
+    - 0.01
+    - 0.02
+    - 0.03
+    - 0.05
+    seeds:
+    - 0
+  - robot: normal_long_middle
+    heights:
+    - 0.0
+    seeds:
+    - 0
+  - robot: asymmetric
+    heights:
+    - 0.0
+    seeds:
+    - 0
+checkpoint: ${data:model.pt}
 cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
 stages:
 - paper
 expanded_library_files:
-- ${hydra:runtime.cwd}/dcgait/data/library_expanded.json
-- ${hydra:runtime.cwd}/dcgait/data/library_adapted.json
+- ${data:library_expanded.json}
+- ${data:library_adapted.json}
 expanded_checkpoint: null

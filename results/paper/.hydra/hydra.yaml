@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: results/paper
+    dir: /work/run_wt/out/paper
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -86,16 +86,18 @@ hydra:
   job_logging:
     version: 1
     formatters:
-      simple:
-        format: '[%(asctime)s][%(name)s][%(levelname)s] - %(message)s'
+      console:
+        format: '%(message)s'
+      file:
+        format: '[%(asctime)s][%(name)s][%(levelname)s] %(message)s'
     handlers:
       console:
         class: logging.StreamHandler
-        formatter: simple
+        formatter: console
         stream: ext://sys.stdout
       file:
         class: logging.FileHandler
-        formatter: simple
+        formatter: file
         filename: ${hydra.runtime.output_dir}/${hydra.job.name}.log
     root:
       level: INFO
@@ -110,14 +112,15 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=results/paper
+    - hydra.run.dir=/work/run_wt/out/paper
     - hydra.mode=RUN
     task:
     - stages=[paper]
+    - experiment.fresh_rollouts=12
   job:
     name: reproduce
     chdir: null
-    override_dirname: stages=[paper]
+    override_dirname: experiment.fresh_rollouts=12,stages=[paper]
     id: ???
     num: ???
     config_name: reproduce
@@ -131,19 +134,20 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/main
+    cwd: /work/run_wt
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/main/conf
+    - path: /work/run_wt/conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/main/results/paper
+    output_dir: /work/run_wt/out/paper
     choices:
+      library: paper
       train: default
       evaluator: pool
       terrain: flat
@@ -153,7 +157,7 @@ hydra:
       experiment: paper
       hydra/env: default
       hydra/callbacks: null
-      hydra/job_logging: default
+      hydra/job_logging: dcgait
       hydra/hydra_logging: default
       hydra/hydra_help: default
       hydra/help: default

@@ -1,1 +1,2 @@
 - stages=[paper]
+- experiment.fresh_rollouts=12
