@@ -623,10 +623,10 @@ def plot_efficiency(traces: dict, targets: dict, rollouts_per_candidate: int,
         ax.axhline(targets[key], color="k", ls="--", lw=0.8, label=target_label)
         ax.set_title(f"{key[0]}, {key[1]:.3f} m", fontsize=9)
         ax.set_xscale("log")
-        plain = FuncFormatter(lambda v, _: f"{v:g}")
-        ax.xaxis.set_major_formatter(plain)
-        ax.xaxis.set_minor_formatter(plain)
-        ax.tick_params(axis="x", which="minor", labelsize=6)
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(FuncFormatter(
+            lambda v, _: f"{v:g}" if f"{v:g}"[0] in "25" else ""))  # 2, 5, 20, 50 only
+        ax.tick_params(axis="x", which="minor", labelsize=7)
         ax.set_xlabel("rollouts")
         ax.set_ylabel("best median reward")
     axes.flat[0].legend(fontsize=7, title="lines: choosing rollouts\ndots: fresh rollouts"
