@@ -25,8 +25,9 @@ the same seeds for every candidate (common random numbers make candidates compar
 With ``reevaluate`` = k > 0 the fitness is *resampled*: every steady-state step rolls its
 children out on seeds of its own, and the k fittest members again on the same seeds, each
 member's fitness being the median over all the rollouts it has had. On a fixed handful of
-seeds, hundreds of candidates select the gait that those seeds favour (its training fitness
-exceeded a fresh 8-rollout median by 0.375 on average over the paper's library); a member
+seeds, hundreds of candidates select the gait that those seeds favour (over the paper's
+library, training fitness minus a fresh 8-rollout median: +0.375 on 3 fixed seeds, +0.126
+resampled); a member
 that stays on top now earns its place on tens of rollouts, and a child that was lucky once
 is re-rolled as soon as it is among the k fittest. After the last step, the k fittest that
 rest on their first rollouts alone are re-rolled until none does.
