@@ -64,8 +64,6 @@ def _remove_empty_run_dir() -> None:
 
 def sim_config(cfg):
     """``SimConfig`` from the ``sim`` and ``cpg`` groups of a Hydra config."""
-    from omegaconf import OmegaConf
-
     from dcgait.sim import SimConfig
 
     return SimConfig(**OmegaConf.to_container(cfg.sim, resolve=True),
@@ -74,8 +72,6 @@ def sim_config(cfg):
 
 def evaluator(cfg, config):
     """The evaluator of the ``evaluator`` group (``serial``, ``pool`` or ``ray``)."""
-    from omegaconf import OmegaConf
-
     from dcgait.evaluators import make_evaluator
 
     options = OmegaConf.to_container(cfg.evaluator, resolve=True)
@@ -83,8 +79,6 @@ def evaluator(cfg, config):
 
 
 def terrain(cfg, **overrides):
-    from omegaconf import OmegaConf
-
     from dcgait.sim import Terrain
 
     return Terrain(**{**OmegaConf.to_container(cfg.terrain, resolve=True), **overrides})
