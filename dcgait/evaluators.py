@@ -1,8 +1,9 @@
 """Evaluate many (parameter vector, seed) rollouts of one (morphology, terrain): serially, in a
 process pool, or on Ray actors — one interface, identical results.
 
-The CPG trajectories of a whole batch are integrated in the caller in one batched call
-(:func:`dcgait.sim.cpg_targets`); workers only run physics. Each worker owns one PyBullet
+The CPG trajectories of a batch are integrated in the caller in one batched call
+(:func:`dcgait.sim.cpg_targets`; the process pool integrates a large batch in two halves,
+the second while the workers run the first); workers only run physics. Each worker owns one PyBullet
 DIRECT client per (morphology, terrain) it has seen and restores the saved state for every
 rollout, so a result depends only on its own inputs and never on the worker that ran it.
 """
@@ -77,14 +78,20 @@ class Evaluator:
         seeds = [int(s) for s in seeds]
         if not seeds:
             return []
-        targets = cpg_targets(params, seeds, morphology, terrain, self.config)
-        chunks = [(targets[i:i + self.chunk_size], seeds[i:i + self.chunk_size])
-                  for i in range(0, len(seeds), self.chunk_size)]
         with tqdm(total=len(seeds), desc=self.progress, unit="rollout", leave=False,
                   disable=self.progress is None) as self._bar:
-            results = self._run(morphology, terrain, chunks)
+            results = self._evaluate(morphology, terrain, params, seeds)
         self._bar = None
         return [r for chunk in results for r in chunk]
+
+    def _evaluate(self, morphology, terrain, params, seeds) -> list[list[RolloutResult]]:
+        return self._run(morphology, terrain, self._chunks(morphology, terrain, params, seeds))
+
+    def _chunks(self, morphology, terrain, params, seeds) -> list[tuple]:
+        """The batch's joint targets in one CPG integration, cut into ``chunk_size`` tasks."""
+        targets = cpg_targets(params, seeds, morphology, terrain, self.config)
+        return [(targets[i:i + self.chunk_size], seeds[i:i + self.chunk_size])
+                for i in range(0, len(seeds), self.chunk_size)]
 
     def _done(self, chunk: list) -> list:
         """Count a finished chunk on the progress bar; returns it."""
@@ -138,8 +145,9 @@ class ProcessPoolEvaluator(Evaluator):
         self._tasks = 0  # submitted to the current pool
         self._pool: ProcessPoolExecutor | None = None
 
-    def _executor(self) -> ProcessPoolExecutor:
-        if self._pool is not None and self._tasks >= self.recycle_after * self.workers:
+    def _executor(self, recycle: bool = True) -> ProcessPoolExecutor:
+        if recycle and self._pool is not None and \
+                self._tasks >= self.recycle_after * self.workers:
             self.close()
             self.recycled += 1
         if self._pool is None:
@@ -154,16 +162,38 @@ class ProcessPoolEvaluator(Evaluator):
         """PIDs of the live workers (for monitoring, and for the recovery test)."""
         return [] if self._pool is None else list(self._pool._processes or {})
 
-    def _run(self, morphology, terrain, chunks):
+    def _evaluate(self, morphology, terrain, params, seeds):
+        # The CPG integration costs about the same for any batch size; for a large batch,
+        # integrate its first half, let the workers start on it, then integrate the second
+        # half meanwhile (a row's targets do not depend on the batch it is integrated in).
+        half = -(-len(seeds) // (2 * self.chunk_size)) * self.chunk_size
+        if len(seeds) < 2 * self.workers * self.chunk_size:
+            return super()._evaluate(morphology, terrain, params, seeds)
+        first = self._chunks(morphology, terrain, params[:half], seeds[:half])
+        submitted = self._submit(morphology, terrain, first, range(len(first)))
+        rest = self._chunks(morphology, terrain, params[half:], seeds[half:])
+        chunks = first + rest
+        # the same pool: replacing it now would cancel the first half
+        submitted |= self._submit(morphology, terrain, chunks, range(len(first), len(chunks)),
+                                  recycle=False)
+        return self._run(morphology, terrain, chunks, submitted)
+
+    def _submit(self, morphology, terrain, chunks, indices, recycle: bool = True) -> dict:
+        pool = self._executor(recycle)
+        futures = {pool.submit(run_chunk, morphology, terrain, self.config, *chunks[i]): i
+                   for i in indices}
+        self._tasks += len(futures)
+        return futures
+
+    def _run(self, morphology, terrain, chunks, submitted: dict | None = None):
         results: list[list[RolloutResult] | None] = [None] * len(chunks)
         for _attempt in range(self.max_retries + 1):
             pending = [i for i, r in enumerate(results) if r is None]
             if not pending:
                 break
-            pool = self._executor()
-            futures = {pool.submit(run_chunk, morphology, terrain, self.config, *chunks[i]): i
-                       for i in pending}
-            self._tasks += len(futures)
+            futures = submitted if submitted is not None else self._submit(
+                morphology, terrain, chunks, pending)
+            submitted = None
             broken = False
             for future in as_completed(futures):
                 try:

@@ -4,9 +4,10 @@
 
 Prints: rollouts/s with 1 and 2 pool workers (goal: 2 workers >= 1.7x one), Ray against the
 pool on the same batch, and the controller's per-step overhead against bare stepSimulation of
-the same world (goal: <= 15 %). The CPG of a whole batch is integrated in the calling process
-before the workers start (its cost hardly depends on the batch size), so the pool's scaling
-is bounded by that serial part (Amdahl); it is timed and printed too.
+the same world (goal: <= 15 %). The CPG of a batch is integrated in the calling process (its
+cost hardly depends on the batch size); the pool integrates a large batch in two halves, the
+second while its workers run the first, so only the first half's integration is serial
+(Amdahl); the whole batch's integration time is printed too.
 """
 
 from __future__ import annotations

@@ -41,6 +41,16 @@ def test_pool_equals_serial(serial_results):
         assert ev.evaluate(ROBOT, TERRAIN, params, seeds) == serial_results
 
 
+def test_pool_integrating_a_large_batch_in_halves_equals_serial():
+    """A batch of at least 2 x workers x chunk_size rollouts is integrated in two halves, the
+    second while the workers run the first; the results are the serial ones, bit for bit."""
+    params, seeds = _batch(10, seed=4)
+    expected = SerialEvaluator(CONFIG).evaluate(ROBOT, TERRAIN, params, seeds)
+    with ProcessPoolEvaluator(CONFIG, workers=2, chunk_size=2) as ev:
+        assert ev.evaluate(ROBOT, TERRAIN, params, seeds) == expected
+        assert ev._tasks == 5  # 3 chunks of the first half (6 rollouts), 2 of the second
+
+
 def test_ray_equals_serial(serial_results):
     pytest.importorskip("ray")
     import ray
