@@ -4,8 +4,9 @@
 
 Reads ``rollouts.csv``, ``paired_tests.csv``, ``held_out_tests.csv`` and ``generalization.csv``
 of a ``dcgait reproduce stages=[paper]`` run and prints: the fresh-rollout medians of every
-method per robot and height, and per study the paired tests summarized as "cells with a
-higher median / significant wins / significant losses (Holm)".
+method per robot and height, per study the paired tests summarized as "cells with a higher
+median / significant wins / significant losses (Holm)", and the README's one-table summary
+(the variant the validation contexts chose, judged on the test contexts).
 """
 
 from __future__ import annotations
@@ -62,6 +63,58 @@ def tests_summary(study: str, tests: list[dict], split: str | None = None) -> li
     return lines
 
 
+def cell(tests: list[dict], method: str, rival: str, split: str | None = None) -> str:
+    """"higher / wins / losses" of ``method`` against ``rival`` ("–" without such tests)."""
+    mine = [t for t in tests if t["method"] == method and t["baseline"] == rival
+            and (split is None or t.get("split") == split)]
+    if not mine:
+        return "–"
+    return (f"{sum(float(t['median_difference']) > 0 for t in mine)} / "
+            f"{sum(t['win'] == 'True' for t in mine)} / {sum(t['loss'] == 'True' for t in mine)}")
+
+
+def chosen(tests: list[dict], variants: tuple[str, ...], retrieval: str) -> str:
+    """The variant with the best mean paired median difference against retrieval on the
+    validation contexts (as the report chooses)."""
+    def score(variant):
+        diffs = [float(t["median_difference"]) for t in tests if t["method"] == variant
+                 and t["baseline"] == retrieval and t.get("split") == "validation"]
+        return statistics.mean(diffs) if diffs else float("-inf")
+    return max(variants, key=score)
+
+
+def summary(run: Path) -> list[str]:
+    """The README's table: higher median / significant wins / significant losses per study."""
+    figs = read(run / "paired_tests.csv")
+    rows = [("Figs. 5-6", "beams", figs, "graphical_model", RIVALS, None)]
+    if (run / "held_out_tests.csv").is_file():
+        held = read(run / "held_out_tests.csv")
+        pick = chosen(held, ("graphical_model", "graphical_model_modes"), "retrieval")
+        rows.append(("unseen contexts, test", f"{pick} (chosen on validation)", held, pick,
+                     RIVALS, "test"))
+        pick = chosen(held, ("graphical_model_first", "graphical_model_modes_first"),
+                      "retrieval_first")
+        rows.append(("unseen contexts, test, one query", f"{pick} (chosen on validation)",
+                     held, pick, ("random", "retrieval_first", "context_free_first", "ga"),
+                     "test"))
+    if (run / "generalization.csv").is_file():
+        from dcgait.experiments import paired_tests
+
+        gen = [r | {"height": float(r["height"]), "seed": int(r["seed"]),
+                    "reward": float(r["reward"]), "chosen": r["chosen"] == "True"}
+               for r in read(run / "generalization.csv")]
+        tests = [{k: str(v) for k, v in t.items()} for t in
+                 paired_tests(gen, "graphical_model", ("random", "retrieval", "context_free"))]
+        rows.append(("unseen robots", "beams", tests, "graphical_model", RIVALS, None))
+    lines = ["| study | model | random | retrieval | context-free | GA |", "|---" * 6 + "|"]
+    for study, label, tests, method, rivals, split in rows:
+        cells = [cell(tests, method, rival, split) for rival in rivals]
+        n = len({(t["robot"], t["height"]) for t in tests if t["method"] == method
+                 and (split is None or t.get("split") == split)})
+        lines.append(f"| {study} ({n} cells) | {label} | " + " | ".join(cells) + " |")
+    return lines
+
+
 def main() -> None:
     run = Path(sys.argv[1] if len(sys.argv) > 1 else "results/paper")
     print("\n".join(medians(read(run / "rollouts.csv"))))
@@ -73,6 +126,8 @@ def main() -> None:
         for split in ("validation", "test"):
             lines += tests_summary(f"leave one context out, {split}", held, split)
     print("\n".join(lines))
+    print("\nCells with a higher median / significant wins / significant losses (Holm):\n")
+    print("\n".join(summary(run)))
 
 
 if __name__ == "__main__":
