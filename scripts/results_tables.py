@@ -51,13 +51,10 @@ def tests_summary(study: str, tests: list[dict], split: str | None = None) -> li
     for method in dict.fromkeys(t["method"] for t in tests):
         cells = []
         for rival in (*RIVALS, "retrieval_first", "context_free_first"):
-            mine = [t for t in tests if t["method"] == method and t["baseline"] == rival
-                    and (split is None or t.get("split") == split)]
-            if mine:
-                higher = sum(float(t["median_difference"]) > 0 for t in mine)
-                wins = sum(t["win"] == "True" for t in mine)
-                losses = sum(t["loss"] == "True" for t in mine)
-                cells.append(f"{rival}: {higher} / {wins} / {losses} of {len(mine)}")
+            n = sum(t["method"] == method and t["baseline"] == rival
+                    and (split is None or t.get("split") == split) for t in tests)
+            if n:
+                cells.append(f"{rival}: {cell(tests, method, rival, split)} of {n}")
         if cells:
             lines.append(f"| {study} | {method} | " + "; ".join(cells) + " |")
     return lines
