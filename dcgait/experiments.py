@@ -468,15 +468,9 @@ def ga_trace(fitness: RolloutFitness, budget: int, seed: int, population: int) -
     ga = GAConfig(population=population, generations=max(0, budget // population - 1),
                   offspring=population // 2, tournament=min(3, population),
                   rollouts=len(fitness.seeds), include_tripod=False)
-    values: list[float] = []
-
-    def counted(params: torch.Tensor) -> torch.Tensor:
-        scores = fitness(params)
-        values.extend(scores.tolist())
-        return scores
-
-    SteadyStateGA(counted, ga, seed=seed).run(progress=False)
-    return running_best(torch.tensor(values[:budget]))
+    recorded = Recorded(fitness)
+    SteadyStateGA(recorded, ga, seed=seed).run(progress=False)
+    return running_best(recorded.candidates(budget)[1])
 
 
 def cma_trace(fitness, budget: int, seed: int, popsize: int = 8) -> list[float]:
@@ -487,13 +481,13 @@ def cma_trace(fitness, budget: int, seed: int, popsize: int = 8) -> list[float]:
     lo, hi = (b.numpy() for b in param_bounds())
     es = cma.CMAEvolutionStrategy(np.full(48, 0.5), 0.3, {
         "bounds": [0, 1], "popsize": popsize, "seed": seed % (2**31 - 1) + 1, "verbose": -9})
-    values: list[float] = []
-    while len(values) < budget:
+    recorded, evaluated = Recorded(fitness), 0
+    while evaluated < budget:
         x = np.array(es.ask())
-        scores = fitness(torch.from_numpy(lo + x * (hi - lo)))
-        values += scores.tolist()
+        scores = recorded(torch.from_numpy(lo + x * (hi - lo)))
+        evaluated += len(scores)
         es.tell(list(x), (-scores.numpy()).tolist())
-    return running_best(torch.tensor(values[:budget]))
+    return running_best(recorded.candidates(budget)[1])
 
 
 def rollouts_to_reach(trace: list[float], target: float, rollouts_per_candidate: int) -> int | None:
