@@ -20,10 +20,12 @@ import statistics
 from pathlib import Path
 
 import hydra
+import numpy as np
 import torch
 from _cli import evaluator, exit_on_user_error, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
+from scipy.stats import wilcoxon
 from tqdm import tqdm
 
 from dcgait.cpg import tripod_params
@@ -40,6 +42,7 @@ def main(cfg: DictConfig) -> None:
     library = BehaviorLibrary.load(cfg.library.path)
     seeds = [cfg.seed + i for i in range(cfg.rollouts)]
     rows, wins, gaps, label_gaps, coupling_matters = [], 0, [], [], [0, 0]
+    pairs = {"K = 0": [], "random K": [], "random median": []}  # (GA, rival) per entry
     with evaluator(cfg, sim_config(cfg)) as ev:
         for k, ex in enumerate(tqdm(library, desc="library entries")):
             world = terrain(cfg, **ex.terrain)
@@ -55,6 +58,8 @@ def main(cfg: DictConfig) -> None:
             k_random = float(medians[2:].median())
             coupling_matters[0] += ga - k_zero >= 0.1
             coupling_matters[1] += ga - k_random >= 0.1
+            pairs["K = 0"].append((ga, k_zero))
+            pairs["random K"].append((ga, k_random))
             trained = float(ex.ga.get("training_fitness", ex.reward))
             gaps.append(trained - ga)
             label_gaps.append(ex.reward - ga)
@@ -63,6 +68,7 @@ def main(cfg: DictConfig) -> None:
             results = ev.evaluate(ex.morphology, world, rand, rand_seeds)
             rewards = [r.reward for r in results]
             random_median = statistics.median(rewards)
+            pairs["random median"].append((ga, random_median))
             wins += ga > random_median
             rows.append(f"| {ex.id} | {trained:.3f} | {ex.reward:.3f} | {ga:.3f} | {k_zero:.3f} "
                         f"| {k_random:.3f} "
@@ -73,12 +79,14 @@ def main(cfg: DictConfig) -> None:
             normal = {h: max(library.select("normal", h), key=lambda e: e.reward)
                       for h in (0.0, 0.05)}
             world = terrain(cfg, obstacle_height=0.05)
-            on_obstacles = RolloutFitness(ev, normal[0.05].morphology, world, seeds)(
+            per_seed = RolloutFitness(ev, normal[0.05].morphology, world, seeds).rewards(
                 torch.stack([normal[0.05].params_tensor(), normal[0.0].params_tensor()]))
+            on_obstacles = np.median(per_seed.numpy(), axis=1)  # as RolloutFitness's medians
+            p = wilcoxon(per_seed[0].numpy(), per_seed[1].numpy()).pvalue
             claim = [f"Fig. 5 claim (normal robot, 0.05 m obstacles, median of "
                      f"{cfg.rollouts}): gait learned for 0.05 m {on_obstacles[0]:.3f} vs gait "
                      f"learned on flat ground {on_obstacles[1]:.3f} ({normal[0.05].id} vs "
-                     f"{normal[0.0].id}).\n"]
+                     f"{normal[0.0].id}; Wilcoxon paired by seed p = {p:.3g}).\n"]
         normal_robot = library.select("normal")[0].morphology if library.select("normal") \
             else None
         if normal_robot is not None:
@@ -107,7 +115,10 @@ def main(cfg: DictConfig) -> None:
              f"Replacing the coupling lowers the fresh median by at least 0.1 in "
              f"{coupling_matters[0]} of {len(library)} entries with K = 0 and in "
              f"{coupling_matters[1]} of {len(library)} with random symmetric K (the median of "
-             f"{cfg.coupling_draws} draws).\n", *claim]
+             f"{cfg.coupling_draws} draws).\n",
+             "Across entries (Wilcoxon signed-rank, GA fresh median paired with the rival's by "
+             "entry): " + "; ".join(f"GA vs {name} p = {wilcoxon(*zip(*v)).pvalue:.3g}"
+                                    for name, v in pairs.items()) + ".\n", *claim]
     out = Path(HydraConfig.get().runtime.output_dir) / "library_report.md"
     atomic_write_text(out, "\n".join(lines))
     log.info("\n".join(lines))

@@ -211,6 +211,7 @@ def test_library_report_checks_gaits_coupling_and_labels(trained, tmp_path):
     rows = [line for line in report.splitlines() if line.startswith("| normal_")]
     assert len(rows) == 2 and all(len(r.split("|")) == 11 for r in rows)
     assert "reward (its re-selection median) minus fresh median" in report
+    assert "Across entries (Wilcoxon signed-rank" in report and "paired by seed p = " in report
     assert "Replacing the coupling lowers the fresh median" in report
     assert "The tripod gait" in report and "Fig. 5 claim" in report
 
