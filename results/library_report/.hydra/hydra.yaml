@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /work/run_wt/out/library_report
+    dir: /tmp/lr
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -112,7 +112,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/work/run_wt/out/library_report
+    - hydra.run.dir=/tmp/lr
     - hydra.mode=RUN
     task: []
   job:
@@ -132,18 +132,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/run_wt
+    cwd: /work/main
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/run_wt/conf
+    - path: /work/main/conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/run_wt/out/library_report
+    output_dir: /tmp/lr
     choices:
       library: paper
       evaluator: pool
