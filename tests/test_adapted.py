@@ -70,8 +70,8 @@ def test_a_bad_warm_start_is_one_line(initial, message):
 def test_the_adapted_plan_is_every_preset_and_height_with_seeded_faults():
     plan = adapted_plan(ADAPTED, PAPER)
     per_cell = ADAPTED["faults_per_cell"]
-    assert len(plan) == len(ADAPTED["presets"]) * len(ADAPTED["heights"]) * per_cell == 240
-    assert [s for _, _, s, _ in plan] == list(range(1000, 1240))
+    assert len(plan) == len(ADAPTED["presets"]) * len(ADAPTED["heights"]) * per_cell == 120
+    assert [s for _, _, s, _ in plan] == list(range(1000, 1120))
     for robot, height, _, warm in plan:
         assert len(robot.faults) == 1 and robot.name.startswith("a")
         assert robot.intact == PRESETS[warm.morphology.name].with_faults([], robot.name)

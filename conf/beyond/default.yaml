@@ -33,7 +33,8 @@ efficiency_budget: 32    # candidates per method in the sample-efficiency traces
 efficiency_rollouts: 2   # rollouts per candidate there
 # The reference GA on unseen robots: the expanded library's settings (conf/ga/expanded.yaml).
 ga: {population: 20, generations: 6, offspring: 10, tournament: 3, mutation_rate: 0.15,
-     mutation_scale: 0.1, include_tripod: true, rollouts: 2}
+     mutation_scale: 0.1, include_tripod: true, rollouts: 2, reevaluate: 3,
+     reselect: 3, reselect_rollouts: 6}
 bootstrap_resamples: 2000
 # the kept gait of every method again on fresh seeds (from seed + 1000), which none chose by
 heldout_rollouts: 8

@@ -1,11 +1,11 @@
 # @package _global_
 # The damage adaptation library: the paper's normal and tall robots, each with one
-# failed joint, 20 draws per obstacle height = 240 examples, each learned by a GA that starts
+# failed joint, 10 draws per obstacle height = 120 examples, each learned by a GA that starts
 # from the intact robot's gait at that height (the best of the paper's library there) and
 # confirmed on fresh rollouts against it (the better of the two is kept). It
 # teaches the factor graph how a failed joint moves a good gait, which the 40 from-scratch
 # damaged robots of conf/library/expanded.yaml are too few and too weak to show. Build it with
-#   python scripts/build_library.py library=adapted             # evaluator=pool, ~40 min here
+#   python scripts/build_library.py library=adapted             # evaluator=pool, ~20 min on 2 cores
 # (library.shards / library.shard and evaluator=ray as for conf/library/expanded.yaml).
 defaults:
   - override /ga: adapt
@@ -26,7 +26,7 @@ library:
     seed: 11
     presets: [normal, tall]
     heights: [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
-    faults_per_cell: 20
+    faults_per_cell: 10
     first_seed: 1000     # GA seeds 1000.. (rollout seeds 100000..), apart from other runs
     # the fault distribution of conf/library/expanded.yaml
     locked: 0.5
