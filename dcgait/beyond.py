@@ -9,39 +9,43 @@ judged by ``rollouts`` seeded simulations, the best median kept):
   damage adaptation library (the paper's robots with failed joints, GA warm-started from
   their intact gaits), with damage features (``conf/features/expanded.yaml``);
 
-against ``random`` (uniform within the range the GA's gaits span over every library,
-symmetric coupling) and a reference:
+against what the libraries give without a model, each with as many candidates:
 
-- on **unseen robots** (``config.robots`` x ``config.heights``, none of them in either
-  library): ``ga``, a GA run from scratch with the expanded library's settings;
-- on **damaged robots** (``config.damaged`` x ``config.damaged_heights``): ``intact``, the
-  gait the system runs before the damage — the expanded model's beams for the intact robot,
-  the best of them on the *intact* robot — which is what the robot keeps walking with if
-  nothing adapts; and ``intact_ga``, the intact preset's GA gait from the paper's library
-  (1,100 rollouts of search). Two controls separate the parts of adapting:
-  ``gm_expanded_blind`` verifies the expanded model's intact-robot beams on the damaged
-  robot (re-selection without the damage features), and ``gm_paper``, which cannot see
-  damage, does the same with the paper's model.
+- ``retrieval``: the gaits of the nearest library contexts under the expanded model's own
+  context features (:func:`dcgait.experiments.retrieve`, over every library it learned from);
+- ``context_free``: the beams of the libraries' marginal level distributions (the factor
+  graph without context features);
+- ``random``: uniform within the range the GA's gaits span over every library, symmetric
+  coupling;
 
-**Held-out rollouts**: a method that keeps the best of several candidates is judged on the
-same rollouts it chose by, which favours it over a single gait (the intact baseline: a
-method whose candidates include the intact gait can then only tie or win). So each method's
-kept gait is also rolled out on ``heldout_rollouts`` fresh seeds (from ``seed + 1000``),
-rows with ``heldout`` true, and the report judges the claims on those as well.
+and references:
 
-**Adapting with the same budget** (``config.adapt``): the paper's protocol spends its 64
-rollouts on 8 beams, which differ from each other in one to three of 48 levels — nearly one
-gait judged eight times. The ``adapt_*`` methods spend the same rollouts on more, and more
-varied, proposals: ``adapt.candidates`` (a model's beams, then draws from its per-parameter
-distributions; uniform draws for ``adapt_random``), each judged on ``adapt.screen_rollouts``
-seeds, the ``adapt.keep`` best confirmed on the ``rollouts`` seeds
-(:func:`dcgait.search.screen`). On a damaged robot this is what a robot that knows its
-fault would do with a few dozen trials; ``adapt_gm_expanded_blind`` (the intact robot's
-distribution) and ``adapt_random`` show what the damage features and the model add.
+- ``ga``, a GA run from scratch on the cell with the expanded library's settings, and
+  ``ga_snapped``, its gait snapped to the 21-level grid (the best a model on the grid could
+  answer, as far as that GA knows);
+- on **damaged robots** (``config.damaged`` x ``config.damaged_heights``) also ``intact``,
+  the gait the system runs before the damage — the expanded model's beams for the intact
+  robot, the best of them on the *intact* robot — which is what the robot keeps walking with
+  if nothing adapts; and ``intact_ga``, the intact preset's GA gait from the paper's library
+  (1,100 rollouts of search). ``gm_expanded_blind`` verifies the expanded model's
+  intact-robot beams on the damaged robot (re-selection without the damage features);
+  ``gm_paper`` cannot see damage at all.
+
+**Fresh rollouts**: each method chooses on the protocol's rollouts (``phase`` "protocol");
+its kept gait is rolled out again on ``heldout_rollouts`` fresh seeds (from ``seed +
+1000``, ``phase`` "fresh"), and every reported figure and paired test (Wilcoxon by seed,
+Holm across the cells of a case, :func:`dcgait.experiments.paired_tests`) is on those.
+
+**Adapting with the same budget** (``config.adapt``): the ``adapt_*`` methods spend the
+protocol's rollouts on more, and more varied, proposals: ``adapt.candidates`` (a model's
+beams, then draws from its per-parameter distributions; uniform draws for
+``adapt_random``), each judged on ``adapt.screen_rollouts`` seeds, the ``adapt.keep`` best
+confirmed on the ``rollouts`` seeds (:func:`dcgait.search.screen`).
 
 **Sample efficiency**: the best median so far against rollouts spent, for sampling from each
-model's distribution (its beams first) and uniform random sampling; the target is 90 % of
-the GA's reward on unseen robots and the ``intact`` gait's reward on damaged ones.
+model's distribution (its beams first), retrieval (nearest first) and uniform random
+sampling; each method's final incumbent is re-rolled on the fresh seeds. The target is 90 %
+of the GA's fresh reward on unseen robots and the ``intact`` gait's on damaged ones.
 
 Every rollout is returned as a row (the keys of :meth:`dcgait.experiments.Experiment.figure`
 plus ``case``), so :func:`dcgait.experiments.summarize` and the plots apply unchanged.
@@ -51,45 +55,61 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
 
+import numpy as np
 import torch
 
 from .evaluators import Evaluator
-from .experiments import gm_proposals, median_of, rollouts_to_reach, running_best, summarize
-from .factor_graph import FactorGraph
+from .experiments import (
+    Recorded,
+    gm_proposals,
+    median_of,
+    paired_tests,
+    resolution,
+    retrieve,
+    rollouts_to_reach,
+    running_best,
+)
+from .factor_graph import FactorGraph, marginal_table
 from .features import Discretization
 from .ga import GAConfig, RolloutFitness, random_params
-from .library import BehaviorLibrary, learn_example
+from .library import BehaviorLibrary, Example, learn_example
 from .robot import JointFault, Morphology
-from .search import check_screen_budget, infer_beams, screen, verify
+from .search import beam_search, check_screen_budget, infer_beams, screen, verify
 from .sim import Terrain
 
-UNSEEN_METHODS = ("ga", "gm_expanded", "gm_paper", "random")
-DAMAGED_METHODS = ("intact", "intact_ga", "gm_expanded", "gm_expanded_blind", "gm_paper",
-                   "random")
-LABELS = {"ga": "GA from scratch (280 rollouts)",
+UNSEEN_METHODS = ("ga", "ga_snapped", "gm_expanded", "gm_paper", "retrieval", "context_free",
+                  "random")
+DAMAGED_METHODS = ("intact", "intact_ga", "ga", "ga_snapped", "gm_expanded",
+                   "gm_expanded_blind", "gm_paper", "retrieval", "context_free", "random")
+LABELS = {"ga": "GA from scratch",
+          "ga_snapped": "GA gait snapped to the grid",
           "intact": "intact robot's gait (expanded model)",
           "intact_ga": "intact robot's GA gait",
           "gm_expanded": "graphical model, expanded library",
           "gm_expanded_blind": "expanded model, damage hidden",
-          "gm_paper": "graphical model, paper's library", "random": "random"}
-#: The method each case's claims and sample-efficiency targets measure against.
-RIVALS = {"unseen": "random", "damaged": "intact"}
+          "gm_paper": "graphical model, paper's library",
+          "retrieval": "retrieval (nearest library gaits)",
+          "context_free": "context-free model", "random": "random"}
 MODELS = ("gm_expanded", "gm_paper")
+#: Per case, the rivals each model's kept gait is tested against on the fresh rollouts.
+RIVALS = {"unseen": ("retrieval", "random", "context_free", "ga", "ga_snapped"),
+          "damaged": ("intact", "retrieval", "random", "context_free", "intact_ga", "ga")}
+#: Comparisons of one model with the other, or with itself blind to the damage.
+EXTRA_RIVALS = {("unseen", "gm_expanded"): ("gm_paper",),
+                ("damaged", "gm_expanded"): ("gm_expanded_blind", "gm_paper")}
+#: The reference of each case's sample-efficiency target.
+REFERENCE = {"unseen": "ga", "damaged": "intact"}
 #: The same budget spent on screening more proposals (``BeyondConfig.adapt``), per case.
 ADAPT_METHODS = {"unseen": ("adapt_gm_expanded", "adapt_gm_paper", "adapt_random"),
                  "damaged": ("adapt_gm_expanded", "adapt_gm_expanded_blind", "adapt_gm_paper",
                              "adapt_random")}
 LABELS.update({f"adapt_{m}": f"{LABELS[m]}, screened"
                for m in ("gm_expanded", "gm_expanded_blind", "gm_paper", "random")})
-ADAPT_CLAIMS = {
-    "unseen": [("adapt_gm_expanded", "random"), ("adapt_gm_paper", "random"),
-               ("adapt_gm_expanded", "adapt_random"), ("adapt_gm_paper", "adapt_random")],
-    "damaged": [("adapt_gm_expanded", "intact"), ("adapt_gm_paper", "intact"),
-                ("adapt_gm_expanded", "intact_ga"),
-                ("adapt_gm_expanded", "adapt_gm_expanded_blind"),
-                ("adapt_gm_expanded", "adapt_random")]}
+ADAPT_RIVALS = {"unseen": ("retrieval", "random", "adapt_random"),
+                "damaged": ("intact", "retrieval", "adapt_random", "adapt_gm_expanded_blind")}
 #: The references beside each case's screened methods in the report.
-ADAPT_REFERENCES = {"unseen": ("random",), "damaged": ("intact", "intact_ga")}
+ADAPT_REFERENCES = {"unseen": ("retrieval", "random"),
+                    "damaged": ("intact", "intact_ga", "retrieval")}
 
 
 @dataclass(frozen=True)
@@ -181,11 +201,18 @@ class Beyond:
                                                                 evaluator, config)
         self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
         self.seeds = [config.seed + i for i in range(config.rollouts)]
-        self.heldout_seeds = [config.seed + 1000 + i for i in range(config.heldout_rollouts)]
+        self.fresh_seeds = [config.seed + 1000 + i for i in range(config.heldout_rollouts)]
         # screening seeds, disjoint from the confirmation (= self.seeds) and held-out ones
         self.screen_seeds = [config.seed + 100 + i
                              for i in range(config.adapt.get("screen_rollouts", 0))]
         examples = list(paper_library) + list(expanded_library)
+        # what retrieval and the context-free model answer from: every library gm_expanded
+        # learned from, in its features and on its grid
+        self.pool = BehaviorLibrary(examples)
+        _, discretization = models["gm_expanded"]
+        levels, _ = beam_search(marginal_table(self.pool, discretization), config.candidates)
+        self.context_free = discretization.to_values(levels).double()
+        self._ga: dict[tuple, Example] = {}
         params = torch.stack([ex.params_tensor() for ex in examples])
         self.random_low, self.random_high = params.min(0).values, params.max(0).values
         self.unseen = config.unseen_robots()
@@ -220,12 +247,23 @@ class Beyond:
         return infer_beams(model, model.spec, discretization, robot, height,
                            width=self.config.candidates)[1]
 
+    def ga_gait(self, robot: Morphology, height: float) -> Example:
+        """The GA from scratch on a cell (seed 0, ``config.ga``), run once per cell."""
+        key = (_key(robot), round(height, 6))
+        if key not in self._ga:
+            self._ga[key] = learn_example(robot, self.world(height), GAConfig(**self.config.ga),
+                                          0, self.evaluator, progress=False)
+        return self._ga[key]
+
     def proposals(self, method: str, robot: Morphology, base: Morphology | None,
                   height: float, generator: torch.Generator) -> torch.Tensor:
         """The candidates a method proposes for a cell, ``n x 48``."""
-        if method == "ga":  # from scratch, seed 0, the expanded library's settings
-            return learn_example(robot, self.world(height), GAConfig(**self.config.ga), 0,
-                                 self.evaluator, progress=False).params_tensor()[None]
+        if method == "ga":
+            return self.ga_gait(robot, height).params_tensor()[None]
+        if method == "ga_snapped":
+            discretization = self.models["gm_expanded"][1]
+            gait = self.ga_gait(robot, height).params_tensor()
+            return discretization.to_values(discretization.to_levels(gait))[None].double()
         if method == "intact_ga":
             best = max(self.paper.select(base.name, height), key=lambda ex: ex.reward)
             return best.params_tensor()[None]
@@ -236,6 +274,11 @@ class Beyond:
             return beams[best:best + 1]
         if method == "gm_expanded_blind":
             return self.beams("gm_expanded", robot.intact, height)
+        if method == "retrieval":
+            return retrieve(self.pool, self.models["gm_expanded"][0].spec, robot, height,
+                            self.config.candidates)
+        if method == "context_free":
+            return self.context_free
         if method == "random":
             return random_params(self.config.candidates, generator, symmetric=True,
                                  low=self.random_low, high=self.random_high)
@@ -255,7 +298,8 @@ class Beyond:
 
     def cell(self, case: str, robot: Morphology, base: Morphology | None,
              height: float) -> list[dict]:
-        """Every rollout of every method on one cell."""
+        """Every rollout of every method on one cell: the choosing ones (``phase``
+        "protocol") and the kept gait's fresh ones (``phase`` "fresh")."""
         rows = []
         for m_index, method in enumerate(self.config.methods(case)):
             generator = torch.Generator().manual_seed(
@@ -268,42 +312,54 @@ class Beyond:
             else:
                 results, best = verify(params, robot, self.world(height), self.evaluator,
                                        self.seeds)
-            if self.heldout_seeds:
-                heldout, _ = verify(params[best:best + 1], robot, self.world(height),
-                                    self.evaluator, self.heldout_seeds)
-                results = [*results, heldout[0]]
-            for c, rs in enumerate(results):
+            runs = [("protocol", c, rs) for c, rs in enumerate(results)]
+            if self.fresh_seeds:
+                fresh, _ = verify(params[best:best + 1], robot, self.world(height),
+                                  self.evaluator, self.fresh_seeds)
+                runs.append(("fresh", best, fresh[0]))
+            for phase, c, rs in runs:
                 rows += [{"case": case, "method": method, "robot": robot.name,
-                          "height": height, "candidate": best if c == len(params) else c,
-                          "chosen": c == best, "heldout": c == len(params),
-                          "seed": r.seed, "x_dist": r.x_dist, "y_dist": r.y_dist,
-                          "reward": r.reward, "fell": r.fell} for r in rs]
+                          "height": height, "phase": phase, "candidate": c,
+                          "chosen": c == best, "seed": r.seed, "x_dist": r.x_dist,
+                          "y_dist": r.y_dist, "reward": r.reward, "fell": r.fell}
+                         for r in rs]
         return rows
 
-    def efficiency(self, robot: Morphology, height: float) -> dict[str, list[float]]:
-        """Best median reward so far after each candidate: each model's sampling, random."""
+    def efficiency(self, robot: Morphology, height: float
+                   ) -> tuple[dict[str, list[float]], dict[str, float]]:
+        """Best median reward so far after each candidate (each model's sampling, retrieval,
+        random), and each method's final incumbent's median on the fresh seeds."""
         cfg = self.config
         seeds = [cfg.seed + 500 + i for i in range(cfg.efficiency_rollouts)]
         fitness = RolloutFitness(self.evaluator, robot, self.world(height), seeds)
         generator = torch.Generator().manual_seed(cfg.seed + 7)
-        traces = {}
+        recorded = {method: Recorded(fitness) for method in EFFICIENCY_METHODS}
         for method in MODELS:
             model, discretization = self.models[method]
-            traces[method] = running_best(fitness(gm_proposals(
-                model, discretization, robot, height, cfg.efficiency_budget, cfg.candidates,
-                generator)))
-        traces["random"] = running_best(fitness(random_params(
-            cfg.efficiency_budget, generator, symmetric=True, low=self.random_low,
-            high=self.random_high)))
-        return traces
+            recorded[method](gm_proposals(model, discretization, robot, height,
+                                          cfg.efficiency_budget, cfg.candidates, generator))
+        recorded["retrieval"](retrieve(self.pool, self.models["gm_expanded"][0].spec, robot,
+                                       height, cfg.efficiency_budget))
+        recorded["random"](random_params(cfg.efficiency_budget, generator, symmetric=True,
+                                         low=self.random_low, high=self.random_high))
+        traces, fresh = {}, {}
+        again = RolloutFitness(self.evaluator, robot, self.world(height),
+                               self.fresh_seeds or self.seeds)
+        incumbents = []
+        for method, record in recorded.items():
+            params, scores = record.candidates(cfg.efficiency_budget)
+            traces[method] = running_best(scores)
+            incumbents.append(params[int(torch.argmax(scores))])
+        fresh = dict(zip(recorded, again(torch.stack(incumbents)).tolist()))
+        return traces, fresh
 
     def run(self, progress=None) -> tuple[list[dict], list[dict], dict, dict]:
         """Every cell and its sample-efficiency traces.
 
         Returns:
             ``(rows, efficiency_rows, traces, targets)``: every rollout; per cell and method
-            the best median reached and the rollouts it took to reach the target; the traces
-            and targets keyed by (robot name, height), for
+            the best median reached, its fresh median and the rollouts it took to reach the
+            target; the traces and targets keyed by (robot name, height), for
             :func:`dcgait.experiments.plot_efficiency`.
         """
         rows, efficiency_rows, traces, targets = [], [], {}, {}
@@ -311,16 +367,17 @@ class Beyond:
             cell_rows = self.cell(case, robot, base, height)
             rows += cell_rows
             key = (robot.name, height)
-            reference = "ga" if case == "unseen" else RIVALS[case]
-            reward = median_of(cell_rows, method=reference)
+            reference = REFERENCE[case]
+            phase = "fresh" if self.fresh_seeds else "protocol"
+            reward = median_of(cell_rows, phase, method=reference)
             # 90 % of a positive GA reward; the intact gait's own reward on a damaged robot
             targets[key] = 0.9 * reward if case == "unseen" and reward > 0 else reward
-            traces[key] = self.efficiency(robot, height)
+            traces[key], fresh = self.efficiency(robot, height)
             for method, trace in traces[key].items():
                 efficiency_rows.append({
                     "case": case, "robot": robot.name, "height": height, "method": method,
-                    "best": trace[-1], "reference": reference, "reference_reward": reward,
-                    "target": targets[key],
+                    "best": trace[-1], "fresh_best": fresh[method], "reference": reference,
+                    "reference_reward": reward, "target": targets[key],
                     "rollouts_to_target": rollouts_to_reach(trace, targets[key],
                                                             self.config.efficiency_rollouts)})
             if progress:
@@ -328,31 +385,54 @@ class Beyond:
         return rows, efficiency_rows, traces, targets
 
 
+EFFICIENCY_METHODS = (*MODELS, "retrieval", "random")
+
+
 def _key(robot: Morphology) -> tuple:
     """What makes two robots the same robot: lengths and faults, not the name."""
     return robot.coxa, robot.femur, robot.tibia, robot.faults
 
 
+def comparisons(config: BeyondConfig, rows: list[dict]) -> list[dict]:
+    """Every model's kept gait against its case's rivals on the fresh rollouts
+    (:func:`dcgait.experiments.paired_tests`: Wilcoxon by seed, Holm across the cells of one
+    case and comparison); each test dict gets its ``case``."""
+    out = []
+    for case in ("unseen", "damaged"):
+        mine = [r for r in rows if r["case"] == case]
+        adapted = [m for m in ADAPT_METHODS[case] if m != "adapt_random"] if config.adapt else []
+        for model in (*MODELS, *adapted):
+            rivals = ADAPT_RIVALS[case] if model.startswith("adapt_") else \
+                RIVALS[case] + EXTRA_RIVALS.get((case, model), ())
+            out += [t | {"case": case} for t in paired_tests(
+                mine, model, tuple(r for r in rivals if r != model))]
+    return out
+
+
 def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
-           efficiency_rows: list[dict]) -> list[str]:
-    """The report's section on unseen and damaged robots (markdown lines)."""
+           efficiency_rows: list[dict], tested: list[dict]) -> list[str]:
+    """The report's section on unseen and damaged robots (markdown lines); ``summary`` is
+    :func:`dcgait.experiments.summarize` of the fresh rollouts, ``tested``
+    :func:`comparisons`."""
     lines = ["## Beyond the paper: unseen robots and failed joints", "",
-             "Median reward of the kept candidate (95 % bootstrap CI), protocol of Figs. 5-6 "
-             f"({config.candidates} candidates x {config.rollouts} rollouts, evaluation seeds "
-             f"from {config.seed}).", ""]
-    heldout = summarize([{**r, "chosen": True} for r in rows if r.get("heldout")],
-                        config.bootstrap_resamples) if config.heldout_rollouts else []
-    for case, methods, title in (("unseen", UNSEEN_METHODS, "Unseen robots and heights"),
-                                 ("damaged", DAMAGED_METHODS, "Robots with a failed joint")):
+             f"Each method chooses its gait on the protocol of Figs. 5-6 ({config.candidates} "
+             f"candidates x {_rollouts(config.rollouts)}, seeds from {config.seed}); every "
+             f"figure is that gait's {_rollouts(config.heldout_rollouts)} on seeds no choice "
+             f"saw (from {config.seed + 1000}): median (95 % bootstrap CI). Paired tests: "
+             "Wilcoxon signed-rank by seed on those rollouts, Holm-corrected across the cells "
+             "of each case and comparison; a win or a loss counts only at Holm p < 0.05.", ""]
+    for case, title in (("unseen", "Unseen robots and heights"),
+                        ("damaged", "Robots with a failed joint")):
         robots = list(dict.fromkeys(r["robot"] for r in rows if r["case"] == case))
         if not robots:
             continue
-        claims = [(m, RIVALS[case]) for m in MODELS]
-        claims += ([("gm_expanded", "gm_paper")] if case == "unseen" else
-                   [("gm_expanded", "intact_ga"), ("gm_expanded", "gm_expanded_blind"),
-                    ("gm_expanded", "random")])
+        base = UNSEEN_METHODS if case == "unseen" else DAMAGED_METHODS
+        mine = [t for t in tested if t["case"] == case]
         lines += [f"### {title}", ""]
-        lines += _tables(config, rows, summary, heldout, robots, methods, claims)
+        lines += _table(rows, summary, robots, base)
+        lines += [_optimism(rows, case, base), ""]
+        lines += _tests_table([t for t in mine if not t["method"].startswith("adapt_")])
+        lines += _by_cell(mine, "gm_expanded", RIVALS[case])
         if config.adapt:
             a = config.adapt
             budget = a["candidates"] * a["screen_rollouts"] + a["keep"] * config.rollouts
@@ -361,47 +441,40 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
                       "beams, then draws from its per-parameter distributions; uniform draws "
                       f"for random), each on {_rollouts(a['screen_rollouts'])} (seeds from "
                       f"{config.seed + 100}); the {a['keep']} best also on the "
-                      f"{config.rollouts} rollouts above, the best median over all of its "
-                      f"rollouts kept: {budget} rollouts per method (the protocol above: "
-                      f"{config.candidates * config.rollouts}).", ""]
-            lines += _tables(config, rows, summary, heldout, robots,
-                             ADAPT_REFERENCES[case] + ADAPT_METHODS[case], ADAPT_CLAIMS[case])
+                      f"{_rollouts(config.rollouts)} of the protocol, the best median over all "
+                      f"of its rollouts kept: {budget} rollouts per method (the protocol: "
+                      f"{config.candidates * config.rollouts}). Fresh rollouts as above.", ""]
+            lines += _table(rows, summary, robots, ADAPT_REFERENCES[case] + ADAPT_METHODS[case])
+            lines += _tests_table([t for t in mine if t["method"].startswith("adapt_")])
+    if tested:
+        cells = max(sum(1 for t in tested if (t["case"], t["method"], t["baseline"]) == key)
+                    for key in {(t["case"], t["method"], t["baseline"]) for t in tested})
+        lines += [resolution(config.heldout_rollouts, cells), ""]
     lines += ["### Sample efficiency", "",
               f"Rollouts ({config.efficiency_rollouts} per candidate, up to "
-              f"{config.efficiency_budget} candidates) until the best median reached the "
-              "target: 90 % of the GA's reward on unseen robots, the intact robot's gait's "
-              "reward on damaged ones.", "",
+              f"{config.efficiency_budget} candidates) until the best median on the choosing "
+              "rollouts reached the target: 90 % of the GA's fresh reward on unseen robots, the "
+              "intact robot's gait's on damaged ones; in brackets the final incumbent's median "
+              "on the fresh seeds.", "",
               "| case | robot | height | target | " + " | ".join(
-                  LABELS[m] for m in (*MODELS, "random")) + " |", "|---" * 7 + "|"]
+                  LABELS[m] for m in EFFICIENCY_METHODS) + " |",
+              "|---" * (4 + len(EFFICIENCY_METHODS)) + "|"]
     by_cell: dict[tuple, dict] = {}
     for r in efficiency_rows:
         by_cell.setdefault((r["case"], r["robot"], r["height"], r["target"]), {})[
             r["method"]] = r
     for (case, robot, height, target), cell in by_cell.items():
         lines.append(f"| {case} | {robot} | {height:.3f} | {target:.3f} | " + " | ".join(
-            _reached(cell[m]) for m in (*MODELS, "random")) + " |")
+            _reached(cell[m]) for m in EFFICIENCY_METHODS) + " |")
     lines.append("")
     return lines
 
 
-def _tables(config: BeyondConfig, rows: list[dict], summary: list[dict], heldout: list[dict],
-            robots: list[str], methods: tuple, claims: list[tuple[str, str]]) -> list[str]:
-    """:func:`_table` on the rollouts that chose, then on the held-out ones."""
-    lines = _table(rows, summary, robots, methods, claims)
-    if heldout:
-        lines += [f"The same methods' kept gaits on {config.heldout_rollouts} fresh "
-                  f"rollouts (seeds from {config.seed + 1000}), which none of them was "
-                  "chosen by:", ""]
-        lines += _table(rows, heldout, robots, methods, claims)
-    return lines
-
-
 def _table(rows: list[dict], summary: list[dict], robots: list[str], methods: tuple,
-           claims: list[tuple[str, str]]) -> list[str]:
-    """A markdown table of median [CI] per robot, height and method, then each claim."""
+           ) -> list[str]:
+    """A markdown table of median [CI] per robot, height and method."""
     lines = ["| robot | height (m) | " + " | ".join(LABELS[m] for m in methods) + " |",
              "|---" * (len(methods) + 2) + "|"]
-    wins = []
     for robot in robots:
         for height in sorted({r["height"] for r in rows if r["robot"] == robot}):
             cells = {s["method"]: s for s in summary if s["robot"] == robot
@@ -409,16 +482,53 @@ def _table(rows: list[dict], summary: list[dict], robots: list[str], methods: tu
             lines.append(f"| {robot} | {height:.3f} | " + " | ".join(
                 f"{cells[m]['median']:.3f} [{cells[m]['ci_low']:.3f}, "
                 f"{cells[m]['ci_high']:.3f}]" for m in methods) + " |")
-            wins.append((robot, height, {m: cells[m]["median"] for m in methods}))
-    lines.append("")
-    for method, rival in claims:
-        beat = [(r, h) for r, h, med in wins if med[method] > med[rival]]
-        short = [f"{r} {h:.3f} m ({med[method]:.3f} vs {med[rival]:.3f}, short by "
-                 f"{med[rival] - med[method]:.3f})" for r, h, med in wins
-                 if med[method] <= med[rival]]
-        lines.append(f"- **{LABELS[method]} beats {LABELS[rival]}** in {len(beat)} of "
-                     f"{len(wins)} cells" + (f"; not in {'; '.join(short)}" if short
-                                             else "") + ".")
+    return lines + [""]
+
+
+def _optimism(rows: list[dict], case: str, methods: tuple) -> str:
+    """How much choosing on the judging rollouts would have flattered each method."""
+    cells = sorted({(r["robot"], r["height"]) for r in rows if r["case"] == case})
+    gaps = []
+    for m in methods:
+        gap = np.mean([median_of(rows, "protocol", robot=robot, height=h, method=m)
+                       - median_of(rows, "fresh", robot=robot, height=h, method=m)
+                       for robot, h in cells])
+        gaps.append(f"{LABELS[m]} {gap:+.3f}")
+    return ("Mean (protocol median - fresh median) of the kept gait, what judging on the "
+            "choosing rollouts would have added: " + "; ".join(gaps) + ".")
+
+
+def _tests_table(tested: list[dict]) -> list[str]:
+    """Per (model, rival): cells, significant wins and losses, cells with a higher median."""
+    if not tested:
+        return []
+    lines = ["| model | rival | cells | significant wins | significant losses | higher median "
+             "| mean paired difference |", "|---|---|---|---|---|---|---|"]
+    for method, rival in dict.fromkeys((t["method"], t["baseline"]) for t in tested):
+        cells = [t for t in tested if (t["method"], t["baseline"]) == (method, rival)]
+        lines.append(f"| {LABELS[method]} | {LABELS[rival]} | {len(cells)} | "
+                     f"{sum(t['win'] for t in cells)} | {sum(t['loss'] for t in cells)} | "
+                     f"{sum(t['median_difference'] > 0 for t in cells)} | "
+                     f"{np.mean([t['median_difference'] for t in cells]):+.3f} |")
+    return lines + [""]
+
+
+def _by_cell(tested: list[dict], method: str, rivals: tuple) -> list[str]:
+    """Cell by cell, ``method``'s paired median difference from each rival (Holm p)."""
+    mine = {(t["robot"], t["height"], t["baseline"]): t for t in tested
+            if t["method"] == method}
+    rivals = tuple(r for r in rivals if any(k[2] == r for k in mine))
+    if not rivals:
+        return []
+    lines = [f"{LABELS[method]}, cell by cell: paired median difference on the fresh rollouts "
+             "(Holm p).", "",
+             "| robot | height (m) | " + " | ".join(f"vs {LABELS[r]}" for r in rivals) + " |",
+             "|---" * (len(rivals) + 2) + "|"]
+    for robot, height in sorted({(k[0], k[1]) for k in mine}, key=lambda c: c):
+        lines.append(f"| {robot} | {height:.3f} | " + " | ".join(
+            f"{mine[(robot, height, r)]['median_difference']:+.3f} "
+            f"({mine[(robot, height, r)]['holm_p']:.3g})" if (robot, height, r) in mine
+            else "–" for r in rivals) + " |")
     return lines + [""]
 
 
@@ -428,8 +538,8 @@ def _rollouts(n: int) -> str:
 
 def _reached(row: dict) -> str:
     need = row["rollouts_to_target"]
-    return f"{need} (best {row['best']:.3f})" if need is not None else \
-        f"not reached (best {row['best']:.3f})"
+    return (f"{need}" if need is not None else "not reached") + \
+        f" (best {row['best']:.3f}, fresh {row['fresh_best']:.3f})"
 
 
 def plot_cells(summary: list[dict], rows: list[dict], case: str, path, methods=None):

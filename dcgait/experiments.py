@@ -449,6 +449,16 @@ def paired_tests(rows: list[dict], method: str, baselines: tuple[str, ...],
     return out
 
 
+def resolution(rollouts: int, cells: int) -> str:
+    """What the paired tests can resolve: the smallest two-sided Wilcoxon p of ``rollouts``
+    pairs against the first Holm threshold over ``cells``."""
+    smallest, needed = 2.0 / 2 ** rollouts, 0.05 / cells
+    verdict = "can" if smallest < needed else "cannot"
+    return (f"With {rollouts} paired rollouts the smallest two-sided Wilcoxon p is "
+            f"{smallest:.4f}; Holm over {cells} cells needs p < {needed:.4f} for a first win, so "
+            f"this protocol {verdict} declare a significant win in any cell.")
+
+
 def running_best(scores: torch.Tensor) -> list[float]:
     """The best score so far after each candidate."""
     return torch.cummax(torch.as_tensor(scores, dtype=torch.float64), 0).values.tolist()

@@ -33,6 +33,7 @@ from dcgait.beyond import (
     ADAPT_REFERENCES,
     Beyond,
     BeyondConfig,
+    comparisons,
     plot_cells,
 )
 from dcgait.beyond import report as beyond_report
@@ -50,6 +51,7 @@ from dcgait.experiments import (
     plot_efficiency,
     plot_figure,
     plot_limit_cycles,
+    resolution,
     rollouts_to_reach,
     summarize,
 )
@@ -223,7 +225,10 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
         rows, efficiency_rows, traces, targets = beyond.run(bar)
     write_csv(out / "beyond_rollouts.csv", rows)
     write_csv(out / "beyond_efficiency.csv", efficiency_rows)
-    summary = summarize(rows, config.bootstrap_resamples)
+    tested = comparisons(config, rows)
+    write_csv(out / "beyond_tests.csv", tested)
+    summary = summarize(rows, config.bootstrap_resamples,
+                        phase="fresh" if config.heldout_rollouts else "protocol")
     figures = []
     for case in ("unseen", "damaged"):
         if any(r["case"] == case for r in rows):
@@ -235,9 +240,16 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
                                    out / "beyond_efficiency.png", target_label=(
                                        "target: 90 % of GA (unseen robot), the intact gait "
                                        "(failed joint)")))
-    return beyond_report(config, rows, summary, efficiency_rows) + [
+    for case in ("unseen", "damaged"):
+        mine = [t for t in tested if t["case"] == case and t["method"] == "gm_expanded"]
+        for rival in dict.fromkeys(t["baseline"] for t in mine):
+            cells = [t for t in mine if t["baseline"] == rival]
+            log.info("beyond %s: gm_expanded vs %s: %d wins, %d losses of %d cells", case,
+                     rival, sum(t["win"] for t in cells), sum(t["loss"] for t in cells),
+                     len(cells))
+    return beyond_report(config, rows, summary, efficiency_rows, tested) + [
         "Figures: " + ", ".join(f"`{Path(f).name}`" for f in figures) + "; every rollout in "
-        "`beyond_rollouts.csv`.", ""]
+        "`beyond_rollouts.csv`, every test in `beyond_tests.csv`.", ""]
 
 
 def render_report(config, rows, summary, tests, efficiency_rows, generalization,
@@ -374,16 +386,6 @@ def render_report(config, rows, summary, tests, efficiency_rows, generalization,
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures + [
         "efficiency.png", "filmstrip.png", "limit_cycles.png"]) + ".", ""]
     return lines
-
-
-def resolution(rollouts: int, cells: int) -> str:
-    """What the paired tests can resolve: the smallest two-sided Wilcoxon p of ``rollouts``
-    pairs against the first Holm threshold over ``cells``."""
-    smallest, needed = 2.0 / 2 ** rollouts, 0.05 / cells
-    verdict = "can" if smallest < needed else "cannot"
-    return (f"With {rollouts} paired rollouts the smallest two-sided Wilcoxon p is "
-            f"{smallest:.4f}; Holm over {cells} cells needs p < {needed:.4f} for a first win, so "
-            f"this protocol {verdict} declare a significant win in any cell.")
 
 
 #: per proposer family of the leave-one-context-out study: the model's variants, the rivals

@@ -13,7 +13,7 @@ from conftest import synthetic_library
 from test_damage import SMALL_DAMAGE, _damaged_library
 from test_scripts import FAST, REPO, run
 
-from dcgait.beyond import Beyond, BeyondConfig, report
+from dcgait.beyond import Beyond, BeyondConfig, comparisons, report
 from dcgait.experiments import summarize
 from dcgait.factor_graph import FactorGraph, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
@@ -239,39 +239,56 @@ def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
     assert out.returncode == 0, out.stderr[-2000:]
     with (tmp_path / "beyond_rollouts.csv").open() as f:
         rows = list(csv.DictReader(f))
-    unseen = [r for r in rows if r["case"] == "unseen" and r["heldout"] == "False"]
-    damaged = [r for r in rows if r["case"] == "damaged" and r["heldout"] == "False"]
-    # unseen: (GA 1 + 2 + 2 + random 2) x 2 rollouts, damaged: (1 + 1 + 2 + 2 + 2 + 2) x 2;
-    # each screened method (3 unseen, 4 damaged): 3 proposals x 1 rollout + the 2 best x 2
-    assert len(unseen) == 14 + 3 * 7 and len(damaged) == 20 + 4 * 7
+    unseen = [r for r in rows if r["case"] == "unseen" and r["phase"] == "protocol"]
+    damaged = [r for r in rows if r["case"] == "damaged" and r["phase"] == "protocol"]
+    # unseen: (GA 1 + snapped 1 + 2 models x 2 + retrieval 2 + context-free 2 + random 2)
+    # x 2 rollouts; damaged: (intact 1 + intact GA 1 + GA 1 + snapped 1 + 3 x 2 beams + 2 +
+    # 2 + 2) x 2; each screened method (3 unseen, 4 damaged): 3 proposals x 1 rollout + the
+    # 2 best x 2
+    assert len(unseen) == 24 + 3 * 7 and len(damaged) == 32 + 4 * 7
     # and every method's kept gait on 2 fresh seeds
-    heldout = [r for r in rows if r["heldout"] == "True"]
-    assert len(heldout) == 2 * (4 + 3 + 6 + 4) and {int(r["seed"]) for r in heldout} == {
+    fresh = [r for r in rows if r["phase"] == "fresh"]
+    assert len(fresh) == 2 * (7 + 3 + 10 + 4) and {int(r["seed"]) for r in fresh} == {
         2001000, 2001001}
     screened = [r for r in damaged if r["method"] == "adapt_gm_expanded"]
     kept = [r for r in screened if r["chosen"] == "True"]
     # the kept proposal was screened (seed 2000100) and confirmed (the protocol's seeds)
     assert sorted(int(r["seed"]) for r in kept) == [2000000, 2000001, 2000100]
     assert {int(r["seed"]) for r in screened} == {2000000, 2000001, 2000100}
-    for r in heldout:
+    for r in fresh:
         kept = {x["candidate"] for x in rows if x["chosen"] == "True"
+                and x["phase"] == "protocol"
                 and (x["robot"], x["height"], x["method"]) == (r["robot"], r["height"],
                                                                 r["method"])}
         assert kept == {r["candidate"]}
     assert {r["method"] for r in damaged} == {
-        "intact", "intact_ga", "gm_expanded", "gm_expanded_blind", "gm_paper", "random",
-        "adapt_gm_expanded", "adapt_gm_expanded_blind", "adapt_gm_paper", "adapt_random"}
+        "intact", "intact_ga", "ga", "ga_snapped", "gm_expanded", "gm_expanded_blind",
+        "gm_paper", "retrieval", "context_free", "random", "adapt_gm_expanded",
+        "adapt_gm_expanded_blind", "adapt_gm_paper", "adapt_random"}
+    # the GA and its gait snapped to the grid are one candidate each
+    ga, snapped = ({r["method"]: r for r in rows if r["case"] == "unseen"}[m]
+                   for m in ("ga", "ga_snapped"))
+    assert ga["candidate"] == snapped["candidate"] == "0"
+    with (tmp_path / "beyond_tests.csv").open() as f:
+        tested = list(csv.DictReader(f))
+    pairs = {(t["case"], t["method"], t["baseline"]) for t in tested}
+    assert {("unseen", "gm_expanded", r) for r in ("retrieval", "random", "context_free",
+                                                   "ga", "ga_snapped", "gm_paper")} <= pairs
+    assert ("damaged", "gm_expanded", "intact") in pairs
+    assert all(0 <= float(t["holm_p"]) <= 1 and int(t["n"]) == 2 for t in tested)
     for name in ("beyond_unseen.png", "beyond_damaged.png", "beyond_efficiency.png",
                  "beyond_unseen_adapt.png", "beyond_damaged_adapt.png",
-                 "beyond_efficiency.csv", "report.md"):
+                 "beyond_efficiency.csv", "beyond_tests.csv", "report.md"):
         assert (tmp_path / name).stat().st_size > 0, name
     text = (tmp_path / "report.md").read_text()
     assert "Unseen robots and heights" in text and "Robots with a failed joint" in text
-    assert text.count("fresh rollouts (seeds from 2001000)") == 4
-    assert "beats intact robot's gait (expanded model)" in text
-    assert "3 proposals per method" in text and "7 rollouts per method (the protocol above: 4)" \
+    assert "2 rollouts on seeds no choice saw (from 2001000)" in text
+    assert "| graphical model, expanded library | retrieval (nearest library gaits) | 1 |" in text
+    assert "| graphical model, expanded library, screened | intact robot's gait (expanded " \
+           "model) | 1 |" in text
+    assert "3 proposals per method" in text and "7 rollouts per method (the protocol: 4)" \
         in text
-    assert "**graphical model, expanded library, screened beats intact robot's gait" in text
+    assert "cannot declare a significant win" in text
     assert "## Figs. 5-6" not in text  # the paper stage did not run
 
 
@@ -298,21 +315,32 @@ def test_a_test_cell_inside_a_library_is_refused(expanded):
         Beyond(models, paper, BehaviorLibrary(), None, missing)
 
 
-def test_the_report_counts_wins_and_says_by_how_much_it_falls_short():
+def test_the_report_tests_each_model_against_its_rivals_cell_by_cell():
     rows = []
-    for robot, height, scores in (("a", 0.005, {"ga": .5, "gm_expanded": .4, "gm_paper": .1,
-                                               "random": .2}),
-                                  ("a", 0.025, {"ga": .5, "gm_expanded": .1, "gm_paper": .3,
-                                                "random": .25})):
-        for method, reward in scores.items():
-            rows += [{"case": "unseen", "method": method, "robot": robot, "height": height,
-                      "candidate": 0, "chosen": True, "reward": reward + d} for d in
-                     (-0.01, 0.0, 0.01)]
-    lines = "\n".join(report(BeyondConfig(), rows, summarize(rows, 50), []))
-    assert "**graphical model, expanded library beats random** in 1 of 2 cells; not in a " \
-           "0.025 m (0.100 vs 0.250, short by 0.150)" in lines
-    assert "**graphical model, expanded library beats graphical model, paper's library** " \
-           "in 1 of 2 cells" in lines
+    offsets = {"gm_expanded": 0.1, "gm_paper": -0.05, "retrieval": 0.0, "random": -0.2,
+               "context_free": -0.1, "ga": 0.3, "ga_snapped": 0.25}
+    for robot, height in (("a", 0.005), ("a", 0.025)):
+        for method, offset in offsets.items():
+            for phase, shift in (("protocol", 0.05), ("fresh", 0.0)):
+                # per seed luck shared by every method: a paired test sees the offsets alone
+                rows += [{"case": "unseen", "method": method, "robot": robot,
+                          "height": height, "phase": phase, "candidate": 0, "chosen": True,
+                          "seed": s, "reward": 0.3 + offset + shift + 0.1 * ((s * 7) % 5)
+                          + 0.001 * s * (method == "gm_expanded")} for s in range(12)]
+    config = BeyondConfig(heldout_rollouts=12)
+    tested = comparisons(config, rows)
+    by = {(t["method"], t["baseline"], t["height"]): t for t in tested}
+    assert by[("gm_expanded", "retrieval", 0.005)]["win"]
+    assert by[("gm_expanded", "ga", 0.025)]["loss"]
+    assert by[("gm_paper", "random", 0.025)]["win"] and not by[("gm_paper", "retrieval",
+                                                                0.005)]["win"]
+    lines = "\n".join(report(config, rows, summarize(rows, 50, phase="fresh"), [], tested))
+    assert "| graphical model, expanded library | retrieval (nearest library gaits) | 2 | 2 | " \
+           "0 | 2 |" in lines
+    assert "| graphical model, expanded library | GA from scratch | 2 | 0 | 2 | 0 |" in lines
+    assert "| a | 0.005 | +0.1" in lines  # cell by cell: the paired difference from retrieval
+    assert "graphical model, expanded library +0.050" in lines  # the protocol's optimism
+    assert "can declare a significant win" in lines
 
 
 @pytest.mark.parametrize("adapt,message", [
