@@ -93,6 +93,31 @@ def locked(path: Path):
 
 log = logging.getLogger("dcgait.build-library")
 
+#: the settings a library's gaits depend on: resuming under others would mix two libraries
+RESUMED_SETTINGS = ("sim", "cpg", "terrain", "ga")
+
+
+def check_resumable(library: BehaviorLibrary, config: dict, path: Path) -> None:
+    """Refuse to add entries to a library whose gaits were learned with other settings.
+
+    Raises:
+        ValueError: naming the first differing setting and the way out.
+    """
+    recorded = library.provenance.get("config") or {}
+    for section in RESUMED_SETTINGS:
+        if section not in recorded:
+            continue
+        old, new = recorded[section], config.get(section)
+        if old != new:
+            keys = sorted(k for k in set(old) | set(new or {})
+                          if old.get(k) != (new or {}).get(k)) if isinstance(old, dict) else []
+            raise ValueError(
+                f"library.path={path} holds gaits learned with other {section} settings ("
+                + ", ".join(f"{section}.{k}: {old.get(k)!r} there, {(new or {}).get(k)!r} "
+                            f"now" for k in keys[:3])
+                + "); move the file away to build it anew, or set library.path to another "
+                  "file")
+
 
 @hydra.main(config_path="../conf", config_name="build_library", version_base=None)
 @exit_on_user_error
@@ -102,6 +127,8 @@ def main(cfg: DictConfig) -> None:
     sim = sim_config(cfg)
     plan = planned_entries(cfg)
     library = BehaviorLibrary.load(path) if path.exists() else BehaviorLibrary()
+    if len(library):
+        check_resumable(library, OmegaConf.to_container(cfg, resolve=True), path)
     library.provenance = provenance(OmegaConf.to_container(cfg, resolve=True))
     todo = [e for e in plan if example_id(e[0].name, e[1], e[2]) not in library.ids()]
     log.info(f"library {path}: {len(plan) - len(todo)} of {len(plan)} entries done")

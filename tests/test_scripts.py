@@ -194,6 +194,13 @@ def test_library_multirun_jobs_share_one_file(tmp_path):
                 f"library.checkpoint_dir={tmp_path}/ck", "library.only_robot=normal",
                 "library.only_height=0.0", f"hydra.run.dir={tmp_path}/r", *FAST)
     assert "2 of 2 entries done" in rerun.stdout
+    # under other CPG constants the same 48 numbers are other gaits: no silent mixing
+    before = lib.read_bytes()
+    other = run("build_library.py", "ga=tiny", f"library.path={lib}", "cpg.lam=3.0",
+                f"library.checkpoint_dir={tmp_path}/ck", f"hydra.run.dir={tmp_path}/o", *FAST)
+    assert other.returncode != 0 and "Traceback" not in other.stderr
+    assert "holds gaits learned with other cpg settings (cpg.lam: 4.0 there, 3.0 now)" \
+        in other.stderr and lib.read_bytes() == before
 
 
 def test_library_report_checks_gaits_coupling_and_labels(trained, tmp_path):
