@@ -244,8 +244,10 @@ class TrainConfig:
     """Settings of :func:`train` (``conf/train/default.yaml``).
 
     Attributes:
-        optimizer: ``lbfgs`` (full batch, strong-Wolfe line search: the optimum of the convex
-            objective), ``adam`` or ``sgd`` (with Nesterov momentum ``momentum``).
+        optimizer: ``newton`` (Newton's method in the span of the data, to the optimum of
+            the convex objective; libraries of up to :data:`NEWTON_MAX_ROWS` contexts x levels),
+            ``lbfgs`` (full batch, strong-Wolfe line search: the optimum too, slower), ``adam``
+            or ``sgd`` (with Nesterov momentum ``momentum``).
         lr: learning rate (``lbfgs``: the initial step, 1 for a quasi-Newton step).
         momentum: SGD momentum (ignored by Adam).
         batch_size: rows per minibatch; 0 = all rows. Rows stay grouped by context (contexts
@@ -259,8 +261,8 @@ class TrainConfig:
             relative to the previous epoch's, ``patience`` epochs in a row (Adam's early
             overshoot can make one flat epoch on the way).
         patience: see ``tol``.
-        grad_tol: ``lbfgs``: converged when the objective's gradient has an L2 norm below
-            this; the objective is strongly convex, so its value is then within
+        grad_tol: ``newton``, ``lbfgs``: converged when the objective's gradient has an L2
+            norm below this; the objective is strongly convex, so its value is then within
             ``grad_tol**2 / l2`` of the optimum (``metrics["gap_bound"]``).
         dtype: ``float32`` or ``float64`` of the weights while training.
         log_every: epochs between TensorBoard scalars (and the accuracy evaluation).
@@ -283,7 +285,7 @@ class TrainConfig:
 
     def __post_init__(self) -> None:
         checks = {
-            "optimizer": self.optimizer in ("lbfgs", "adam", "sgd"),
+            "optimizer": self.optimizer in ("newton", "lbfgs", "adam", "sgd"),
             "lr": self.lr > 0, "momentum": 0 <= self.momentum < 1,
             "batch_size": isinstance(self.batch_size, int) and self.batch_size >= 0,
             "epochs": isinstance(self.epochs, int) and self.epochs >= 1,
@@ -349,6 +351,8 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
     writer = _writer(log_dir)
     if cfg.optimizer == "lbfgs":
         return _train_lbfgs(model, labelled_set, cfg, data, active, writer, seed)
+    if cfg.optimizer == "newton":
+        return _train_newton(model, labelled_set, cfg, data, writer, seed)
     # weight_decay adds l2 * W to the gradient: the penalty's gradient, without autograd.
     if cfg.optimizer == "adam":
         optimizer = torch.optim.Adam([active], lr=cfg.lr, weight_decay=cfg.l2, fused=True)
@@ -447,6 +451,114 @@ def _train_lbfgs(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig
                "gap_bound": grad_norm ** 2 / cfg.l2 if cfg.l2 > 0 else math.inf}
     _close(writer, cfg, seed, metrics)
     return model, metrics
+
+
+#: the most (distinct context x level) rows per parameter ``newton`` solves for: it holds
+#: 48 such square systems in float64 (48 x 1,500^2 x 8 B = 860 MB)
+NEWTON_MAX_ROWS = 1500
+
+
+def _train_newton(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig,
+                  data: _TrainingData, writer, seed: int) -> tuple[FactorGraph, dict]:
+    """Newton's method on the objective over ``d = W[true] - W[false]`` (see
+    :func:`_train_lbfgs`), in float64, all 48 parameters at once.
+
+    Per parameter the margins are linear in ``d[p]`` (``V' x C``) through the product
+    features ``g[p, l] (x) x_i`` of a row's level and context, and the penalty is
+    ``(l2/4) ||d||^2``, so the optimum lies in the span of the rows' features (the
+    representer theorem): ``d[p] = sum_{i,l} alpha[p, i, l] g[p, l] (x) x_i`` with one
+    ``alpha`` per distinct (context, level) — 19 x 21 = 399 numbers per parameter for the
+    paper's library instead of 60 x 132. The Gram matrix of the product features is the
+    elementwise product of the level and context Gram matrices, and the Newton system
+    ``(D K + l2/2 I) delta = r`` is ``n x n``; a backtracking (Armijo) step per parameter keeps
+    every step a descent. Converged when the gradient's L2 norm (``sqrt(r' K r)``) is below
+    ``grad_tol``, which bounds the gap to the optimum by ``grad_tol**2 / l2``.
+    """
+    if cfg.l2 <= 0:
+        raise ValueError("train.optimizer=newton needs train.l2 > 0 (the objective is then "
+                         "strongly convex); use lbfgs or adam for l2 = 0")
+    f64 = torch.float64
+    x = data.contexts.to(f64)  # E x C
+    g = model._active_values.to(f64)  # 48 x L x V'
+    contexts, levels = x.shape[0], g.shape[1]
+    n = contexts * levels
+    if n > NEWTON_MAX_ROWS:
+        raise ValueError(f"train.optimizer=newton: {contexts} contexts x {levels} levels = "
+                         f"{n} rows per parameter, more than the {NEWTON_MAX_ROWS} it solves "
+                         f"for; use train.optimizer=lbfgs for a library this large")
+    # true and false weight of every (parameter, context, level), over the objective's total
+    index = (data.parameter * contexts + data.context) * levels + data.level
+    weight = data.row_weight.to(f64) / data.total_weight
+    w_true = torch.zeros(48 * n, dtype=f64).index_add_(0, index, weight * (data.label == 1))
+    w_false = torch.zeros(48 * n, dtype=f64).index_add_(0, index, weight * (data.label == 0))
+    w_true, w_false = w_true.reshape(48, n), w_false.reshape(48, n)
+    gram = (torch.bmm(g, g.transpose(1, 2))[:, None, :, None, :]
+            * (x @ x.T)[None, :, None, :, None]).reshape(48, n, n)
+    mu = 0.5 * cfg.l2
+
+    def objective(alpha: Tensor, margin: Tensor) -> Tensor:
+        """Per parameter: weighted NLL + (l2/4) ||d[p]||^2, ``48``."""
+        return ((w_true * F.softplus(-margin) + w_false * F.softplus(margin)).sum(1)
+                + 0.5 * mu * (alpha * margin).sum(1))
+
+    start = time.perf_counter()
+    alpha = torch.zeros(48, n, dtype=f64)
+    margin = torch.zeros(48, n, dtype=f64)
+    value = objective(alpha, margin)
+    iterations, converged, grad_norm = 0, False, math.inf
+    while True:
+        p_true = torch.sigmoid(margin)
+        r = w_false * p_true - w_true * (1 - p_true) + mu * alpha
+        kr = torch.bmm(gram, r[:, :, None])[:, :, 0]
+        grad_norm = float((r * kr).sum().clamp_min(0).sqrt())
+        if writer is not None:
+            _log_newton(writer, model, labelled_set, alpha, g, x, float(value.sum()), mu,
+                        iterations, grad_norm)
+        converged = grad_norm <= cfg.grad_tol
+        if converged or iterations >= cfg.epochs:
+            break
+        system = gram * ((w_true + w_false) * p_true * (1 - p_true))[:, :, None]
+        system.diagonal(dim1=1, dim2=2).add_(mu)
+        delta = torch.linalg.solve(system, r)
+        step_margin = torch.bmm(gram, delta[:, :, None])[:, :, 0]
+        slope = (r * step_margin).sum(1)  # -(directional derivative) along -delta
+        t = torch.ones(48, dtype=f64)
+        for _ in range(40):
+            trial = objective(alpha - t[:, None] * delta, margin - t[:, None] * step_margin)
+            ok = (trial <= value - 1e-4 * t * slope) | (slope <= 0)
+            if bool(ok.all()):
+                break
+            t = torch.where(ok, t, 0.5 * t)
+        alpha = alpha - t[:, None] * delta
+        margin = margin - t[:, None] * step_margin
+        value = objective(alpha, margin)
+        iterations += 1
+    d = torch.einsum("pil,plv,ic->pvc", alpha.reshape(48, contexts, levels), g, x)
+    dtype = getattr(torch, cfg.dtype)
+    model._set_active_weights(torch.stack([-0.5 * d, 0.5 * d], dim=2).to(dtype))
+    loss = float(value.sum())
+    if writer is not None:
+        for kind, w in model.factor_weights().items():
+            writer.add_histogram(f"factor/{kind}", w, iterations)
+    metrics = {"loss": loss, "nearest_level_accuracy": nearest_level_accuracy(model,
+               labelled_set), "epochs": iterations, "converged": converged,
+               "seconds": time.perf_counter() - start, "gradient_norm": grad_norm,
+               "gap_bound": grad_norm ** 2 / cfg.l2}
+    _close(writer, cfg, seed, metrics)
+    return model, metrics
+
+
+def _log_newton(writer, model: FactorGraph, labelled_set: LabelledSet, alpha: Tensor,
+                g: Tensor, x: Tensor, loss: float, mu: float, iteration: int,
+                grad_norm: float) -> None:
+    """TensorBoard scalars of one Newton iteration (the weights set from ``alpha``)."""
+    contexts, levels = x.shape[0], g.shape[1]
+    d = torch.einsum("pil,plv,ic->pvc", alpha.reshape(48, contexts, levels), g, x)
+    model._set_active_weights(torch.stack([-0.5 * d, 0.5 * d], dim=2).to(model.W.dtype))
+    nll = loss - 0.5 * mu * float(d.square().sum())
+    _log_scalars(writer, model, iteration, loss, nll,
+                 nearest_level_accuracy(model, labelled_set))
+    writer.add_scalar("train/gradient_norm", grad_norm, iteration)
 
 
 def _close(writer, cfg: TrainConfig, seed: int, metrics: dict) -> None:

@@ -2,7 +2,8 @@
 
     python scripts/bench_train.py                       # 27, 270 and 2700 examples, 1 thread
     python scripts/bench_train.py --scales 1 10 --threads 2
-    python scripts/bench_train.py --optimum              # the shipped library: gap to the optimum
+    python scripts/bench_train.py --optimum              # the shipped library: gap to the optimum,
+                                                         # Newton and L-BFGS to it
 
 Each size trains to convergence (conf/train/default.yaml settings) with the paper's features
 (2,280,960 weights) on a synthetic library of distinct robots (``tests/conftest.py``), so 27
@@ -51,8 +52,9 @@ def run_size(examples: int, threads: int, queue) -> None:
 
 
 def optimum(threads: int) -> None:
-    """Train on the shipped library with the configured optimizer and with L-BFGS to the
-    gradient test; print both objectives, the relative gap and the top-1 levels that differ."""
+    """Train on the shipped library with the configured optimizer, then to the gradient test
+    with Newton's method and with L-BFGS; print the objectives, times, the configured
+    optimizer's relative gap and the top-1 levels that differ from the optimum's."""
     torch.set_num_threads(threads)
     from dcgait.factor_graph import FactorGraph, train
     from dcgait.features import Discretization, FeatureSpec, LabelledSet
@@ -63,18 +65,24 @@ def optimum(threads: int) -> None:
     data = LabelledSet.from_library(BehaviorLibrary.load(REPO / "dcgait/data/library.json"),
                                     spec, Discretization(spec.levels))
     configured, c = train(FactorGraph(spec), data, cfg)
-    best, b = train(FactorGraph(spec), data, cfg | {"optimizer": "lbfgs", "lr": 1.0,
-                                                    "dtype": "float64", "epochs": 5000,
-                                                    "log_every": 50})
+    exact = cfg | {"dtype": "float64", "lr": 1.0}
+    best, b = train(FactorGraph(spec), data, exact | {"optimizer": "newton", "epochs": 100})
+    _, q = train(FactorGraph(spec), data, exact | {"optimizer": "lbfgs", "epochs": 5000,
+                                                   "log_every": 50})
     with torch.no_grad():
         x = data.contexts.double()
         differ = (configured.double().log_p_true(x).argmax(-1)
                   != best.log_p_true(x).argmax(-1))
-    print(f"threads={threads}, shipped library, {len(data):,} rows")
-    print(f"{cfg['optimizer']}: objective {c['loss']:.6f} in {c['seconds']:.1f} s "
+    print(f"threads={threads}, shipped library, {len(data):,} rows, {len(data.contexts)} "
+          "contexts")
+    print(f"{cfg['optimizer']}: objective {c['loss']:.8f} in {c['seconds']:.2f} s "
           f"({c['epochs']} epochs)")
-    print(f"lbfgs: objective {b['loss']:.6f} in {b['seconds']:.1f} s ({b['epochs']} iterations, "
-          f"gradient norm {b['gradient_norm']:.1e}, gap bound {b['gap_bound']:.1e})")
+    for name, m in (("newton", b), ("lbfgs", q)):
+        print(f"{name}: objective {m['loss']:.8f} in {m['seconds']:.2f} s ({m['epochs']} "
+              f"iterations, gradient norm {m['gradient_norm']:.1e}, gap bound "
+              f"{m['gap_bound']:.1e}, relative gap bound {m['gap_bound'] / m['loss']:.1e})")
+    print(f"newton is {q['seconds'] / b['seconds']:.1f}x faster than lbfgs; lbfgs - newton "
+          f"objective {q['loss'] - b['loss']:+.1e}")
     print(f"relative gap of {cfg['optimizer']}: {(c['loss'] - b['loss']) / b['loss']:.2e}; "
           f"top-1 levels that differ: {int(differ.sum())} of {differ.numel()}")
 

@@ -337,17 +337,18 @@ def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
     assert "test contexts, one at a time" in report and "validation:" in report
 
 
-def test_lbfgs_reaches_the_optimum_that_scikit_learn_finds():
+@pytest.mark.parametrize("optimizer", ["newton", "lbfgs"])
+def test_the_optimum_is_the_one_scikit_learn_finds(optimizer):
     """The objective is 48 independent L2-regularized logistic regressions (one per
     parameter, rows = context x level, features = value features x context features):
     scikit-learn's LogisticRegression on those product features gives the same weights'
-    probabilities, and the L-BFGS trainer's gradient test certifies it is at the optimum."""
+    probabilities, and the trainer's gradient test certifies it is at the optimum."""
     from sklearn.linear_model import LogisticRegression
 
     spec = FeatureSpec(TINY)
     data = LabelledSet.from_library(synthetic_library(10, seed=3), spec, Discretization(4))
     l2 = 1e-3
-    model, metrics = train(FactorGraph(spec), data, {"optimizer": "lbfgs", "lr": 1.0,
+    model, metrics = train(FactorGraph(spec), data, {"optimizer": optimizer, "lr": 1.0,
                                                      "dtype": "float64", "l2": l2,
                                                      "epochs": 2000, "grad_tol": 1e-9})
     assert metrics["converged"] and metrics["gap_bound"] < 1e-12
@@ -366,3 +367,18 @@ def test_lbfgs_reaches_the_optimum_that_scikit_learn_finds():
         theirs = sk.predict_proba(features.flatten(1).numpy())[:, 1]
         mine = ours[data.context[rows], p, data.level[rows]].numpy()
         assert abs(mine - theirs).max() < 1e-5, p
+    if optimizer == "newton":  # Newton's iterations are few; L-BFGS needs hundreds
+        assert metrics["epochs"] < 30
+
+
+def test_newton_refuses_what_it_cannot_solve(monkeypatch):
+    import dcgait.factor_graph as fg
+
+    spec = FeatureSpec(TINY)
+    data = LabelledSet.from_library(synthetic_library(10, seed=3), spec, Discretization(4))
+    with pytest.raises(ValueError, match="newton needs train.l2 > 0"):
+        train(FactorGraph(spec), data, {"optimizer": "newton", "l2": 0.0})
+    monkeypatch.setattr(fg, "NEWTON_MAX_ROWS", 8)
+    with pytest.raises(ValueError, match="more than the 8 it solves for; use "
+                                         "train.optimizer=lbfgs"):
+        train(FactorGraph(spec), data, {"optimizer": "newton"})
