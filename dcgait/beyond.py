@@ -53,11 +53,14 @@ plus ``case``), so :func:`dcgait.experiments.summarize` and the plots apply unch
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 
 import numpy as np
 import torch
 
+from ._io import atomic_write_text
 from .evaluators import Evaluator
 from .experiments import (
     Recorded,
@@ -353,8 +356,15 @@ class Beyond:
         fresh = dict(zip(recorded, again(torch.stack(incumbents)).tolist()))
         return traces, fresh
 
-    def run(self, progress=None) -> tuple[list[dict], list[dict], dict, dict]:
+    def run(self, progress=None, checkpoint: Path | None = None, key: str = ""
+            ) -> tuple[list[dict], list[dict], dict, dict]:
         """Every cell and its sample-efficiency traces.
+
+        Args:
+            progress: a tqdm bar, advanced once per cell.
+            checkpoint: a JSON file that keeps every finished cell, so that a stopped run
+                resumes at the next one; it is only reused when its ``key`` matches.
+            key: what the cells depend on (settings, libraries, models), e.g. a digest.
 
         Returns:
             ``(rows, efficiency_rows, traces, targets)``: every rollout; per cell and method
@@ -362,27 +372,44 @@ class Beyond:
             target; the traces and targets keyed by (robot name, height), for
             :func:`dcgait.experiments.plot_efficiency`.
         """
+        done: dict[str, dict] = {}
+        if checkpoint is not None and Path(checkpoint).exists():
+            doc = json.loads(Path(checkpoint).read_text())
+            done = doc.get("cells", {}) if doc.get("key") == key else {}
         rows, efficiency_rows, traces, targets = [], [], {}, {}
         for case, robot, base, height in self.cells():
-            cell_rows = self.cell(case, robot, base, height)
-            rows += cell_rows
-            key = (robot.name, height)
-            reference = REFERENCE[case]
-            phase = "fresh" if self.fresh_seeds else "protocol"
-            reward = median_of(cell_rows, phase, method=reference)
-            # 90 % of a positive GA reward; the intact gait's own reward on a damaged robot
-            targets[key] = 0.9 * reward if case == "unseen" and reward > 0 else reward
-            traces[key], fresh = self.efficiency(robot, height)
-            for method, trace in traces[key].items():
-                efficiency_rows.append({
-                    "case": case, "robot": robot.name, "height": height, "method": method,
-                    "best": trace[-1], "fresh_best": fresh[method], "reference": reference,
-                    "reference_reward": reward, "target": targets[key],
-                    "rollouts_to_target": rollouts_to_reach(trace, targets[key],
-                                                            self.config.efficiency_rollouts)})
+            name = f"{case}/{robot.name}/{height:.6f}"
+            if name not in done:
+                done[name] = self._cell_and_efficiency(case, robot, base, height)
+                if checkpoint is not None:
+                    atomic_write_text(checkpoint, json.dumps({"key": key, "cells": done}))
+            cell = done[name]
+            rows += cell["rows"]
+            efficiency_rows += cell["efficiency"]
+            traces[(robot.name, height)] = cell["traces"]
+            targets[(robot.name, height)] = cell["target"]
             if progress:
                 progress.update(1)
         return rows, efficiency_rows, traces, targets
+
+    def _cell_and_efficiency(self, case: str, robot: Morphology, base: Morphology | None,
+                             height: float) -> dict:
+        cell_rows = self.cell(case, robot, base, height)
+        reference = REFERENCE[case]
+        phase = "fresh" if self.fresh_seeds else "protocol"
+        reward = median_of(cell_rows, phase, method=reference)
+        # 90 % of a positive GA reward; the intact gait's own reward on a damaged robot
+        target = 0.9 * reward if case == "unseen" and reward > 0 else reward
+        traces, fresh = self.efficiency(robot, height)
+        efficiency_rows = [{
+            "case": case, "robot": robot.name, "height": height, "method": method,
+            "best": trace[-1], "fresh_best": fresh[method], "reference": reference,
+            "reference_reward": reward, "target": target,
+            "rollouts_to_target": rollouts_to_reach(trace, target,
+                                                    self.config.efficiency_rollouts)}
+            for method, trace in traces.items()]
+        return {"rows": cell_rows, "efficiency": efficiency_rows, "traces": traces,
+                "target": target}
 
 
 EFFICIENCY_METHODS = (*MODELS, "retrieval", "random")

@@ -16,6 +16,7 @@ measured.
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import logging
 from pathlib import Path
@@ -121,7 +122,16 @@ def main(cfg: DictConfig) -> None:
             beyond = Beyond({"gm_paper": (model, discretization),
                              "gm_expanded": (expanded_graph, expanded_discretization)},
                             library, expanded, ev, beyond_config, base_terrain)
-            sections += beyond_stage(beyond, beyond_config, out)
+            key = hashlib.sha256(json.dumps(
+                {k: record[k] for k in ("expanded_libraries", "expanded_checkpoint")}
+                | {"config": {k: record["config"][k] for k in ("beyond", "sim", "cpg",
+                                                             "terrain")},
+                   "data": [file_sha256(p) for p in (cfg.library.path, cfg.checkpoint,
+                                                     *cfg.expanded_library_files,
+                                                     expanded_path)]},
+                sort_keys=True, default=str).encode()).hexdigest()
+            sections += beyond_stage(beyond, beyond_config, out,
+                                     Path(cfg.cache).with_name("beyond_cells.json"), key)
 
     report = "\n".join(["# Reproduction of the paper's experiments, and beyond", "",
                         *sections]) + "\n"
@@ -219,10 +229,12 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
                           generalization_tests) + held_out_report(held_rows, held_tests))
 
 
-def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path) -> list[str]:
-    """Unseen robots and failed joints (dcgait.beyond)."""
+def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path, checkpoint: Path,
+                 key: str) -> list[str]:
+    """Unseen robots and failed joints (dcgait.beyond); finished cells are kept in
+    ``checkpoint`` (under ``key``), so a stopped run resumes."""
     with tqdm(total=len(beyond.cells()), desc="beyond cells") as bar:
-        rows, efficiency_rows, traces, targets = beyond.run(bar)
+        rows, efficiency_rows, traces, targets = beyond.run(bar, checkpoint, key)
     write_csv(out / "beyond_rollouts.csv", rows)
     write_csv(out / "beyond_efficiency.csv", efficiency_rows)
     tested = comparisons(config, rows)

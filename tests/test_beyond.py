@@ -231,12 +231,27 @@ def test_infer_refuses_damage_with_a_model_blind_to_it(expanded, tmp_path):
 
 
 def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
-    out = run("reproduce.py", "stages=[beyond]", "beyond=quick",
-              f"library.path={expanded / 'paper.json'}", f"checkpoint={expanded / 'paper.pt'}",
-              f"expanded_library_files=[{expanded / 'expanded.json'}]",
-              f"expanded_checkpoint={expanded / 'expanded.pt'}", f"hydra.run.dir={tmp_path}",
-              *FAST)
+    args = ["stages=[beyond]", "beyond=quick", f"library.path={expanded / 'paper.json'}",
+            f"checkpoint={expanded / 'paper.pt'}",
+            f"expanded_library_files=[{expanded / 'expanded.json'}]",
+            f"expanded_checkpoint={expanded / 'expanded.pt'}",
+            f"cache={tmp_path / 'cache' / 'ga.json'}", *FAST]
+    out = run("reproduce.py", *args, f"hydra.run.dir={tmp_path}")
     assert out.returncode == 0, out.stderr[-2000:]
+    # every finished cell is kept: a second run resumes from them (a marked reward shows it)
+    cells = tmp_path / "cache" / "beyond_cells.json"
+    doc = json.loads(cells.read_text())
+    assert len(doc["cells"]) == 2
+    first = next(iter(doc["cells"].values()))["rows"][0]
+    first["reward"] = 123.0
+    cells.write_text(json.dumps(doc))
+    again = run("reproduce.py", *args, f"hydra.run.dir={tmp_path / 'again'}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert "123.0" in (tmp_path / "again" / "beyond_rollouts.csv").read_text()
+    # other settings are other cells: nothing reused
+    other = run("reproduce.py", *args, "beyond.seed=3000000", f"hydra.run.dir={tmp_path / 'o'}")
+    assert other.returncode == 0, other.stderr[-2000:]
+    assert "123.0" not in (tmp_path / "o" / "beyond_rollouts.csv").read_text()
     with (tmp_path / "beyond_rollouts.csv").open() as f:
         rows = list(csv.DictReader(f))
     unseen = [r for r in rows if r["case"] == "unseen" and r["phase"] == "protocol"]
