@@ -15,8 +15,10 @@ torch_threads: 1
 # More library files whose examples join library.path's (e.g. the expanded library).
 extra_libraries: []
 # Also hold out each example, then each context, and compare the model's nearest-level
-# accuracy with the most-common-level predictor's; then choose the L2 among held_out_l2 on
-# the validation contexts and judge it once on the test contexts (held_out.md).
+# accuracy with the most-common-level predictor's; then choose the penalties among
+# held_out_l2 x held_out_context_l2 (null: train.l2; only values above the L2) on the
+# validation contexts and judge them once on the test contexts (held_out.md).
 held_out: false
 held_out_l2: [1.0e-5, 1.0e-4, 1.0e-3, 1.0e-2, 1.0e-1]
+held_out_context_l2: [null, 1.0e-3, 3.0e-3, 1.0e-2, 3.0e-2]
 split_seed: 0          # dcgait.factor_graph.split_contexts: which contexts validate, which test

@@ -41,7 +41,7 @@ import json
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import torch
@@ -255,6 +255,11 @@ class TrainConfig:
         epochs: maximum passes over the rows.
         l2: :math:`\\lambda` of the penalty :math:`\\frac{\\lambda}{2}\\lVert W\\rVert^2` on
             the mean objective (module docstring).
+        context_l2: the penalty of the weights on context features other than the behavior's
+            (what makes a factor depend on robot and terrain) in place of ``l2``; ``None``:
+            ``l2``. Above ``l2`` it shrinks the model toward one that ignores the context —
+            per behavior, a fit of the library's level frequencies — so that a context is
+            trusted only as far as the examples support it.
         true_class_weight: :math:`\\omega_1`, the weight of the rare true rows (1 of 21) relative
             to false rows.
         tol: ``adam``/``sgd``: converged when the epoch loss changes by less than ``tol``
@@ -275,6 +280,7 @@ class TrainConfig:
     batch_size: int = 0
     epochs: int = 1000
     l2: float = 1e-4
+    context_l2: float | None = None
     true_class_weight: float = 1.0
     tol: float = 1e-4
     patience: int = 3
@@ -290,6 +296,7 @@ class TrainConfig:
             "batch_size": isinstance(self.batch_size, int) and self.batch_size >= 0,
             "epochs": isinstance(self.epochs, int) and self.epochs >= 1,
             "l2": self.l2 >= 0, "true_class_weight": self.true_class_weight > 0,
+            "context_l2": self.context_l2 is None or self.context_l2 > 0,
             "tol": self.tol >= 0, "grad_tol": self.grad_tol > 0,
             "patience": isinstance(self.patience, int) and self.patience >= 1,
             "dtype": self.dtype in ("float32", "float64"),
@@ -340,6 +347,27 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
     if model.spec != labelled_set.spec:
         raise ValueError(f"train: the labelled set was encoded with {labelled_set.spec}, the "
                          f"model has {model.spec}")
+    if cfg.context_l2 is not None and cfg.context_l2 != cfg.l2:
+        if cfg.l2 <= 0:
+            raise ValueError("train.context_l2 needs train.l2 > 0 (it scales the context "
+                             "features by sqrt(l2 / context_l2))")
+        # A penalty l2 on weights of features scaled by s is a penalty l2 / s^2 on the
+        # weights of the features themselves: train on scaled contexts, then fold s back.
+        scale = torch.full((labelled_set.contexts.shape[1],), math.sqrt(cfg.l2 / cfg.context_l2),
+                           dtype=torch.float64)
+        scale[model.spec.context_groups()["behavior"]] = 1.0
+        model, metrics = _fit(model, replace(labelled_set,
+                                             contexts=labelled_set.contexts * scale),
+                              cfg, log_dir, seed)
+        with torch.no_grad():
+            model.W.mul_(scale.to(model.W.dtype))
+        return model, metrics
+    return _fit(model, labelled_set, cfg, log_dir, seed)
+
+
+def _fit(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig,
+         log_dir: str | Path | None, seed: int) -> tuple[FactorGraph, dict]:
+    """:func:`train` on contexts as given (``cfg.context_l2`` already folded into them)."""
     dtype = getattr(torch, cfg.dtype)
     model.to(dtype)
     data = _TrainingData(labelled_set, cfg.true_class_weight, dtype)
@@ -564,7 +592,7 @@ def _log_newton(writer, model: FactorGraph, labelled_set: LabelledSet, alpha: Te
 def _close(writer, cfg: TrainConfig, seed: int, metrics: dict) -> None:
     if writer is None:
         return
-    hparams = asdict(cfg) | {"seed": seed}
+    hparams = {k: v for k, v in asdict(cfg).items() if v is not None} | {"seed": seed}
     writer.add_hparams(hparams, {"hparam/loss": metrics["loss"], "hparam/nearest_level_accuracy":
                                  metrics["nearest_level_accuracy"]}, run_name=".")
     writer.close()

@@ -12,8 +12,8 @@ the Hydra run directory (``outputs/<date>/<time>/``).
 
 from __future__ import annotations
 
-import dataclasses
 import logging
+from dataclasses import replace
 from pathlib import Path
 
 import hydra
@@ -75,36 +75,44 @@ def main(cfg: DictConfig) -> None:
 def held_out_report(library, spec: FeatureSpec, discretization: Discretization,
                     train_cfg: TrainConfig, cfg: DictConfig) -> str:
     """Held-out nearest-level accuracy beside the most-common-level predictor: one example
-    at a time and one context at a time with the configured L2; then the L2 chosen on the
-    validation contexts (:func:`dcgait.factor_graph.split_contexts`) and judged once on the
-    test contexts."""
+    at a time and one context at a time with the configured penalties; then the penalties
+    (``held_out_l2`` x ``held_out_context_l2``) chosen on the validation contexts
+    (:func:`dcgait.factor_graph.split_contexts`) and judged once on the test contexts."""
     def run(by, config=train_cfg, contexts=None):
         return leave_one_out(library, spec, discretization, config, seed=cfg.seed, by=by,
                              contexts=contexts)
 
-    lines = [f"Nearest-level accuracy on held-out gaits (chance {1 / spec.levels:.3f}).", "",
-             "| held out | L2 | model | context-free (most common level) |", "|---|---|---|---|"]
+    def penalties(config: TrainConfig) -> str:
+        return f"{config.l2:g} | {config.context_l2 if config.context_l2 else config.l2:g}"
+
+    lines = [f"Nearest-level accuracy on held-out gaits (chance {1 / spec.levels:.3f}); "
+             f"optimizer {train_cfg.optimizer}. L2: the penalty of every weight; context L2: "
+             "that of the weights on context features other than the behavior's (above L2, "
+             "the model leans toward the library's level frequencies).", "",
+             "| held out | L2 | context L2 | model | context-free (most common level) |",
+             "|---|---|---|---|---|"]
     for by in ("example", "context"):
         result = run(by)
-        lines.append(f"| one {by} at a time | {train_cfg.l2:g} | {result['accuracy']:.3f} | "
-                     f"{result['context_free']:.3f} |")
+        lines.append(f"| one {by} at a time | {penalties(train_cfg)} | "
+                     f"{result['accuracy']:.3f} | {result['context_free']:.3f} |")
     validation, test = split_contexts(library, seed=cfg.split_seed)
     names = {context_key(e): f"{e.morphology.name} {e.obstacle_height:.3f} m" for e in library}
-    scores = {}
-    for l2 in tqdm(sorted(cfg.held_out_l2), desc="L2 on validation contexts"):
-        config = dataclasses.replace(train_cfg, l2=float(l2))
-        scores[float(l2)] = run("context", config, validation)
-    best = max(scores, key=lambda l2: (scores[l2]["accuracy"], l2))
-    for l2, result in scores.items():
-        lines.append(f"| {len(validation)} validation contexts, one at a time | {l2:g}"
-                     f"{' (chosen)' if l2 == best else ''} | {result['accuracy']:.3f} | "
-                     f"{result['context_free']:.3f} |")
-    final = run("context", dataclasses.replace(train_cfg, l2=best), test)
-    lines.append(f"| **{len(test)} test contexts, one at a time** | {best:g} | "
+    grid = [replace(train_cfg, l2=float(l2), context_l2=None if c is None else float(c))
+            for l2 in sorted(cfg.held_out_l2)
+            for c in cfg.held_out_context_l2 if c is None or float(c) > float(l2)]
+    scores = [(config, run("context", config, validation))
+              for config in tqdm(grid, desc="penalties on validation contexts")]
+    best = max(scores, key=lambda s: s[1]["accuracy"])[0]
+    for config, result in scores:
+        lines.append(f"| {len(validation)} validation contexts, one at a time | "
+                     f"{penalties(config)}{' (chosen)' if config is best else ''} | "
+                     f"{result['accuracy']:.3f} | {result['context_free']:.3f} |")
+    final = run("context", best, test)
+    lines.append(f"| **{len(test)} test contexts, one at a time** | {penalties(best)} | "
                  f"**{final['accuracy']:.3f}** | **{final['context_free']:.3f}** |")
     verdict = "above" if final["accuracy"] > final["context_free"] else "not above"
-    lines += ["", f"On the test contexts, with the L2 the validation contexts chose, the model "
-              f"is {verdict} the context-free predictor ({final['accuracy']:.3f} vs "
+    lines += ["", f"On the test contexts, with the penalties the validation contexts chose, "
+              f"the model is {verdict} the context-free predictor ({final['accuracy']:.3f} vs "
               f"{final['context_free']:.3f}). Split seed {cfg.split_seed}; validation: "
               + ", ".join(names[k] for k in validation) + "; test: "
               + ", ".join(names[k] for k in test) + "."]

@@ -269,7 +269,11 @@ def test_train_rejects_bad_settings_and_mismatched_specs(small_data, paper):
     with pytest.raises(ValueError, match=r"unknown setting\(s\) \['learning_rate'\]"):
         TrainConfig.from_mapping({"learning_rate": 0.1})
     with pytest.raises(ValueError, match="train.optimizer"):
-        TrainConfig(optimizer="newton")
+        TrainConfig(optimizer="bfgs")
+    with pytest.raises(ValueError, match="train.context_l2=0"):
+        TrainConfig(context_l2=0)
+    with pytest.raises(ValueError, match="train.context_l2 needs train.l2 > 0"):
+        train(FactorGraph(small_data.spec), small_data, {"l2": 0.0, "context_l2": 1e-3})
     with pytest.raises(ValueError, match="encoded with"):
         train(FactorGraph(paper), small_data, FAST)
 
@@ -329,20 +333,40 @@ def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
     assert bad.returncode == 2
     assert bad.stderr.strip().startswith("error: library") and "\n" not in bad.stderr.strip()
     held = subprocess.run(script + [f"library.path={library}", "held_out=true",
-                                    "held_out_l2=[1e-4,1e-1]", f"hydra.run.dir={tmp_path}/h"],
+                                    "held_out_l2=[1e-4,1e-1]", "held_out_context_l2=[null,1e-2]",
+                                    f"hydra.run.dir={tmp_path}/h"],
                           capture_output=True, text=True, env=env, cwd=tmp_path, timeout=300)
     assert held.returncode == 0, held.stderr[-2000:]
     report = (tmp_path / "h" / "held_out.md").read_text()
     assert "| one example at a time |" in report and report.count("(chosen)") == 1
     assert "test contexts, one at a time" in report and "validation:" in report
+    # the grid: each L2 with the same context L2, and 1e-4 with 1e-2 (above it) too
+    assert report.count("validation contexts, one at a time |") == 3
+    assert "| 0.0001 | 0.01" in report
 
 
-@pytest.mark.parametrize("optimizer", ["newton", "lbfgs"])
-def test_the_optimum_is_the_one_scikit_learn_finds(optimizer):
+def test_a_large_context_l2_makes_the_model_ignore_the_context(small_data):
+    model, _ = train(FactorGraph(small_data.spec), small_data,
+                     {"optimizer": "newton", "dtype": "float64", "l2": 1e-3,
+                      "context_l2": 1e7})
+    with torch.no_grad():
+        odds = model.log_odds(small_data.contexts.double())
+    assert (odds - odds[:1]).abs().max() < 1e-3  # one answer for every context
+    free, _ = train(FactorGraph(small_data.spec), small_data,
+                    {"optimizer": "newton", "dtype": "float64", "l2": 1e-3})
+    with torch.no_grad():
+        assert (free.log_odds(small_data.contexts.double()) - odds).abs().max() > 0.1
+
+
+@pytest.mark.parametrize("optimizer,context_l2", [("newton", None), ("lbfgs", None),
+                                                  ("newton", 1e-1)])
+def test_the_optimum_is_the_one_scikit_learn_finds(optimizer, context_l2):
     """The objective is 48 independent L2-regularized logistic regressions (one per
     parameter, rows = context x level, features = value features x context features):
     scikit-learn's LogisticRegression on those product features gives the same weights'
-    probabilities, and the trainer's gradient test certifies it is at the optimum."""
+    probabilities, and the trainer's gradient test certifies it is at the optimum. With
+    ``context_l2`` the context features' weights pay that penalty instead: scikit-learn's
+    single penalty then sees the context features scaled by sqrt(l2 / context_l2)."""
     from sklearn.linear_model import LogisticRegression
 
     spec = FeatureSpec(TINY)
@@ -350,13 +374,18 @@ def test_the_optimum_is_the_one_scikit_learn_finds(optimizer):
     l2 = 1e-3
     model, metrics = train(FactorGraph(spec), data, {"optimizer": optimizer, "lr": 1.0,
                                                      "dtype": "float64", "l2": l2,
+                                                     "context_l2": context_l2,
                                                      "epochs": 2000, "grad_tol": 1e-9})
     assert metrics["converged"] and metrics["gap_bound"] < 1e-12
     g = model._active_values  # 48 x L x V'
-    x = data.contexts.double()  # contexts x C
+    scale = torch.ones(data.contexts.shape[1], dtype=torch.float64)
+    if context_l2:
+        scale[:] = (l2 / context_l2) ** 0.5
+        scale[spec.context_groups()["behavior"]] = 1.0
+    x = data.contexts.double() * scale  # contexts x C, as scikit-learn sees them
     total = float(data.weight.sum())
     with torch.no_grad():
-        ours = model.log_p_true(x).exp()  # contexts x 48 x L
+        ours = model.log_p_true(data.contexts.double()).exp()  # contexts x 48 x L
     for p in range(48):
         rows = data.parameter == p
         features = (g[p, data.level[rows]][:, :, None] * x[data.context[rows]][:, None, :])
