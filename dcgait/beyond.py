@@ -582,26 +582,31 @@ def plot_cells(summary: list[dict], rows: list[dict], case: str, path, methods=N
     robots = list(dict.fromkeys(r["robot"] for r in rows if r["case"] == case))
     cols = min(2, len(robots))
     nrows = -(-len(robots) // cols)
-    fig, axes = plt.subplots(nrows, cols, figsize=(5.2 * cols, 3.4 * nrows), squeeze=False)
+    fig, axes = plt.subplots(nrows, cols, figsize=(max(5.2 * cols, 8.5), 3.4 * nrows + 1.0),
+                             squeeze=False)
+    spread = 0.004 / len(methods)  # dodge the methods around each height
     for ax, robot in zip(axes.flat, robots):
         for k, method in enumerate(methods):
             cells = sorted((s for s in summary if s["robot"] == robot
                             and s["method"] == method), key=lambda s: s["height"])
-            h = np.array([c["height"] for c in cells]) + (k - 1.5) * 0.0006  # dodge
+            h = np.array([c["height"] for c in cells]) + (k - (len(methods) - 1) / 2) * spread
             med = np.array([c["median"] for c in cells])
             err = np.array([[c["median"] - c["ci_low"] for c in cells],
                             [c["ci_high"] - c["median"] for c in cells]])
-            ax.errorbar(h, med, yerr=err, marker="o", capsize=3, label=LABELS[method])
+            ax.errorbar(h, med, yerr=err, marker="o", capsize=3, label=LABELS[method],
+                        color=plt.cm.tab10(k % 10))
         ax.set_title(robot, fontsize=9)
         ax.set_xlabel("obstacle height (m)")
         ax.set_ylabel("reward (eq. 4)")
         ax.axhline(0, color="grey", lw=0.5)
-    axes.flat[0].legend(fontsize=7)
+    handles, labels = axes.flat[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=3, fontsize=7, frameon=False)
     for ax in list(axes.flat)[len(robots):]:
         ax.set_visible(False)
     fig.suptitle(("unseen robots" if case == "unseen" else "robots with a failed joint")
-                 + ": median of the kept candidate, 95 % bootstrap CI", fontsize=10)
-    fig.tight_layout()
+                 + ": median of the kept gait on fresh rollouts, 95 % bootstrap CI",
+                 fontsize=10)
+    fig.tight_layout(rect=(0, 0.9 / (3.4 * nrows + 1.0), 1, 1))
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return path
