@@ -1,0 +1,2 @@
+- held_out=true
+- train=shrunk
