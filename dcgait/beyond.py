@@ -32,9 +32,10 @@ and references:
   ``gm_paper`` cannot see damage at all.
 
 **Fresh rollouts**: each method chooses on the protocol's rollouts (``phase`` "protocol");
-its kept gait is rolled out again on ``heldout_rollouts`` fresh seeds (from ``seed +
-1000``, ``phase`` "fresh"), and every reported figure and paired test (Wilcoxon by seed,
-Holm across the cells of a case, :func:`dcgait.experiments.paired_tests`) is on those.
+its kept gait is rolled out again on ``heldout_rollouts`` fresh seeds
+(:meth:`dcgait.seeds.SeedPlan.fresh`, ``phase`` "fresh"), and every reported figure and
+paired test (Wilcoxon by seed, Holm across the cells of a case,
+:func:`dcgait.experiments.paired_tests`) is on those.
 
 **Adapting with the same budget** (``config.adapt``): the ``adapt_*`` methods spend the
 protocol's rollouts on more, and more varied, proposals: ``adapt.candidates`` (a model's
@@ -78,6 +79,7 @@ from .ga import GAConfig, RolloutFitness, random_params
 from .library import BehaviorLibrary, Example, learn_example
 from .robot import JointFault, Morphology
 from .search import beam_search, check_screen_budget, infer_beams, screen, verify
+from .seeds import SeedPlan
 from .sim import Terrain
 
 UNSEEN_METHODS = ("ga", "ga_snapped", "gm_expanded", "gm_paper", "retrieval", "context_free",
@@ -203,11 +205,10 @@ class Beyond:
         self.models, self.paper, self.evaluator, self.config = (models, paper_library,
                                                                 evaluator, config)
         self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
-        self.seeds = [config.seed + i for i in range(config.rollouts)]
-        self.fresh_seeds = [config.seed + 1000 + i for i in range(config.heldout_rollouts)]
-        # screening seeds, disjoint from the confirmation (= self.seeds) and held-out ones
-        self.screen_seeds = [config.seed + 100 + i
-                             for i in range(config.adapt.get("screen_rollouts", 0))]
+        self.plan = SeedPlan(config.seed)
+        self.seeds = self.plan.protocol(config.rollouts)
+        self.fresh_seeds = self.plan.fresh(config.heldout_rollouts)
+        self.screen_seeds = self.plan.screen(config.adapt.get("screen_rollouts", 0))
         examples = list(paper_library) + list(expanded_library)
         # what retrieval and the context-free model answer from: every library gm_expanded
         # learned from, in its features and on its grid
@@ -305,8 +306,7 @@ class Beyond:
         "protocol") and the kept gait's fresh ones (``phase`` "fresh")."""
         rows = []
         for m_index, method in enumerate(self.config.methods(case)):
-            generator = torch.Generator().manual_seed(
-                self.config.seed + 1000 * round(height * 1000) + m_index)
+            generator = self.plan.cell_generator(round(height * 1000), m_index)
             params = self.proposals(method, robot, base, height, generator)
             if method.startswith("adapt_"):
                 results, best = screen(params, robot, self.world(height), self.evaluator,
@@ -333,9 +333,9 @@ class Beyond:
         """Best median reward so far after each candidate (each model's sampling, retrieval,
         random), and each method's final incumbent's median on the fresh seeds."""
         cfg = self.config
-        seeds = [cfg.seed + 500 + i for i in range(cfg.efficiency_rollouts)]
-        fitness = RolloutFitness(self.evaluator, robot, self.world(height), seeds)
-        generator = torch.Generator().manual_seed(cfg.seed + 7)
+        fitness = RolloutFitness(self.evaluator, robot, self.world(height),
+                                 self.plan.efficiency(cfg.efficiency_rollouts))
+        generator = self.plan.efficiency_generator()
         recorded = {method: Recorded(fitness) for method in EFFICIENCY_METHODS}
         for method in MODELS:
             model, discretization = self.models[method]
@@ -441,11 +441,12 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
     """The report's section on unseen and damaged robots (markdown lines); ``summary`` is
     :func:`dcgait.experiments.summarize` of the fresh rollouts, ``tested``
     :func:`comparisons`."""
+    plan = SeedPlan(config.seed)
     lines = ["## Beyond the paper: unseen robots and failed joints", "",
              f"Each method chooses its gait on the protocol of Figs. 5-6 ({config.candidates} "
              f"candidates x {_rollouts(config.rollouts)}, seeds from {config.seed}); every "
              f"figure is that gait's {_rollouts(config.heldout_rollouts)} on seeds no choice "
-             f"saw (from {config.seed + 1000}): median (95 % bootstrap CI). Paired tests: "
+             f"saw (from {plan.fresh(1)[0]}): median (95 % bootstrap CI). Paired tests: "
              "Wilcoxon signed-rank by seed on those rollouts, Holm-corrected across the cells "
              "of each case and comparison; a win or a loss counts only at Holm p < 0.05.", ""]
     for case, title in (("unseen", "Unseen robots and heights"),
@@ -467,7 +468,7 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
                       f"{a['candidates']} proposals per method (a model's {config.candidates} "
                       "beams, then draws from its per-parameter distributions; uniform draws "
                       f"for random), each on {_rollouts(a['screen_rollouts'])} (seeds from "
-                      f"{config.seed + 100}); the {a['keep']} best also on the "
+                      f"{plan.screen(1)[0]}); the {a['keep']} best also on the "
                       f"{_rollouts(config.rollouts)} of the protocol, the best median over all "
                       f"of its rollouts kept: {budget} rollouts per method (the protocol: "
                       f"{config.candidates * config.rollouts}). Fresh rollouts as above.", ""]

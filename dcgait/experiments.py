@@ -61,6 +61,7 @@ from .search import (
     screen,
     verify,
 )
+from .seeds import SeedPlan
 from .sim import Terrain
 
 METHODS = ("ga", "ga_flat", "random", "graphical_model")
@@ -153,13 +154,11 @@ class Experiment:
         self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
         self.cache = cache
         self.train_config = train_config
-        self.seeds = [config.seed + i for i in range(config.rollouts)]
+        self.plan = SeedPlan(config.seed)
+        self.seeds = self.plan.protocol(config.rollouts)
         # every reported figure: the kept candidate again, on seeds no selection saw
-        self.fresh_seeds = [config.seed + 200 + i
-                            for i in range(config.fresh_rollouts or config.rollouts)]
-        # the screened methods' first round, disjoint from every other evaluation's seeds
-        self.screen_seeds = [config.seed + 100 + i
-                             for i in range(config.screen.get("screen_rollouts", 0))]
+        self.fresh_seeds = self.plan.fresh(config.fresh_rollouts or config.rollouts)
+        self.screen_seeds = self.plan.screen(config.screen.get("screen_rollouts", 0))
         params = torch.stack([ex.params_tensor() for ex in library])
         # "ranges that span the values obtained by the genetic algorithm for each parameter"
         self.random_low, self.random_high = params.min(0).values, params.max(0).values
@@ -224,8 +223,7 @@ class Experiment:
         rows = []
         for h_index, height in enumerate(self.config.heights):
             for m_index, method in enumerate(self.config.methods()):
-                generator = torch.Generator().manual_seed(
-                    self.config.seed + 1000 * h_index + m_index)
+                generator = self.plan.cell_generator(h_index, m_index)
                 params = self.candidates(method, robot, height, generator)
                 rows += self._judge(method, robot_name, robot, height, params,
                                     screened=method in SCREENED_METHODS)
@@ -245,10 +243,10 @@ class Experiment:
         """
         cfg = self.config
         robot, world = Morphology.preset(robot_name), self.world(height)
-        seeds = [cfg.seed + 500 + i for i in range(cfg.efficiency_rollouts)]
-        fitness = RolloutFitness(self.evaluator, robot, world, seeds)
+        fitness = RolloutFitness(self.evaluator, robot, world,
+                                 self.plan.efficiency(cfg.efficiency_rollouts))
         budget = cfg.efficiency_budget
-        generator = torch.Generator().manual_seed(cfg.seed + 7)
+        generator = self.plan.efficiency_generator()
         recorded = {method: Recorded(fitness) for method in EFFICIENCY_METHODS}
         recorded["graphical_model"](gm_proposals(self.model, self.discretization, robot,
                                                  height, budget, cfg.candidates, generator))
@@ -293,7 +291,7 @@ class Experiment:
         model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
             rest, self.spec, self.discretization), self.train_config, seed=0)
         robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.candidates
-        generator = torch.Generator().manual_seed(self.config.seed + 300)
+        generator = self.plan.held_out_context_generator()
         levels, _ = beam_search(marginal_table(rest, self.discretization), n)
         proposals = {
             "ga": max(held, key=lambda ex: ex.reward).params_tensor()[None],
@@ -355,7 +353,7 @@ class Experiment:
         context_free = self.discretization.to_values(levels).double()
         rows = []
         for h_index, height in enumerate(self.config.generalization_heights):
-            generator = torch.Generator().manual_seed(self.config.seed + 77 + h_index)
+            generator = self.plan.held_out_robot_generator(h_index)
             proposals = {
                 "graphical_model": infer_beams(model, self.spec, self.discretization, robot,
                                                height, width=self.config.candidates)[1],

@@ -264,7 +264,7 @@ def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
     # and every method's kept gait on 2 fresh seeds
     fresh = [r for r in rows if r["phase"] == "fresh"]
     assert len(fresh) == 2 * (7 + 3 + 10 + 4) and {int(r["seed"]) for r in fresh} == {
-        2001000, 2001001}
+        2000200, 2000201}
     screened = [r for r in damaged if r["method"] == "adapt_gm_expanded"]
     kept = [r for r in screened if r["chosen"] == "True"]
     # the kept proposal was screened (seed 2000100) and confirmed (the protocol's seeds)
@@ -297,7 +297,7 @@ def test_reproduce_beyond_quick_writes_every_artifact(expanded, tmp_path):
         assert (tmp_path / name).stat().st_size > 0, name
     text = (tmp_path / "report.md").read_text()
     assert "Unseen robots and heights" in text and "Robots with a failed joint" in text
-    assert "2 rollouts on seeds no choice saw (from 2001000)" in text
+    assert "2 rollouts on seeds no choice saw (from 2000200)" in text
     assert "| graphical model, expanded library | retrieval (nearest library gaits) | 1 |" in text
     assert "| graphical model, expanded library, screened | intact robot's gait (expanded " \
            "model) | 1 |" in text

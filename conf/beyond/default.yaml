@@ -36,8 +36,8 @@ ga: {population: 20, generations: 6, offspring: 10, tournament: 3, mutation_rate
      mutation_scale: 0.1, include_tripod: true, rollouts: 2, reevaluate: 3,
      reselect: 3, reselect_rollouts: 6}
 bootstrap_resamples: 2000
-# the kept gait of every method again on fresh seeds (from seed + 1000), which none chose by;
-# every figure and paired test is on these. 12 pairs: the smallest Wilcoxon p (2 / 2^12)
+# the kept gait of every method again on fresh seeds (from seed + 200, dcgait.seeds), which
+# none chose by; every figure and paired test is on these. 12 pairs: the smallest Wilcoxon p (2 / 2^12)
 # clears Holm's first threshold over 12 cells (0.05 / 12), which 8 pairs cannot
 heldout_rollouts: 12
 # The same budget on screened proposals (dcgait.search.screen): 16 proposals (the 8 beams,
