@@ -48,7 +48,6 @@ from ._io import atomic_write
 from .cpg import CPG, param_names
 from .factor_graph import CheckpointError, FactorGraph, Scorer, load_checkpoint
 from .features import ContextEncoder, Discretization, FeatureSpec, validate_height
-from .library import MAX_OBSTACLE_HEIGHT
 from .robot import (
     JOINT_LIMITS,
     JOINT_VELOCITY,
@@ -60,6 +59,7 @@ from .robot import (
     joint_names,
 )
 from .search import BeamSearch
+from .sim import MAX_OBSTACLE_HEIGHT
 
 __all__ = [
     "ContextScorer",

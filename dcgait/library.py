@@ -31,12 +31,11 @@ from .cpg import CPG, PARAM_RANGES, param_kinds, param_names
 from .evaluators import Evaluator
 from .ga import GAConfig, RolloutFitness, SteadyStateGA
 from .robot import LINKS, PRESETS, SYMMETRIES, JointFault, Morphology, sample_morphology
-from .sim import Terrain
+from .sim import MAX_OBSTACLE_HEIGHT, Terrain
 
 FORMAT = "dcgait.behavior_library"
 VERSION = 1
 BEHAVIORS: tuple[str, ...] = ("walk",)
-MAX_OBSTACLE_HEIGHT = 0.1
 
 DEFAULT_LIBRARY = Path(__file__).resolve().parent / "data" / "library.json"
 #: Sampled and damaged robots (conf/library/expanded.yaml), beside the paper's library.
