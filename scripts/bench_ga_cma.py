@@ -1,6 +1,6 @@
 """GA against CMA-ES at equal numbers of rollouts, on library entries' worlds.
 
-    python scripts/bench_search.py [--evaluations 200] [--entries normal_h0.000_s0 ...]
+    python scripts/bench_ga_cma.py [--evaluations 200] [--entries normal_h0.000_s0 ...]
 
 Both optimise the same fitness (median reward over the GA's rollout seeds) from the same
 budget of candidate evaluations; prints the best reward reached after 25 %, 50 % and 100 %
