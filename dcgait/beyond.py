@@ -12,7 +12,7 @@ judged by ``rollouts`` seeded simulations, the best median kept):
 against what the libraries give without a model, each with as many candidates:
 
 - ``retrieval``: the gaits of the nearest library contexts under the expanded model's own
-  context features (:func:`dcgait.experiments.retrieve`, over every library it learned from);
+  context features (:func:`dcgait.features.retrieve`, over every library it learned from);
 - ``context_free``: the beams of the libraries' marginal level distributions (the factor
   graph without context features);
 - ``random``: uniform within the range the GA's gaits span over every library, symmetric
@@ -69,12 +69,11 @@ from .experiments import (
     median_of,
     paired_tests,
     resolution,
-    retrieve,
     rollouts_to_reach,
     running_best,
 )
 from .factor_graph import FactorGraph, marginal_table
-from .features import Discretization
+from .features import Discretization, retrieve
 from .ga import GAConfig, RolloutFitness, random_params
 from .library import BehaviorLibrary, Example, learn_example
 from .robot import JointFault, Morphology

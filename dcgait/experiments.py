@@ -48,7 +48,7 @@ import torch
 from .cpg import param_bounds
 from .evaluators import Evaluator
 from .factor_graph import FactorGraph, context_key, marginal_table, train
-from .features import Discretization, FeatureSpec, LabelledSet
+from .features import Discretization, FeatureSpec, LabelledSet, retrieve
 from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
 from .library import BehaviorLibrary, Example, learn_example
 from .robot import Morphology
@@ -383,22 +383,6 @@ class Recorded:
     def candidates(self, budget: int) -> tuple[torch.Tensor, torch.Tensor]:
         """The first ``budget`` candidates (``n x 48``) and their scores (``n``)."""
         return torch.cat(self._params)[:budget], torch.cat(self._scores)[:budget]
-
-
-def retrieve(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology, height: float,
-             n: int, behavior: str = "walk") -> torch.Tensor:
-    """Nearest-neighbour retrieval: the library gaits of the contexts nearest to the query,
-    ``n x 48`` (fewer if the library is smaller), nearest first.
-
-    The distance is the model's own: the number of the spec's boolean context features
-    (behavior, height thresholds, leg-geometry thresholds, damage) on which the two contexts
-    differ; ties go to the nearer obstacle height, then to the better-rewarded gait.
-    """
-    query = spec.context_features(robot, height, behavior)
-    scored = sorted(library, key=lambda ex: (
-        int((spec.context_features(ex.morphology, ex.obstacle_height, ex.behavior) != query)
-            .sum()), abs(ex.obstacle_height - height), -ex.reward))
-    return torch.stack([ex.params_tensor() for ex in scored[:n]])
 
 
 #: candidates after which the efficiency study re-rolls each method's incumbent on fresh seeds

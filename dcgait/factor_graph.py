@@ -50,7 +50,7 @@ from torch import Tensor
 
 from ._io import atomic_write
 from .cpg import param_kinds
-from .features import KINDS, Discretization, FeatureSpec, LabelledSet
+from .features import KINDS, Discretization, FeatureSpec, LabelledSet, retrieve
 from .library import BehaviorLibrary, Example
 
 CHECKPOINT_FORMAT = "dcgait.factor_graph"
@@ -689,7 +689,9 @@ def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
     """Hold out each example (or each context with all its examples), train on the rest and
     score the held-out gaits' nearest levels — beside the context-free predictor that
     answers every parameter's most common level among the training examples (ties: the
-    lowest level), which a model must beat to have learned anything from the context.
+    lowest level), which a model must beat to have learned anything from the context, and
+    retrieval, which answers the nearest training context's gait
+    (:func:`dcgait.features.retrieve`).
 
     Args:
         by: ``"example"`` (one GA run out at a time) or ``"context"`` (every example of
@@ -698,8 +700,8 @@ def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
             :func:`split_contexts`); the rest of the library always trains.
 
     Returns:
-        ``accuracy`` and ``context_free`` (mean held-out nearest-level accuracies) and
-        ``per_example`` (``{id: (model, context-free)}``).
+        ``accuracy``, ``context_free`` and ``retrieval`` (mean held-out nearest-level
+        accuracies) and ``per_example`` (``{id: (model, context-free, retrieval)}``).
     """
     if by not in ("example", "context"):
         raise ValueError(f"leave_one_out: by={by!r}, choose 'example' or 'context'")
@@ -718,14 +720,19 @@ def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
         model, _ = train(FactorGraph(spec), LabelledSet.from_library(rest, spec, discretization),
                          cfg, seed=seed)
         common = marginal_table(rest, discretization).argmax(dim=1)
+        first = held_out[0]
+        nearest = discretization.to_levels(retrieve(rest, spec, first.morphology,
+                                                    first.obstacle_height, 1, first.behavior)[0])
         for example in held_out:
             test = LabelledSet.from_library([example], spec, discretization)
             truth = discretization.to_levels(example.params_tensor())
             per_example[example.id] = (nearest_level_accuracy(model, test),
-                                       float((truth == common).double().mean()))
+                                       float((truth == common).double().mean()),
+                                       float((truth == nearest).double().mean()))
     n = len(per_example)
-    return {"accuracy": sum(m for m, _ in per_example.values()) / n,
-            "context_free": sum(c for _, c in per_example.values()) / n,
+    return {"accuracy": sum(m for m, _, _ in per_example.values()) / n,
+            "context_free": sum(c for _, c, _ in per_example.values()) / n,
+            "retrieval": sum(r for _, _, r in per_example.values()) / n,
             "per_example": per_example}
 
 

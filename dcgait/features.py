@@ -637,3 +637,19 @@ def _thresholds(where: str, values) -> list[float]:
             raise ValueError(f"{where}: {t!r} is not a finite number (metres)")
         out.append(float(t))
     return out
+
+
+def retrieve(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology, height: float,
+             n: int, behavior: str = "walk") -> torch.Tensor:
+    """Nearest-neighbour retrieval: the library gaits of the contexts nearest to the query,
+    ``n x 48`` (fewer if the library is smaller), nearest first.
+
+    The distance is the model's own: the number of the spec's boolean context features
+    (behavior, height thresholds, leg-geometry thresholds, damage) on which the two contexts
+    differ; ties go to the nearer obstacle height, then to the better-rewarded gait.
+    """
+    query = spec.context_features(robot, height, behavior)
+    scored = sorted(library, key=lambda ex: (
+        int((spec.context_features(ex.morphology, ex.obstacle_height, ex.behavior) != query)
+            .sum()), abs(ex.obstacle_height - height), -ex.reward))
+    return torch.stack([ex.params_tensor() for ex in scored[:n]])

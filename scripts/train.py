@@ -89,12 +89,13 @@ def held_out_report(library, spec: FeatureSpec, discretization: Discretization,
              f"optimizer {train_cfg.optimizer}. L2: the penalty of every weight; context L2: "
              "that of the weights on context features other than the behavior's (above L2, "
              "the model leans toward the library's level frequencies).", "",
-             "| held out | L2 | context L2 | model | context-free (most common level) |",
-             "|---|---|---|---|---|"]
+             "| held out | L2 | context L2 | model | context-free (most common level) | "
+             "retrieval (nearest context's gait) |", "|---|---|---|---|---|---|"]
     for by in ("example", "context"):
         result = run(by)
         lines.append(f"| one {by} at a time | {penalties(train_cfg)} | "
-                     f"{result['accuracy']:.3f} | {result['context_free']:.3f} |")
+                     f"{result['accuracy']:.3f} | {result['context_free']:.3f} | "
+                     f"{result['retrieval']:.3f} |")
     validation, test = split_contexts(library, seed=cfg.split_seed)
     names = {context_key(e): f"{e.morphology.name} {e.obstacle_height:.3f} m" for e in library}
     grid = [replace(train_cfg, l2=float(l2), context_l2=None if c is None else float(c))
@@ -106,14 +107,20 @@ def held_out_report(library, spec: FeatureSpec, discretization: Discretization,
     for config, result in scores:
         lines.append(f"| {len(validation)} validation contexts, one at a time | "
                      f"{penalties(config)}{' (chosen)' if config is best else ''} | "
-                     f"{result['accuracy']:.3f} | {result['context_free']:.3f} |")
+                     f"{result['accuracy']:.3f} | {result['context_free']:.3f} | "
+                     f"{result['retrieval']:.3f} |")
     final = run("context", best, test)
     lines.append(f"| **{len(test)} test contexts, one at a time** | {penalties(best)} | "
-                 f"**{final['accuracy']:.3f}** | **{final['context_free']:.3f}** |")
-    verdict = "above" if final["accuracy"] > final["context_free"] else "not above"
+                 f"**{final['accuracy']:.3f}** | **{final['context_free']:.3f}** | "
+                 f"**{final['retrieval']:.3f}** |")
+    def verdict(rival: str) -> str:
+        return "above" if final["accuracy"] > final[rival] else "not above"
+
     lines += ["", f"On the test contexts, with the penalties the validation contexts chose, "
-              f"the model is {verdict} the context-free predictor ({final['accuracy']:.3f} vs "
-              f"{final['context_free']:.3f}). Split seed {cfg.split_seed}; validation: "
+              f"the model is {verdict('context_free')} the context-free predictor "
+              f"({final['accuracy']:.3f} vs {final['context_free']:.3f}) and "
+              f"{verdict('retrieval')} retrieval ({final['retrieval']:.3f}). Split seed "
+              f"{cfg.split_seed}; validation: "
               + ", ".join(names[k] for k in validation) + "; test: "
               + ", ".join(names[k] for k in test) + "."]
     return "\n".join(lines) + "\n"

@@ -285,11 +285,12 @@ def test_nearest_level_accuracy_and_leave_one_out(small_data):
     library = synthetic_library(4, seed=1)
     result = leave_one_out(library, small_data.spec, Discretization(), FAST | {"epochs": 5})
     assert set(result["per_example"]) == set(library.ids())
-    assert 0.0 <= result["accuracy"] <= 1.0 and 0.0 <= result["context_free"] <= 1.0
-    # Every example with one gait: the most common level is always right.
+    assert all(0.0 <= result[k] <= 1.0 for k in ("accuracy", "context_free", "retrieval"))
+    # Every example with one gait: the most common level and the nearest gait are right.
     same = [dataclasses.replace(e, params=library.examples[0].params) for e in library]
-    assert leave_one_out(same, small_data.spec, Discretization(), FAST | {"epochs": 1},
-                         by="context")["context_free"] == 1.0
+    both = leave_one_out(same, small_data.spec, Discretization(), FAST | {"epochs": 1},
+                         by="context")
+    assert both["context_free"] == both["retrieval"] == 1.0
     # Two GA runs of one context leave together: the other one's gait is not in training.
     twin = dataclasses.replace(library.examples[0], id="twin", params=library.examples[1].params)
     held = leave_one_out([*library, twin], small_data.spec, Discretization(),
