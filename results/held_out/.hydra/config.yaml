@@ -113,9 +113,11 @@ train:
   batch_size: 0
   epochs: 1000
   l2: 0.0001
+  context_l2: null
   true_class_weight: 1.0
   tol: 0.0001
   patience: 3
+  grad_tol: 1.0e-06
   dtype: float32
   log_every: 10
   histogram_every: 25
@@ -188,4 +190,10 @@ held_out_l2:
 - 0.001
 - 0.01
 - 0.1
+held_out_context_l2:
+- null
+- 0.001
+- 0.003
+- 0.01
+- 0.03
 split_seed: 0

@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /work/run_wt/out/held_out
+    dir: /tmp/held_paper
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -112,7 +112,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/work/run_wt/out/held_out
+    - hydra.run.dir=/tmp/held_paper
     - hydra.mode=RUN
     task:
     - held_out=true
@@ -133,18 +133,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/run_wt
+    cwd: /work/main
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/run_wt/conf
+    - path: /work/main/conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/run_wt/out/held_out
+    output_dir: /tmp/held_paper
     choices:
       library: paper
       train: default
