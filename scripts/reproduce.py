@@ -122,13 +122,13 @@ def main(cfg: DictConfig) -> None:
             beyond = Beyond({"gm_paper": (model, discretization),
                              "gm_expanded": (expanded_graph, expanded_discretization)},
                             library, expanded, ev, beyond_config, base_terrain)
+            # the cells depend on these settings and the bytes of these files, not their paths
             key = hashlib.sha256(json.dumps(
-                {k: record[k] for k in ("expanded_libraries", "expanded_checkpoint")}
-                | {"config": {k: record["config"][k] for k in ("beyond", "sim", "cpg",
+                {"config": {k: record["config"][k] for k in ("beyond", "sim", "cpg",
                                                              "terrain")},
-                   "data": [file_sha256(p) for p in (cfg.library.path, cfg.checkpoint,
-                                                     *cfg.expanded_library_files,
-                                                     expanded_path)]},
+                 "data": [file_sha256(p) for p in (cfg.library.path, cfg.checkpoint,
+                                                   *cfg.expanded_library_files,
+                                                   expanded_path)]},
                 sort_keys=True, default=str).encode()).hexdigest()
             sections += beyond_stage(beyond, beyond_config, out,
                                      Path(cfg.cache).with_name("beyond_cells.json"), key)
