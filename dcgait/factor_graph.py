@@ -470,12 +470,20 @@ def _train_lbfgs(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig
         if converged or stalled:
             break
     model._set_active_weights(weights(half.detach()))
+    return _at_optimum(model, labelled_set, cfg, writer, seed, loss, iterations, converged,
+                       grad_norm, time.perf_counter() - start)
+
+
+def _at_optimum(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig, writer,
+                seed: int, loss: float, iterations: int, converged: bool, grad_norm: float,
+                seconds: float) -> tuple[FactorGraph, dict]:
+    """The closing histograms, hparams and metrics of the gradient-tested trainers."""
     if writer is not None:
         for kind, w in model.factor_weights().items():
             writer.add_histogram(f"factor/{kind}", w, iterations)
     metrics = {"loss": loss, "nearest_level_accuracy": nearest_level_accuracy(model,
                labelled_set), "epochs": iterations, "converged": converged,
-               "seconds": time.perf_counter() - start, "gradient_norm": grad_norm,
+               "seconds": seconds, "gradient_norm": grad_norm,
                "gap_bound": grad_norm ** 2 / cfg.l2 if cfg.l2 > 0 else math.inf}
     _close(writer, cfg, seed, metrics)
     return model, metrics
@@ -561,28 +569,24 @@ def _train_newton(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfi
         margin = margin - t[:, None] * step_margin
         value = objective(alpha, margin)
         iterations += 1
-    d = torch.einsum("pil,plv,ic->pvc", alpha.reshape(48, contexts, levels), g, x)
-    dtype = getattr(torch, cfg.dtype)
-    model._set_active_weights(torch.stack([-0.5 * d, 0.5 * d], dim=2).to(dtype))
-    loss = float(value.sum())
-    if writer is not None:
-        for kind, w in model.factor_weights().items():
-            writer.add_histogram(f"factor/{kind}", w, iterations)
-    metrics = {"loss": loss, "nearest_level_accuracy": nearest_level_accuracy(model,
-               labelled_set), "epochs": iterations, "converged": converged,
-               "seconds": time.perf_counter() - start, "gradient_norm": grad_norm,
-               "gap_bound": grad_norm ** 2 / cfg.l2}
-    _close(writer, cfg, seed, metrics)
-    return model, metrics
+    _set_from_span(model, alpha, g, x)
+    return _at_optimum(model, labelled_set, cfg, writer, seed, float(value.sum()), iterations,
+                       converged, grad_norm, time.perf_counter() - start)
+
+
+def _set_from_span(model: FactorGraph, alpha: Tensor, g: Tensor, x: Tensor) -> Tensor:
+    """Set the model's weights from span coefficients ``alpha`` (``48 x E*L``) of the value
+    features ``g`` (``48 x L x V'``) and contexts ``x`` (``E x C``); returns ``d``."""
+    d = torch.einsum("pil,plv,ic->pvc", alpha.reshape(48, x.shape[0], g.shape[1]), g, x)
+    model._set_active_weights(torch.stack([-0.5 * d, 0.5 * d], dim=2).to(model.W.dtype))
+    return d
 
 
 def _log_newton(writer, model: FactorGraph, labelled_set: LabelledSet, alpha: Tensor,
                 g: Tensor, x: Tensor, loss: float, mu: float, iteration: int,
                 grad_norm: float) -> None:
     """TensorBoard scalars of one Newton iteration (the weights set from ``alpha``)."""
-    contexts, levels = x.shape[0], g.shape[1]
-    d = torch.einsum("pil,plv,ic->pvc", alpha.reshape(48, contexts, levels), g, x)
-    model._set_active_weights(torch.stack([-0.5 * d, 0.5 * d], dim=2).to(model.W.dtype))
+    d = _set_from_span(model, alpha, g, x)
     nll = loss - 0.5 * mu * float(d.square().sum())
     _log_scalars(writer, model, iteration, loss, nll,
                  nearest_level_accuracy(model, labelled_set))

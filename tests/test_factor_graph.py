@@ -220,6 +220,21 @@ def test_tensorboard_events_hold_scalars_histograms_and_hparams(small_data, tmp_
     assert "_hparams_/experiment" in events.PluginTagToContent("hparams")
 
 
+def test_newton_logs_each_iteration_and_context_l2_reaches_the_hparams(small_data, tmp_path):
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    _, metrics = train(FactorGraph(small_data.spec), small_data,
+                       {"optimizer": "newton", "dtype": "float64", "context_l2": 1e-2},
+                       log_dir=tmp_path)
+    events = EventAccumulator(str(tmp_path), size_guidance={"scalars": 0})
+    events.Reload()
+    gradient = [e.value for e in events.Scalars("train/gradient_norm")]
+    loss = [e.value for e in events.Scalars("train/loss")]
+    assert len(gradient) == metrics["epochs"] + 1 and gradient[-1] < 1e-6 < gradient[0]
+    assert loss[-1] == pytest.approx(metrics["loss"]) and loss[-1] < loss[0]
+    assert "_hparams_/experiment" in events.PluginTagToContent("hparams")
+
+
 def test_checkpoint_round_trip(small_data, tmp_path):
     model = train(FactorGraph(small_data.spec), small_data, FAST | {"epochs": 3})[0]
     discretization = Discretization()
