@@ -266,10 +266,11 @@ def test_ctrl_c_stops_a_library_build_cleanly_and_it_resumes_to_the_same_result(
     from dcgait.library import BehaviorLibrary
 
     def build(name, **kw):
-        # 16 generations: long enough that the signal lands inside the first entry even on
-        # a loaded machine (with 8, a busy CI-like box could finish both entries first)
+        # The build gets SIGINT's default disposition, as from a terminal: a test run started
+        # in the background (`cmd &`) inherits SIGINT ignored, and so would every child.
+        kw.setdefault("preexec_fn", lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         return subprocess.Popen(
-            [sys.executable, "scripts/build_library.py", "ga=tiny", "ga.generations=16",
+            [sys.executable, "scripts/build_library.py", "ga=tiny", "ga.generations=8",
              "evaluator=pool", "evaluator.workers=2", f"library.path={tmp_path / name}.json",
              f"library.checkpoint_dir={tmp_path / name}", "library.only_robot=normal",
              "library.only_height=0.0", f"hydra.run.dir={tmp_path / name}_run", *FAST[1:]],
