@@ -1,9 +1,10 @@
 """The markdown tables docs/results.md and the README quote, generated from a reproduction.
 
-    python scripts/results_tables.py results/paper
+    python scripts/results_tables.py results/paper results/beyond
 
 Reads ``rollouts.csv``, ``paired_tests.csv``, ``held_out_tests.csv`` and ``generalization.csv``
-of a ``dcgait reproduce stages=[paper]`` run and prints: the fresh-rollout medians of every
+of a ``dcgait reproduce stages=[paper]`` run (and ``beyond_tests.csv`` of a ``stages=[beyond]``
+run, when given) and prints: the fresh-rollout medians of every
 method per robot and height, per study the paired tests summarized as "cells with a higher
 median / significant wins / significant losses (Holm)", and the README's one-table summary
 (the variant the validation contexts chose, judged on the test contexts).
@@ -80,7 +81,7 @@ def chosen(tests: list[dict], variants: tuple[str, ...], retrieval: str) -> str:
     return max(variants, key=score)
 
 
-def summary(run: Path) -> list[str]:
+def summary(run: Path, beyond: Path | None = None) -> list[str]:
     """The README's table: higher median / significant wins / significant losses per study."""
     figs = read(run / "paired_tests.csv")
     rows = [("Figs. 5-6", "beams", figs, "graphical_model", RIVALS, None)]
@@ -103,6 +104,12 @@ def summary(run: Path) -> list[str]:
         tests = [{k: str(v) for k, v in t.items()} for t in
                  paired_tests(gen, "graphical_model", ("random", "retrieval", "context_free"))]
         rows.append(("unseen robots", "beams", tests, "graphical_model", RIVALS, None))
+    if beyond is not None:
+        tests = read(beyond / "beyond_tests.csv")
+        for case, study in (("unseen", "unseen robots, expanded model"),
+                            ("damaged", "failed joint, expanded model")):
+            rows.append((study, "beams", [t for t in tests if t["case"] == case],
+                         "gm_expanded", RIVALS, None))
     lines = ["| study | model | random | retrieval | context-free | GA |", "|---" * 6 + "|"]
     for study, label, tests, method, rivals, split in rows:
         cells = [cell(tests, method, rival, split) for rival in rivals]
@@ -114,6 +121,7 @@ def summary(run: Path) -> list[str]:
 
 def main() -> None:
     run = Path(sys.argv[1] if len(sys.argv) > 1 else "results/paper")
+    beyond = Path(sys.argv[2]) if len(sys.argv) > 2 else None
     print("\n".join(medians(read(run / "rollouts.csv"))))
     print("| study | model | rival: higher median / significant wins / significant losses |")
     print("|---|---|---|")
@@ -124,7 +132,7 @@ def main() -> None:
             lines += tests_summary(f"leave one context out, {split}", held, split)
     print("\n".join(lines))
     print("\nCells with a higher median / significant wins / significant losses (Holm):\n")
-    print("\n".join(summary(run)))
+    print("\n".join(summary(run, beyond)))
 
 
 if __name__ == "__main__":
