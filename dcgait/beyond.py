@@ -41,7 +41,7 @@ paired test (Wilcoxon by seed, Holm across the cells of a case,
 protocol's rollouts on more, and more varied, proposals: ``adapt.candidates`` (a model's
 beams, then draws from its per-parameter distributions; uniform draws for
 ``adapt_random``), each judged on ``adapt.screen_rollouts`` seeds, the ``adapt.keep`` best
-confirmed on the ``rollouts`` seeds (:func:`dcgait.search.screen`).
+confirmed on the ``rollouts`` seeds (:func:`dcgait.verify.screen`).
 
 **Sample efficiency**: the best median so far against rollouts spent, for sampling from each
 model's distribution (its beams first), retrieval (nearest first) and uniform random
@@ -75,11 +75,13 @@ from .experiments import (
 from .factor_graph import FactorGraph, marginal_table
 from .features import Discretization, retrieve
 from .ga import GAConfig, RolloutFitness, random_params
-from .library import BehaviorLibrary, Example, learn_example
+from .library import BehaviorLibrary, Example
+from .plans import learn_example
 from .robot import JointFault, Morphology
-from .search import beam_search, check_screen_budget, infer_beams, screen, verify
+from .search import beam_search, infer_beams
 from .seeds import SeedPlan
 from .sim import Terrain
+from .verify import check_screen_budget, screen, verify
 
 UNSEEN_METHODS = ("ga", "ga_snapped", "gm_expanded", "gm_paper", "retrieval", "context_free",
                   "random")

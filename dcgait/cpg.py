@@ -92,8 +92,10 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from dcgait.robot import JOINT_LIMITS, SIDE_SIGN
+from dcgait.robot import JOINT_LIMITS, NUM_LEGS, SIDE_SIGN
 
+#: CPG parameters per candidate: each leg's axes a, b and its row of the coupling matrix K.
+NUM_PARAMS = NUM_LEGS * (2 + NUM_LEGS)
 #: The paper's parameter ranges (Sec. IV); :func:`param_kinds` indexes this dict's keys.
 PARAM_RANGES: dict[str, tuple[float, float]] = {
     "a": (0.0, 4.5),
@@ -159,7 +161,7 @@ def validate_params(params: Tensor) -> None:
             ``params[9] (b1) = 7.0 is outside [0.0, 2.5]``.
     """
     p = torch.as_tensor(params)
-    if p.dim() not in (1, 2) or p.shape[-1] != 48:
+    if p.dim() not in (1, 2) or p.shape[-1] != NUM_PARAMS:
         raise ValueError(f"params: expected shape 48 or B x 48, got {tuple(p.shape)}")
     values = p.to(torch.float64)
     lo, hi = param_bounds()

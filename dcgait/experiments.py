@@ -13,7 +13,7 @@ by ``rollouts`` seeded simulations (eq. 4):
 4. ``graphical_model``: the ``candidates`` beams of the factor graph; the best median is kept.
 
 Beyond the paper, with ``config.screen`` set, the same budget of rollouts spent on more
-proposals (:func:`dcgait.search.screen`): ``graphical_model_screened`` (the beams, then draws
+proposals (:func:`dcgait.verify.screen`): ``graphical_model_screened`` (the beams, then draws
 from the model's per-parameter distributions) and ``random_screened`` (uniform draws, as
 ``random``), each judged on ``screen.screen_rollouts`` seeds and the ``screen.keep`` best on
 the ``rollouts`` seeds too. The paper's beams differ in a few of 48 levels, so its protocol
@@ -45,24 +45,18 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .cpg import param_bounds
+from .cpg import NUM_PARAMS, param_bounds
 from .evaluators import Evaluator
 from .factor_graph import FactorGraph, context_key, marginal_table, train
 from .features import Discretization, FeatureSpec, LabelledSet, retrieve
 from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
-from .library import BehaviorLibrary, Example, learn_example
+from .library import BehaviorLibrary, Example
+from .plans import learn_example
 from .robot import Morphology
-from .search import (
-    beam_search,
-    check_screen_budget,
-    infer_beams,
-    infer_candidates,
-    rank_gaits,
-    screen,
-    verify,
-)
+from .search import beam_search, infer_beams, infer_candidates, rank_gaits
 from .seeds import SeedPlan
 from .sim import Terrain
+from .verify import check_screen_budget, screen, verify
 
 METHODS = ("ga", "ga_flat", "random", "graphical_model")
 SCREENED_METHODS = ("graphical_model_screened", "random_screened")
@@ -471,7 +465,7 @@ def cma_trace(fitness, budget: int, seed: int, popsize: int = 8) -> list[float]:
     import cma
 
     lo, hi = (b.numpy() for b in param_bounds())
-    es = cma.CMAEvolutionStrategy(np.full(48, 0.5), 0.3, {
+    es = cma.CMAEvolutionStrategy(np.full(NUM_PARAMS, 0.5), 0.3, {
         "bounds": [0, 1], "popsize": popsize, "seed": seed % (2**31 - 1) + 1, "verbose": -9})
     recorded, evaluated = Recorded(fitness), 0
     while evaluated < budget:
@@ -645,7 +639,7 @@ def camera_frames(morphology: Morphology, terrain: Terrain, params: torch.Tensor
     from .sim import SimConfig, World, cpg_targets
 
     config = config or SimConfig()
-    targets = cpg_targets(params.reshape(1, 48), [seed], morphology, terrain, config)[0]
+    targets = cpg_targets(params.reshape(1, NUM_PARAMS), [seed], morphology, terrain, config)[0]
     world = World(morphology, terrain, config)
     p, c = world.p, world.client
     projection = p.computeProjectionMatrixFOV(60, size[0] / size[1], 0.01, 5, physicsClientId=c)
@@ -735,7 +729,7 @@ def plot_limit_cycles(params: torch.Tensor, path: Path, cpg=None, seconds: float
     cpg = cpg or CPG()
     steps = int(seconds * control_hz)
     with torch.no_grad():  # at the simulator's integration rate, sampled at the control rate
-        x, y = cpg.integrate(params.reshape(1, 48).double(), steps * substeps,
+        x, y = cpg.integrate(params.reshape(1, NUM_PARAMS).double(), steps * substeps,
                              1.0 / (control_hz * substeps))
     x, y = x[0, ::substeps].numpy(), y[0, ::substeps].numpy()
     t = np.arange(steps + 1) / control_hz

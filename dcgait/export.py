@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import copy
 import datetime
-import hashlib
 import json
 import math
 import os
@@ -45,9 +44,10 @@ import torch
 from torch import Tensor
 
 from ._io import atomic_write
-from .cpg import CPG, param_names
+from .cpg import CPG, NUM_PARAMS, param_names
 from .factor_graph import CheckpointError, FactorGraph, Scorer, load_checkpoint
 from .features import ContextEncoder, Discretization, FeatureSpec, validate_height
+from .provenance import file_sha256
 from .robot import (
     JOINT_LIMITS,
     JOINT_VELOCITY,
@@ -166,7 +166,7 @@ class RobotInference(torch.nn.Module):
         values = discretization.values.to(torch.float64).contiguous()
         self.register_buffer("level_values", values)
         # Flat offsets of each parameter's row, so one `take` maps B x R x 48 levels to values.
-        self.register_buffer("level_offsets", torch.arange(48) * values.shape[1])
+        self.register_buffer("level_offsets", torch.arange(NUM_PARAMS) * values.shape[1])
         self.behaviors = list(spec.behaviors)
         self.param_names = param_names()
         self.max_obstacle_height = MAX_OBSTACLE_HEIGHT
@@ -435,7 +435,7 @@ def _load(checkpoint_path: str | Path, spec: FeatureSpec | None, provenance: Map
     path = Path(checkpoint_path)
     model, discretization, training = load_checkpoint(path, spec)
     record = {"format": ARTIFACT_FORMAT, "version": ARTIFACT_VERSION,
-              "checkpoint": str(path.resolve()), "checkpoint_sha256": _sha256(path),
+              "checkpoint": str(path.resolve()), "checkpoint_sha256": file_sha256(path),
               "torch": torch.__version__, "dtype": "float64",
               "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
               "export": dict(provenance or {}), "training": training}
@@ -624,10 +624,3 @@ psi_i = arccos(min_j L_j3 / L_i3) with L_i3 leg i's tibia length, so that every 
 the depth of the shortest leg (0 on a symmetric robot).
 """
 
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with path.open("rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()

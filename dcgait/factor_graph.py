@@ -49,7 +49,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from ._io import atomic_write
-from .cpg import param_kinds
+from .cpg import NUM_PARAMS, param_kinds
 from .features import KINDS, Discretization, FeatureSpec, LabelledSet, retrieve
 from .library import BehaviorLibrary, Example
 
@@ -93,7 +93,7 @@ class FactorGraph(torch.nn.Module):
         index = torch.tensor([o + [v for v, kind in enumerate(kinds) if kind != KINDS[k]]
                               [:width - len(o)] for o, k in zip(own, param_kinds(), strict=True)])
         self.register_buffer("_value_index", index, persistent=False)
-        self.register_buffer("_parameter_index", torch.arange(48).unsqueeze(1),
+        self.register_buffer("_parameter_index", torch.arange(NUM_PARAMS).unsqueeze(1),
                              persistent=False)
         self.register_buffer("_active_values", self.value_features.gather(
             2, index.unsqueeze(1).expand(-1, spec.levels, -1)), persistent=False)
@@ -525,11 +525,11 @@ def _train_newton(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfi
     # true and false weight of every (parameter, context, level), over the objective's total
     index = (data.parameter * contexts + data.context) * levels + data.level
     weight = data.row_weight.to(f64) / data.total_weight
-    w_true = torch.zeros(48 * n, dtype=f64).index_add_(0, index, weight * (data.label == 1))
-    w_false = torch.zeros(48 * n, dtype=f64).index_add_(0, index, weight * (data.label == 0))
-    w_true, w_false = w_true.reshape(48, n), w_false.reshape(48, n)
+    zeros = torch.zeros(NUM_PARAMS * n, dtype=f64)
+    w_true = zeros.index_add(0, index, weight * (data.label == 1)).reshape(NUM_PARAMS, n)
+    w_false = zeros.index_add(0, index, weight * (data.label == 0)).reshape(NUM_PARAMS, n)
     gram = (torch.bmm(g, g.transpose(1, 2))[:, None, :, None, :]
-            * (x @ x.T)[None, :, None, :, None]).reshape(48, n, n)
+            * (x @ x.T)[None, :, None, :, None]).reshape(NUM_PARAMS, n, n)
     mu = 0.5 * cfg.l2
 
     def objective(alpha: Tensor, margin: Tensor) -> Tensor:
@@ -538,8 +538,8 @@ def _train_newton(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfi
                 + 0.5 * mu * (alpha * margin).sum(1))
 
     start = time.perf_counter()
-    alpha = torch.zeros(48, n, dtype=f64)
-    margin = torch.zeros(48, n, dtype=f64)
+    alpha = torch.zeros(NUM_PARAMS, n, dtype=f64)
+    margin = torch.zeros(NUM_PARAMS, n, dtype=f64)
     value = objective(alpha, margin)
     iterations, converged, grad_norm = 0, False, math.inf
     while True:
@@ -558,7 +558,7 @@ def _train_newton(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfi
         delta = torch.linalg.solve(system, r)
         step_margin = torch.bmm(gram, delta[:, :, None])[:, :, 0]
         slope = (r * step_margin).sum(1)  # -(directional derivative) along -delta
-        t = torch.ones(48, dtype=f64)
+        t = torch.ones(NUM_PARAMS, dtype=f64)
         for _ in range(40):
             trial = objective(alpha - t[:, None] * delta, margin - t[:, None] * step_margin)
             ok = (trial <= value - 1e-4 * t * slope) | (slope <= 0)
@@ -577,7 +577,7 @@ def _train_newton(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfi
 def _set_from_span(model: FactorGraph, alpha: Tensor, g: Tensor, x: Tensor) -> Tensor:
     """Set the model's weights from span coefficients ``alpha`` (``48 x E*L``) of the value
     features ``g`` (``48 x L x V'``) and contexts ``x`` (``E x C``); returns ``d``."""
-    d = torch.einsum("pil,plv,ic->pvc", alpha.reshape(48, x.shape[0], g.shape[1]), g, x)
+    d = torch.einsum("pil,plv,ic->pvc", alpha.reshape(NUM_PARAMS, x.shape[0], g.shape[1]), g, x)
     model._set_active_weights(torch.stack([-0.5 * d, 0.5 * d], dim=2).to(model.W.dtype))
     return d
 

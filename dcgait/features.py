@@ -32,7 +32,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
-from .cpg import PARAM_RANGES, param_kinds, param_names
+from .cpg import NUM_PARAMS, PARAM_RANGES, param_kinds, param_names
 from .library import BEHAVIORS, MAX_OBSTACLE_HEIGHT, BehaviorLibrary, Example
 from .robot import (
     LEG_FEATURE_NAMES,
@@ -40,6 +40,8 @@ from .robot import (
     LINKS,
     MAX_LENGTH,
     MIN_LENGTH,
+    NUM_JOINTS,
+    NUM_LEGS,
     Morphology,
     analytic_leg_features,
 )
@@ -101,7 +103,7 @@ class Discretization(torch.nn.Module):
             ``... x 48`` long tensor of levels in ``[0, levels)``.
         """
         params = torch.as_tensor(params)
-        if params.shape[-1:] != (48,):
+        if params.shape[-1:] != (NUM_PARAMS,):
             raise ValueError(f"params: expected shape ... x 48, got {tuple(params.shape)}")
         if not bool(torch.isfinite(params).all()):
             raise ValueError("params: not all finite, so they have no nearest level")
@@ -118,7 +120,7 @@ class Discretization(torch.nn.Module):
             ``... x 48`` values, dtype of :attr:`values`.
         """
         levels = torch.as_tensor(levels)
-        if levels.shape[-1:] != (48,) or levels.is_floating_point():
+        if levels.shape[-1:] != (NUM_PARAMS,) or levels.is_floating_point():
             raise ValueError(f"levels: expected an integer tensor ... x 48, got "
                              f"{levels.dtype} {tuple(levels.shape)}")
         if bool((levels < 0).any()) or bool((levels >= self.levels).any()):
@@ -260,7 +262,7 @@ class FeatureSpec:
         """
         kinds = torch.tensor(param_kinds())
         level = torch.arange(self.levels)
-        table = torch.zeros(48, self.levels, len(self._value_tests), dtype=torch.bool)
+        table = torch.zeros(NUM_PARAMS, self.levels, len(self._value_tests), dtype=torch.bool)
         for v, (kind, test, t) in enumerate(self._value_tests):
             holds = {"equal": level == t, "at_least": level >= t,
                      "near": (level - t).abs() <= 1}[test]
@@ -280,15 +282,15 @@ class FeatureSpec:
         per_leg = sum(len(t) for t in self.leg_thresholds.values())
         offset = nb + nh
         for column, thresholds in self.leg_thresholds.items():
-            groups[f"leg_{column}"] = [offset + leg * per_leg + j for leg in range(6)
+            groups[f"leg_{column}"] = [offset + leg * per_leg + j for leg in range(NUM_LEGS)
                                        for j in range(len(thresholds))]
             offset += len(thresholds)
-        offset = nb + nh + 6 * per_leg
+        offset = nb + nh + NUM_LEGS * per_leg
         per_joint = sum(len(t) for t in self.damage_thresholds.values())
         for test, thresholds in self.damage_thresholds.items():
             if thresholds:
                 groups[f"damage_{test}"] = [offset + joint * per_joint + j for joint in
-                                            range(18) for j in range(len(thresholds))]
+                                            range(NUM_JOINTS) for j in range(len(thresholds))]
             offset += len(thresholds)
         return groups
 
@@ -522,7 +524,7 @@ class LabelledSet:
         example_context = torch.tensor([c for c, _ in keys])
         example_levels = torch.tensor([lv for _, lv in keys])
         example_weight = torch.tensor([mass[k] for k in keys], dtype=torch.float64)
-        g, p, l = torch.meshgrid(torch.arange(len(keys)), torch.arange(48),
+        g, p, l = torch.meshgrid(torch.arange(len(keys)), torch.arange(NUM_PARAMS),
                                  torch.arange(spec.levels), indexing="ij")
         g, p, l = g.flatten(), p.flatten(), l.flatten()
         return cls(

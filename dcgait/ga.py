@@ -49,7 +49,7 @@ import torch
 from tqdm import tqdm
 
 from ._io import atomic_write
-from .cpg import param_bounds, param_kinds, tripod_params
+from .cpg import NUM_PARAMS, param_bounds, param_kinds, tripod_params
 from .evaluators import Evaluator
 from .robot import Morphology
 from .sim import Terrain
@@ -68,13 +68,13 @@ def random_params(n: int, generator: torch.Generator, symmetric: bool = True,
     lo, hi = param_bounds(torch.float64)
     lo = lo if low is None else torch.as_tensor(low, dtype=torch.float64)
     hi = hi if high is None else torch.as_tensor(high, dtype=torch.float64)
-    params = lo + torch.rand(n, 48, generator=generator, dtype=torch.float64) * (hi - lo)
+    params = lo + torch.rand(n, NUM_PARAMS, generator=generator, dtype=torch.float64) * (hi - lo)
     if symmetric:
         coupling = params.reshape(n, 6, 8)[:, :, 2:]
         upper = torch.triu(coupling, diagonal=1)
         params = params.reshape(n, 6, 8).clone()
         params[:, :, 2:] = upper + upper.transpose(1, 2)
-        params = params.reshape(n, 48)
+        params = params.reshape(n, NUM_PARAMS)
     return params
 
 
@@ -181,7 +181,7 @@ class SteadyStateGA:
         self.lo, self.hi = param_bounds(torch.float64)
         self.kinds = torch.tensor(param_kinds())
         self.generator = torch.Generator().manual_seed(self.seed)
-        self.population = torch.empty(0, 48, dtype=torch.float64)
+        self.population = torch.empty(0, NUM_PARAMS, dtype=torch.float64)
         self.scores = torch.empty(0, dtype=torch.float64)
         self.generation = 0
         self.step = 0  # steady-state steps taken; the initial population is step 0
@@ -230,7 +230,7 @@ class SteadyStateGA:
 
     # -- operators -----------------------------------------------------------------------
     def _uniform(self, n: int) -> torch.Tensor:
-        u = torch.rand(n, 48, generator=self.generator, dtype=torch.float64)
+        u = torch.rand(n, NUM_PARAMS, generator=self.generator, dtype=torch.float64)
         return self.lo + u * (self.hi - self.lo)
 
     def _tournament(self) -> int:
@@ -246,8 +246,8 @@ class SteadyStateGA:
 
     def _mutant(self, params: torch.Tensor) -> torch.Tensor:
         cfg = self.config
-        mutate = torch.rand(48, generator=self.generator) < cfg.mutation_rate
-        noise = torch.randn(48, generator=self.generator, dtype=torch.float64)
+        mutate = torch.rand(NUM_PARAMS, generator=self.generator) < cfg.mutation_rate
+        noise = torch.randn(NUM_PARAMS, generator=self.generator, dtype=torch.float64)
         child = params + mutate * noise * cfg.mutation_scale * (self.hi - self.lo)
         return torch.minimum(torch.maximum(child, self.lo), self.hi)
 
@@ -325,7 +325,7 @@ class SteadyStateGA:
         """Re-roll the ``reevaluate`` fittest that rest on their first rollouts only, until
         none does: a re-rolled leader that falls back lets such a member rise."""
         k, first = self.config.reevaluate, self.config.rollouts
-        empty = torch.empty(0, 48, dtype=torch.float64)
+        empty = torch.empty(0, NUM_PARAMS, dtype=torch.float64)
         for _ in range(self.config.population):
             unconfirmed = [m for m in self._order()[:k].tolist() if len(self.samples[m]) <= first]
             if not unconfirmed:
@@ -385,7 +385,7 @@ def gait_image(params: torch.Tensor, seconds: float = 2.0, size: int = 64) -> to
     from .cpg import CPG, PARAM_RANGES
 
     steps = int(seconds * 120)
-    x, y = CPG().integrate(params.reshape(1, 48).double(), steps, 1.0 / 120)
+    x, y = CPG().integrate(params.reshape(1, NUM_PARAMS).double(), steps, 1.0 / 120)
     a_max, b_max = PARAM_RANGES["a"][1], PARAM_RANGES["b"][1]
     col = ((x[0] / (1.5 * a_max) + 0.5) * (size - 1)).round().long().clamp(0, size - 1)
     row = ((0.5 - y[0] / (1.5 * b_max)) * (size - 1)).round().long().clamp(0, size - 1)
@@ -405,7 +405,7 @@ def _check_initial(initial, config: GAConfig) -> torch.Tensor:
     initial = torch.as_tensor(initial, dtype=torch.float64)
     if initial.ndim == 1:
         initial = initial[None]
-    if initial.ndim != 2 or initial.shape[1] != 48 or not \
+    if initial.ndim != 2 or initial.shape[1] != NUM_PARAMS or not \
             1 <= initial.shape[0] <= config.population:
         raise ValueError(f"GA initial: expected k x 48 gaits with 1 <= k <= ga.population="
                          f"{config.population}, got shape {tuple(initial.shape)}")

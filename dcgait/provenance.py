@@ -35,4 +35,8 @@ def provenance(config: dict | None = None, seed: int | None = None, **extra) -> 
 
 def file_sha256(path: str | Path) -> str:
     """Hex SHA-256 of a file's bytes: which data an artifact was made from."""
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+    digest = hashlib.sha256()
+    with Path(path).open("rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()

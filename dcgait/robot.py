@@ -33,6 +33,8 @@ from ._io import atomic_write_text
 
 LEG_NAMES: tuple[str, ...] = ("LF", "LM", "LB", "RF", "RM", "RB")
 LINKS: tuple[str, ...] = ("coxa", "femur", "tibia")
+#: Legs, and actuated joints (coxa, femur, tibia of each leg, in URDF order).
+NUM_LEGS, NUM_JOINTS = len(LEG_NAMES), len(LEG_NAMES) * len(LINKS)
 #: +1 where a positive coxa angle moves the foot forward (right legs), -1 on the left.
 SIDE_SIGN: tuple[float, ...] = (-1.0, -1.0, -1.0, 1.0, 1.0, 1.0)
 

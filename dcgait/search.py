@@ -54,12 +54,11 @@ from __future__ import annotations
 
 import math
 import numbers
-import statistics
 
 import torch
 from torch import Tensor, nn
 
-__all__ = ["BeamSearch", "beam_search", "sample", "screen"]
+__all__ = ["BeamSearch", "beam_search", "infer_beams", "infer_candidates", "rank_gaits", "sample"]
 
 
 def _beam_search(log_p_true: Tensor, width: int) -> tuple[Tensor, Tensor]:
@@ -323,7 +322,7 @@ def _check_table(log_p_true: Tensor) -> bool:
     return log_p_true.ndim == 3
 
 
-# -- end to end: context -> beams -> verified gait ---------------------------------------------
+# -- one context of a model: its table, beams and proposals ----------------------------------------
 
 
 def infer_beams(model, spec, discretization, morphology, obstacle_height: float,
@@ -353,7 +352,7 @@ def infer_candidates(model, spec, discretization, morphology, obstacle_height: f
                      ) -> tuple[Tensor, Tensor, Tensor]:
     """:func:`infer_beams`' ``width`` beams, then ``candidates - width`` draws from the same
     per-parameter distributions (:func:`sample`): more varied proposals for
-    :func:`screen` to judge than the beams, which differ in a few levels.
+    :func:`dcgait.verify.screen` to judge than the beams, which differ in a few levels.
 
     Returns:
         ``(levels, params, log_likelihood)`` as :func:`infer_beams`, ``candidates`` rows (or
@@ -394,89 +393,3 @@ def _context_table(model, spec, morphology, obstacle_height: float, behavior: st
     context = spec.context_features(morphology, obstacle_height, behavior)
     with torch.no_grad():
         return model.log_p_true(context.to(model.W.dtype).unsqueeze(0))[0].double()
-
-
-def verify(params: Tensor, morphology, terrain, evaluator, seeds: list[int]):
-    """The paper's verification: every candidate rolled out under every seed.
-
-    Args:
-        params: ``R x 48`` candidates.
-        seeds: ``S`` rollout seeds, the same for every candidate.
-
-    Returns:
-        ``(results, best)``: ``R`` lists of ``S`` :class:`dcgait.sim.RolloutResult`, and the
-        index of the candidate with the highest median reward (the first among equals).
-    """
-    n, s = params.shape[0], len(seeds)
-    flat = evaluator.evaluate(morphology, terrain, params.repeat_interleave(s, dim=0),
-                              list(seeds) * n)
-    results = [flat[i * s:(i + 1) * s] for i in range(n)]
-    medians = [median_reward(rs) for rs in results]
-    return results, medians.index(max(medians))
-
-
-def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[int],
-           confirm_seeds: list[int], keep: int):
-    """Verification in two rounds, for more candidates than one round affords.
-
-    Every candidate is rolled out under ``screen_seeds``; the ``keep`` best medians are rolled
-    out under ``confirm_seeds`` as well, and the kept candidate is the best median over all of
-    its rollouts. With the paper's budget (8 x 8 = 64 rollouts) it judges 16 candidates on 2
-    rollouts and the 4 best on 8 more: twice as many proposals, and the one kept is still
-    judged on 10 rollouts, so one lucky rollout does not pick it.
-
-    Args:
-        params: ``R x 48`` candidates.
-        screen_seeds, confirm_seeds: disjoint seed lists, the same for every candidate.
-        keep: how many candidates reach the second round, ``1 <= keep <= R``.
-
-    Returns:
-        ``(results, best)``: per candidate the list of its rollouts (screening, then for the
-        ``keep`` confirmed ones the confirmation), and the kept candidate's index.
-    """
-    if isinstance(keep, bool) or not isinstance(keep, int) or not 1 <= keep <= len(params):
-        raise ValueError(f"keep={keep!r}: need an integer in [1, {len(params)}] (the number "
-                         f"of candidates)")
-    if not screen_seeds:
-        raise ValueError("screen_seeds is empty: every candidate needs at least one screening "
-                         "rollout")
-    if set(screen_seeds) & set(confirm_seeds):
-        raise ValueError("screen_seeds and confirm_seeds overlap; confirmation needs rollouts "
-                         "the screening did not choose by")
-    results, _ = verify(params, morphology, terrain, evaluator, screen_seeds)
-    medians = torch.tensor([median_reward(rs) for rs in results])
-    # a stable sort: among equal medians the earlier candidate (a beam before a draw) goes on
-    finalists = torch.sort(-medians, stable=True).indices[:keep].tolist()
-    if confirm_seeds:
-        confirmed, _ = verify(params[finalists], morphology, terrain, evaluator,
-                              confirm_seeds)
-        for index, rs in zip(finalists, confirmed):
-            results[index] = [*results[index], *rs]
-    best = max(finalists, key=lambda i: (median_reward(results[i]), -finalists.index(i)))
-    return results, best
-
-
-SCREEN_KEYS = ("candidates", "screen_rollouts", "keep")
-
-
-def check_screen_budget(budget: dict, where: str) -> dict:
-    """Validate a ``{candidates, screen_rollouts, keep}`` setting of :func:`screen`; an empty
-    one (screening off) passes. Raises ``ValueError`` naming ``where`` and the key."""
-    if not budget:
-        return budget
-    if set(budget) != set(SCREEN_KEYS):
-        raise ValueError(f"{where}: expected keys {', '.join(SCREEN_KEYS)}, got "
-                         f"{', '.join(sorted(budget))}")
-    for key in SCREEN_KEYS:
-        value = budget[key]
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise ValueError(f"{where}.{key}={value!r}: need an integer >= 1")
-    if budget["keep"] > budget["candidates"]:
-        raise ValueError(f"{where}.keep={budget['keep']} is more than "
-                         f"{where}.candidates={budget['candidates']}")
-    return budget
-
-
-def median_reward(results) -> float:
-    """Median eq.-4 reward of one candidate's rollouts (the mean of the middle two if even)."""
-    return float(statistics.median(r.reward for r in results))

@@ -42,6 +42,7 @@ from .cpg import CPG, cycle_point, validate_params
 from .robot import (
     JOINT_EFFORT,
     JOINT_VELOCITY,
+    NUM_JOINTS,
     Morphology,
     joint_names,
     nominal_posture,
@@ -237,9 +238,9 @@ def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
         x, y = cpg.integrate(params, config.steps * sub, 1.0 / (config.control_hz * sub),
                              start[..., 0], start[..., 1])
         targets = cpg.joint_targets(x[:, ::sub].contiguous(), y[:, ::sub].contiguous())
-        targets = targets + nominal_posture(morphology.lengths()).reshape(18)
+        targets = targets + nominal_posture(morphology.lengths()).reshape(NUM_JOINTS)
         # per-joint limits: a locked joint's lower = upper = its angle, so its target is that
-        limits = morphology.joint_limits().reshape(18, 2)
+        limits = morphology.joint_limits().reshape(NUM_JOINTS, 2)
         targets = torch.minimum(torch.maximum(targets, limits[:, 0]), limits[:, 1])
         targets = slew_limit(targets, JOINT_VELOCITY / config.control_hz)
     return targets.numpy()
@@ -330,11 +331,11 @@ class World:
         self.feet = [index[f"leg{i}_foot_joint"] for i in range(6)]
         p.changeDynamics(self.robot, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                          physicsClientId=c)
-        for j, q in zip(self.joints, posture.reshape(18).tolist()):
+        for j, q in zip(self.joints, posture.reshape(NUM_JOINTS).tolist()):
             p.resetJointState(self.robot, j, q, physicsClientId=c)
         self.state = p.saveState(physicsClientId=c)
         # a weak joint's motor gives its fraction of the effort; a locked joint is a brake
-        fraction = morphology.actuation()[..., 0].reshape(18)
+        fraction = morphology.actuation()[..., 0].reshape(NUM_JOINTS)
         self.forces = torch.where(fraction > 0, JOINT_EFFORT * fraction,
                                   LOCKED_BRAKE * JOINT_EFFORT).tolist()
         self.gains = [config.position_gain] * 18

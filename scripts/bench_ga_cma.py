@@ -14,7 +14,8 @@ import argparse
 from dcgait.evaluators import ProcessPoolEvaluator
 from dcgait.experiments import cma_trace, ga_trace
 from dcgait.ga import RolloutFitness
-from dcgait.library import BehaviorLibrary, ga_rollout_seeds
+from dcgait.library import BehaviorLibrary
+from dcgait.plans import ga_rollout_seeds
 from dcgait.sim import SimConfig, Terrain
 
 

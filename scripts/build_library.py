@@ -37,14 +37,8 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from dcgait.ga import GAConfig
-from dcgait.library import (
-    BehaviorLibrary,
-    Example,
-    adapted_plan,
-    example_id,
-    learn_example,
-    sampled_plan,
-)
+from dcgait.library import BehaviorLibrary, Example, example_id
+from dcgait.plans import adapted_plan, learn_example, sampled_plan
 from dcgait.provenance import provenance
 from dcgait.robot import Morphology
 

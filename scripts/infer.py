@@ -10,7 +10,7 @@
 
 With ``search=adapt`` (``conf/search/adapt.yaml``) the same 64 rollouts judge 16 proposals
 (the 8 beams, then 8 draws from the model's distributions) on 2 rollouts each and the 4 best
-on 8 more (dcgait.search.screen): on robots with a failed joint this beats the gait the robot
+on 8 more (dcgait.verify.screen): on robots with a failed joint this beats the gait the robot
 ran before the damage far more often than the beams alone (README, "Beyond the paper").
 
 Writes ``beams.json`` (every candidate's source, parameters, log-likelihood, rollout rewards
@@ -30,19 +30,13 @@ from _cli import evaluator, exit_on_user_error, expanded_model, sim_config, terr
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from dcgait._io import atomic_write_text
 from dcgait.experiments import animate
 from dcgait.factor_graph import DEFAULT_MODEL, EXPANDED_MODEL, load_checkpoint
-from dcgait.library import atomic_write_text
 from dcgait.provenance import provenance
 from dcgait.robot import JointFault, Morphology
-from dcgait.search import (
-    SCREEN_KEYS,
-    check_screen_budget,
-    infer_candidates,
-    median_reward,
-    screen,
-    verify,
-)
+from dcgait.search import infer_candidates
+from dcgait.verify import SCREEN_KEYS, check_screen_budget, median_reward, screen, verify
 
 log = logging.getLogger("dcgait.infer")
 

@@ -28,9 +28,10 @@ from omegaconf import DictConfig
 from scipy.stats import wilcoxon
 from tqdm import tqdm
 
+from dcgait._io import atomic_write_text
 from dcgait.cpg import tripod_params
 from dcgait.ga import RolloutFitness, random_params
-from dcgait.library import BehaviorLibrary, atomic_write_text
+from dcgait.library import BehaviorLibrary
 from dcgait.provenance import git_revision
 
 log = logging.getLogger("dcgait.report")

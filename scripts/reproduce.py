@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import csv
 import hashlib
+import io
 import json
 import logging
 from pathlib import Path
@@ -29,6 +30,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
+from dcgait._io import atomic_write_text
 from dcgait.beyond import (
     ADAPT_METHODS,
     ADAPT_REFERENCES,
@@ -57,7 +59,7 @@ from dcgait.experiments import (
     summarize,
 )
 from dcgait.factor_graph import EXPANDED_MODEL, context_key, load_checkpoint, split_contexts
-from dcgait.library import BehaviorLibrary, atomic_write_text, load_libraries
+from dcgait.library import BehaviorLibrary, load_libraries
 from dcgait.provenance import file_sha256, provenance
 from dcgait.robot import Morphology
 
@@ -67,12 +69,11 @@ log = logging.getLogger("dcgait.reproduce")
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
-    tmp = path.with_suffix(".tmp")
-    with tmp.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
-    tmp.replace(path)
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=list(rows[0]))
+    writer.writeheader()
+    writer.writerows(rows)
+    atomic_write_text(path, text.getvalue())
 
 
 @hydra.main(config_path="../conf", config_name="reproduce", version_base=None)

@@ -21,7 +21,7 @@ intact robot, chosen on the intact robot) on the damaged robot — the "beyond" 
 
 compares, for the shipped variant on the damaged validation cells, ways of spending the
 paper's 64 rollouts: its 8 beams x 8 rollouts; 16 proposals (beams, then draws from the
-model's distributions) x 2 rollouts and the 4 best x 8 more (dcgait.search.screen, the
+model's distributions) x 2 rollouts and the 4 best x 8 more (dcgait.verify.screen, the
 ``adapt`` setting of conf/beyond/default.yaml); 32 x 1 and 4 x 8; and the 16 x 2 screening of
 the intact robot's distribution and of uniform draws. Each kept gait and the intact gait are
 judged on 8 fresh rollouts (seeds from 3,000,300).
@@ -48,11 +48,12 @@ from dcgait.library import (
     DEFAULT_LIBRARY,
     EXPANDED_LIBRARY,
     BehaviorLibrary,
-    adapted_plan,
 )
+from dcgait.plans import adapted_plan
 from dcgait.robot import PRESETS, sample_morphology
-from dcgait.search import infer_beams, median_reward, screen, verify
+from dcgait.search import infer_beams
 from dcgait.sim import SimConfig, Terrain
+from dcgait.verify import median_reward, screen, verify
 
 REPO = Path(__file__).resolve().parent.parent
 HEIGHTS = (0.015, 0.035)

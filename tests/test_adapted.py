@@ -11,13 +11,8 @@ from test_scripts import FAST, REPO, run
 
 from dcgait.evaluators import SerialEvaluator
 from dcgait.ga import GAConfig, RolloutFitness, SteadyStateGA
-from dcgait.library import (
-    DEFAULT_LIBRARY,
-    BehaviorLibrary,
-    adapted_plan,
-    confirmation_seeds,
-    ga_rollout_seeds,
-)
+from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary
+from dcgait.plans import adapted_plan, confirmation_seeds, ga_rollout_seeds
 from dcgait.robot import PRESETS
 from dcgait.sim import SimConfig, Terrain
 

@@ -17,7 +17,8 @@ from dcgait.beyond import Beyond, BeyondConfig, comparisons, report
 from dcgait.experiments import summarize
 from dcgait.factor_graph import FactorGraph, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
-from dcgait.library import BehaviorLibrary, Example, sampled_plan
+from dcgait.library import BehaviorLibrary, Example
+from dcgait.plans import sampled_plan
 from dcgait.robot import LINKS, PRESETS, SYMMETRIES, sample_morphology
 
 EXPANDED = yaml.safe_load((REPO / "conf/library/expanded.yaml").read_text())["library"]

@@ -427,3 +427,13 @@ def test_newton_refuses_what_it_cannot_solve(monkeypatch):
     with pytest.raises(ValueError, match="more than the 8 it solves for; use "
                                          "train.optimizer=lbfgs"):
         train(FactorGraph(spec), data, {"optimizer": "newton"})
+
+
+def test_the_model_and_its_search_load_neither_the_simulator_nor_the_ga():
+    # a fresh interpreter: this one has long imported everything
+    code = ("import sys, dcgait.factor_graph, dcgait.search, dcgait.export; "
+            "print(sorted(m for m in ('pybullet', 'dcgait.ga', 'dcgait.evaluators', "
+            "'dcgait.plans', 'dcgait.verify', 'dcgait.experiments') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=Path(__file__).resolve().parent.parent)
+    assert out.stdout.strip() == "[]"

@@ -1,4 +1,4 @@
-"""Two-round verification (dcgait.search.screen) on the real PyBullet rollouts."""
+"""Two-round verification (dcgait.verify.screen) on the real PyBullet rollouts."""
 
 from __future__ import annotations
 
@@ -9,8 +9,8 @@ from dcgait.cpg import tripod_params
 from dcgait.evaluators import make_evaluator
 from dcgait.ga import random_params
 from dcgait.robot import PRESETS
-from dcgait.search import median_reward, screen, verify
 from dcgait.sim import SimConfig, Terrain
+from dcgait.verify import median_reward, screen, verify
 
 SCREEN, CONFIRM = [11], [12, 13]
 

@@ -13,7 +13,7 @@ generalization_heights: [0.0, 0.02, 0.05]
 filmstrip_height: 0.05
 bootstrap_resamples: 2000
 ga: {}                   # overrides of the library's GA settings for heights it lacks
-# Beyond the paper: the same 64 rollouts on 16 screened proposals (dcgait.search.screen):
+# Beyond the paper: the same 64 rollouts on 16 screened proposals (dcgait.verify.screen):
 # "graphical model, screened" (8 beams, 8 draws) and "random, screened" (16 uniform draws),
 # 2 rollouts each, the 4 best on the 8 rollouts above. {} leaves only the paper's methods.
 screen: {candidates: 16, screen_rollouts: 2, keep: 4}

@@ -20,9 +20,9 @@ library:
   entries: []
   adapted_from: ${data:library.json}   # the intact gaits
   # after the GA, roll its best and the intact gait out again on this many fresh seeds and
-  # keep the better (dcgait.library.learn_example): half the GA's gains on 2 rollouts are luck
+  # keep the better (dcgait.plans.learn_example): half the GA's gains on 2 rollouts are luck
   confirm_rollouts: 8
-  adapted:               # dcgait.library.adapted_plan
+  adapted:               # dcgait.plans.adapted_plan
     seed: 11
     presets: [normal, tall]
     heights: [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]

@@ -16,7 +16,7 @@ library:
   shards: 1              # as in conf/library/paper.yaml: one cluster job per shard
   shard: 0
   entries: []            # preset robots, as in conf/library/paper.yaml (none here)
-  sampled:               # dcgait.library.sampled_plan
+  sampled:               # dcgait.plans.sampled_plan
     seed: 9
     robots: 55           # intact robots, leg lengths drawn per link within `ranges`
     heights_per_robot: 2 # distinct heights from `heights` for each

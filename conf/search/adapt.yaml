@@ -1,4 +1,4 @@
-# Screened inference (dcgait.search.screen), for robots with a failed joint: the paper's 64
+# Screened inference (dcgait.verify.screen), for robots with a failed joint: the paper's 64
 # rollouts spent on 16 proposals (the 8 beams, then 8 draws from the model's per-parameter
 # distributions) on 2 rollouts each, and the 4 best on 8 more; the best median over its 10
 # rollouts is chosen. python scripts/infer.py search=adapt 'damage=[LM.femur:locked:0.3]'
