@@ -32,7 +32,7 @@ and references:
   ``gm_paper`` cannot see damage at all.
 
 **Fresh rollouts**: each method chooses on the protocol's rollouts (``phase`` "protocol");
-its kept gait is rolled out again on ``heldout_rollouts`` fresh seeds
+its kept gait is rolled out again on ``fresh_rollouts`` fresh seeds
 (:meth:`dcgait.seeds.SeedPlan.fresh`, ``phase`` "fresh"), and every reported figure and
 paired test (Wilcoxon by seed, Holm across the cells of a case,
 :func:`dcgait.experiments.paired_tests`) is on those.
@@ -77,6 +77,7 @@ from .features import Discretization, retrieve
 from .ga import GAConfig, RolloutFitness, random_params
 from .library import BehaviorLibrary, Example
 from .plans import learn_example
+from .proposers import Cell, Proposers
 from .robot import JointFault, Morphology
 from .search import beam_search, infer_beams
 from .seeds import SeedPlan
@@ -87,15 +88,6 @@ UNSEEN_METHODS = ("ga", "ga_snapped", "gm_expanded", "gm_paper", "retrieval", "c
                   "random")
 DAMAGED_METHODS = ("intact", "intact_ga", "ga", "ga_snapped", "gm_expanded",
                    "gm_expanded_blind", "gm_paper", "retrieval", "context_free", "random")
-LABELS = {"ga": "GA from scratch",
-          "ga_snapped": "GA gait snapped to the grid",
-          "intact": "intact robot's gait (expanded model)",
-          "intact_ga": "intact robot's GA gait",
-          "gm_expanded": "graphical model, expanded library",
-          "gm_expanded_blind": "expanded model, damage hidden",
-          "gm_paper": "graphical model, paper's library",
-          "retrieval": "retrieval (nearest library gaits)",
-          "context_free": "context-free model", "random": "random"}
 MODELS = ("gm_expanded", "gm_paper")
 #: Per case, the rivals each model's kept gait is tested against on the fresh rollouts.
 RIVALS = {"unseen": ("retrieval", "random", "context_free", "ga", "ga_snapped"),
@@ -109,13 +101,107 @@ REFERENCE = {"unseen": "ga", "damaged": "intact"}
 ADAPT_METHODS = {"unseen": ("adapt_gm_expanded", "adapt_gm_paper", "adapt_random"),
                  "damaged": ("adapt_gm_expanded", "adapt_gm_expanded_blind", "adapt_gm_paper",
                              "adapt_random")}
-LABELS.update({f"adapt_{m}": f"{LABELS[m]}, screened"
-               for m in ("gm_expanded", "gm_expanded_blind", "gm_paper", "random")})
 ADAPT_RIVALS = {"unseen": ("retrieval", "random", "adapt_random"),
                 "damaged": ("intact", "retrieval", "adapt_random", "adapt_gm_expanded_blind")}
 #: The references beside each case's screened methods in the report.
 ADAPT_REFERENCES = {"unseen": ("retrieval", "random"),
                     "damaged": ("intact", "intact_ga", "retrieval")}
+
+
+#: Every method of the study (:meth:`Beyond.proposals`).
+PROPOSERS = Proposers("beyond")
+
+
+@PROPOSERS.register("ga", "GA from scratch")
+def _ga(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return study.ga_gait(cell.robot, cell.height).params_tensor()[None]
+
+
+@PROPOSERS.register("ga_snapped", "GA gait snapped to the grid")
+def _ga_snapped(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    discretization = study.models["gm_expanded"][1]
+    gait = study.ga_gait(cell.robot, cell.height).params_tensor()
+    return discretization.to_values(discretization.to_levels(gait))[None].double()
+
+
+@PROPOSERS.register("intact", "intact robot's gait (expanded model)")
+def _intact(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    # chosen before the damage, on the intact robot
+    intact = cell.robot.intact
+    beams = study.beams("gm_expanded", intact, cell.height)
+    _, best = verify(beams, intact, study.world(cell.height), study.evaluator, study.seeds)
+    return beams[best:best + 1]
+
+
+@PROPOSERS.register("intact_ga", "intact robot's GA gait")
+def _intact_ga(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    best = max(study.paper.select(cell.base.name, cell.height), key=lambda ex: ex.reward)
+    return best.params_tensor()[None]
+
+
+def _beams_of(model: str, blind: bool = False):
+    def propose(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+        return study.beams(model, cell.robot.intact if blind else cell.robot, cell.height)
+    return propose
+
+
+PROPOSERS.register("gm_expanded", "graphical model, expanded library")(_beams_of("gm_expanded"))
+PROPOSERS.register("gm_expanded_blind", "expanded model, damage hidden")(
+    _beams_of("gm_expanded", blind=True))
+PROPOSERS.register("gm_paper", "graphical model, paper's library")(_beams_of("gm_paper"))
+
+
+@PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")
+def _retrieval(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return retrieve(study.pool, study.models["gm_expanded"][0].spec, cell.robot, cell.height,
+                    study.config.candidates)
+
+
+@PROPOSERS.register("context_free", "context-free model")
+def _context_free(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return study.context_free
+
+
+@PROPOSERS.register("random", "random")
+def _random(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return random_params(study.config.candidates, generator, symmetric=True,
+                         low=study.random_low, high=study.random_high)
+
+
+def _screened_model(model: str, blind: bool = False):
+    """Screened proposals of a model: its beams, then draws from its distributions."""
+    def propose(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+        graph, discretization = study.models[model]
+        seen = cell.robot.intact if blind else cell.robot
+        return gm_proposals(graph, discretization, seen, cell.height,
+                            _screen_budget(study)["candidates"], study.config.candidates,
+                            generator)
+    return propose
+
+
+PROPOSERS.register("adapt_gm_expanded", "graphical model, expanded library, screened",
+                   screened=True)(_screened_model("gm_expanded"))
+PROPOSERS.register("adapt_gm_expanded_blind", "expanded model, damage hidden, screened",
+                   screened=True)(_screened_model("gm_expanded", blind=True))
+PROPOSERS.register("adapt_gm_paper", "graphical model, paper's library, screened",
+                   screened=True)(_screened_model("gm_paper"))
+
+
+@PROPOSERS.register("adapt_random", "random, screened", screened=True)
+def _adapt_random(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return random_params(_screen_budget(study)["candidates"], generator, symmetric=True,
+                         low=study.random_low, high=study.random_high)
+
+
+def _screen_budget(study: Beyond) -> dict:
+    if not study.config.adapt:
+        raise ValueError("the screened methods need a screening budget (beyond.adapt: "
+                         "candidates, screen_rollouts, keep)")
+    return study.config.adapt
+
+
+#: Every method's label.
+LABELS = PROPOSERS.labels()
 
 
 @dataclass(frozen=True)
@@ -138,7 +224,7 @@ class BeyondConfig:
     efficiency_rollouts: int = 2
     ga: dict = field(default_factory=dict)
     bootstrap_resamples: int = 2000
-    heldout_rollouts: int = 8
+    fresh_rollouts: int = 8
     #: ``{candidates, screen_rollouts, keep}``; empty: no ``adapt_*`` methods
     adapt: dict = field(default_factory=dict)
 
@@ -208,7 +294,7 @@ class Beyond:
         self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
         self.plan = SeedPlan(config.seed)
         self.seeds = self.plan.protocol(config.rollouts)
-        self.fresh_seeds = self.plan.fresh(config.heldout_rollouts)
+        self.fresh_seeds = self.plan.fresh(config.fresh_rollouts)
         self.screen_seeds = self.plan.screen(config.adapt.get("screen_rollouts", 0))
         examples = list(paper_library) + list(expanded_library)
         # what retrieval and the context-free model answer from: every library gm_expanded
@@ -262,44 +348,8 @@ class Beyond:
 
     def proposals(self, method: str, robot: Morphology, base: Morphology | None,
                   height: float, generator: torch.Generator) -> torch.Tensor:
-        """The candidates a method proposes for a cell, ``n x 48``."""
-        if method == "ga":
-            return self.ga_gait(robot, height).params_tensor()[None]
-        if method == "ga_snapped":
-            discretization = self.models["gm_expanded"][1]
-            gait = self.ga_gait(robot, height).params_tensor()
-            return discretization.to_values(discretization.to_levels(gait))[None].double()
-        if method == "intact_ga":
-            best = max(self.paper.select(base.name, height), key=lambda ex: ex.reward)
-            return best.params_tensor()[None]
-        if method == "intact":  # chosen before the damage, on the intact robot
-            beams = self.beams("gm_expanded", robot.intact, height)
-            _, best = verify(beams, robot.intact, self.world(height), self.evaluator,
-                             self.seeds)
-            return beams[best:best + 1]
-        if method == "gm_expanded_blind":
-            return self.beams("gm_expanded", robot.intact, height)
-        if method == "retrieval":
-            return retrieve(self.pool, self.models["gm_expanded"][0].spec, robot, height,
-                            self.config.candidates)
-        if method == "context_free":
-            return self.context_free
-        if method == "random":
-            return random_params(self.config.candidates, generator, symmetric=True,
-                                 low=self.random_low, high=self.random_high)
-        if method in MODELS:
-            return self.beams(method, robot, height)
-        if method.startswith("adapt_") and self.config.adapt:
-            n, rival = self.config.adapt["candidates"], method.removeprefix("adapt_")
-            if rival == "random":
-                return random_params(n, generator, symmetric=True, low=self.random_low,
-                                     high=self.random_high)
-            if rival in (*MODELS, "gm_expanded_blind"):
-                model, discretization = self.models[rival.removesuffix("_blind")]
-                seen = robot.intact if rival.endswith("_blind") else robot
-                return gm_proposals(model, discretization, seen, height, n,
-                                    self.config.candidates, generator)
-        raise ValueError(f"method={method!r}: choose one of {list(LABELS)}")
+        """The candidates a method of :data:`PROPOSERS` proposes for a cell, ``n x 48``."""
+        return PROPOSERS.propose(method, self, Cell(robot, height, base), generator)
 
     def cell(self, case: str, robot: Morphology, base: Morphology | None,
              height: float) -> list[dict]:
@@ -309,7 +359,7 @@ class Beyond:
         for m_index, method in enumerate(self.config.methods(case)):
             generator = self.plan.cell_generator(round(height * 1000), m_index)
             params = self.proposals(method, robot, base, height, generator)
-            if method.startswith("adapt_"):
+            if PROPOSERS[method].screened:
                 results, best = screen(params, robot, self.world(height), self.evaluator,
                                        self.screen_seeds, self.seeds,
                                        self.config.adapt["keep"])
@@ -430,7 +480,7 @@ def comparisons(config: BeyondConfig, rows: list[dict]) -> list[dict]:
         mine = [r for r in rows if r["case"] == case]
         adapted = [m for m in ADAPT_METHODS[case] if m != "adapt_random"] if config.adapt else []
         for model in (*MODELS, *adapted):
-            rivals = ADAPT_RIVALS[case] if model.startswith("adapt_") else \
+            rivals = ADAPT_RIVALS[case] if PROPOSERS[model].screened else \
                 RIVALS[case] + EXTRA_RIVALS.get((case, model), ())
             out += [t | {"case": case} for t in paired_tests(
                 mine, model, tuple(r for r in rivals if r != model))]
@@ -446,7 +496,7 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
     lines = ["## Beyond the paper: unseen robots and failed joints", "",
              f"Each method chooses its gait on the protocol of Figs. 5-6 ({config.candidates} "
              f"candidates x {_rollouts(config.rollouts)}, seeds from {config.seed}); every "
-             f"figure is that gait's {_rollouts(config.heldout_rollouts)} on seeds no choice "
+             f"figure is that gait's {_rollouts(config.fresh_rollouts)} on seeds no choice "
              f"saw (from {plan.fresh(1)[0]}): median (95 % bootstrap CI). Paired tests: "
              "Wilcoxon signed-rank by seed on those rollouts, Holm-corrected across the cells "
              "of each case and comparison; a win or a loss counts only at Holm p < 0.05.", ""]
@@ -460,7 +510,7 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
         lines += [f"### {title}", ""]
         lines += _table(rows, summary, robots, base)
         lines += [_optimism(rows, case, base), ""]
-        lines += _tests_table([t for t in mine if not t["method"].startswith("adapt_")])
+        lines += _tests_table([t for t in mine if not PROPOSERS[t["method"]].screened])
         lines += _by_cell(mine, "gm_expanded", RIVALS[case])
         if config.adapt:
             a = config.adapt
@@ -474,11 +524,11 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
                       f"of its rollouts kept: {budget} rollouts per method (the protocol: "
                       f"{config.candidates * config.rollouts}). Fresh rollouts as above.", ""]
             lines += _table(rows, summary, robots, ADAPT_REFERENCES[case] + ADAPT_METHODS[case])
-            lines += _tests_table([t for t in mine if t["method"].startswith("adapt_")])
+            lines += _tests_table([t for t in mine if PROPOSERS[t["method"]].screened])
     if tested:
         cells = max(sum(1 for t in tested if (t["case"], t["method"], t["baseline"]) == key)
                     for key in {(t["case"], t["method"], t["baseline"]) for t in tested})
-        lines += [resolution(config.heldout_rollouts, cells), ""]
+        lines += [resolution(config.fresh_rollouts, cells), ""]
     lines += ["### Sample efficiency", "",
               f"Rollouts ({config.efficiency_rollouts} per candidate, up to "
               f"{config.efficiency_budget} candidates) until the best median on the choosing "

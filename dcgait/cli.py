@@ -28,6 +28,8 @@ JOBS = {
                                         "phases"),
     "urdf": ("generate_urdf.py", "hexapod URDFs with xacro, and each leg's kinematic "
                                  "features"),
+    "validate": ("validate_models.py", "training variants compared on validation robots no "
+                                       "library or test holds"),
 }
 SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
 

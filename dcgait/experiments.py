@@ -52,6 +52,7 @@ from .features import Discretization, FeatureSpec, LabelledSet, retrieve
 from .ga import GAConfig, RolloutFitness, SteadyStateGA, random_params
 from .library import BehaviorLibrary, Example
 from .plans import learn_example
+from .proposers import Cell, Proposers
 from .robot import Morphology
 from .search import beam_search, infer_beams, infer_candidates, rank_gaits
 from .seeds import SeedPlan
@@ -62,13 +63,72 @@ METHODS = ("ga", "ga_flat", "random", "graphical_model")
 SCREENED_METHODS = ("graphical_model_screened", "random_screened")
 #: The baselines that say what the model adds over its own library (:meth:`Experiment.candidates`).
 BASELINES = ("retrieval", "context_free", "ga_snapped")
-LABELS = {"ga": "GA (in environment)", "ga_flat": "GA (flat ground)", "random": "random",
-          "graphical_model": "graphical model",
-          "graphical_model_screened": "graphical model, screened",
-          "random_screened": "random, screened",
-          "retrieval": "retrieval (nearest library gaits)",
-          "context_free": "context-free (marginal levels)",
-          "ga_snapped": "GA gait on the 21-level grid",
+#: The methods of Figs. 5-6, the baselines and the screened methods (:meth:`Experiment.candidates`).
+PROPOSERS = Proposers("paper")
+
+
+@PROPOSERS.register("ga", "GA (in environment)")
+def _ga(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return exp.ga_gait(cell.robot, cell.height).params_tensor()[None]
+
+
+@PROPOSERS.register("ga_flat", "GA (flat ground)")
+def _ga_flat(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return exp.ga_gait(cell.robot, 0.0).params_tensor()[None]
+
+
+@PROPOSERS.register("random", "random")
+def _random(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return random_params(exp.config.candidates, generator, symmetric=True, low=exp.random_low,
+                         high=exp.random_high)
+
+
+@PROPOSERS.register("graphical_model", "graphical model")
+def _graphical_model(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return infer_beams(exp.model, exp.spec, exp.discretization, cell.robot, cell.height,
+                       width=exp.config.candidates)[1]
+
+
+@PROPOSERS.register("graphical_model_screened", "graphical model, screened", screened=True)
+def _graphical_model_screened(exp: Experiment, cell: Cell, generator: torch.Generator
+                              ) -> torch.Tensor:
+    return gm_proposals(exp.model, exp.discretization, cell.robot, cell.height,
+                        _screen_budget(exp)["candidates"], exp.config.candidates, generator)
+
+
+@PROPOSERS.register("random_screened", "random, screened", screened=True)
+def _random_screened(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return random_params(_screen_budget(exp)["candidates"], generator, symmetric=True,
+                         low=exp.random_low, high=exp.random_high)
+
+
+@PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")
+def _retrieval(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return retrieve(exp.library, exp.spec, cell.robot, cell.height, exp.config.candidates)
+
+
+@PROPOSERS.register("context_free", "context-free (marginal levels)")
+def _context_free(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    levels, _ = beam_search(marginal_table(exp.library, exp.discretization),
+                            exp.config.candidates)
+    return exp.discretization.to_values(levels).double()
+
+
+@PROPOSERS.register("ga_snapped", "GA gait on the 21-level grid")
+def _ga_snapped(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    gait = exp.ga_gait(cell.robot, cell.height).params_tensor()
+    return exp.discretization.to_values(exp.discretization.to_levels(gait))[None]
+
+
+def _screen_budget(exp: Experiment) -> dict:
+    if not exp.config.screen:
+        raise ValueError("the screened methods need a screening budget (experiment.screen: "
+                         "candidates, screen_rollouts, keep)")
+    return exp.config.screen
+
+
+#: Every method's label, the held-out contexts' variants included.
+LABELS = {**PROPOSERS.labels(),
           "graphical_model_modes": "graphical model, whole library gaits",
           "graphical_model_first": "graphical model, first beam only",
           "graphical_model_modes_first": "graphical model, top library gait only",
@@ -182,34 +242,8 @@ class Experiment:
 
     def candidates(self, method: str, robot: Morphology, height: float,
                    generator: torch.Generator) -> torch.Tensor:
-        """The parameter sets a method proposes, ``n x 48``."""
-        if method == "ga":
-            return self.ga_gait(robot, height).params_tensor()[None]
-        if method == "ga_flat":
-            return self.ga_gait(robot, 0.0).params_tensor()[None]
-        if method == "random":
-            return random_params(self.config.candidates, generator, symmetric=True,
-                                 low=self.random_low, high=self.random_high)
-        if method == "graphical_model":
-            return infer_beams(self.model, self.spec, self.discretization, robot, height,
-                               width=self.config.candidates)[1]
-        if method == "retrieval":
-            return retrieve(self.library, self.spec, robot, height, self.config.candidates)
-        if method == "context_free":
-            levels, _ = beam_search(marginal_table(self.library, self.discretization),
-                                    self.config.candidates)
-            return self.discretization.to_values(levels).double()
-        if method == "ga_snapped":
-            gait = self.ga_gait(robot, height).params_tensor()
-            return self.discretization.to_values(self.discretization.to_levels(gait))[None]
-        if method in SCREENED_METHODS and self.config.screen:
-            n = self.config.screen["candidates"]
-            if method == "random_screened":
-                return random_params(n, generator, symmetric=True, low=self.random_low,
-                                     high=self.random_high)
-            return gm_proposals(self.model, self.discretization, robot, height, n,
-                                self.config.candidates, generator)
-        raise ValueError(f"method={method!r}: choose one of {list(self.config.methods())}")
+        """The parameter sets a method of :data:`PROPOSERS` proposes, ``n x 48``."""
+        return PROPOSERS.propose(method, self, Cell(robot, height), generator)
 
     def figure(self, robot_name: str, progress=None) -> list[dict]:
         """Every rollout of the four methods over the heights, for one robot (Figs. 5–6)."""
@@ -220,7 +254,7 @@ class Experiment:
                 generator = self.plan.cell_generator(h_index, m_index)
                 params = self.candidates(method, robot, height, generator)
                 rows += self._judge(method, robot_name, robot, height, params,
-                                    screened=method in SCREENED_METHODS)
+                                    screened=PROPOSERS[method].screened)
                 if progress:
                     progress.update(1)
         return rows

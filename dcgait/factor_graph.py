@@ -55,11 +55,6 @@ from .library import BehaviorLibrary, Example
 
 CHECKPOINT_FORMAT = "dcgait.factor_graph"
 CHECKPOINT_VERSION = 1
-#: The models: the shipped one (the paper's library and features) and the expanded one (the
-#: paper's and the expanded library, damage features; conf/train_expanded.yaml), which is
-#: not shipped but trained from the shipped libraries on first use (scripts/_cli.py).
-DEFAULT_MODEL = Path(__file__).resolve().parent / "data" / "model.pt"
-EXPANDED_MODEL = Path(__file__).resolve().parent / "data" / "model_expanded.pt"
 
 
 class CheckpointError(ValueError):

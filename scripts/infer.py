@@ -26,14 +26,15 @@ from pathlib import Path
 
 import hydra
 import torch
-from _cli import evaluator, exit_on_user_error, expanded_model, sim_config, terrain
+from _cli import evaluator, exit_on_user_error, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from dcgait._io import atomic_write_text
 from dcgait.experiments import animate
-from dcgait.factor_graph import DEFAULT_MODEL, EXPANDED_MODEL, load_checkpoint
+from dcgait.factor_graph import load_checkpoint
 from dcgait.provenance import provenance
+from dcgait.registry import DEFAULT_MODEL, EXPANDED_MODEL, expanded_model
 from dcgait.robot import JointFault, Morphology
 from dcgait.search import infer_candidates
 from dcgait.verify import SCREEN_KEYS, check_screen_budget, median_reward, screen, verify

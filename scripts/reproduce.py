@@ -25,7 +25,7 @@ from pathlib import Path
 import hydra
 import numpy as np
 import torch
-from _cli import evaluator, exit_on_user_error, expanded_model, sim_config, terrain
+from _cli import evaluator, exit_on_user_error, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
@@ -58,9 +58,10 @@ from dcgait.experiments import (
     rollouts_to_reach,
     summarize,
 )
-from dcgait.factor_graph import EXPANDED_MODEL, context_key, load_checkpoint, split_contexts
+from dcgait.factor_graph import context_key, load_checkpoint, split_contexts
 from dcgait.library import BehaviorLibrary, load_libraries
 from dcgait.provenance import file_sha256, provenance
+from dcgait.registry import EXPANDED_MODEL, expanded_model
 from dcgait.robot import Morphology
 
 STAGES = ("paper", "beyond")
@@ -241,7 +242,7 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path, checkpoint: Pa
     tested = comparisons(config, rows)
     write_csv(out / "beyond_tests.csv", tested)
     summary = summarize(rows, config.bootstrap_resamples,
-                        phase="fresh" if config.heldout_rollouts else "protocol")
+                        phase="fresh" if config.fresh_rollouts else "protocol")
     figures = []
     for case in ("unseen", "damaged"):
         if any(r["case"] == case for r in rows):

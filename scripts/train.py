@@ -21,6 +21,7 @@ import torch
 from _cli import exit_on_user_error
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
+from scipy.stats import wilcoxon
 from tqdm import tqdm
 
 from dcgait._io import atomic_write_text
@@ -113,13 +114,23 @@ def held_out_report(library, spec: FeatureSpec, discretization: Discretization,
     lines.append(f"| **{len(test)} test contexts, one at a time** | {penalties(best)} | "
                  f"**{final['accuracy']:.3f}** | **{final['context_free']:.3f}** | "
                  f"**{final['retrieval']:.3f}** |")
-    def verdict(rival: str) -> str:
-        return "above" if final["accuracy"] > final[rival] else "not above"
+    pairs = list(final["per_example"].values())
+
+    def verdict(rival: str, column: int) -> str:
+        """Above or not, and the paired Wilcoxon test over the held-out examples."""
+        mine = [p[0] for p in pairs]
+        theirs = [p[column] for p in pairs]
+        side = "above" if final["accuracy"] > final[rival] else "not above"
+        if all(a == b for a, b in zip(mine, theirs)):
+            return f"{side} (equal on every example)"
+        p_value = float(wilcoxon(mine, theirs).pvalue)
+        return (f"{side} ({final['accuracy']:.3f} vs {final[rival]:.3f}; paired Wilcoxon over "
+                f"the {len(pairs)} held-out examples p = {p_value:.2g}, "
+                f"{'significant' if p_value < 0.05 else 'not significant'} at 0.05)")
 
     lines += ["", f"On the test contexts, with the penalties the validation contexts chose, "
-              f"the model is {verdict('context_free')} the context-free predictor "
-              f"({final['accuracy']:.3f} vs {final['context_free']:.3f}) and "
-              f"{verdict('retrieval')} retrieval ({final['retrieval']:.3f}). Split seed "
+              f"the model is {verdict('context_free', 1)} the context-free predictor and "
+              f"{verdict('retrieval', 2)} retrieval. Split seed "
               f"{cfg.split_seed}; validation: "
               + ", ".join(names[k] for k in validation) + "; test: "
               + ", ".join(names[k] for k in test) + "."]

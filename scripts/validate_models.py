@@ -1,7 +1,10 @@
 """Compare factor-graph training variants on validation robots that no library or test holds.
 
-    python scripts/validate_models.py                    # every variant, ~7 minutes
-    python scripts/validate_models.py paper expanded     # some of them
+    python scripts/validate_models.py                              # every variant, ~7 minutes
+    python scripts/validate_models.py "variants=[paper,expanded]"  # some of them
+
+Variants (``variants=[...]``): paper, expanded, expanded_budget_weighted, expanded_l2x10,
+expanded_only, expanded_adapted, expanded_adapted_l2x10.
 
 Intact validation cells: four robots drawn with dcgait.robot.sample_morphology from seed 2028
 (the expanded library draws from 9, the "beyond" test robots from 2027) plus the normal and
@@ -17,7 +20,7 @@ intact robot, chosen on the intact robot) on the damaged robot — the "beyond" 
 2 rollouts; the script prints the wins and the mean gain. The shipped expanded model is the
 ``expanded_adapted_l2x10`` variant (README, "Beyond the paper").
 
-    python scripts/validate_models.py --protocols        # ~4 minutes
+    python scripts/validate_models.py protocols=true     # ~4 minutes
 
 compares, for the shipped variant on the damaged validation cells, ways of spending the
 paper's 64 rollouts: its 8 beams x 8 rollouts; 16 proposals (beams, then draws from the
@@ -29,16 +32,16 @@ judged on 8 fresh rollouts (seeds from 3,000,300).
 
 from __future__ import annotations
 
-import argparse
 import statistics
 import time
 from pathlib import Path
 
+import hydra
 import torch
 import yaml
-from omegaconf import OmegaConf
+from _cli import evaluator, exit_on_user_error, sim_config
+from omegaconf import DictConfig, OmegaConf
 
-from dcgait.evaluators import make_evaluator
 from dcgait.experiments import gm_proposals
 from dcgait.factor_graph import FactorGraph, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
@@ -52,7 +55,7 @@ from dcgait.library import (
 from dcgait.plans import adapted_plan
 from dcgait.robot import PRESETS, sample_morphology
 from dcgait.search import infer_beams
-from dcgait.sim import SimConfig, Terrain
+from dcgait.sim import Terrain
 from dcgait.verify import median_reward, screen, verify
 
 REPO = Path(__file__).resolve().parent.parent
@@ -119,12 +122,9 @@ def compare_protocols(model, features, discretization, examples, damaged, ev) ->
               f"gain {statistics.mean(g):+.3f}", flush=True)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("variants", nargs="*", help="default: all")
-    parser.add_argument("--protocols", action="store_true",
-                        help="compare ways of spending 64 rollouts on the damaged cells")
-    args = parser.parse_args()
+@hydra.main(config_path="../conf", config_name="validate_models", version_base=None)
+@exit_on_user_error
+def main(cfg: DictConfig) -> None:
     torch.set_num_threads(1)
     paper, expanded, adapted = (BehaviorLibrary.load(p) for p in (
         DEFAULT_LIBRARY, EXPANDED_LIBRARY, ADAPTED_LIBRARY))
@@ -143,11 +143,11 @@ def main() -> None:
         "expanded_adapted": ("expanded", both + list(adapted), None, {}),
         "expanded_adapted_l2x10": ("expanded", both + list(adapted), None, {"l2": 1e-3}),
     }
-    unknown = set(args.variants) - set(variants)
+    unknown = set(cfg.variants) - set(variants)
     if unknown:
-        parser.error(f"unknown variant(s) {sorted(unknown)}; choose from {list(variants)}")
+        raise ValueError(f"variants: unknown {sorted(unknown)}; choose from {list(variants)}")
     robots, damaged = validation_robots(), validation_damaged(paper)
-    with make_evaluator("pool", SimConfig()) as ev:
+    with evaluator(cfg, sim_config(cfg)) as ev:
         def trained(name):
             """(model, features, discretization, examples) of a variant, trained with seed 0."""
             features, examples, weights, overrides = variants[name]
@@ -157,10 +157,10 @@ def main() -> None:
             model, _ = train(FactorGraph(features), data, {**defaults, **overrides}, seed=0)
             return model, features, discretization, examples
 
-        if args.protocols:
+        if cfg.protocols:
             compare_protocols(*trained("expanded_adapted_l2x10"), damaged, ev)
             return
-        for name in args.variants or variants:
+        for name in cfg.variants or variants:
             start = time.perf_counter()
             model, features, discretization, _ = trained(name)
             scores = [best_beam(model, features, discretization, robot, height, ev)[0]

@@ -1,12 +1,66 @@
-"""Shared test helpers: synthetic behavior libraries whose gaits follow a known rule."""
+"""Shared test helpers: synthetic behavior libraries whose gaits follow a known rule, damaged
+robots, the repository's configs, running its scripts, and a cheap GA fitness."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
 import torch
+import yaml
 
 from dcgait.cpg import TRIPOD_K, param_bounds
+from dcgait.factor_graph import FactorGraph, train
+from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.ga import GAConfig
 from dcgait.library import BehaviorLibrary, Example
-from dcgait.robot import PRESETS, Morphology
+from dcgait.robot import PRESETS, JointFault, Morphology
+
+REPO = Path(__file__).resolve().parent.parent
+#: The same directory, by the name the features and export tests use.
+ROOT = REPO
+
+# -- scripts ------------------------------------------------------------------------------
+
+FAST = ["evaluator=serial", "sim.duration=0.5", "sim.startup=0.1", "sim.settle=0.05"]
+
+
+def run(script: str, *args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, f"scripts/{script}", *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=600)
+
+
+#: The robot's interpreter: -I ignores PYTHON* variables, the user site and the working
+#: directory; -S skips site, so no .pth file installs dcgait's editable-install finder. Only
+#: the directory holding torch (and its dependencies) is added back, by hand.
+ISOLATED = [sys.executable, "-I", "-S", "-c"]
+TORCH_SITE = str(Path(torch.__file__).resolve().parents[1])
+
+# -- a cheap GA fitness -------------------------------------------------------------------
+
+LO, HI = param_bounds()
+TARGET = LO + 0.3 * (HI - LO)
+
+
+def quadratic(params: torch.Tensor) -> torch.Tensor:
+    """A cheap synthetic fitness with its optimum at TARGET."""
+    return -(((params - TARGET) / (HI - LO)) ** 2).sum(dim=1)
+
+
+CONFIG = GAConfig(population=20, generations=8, offspring=5, rollouts=1)
+
+# -- library plans and damage -------------------------------------------------------------
+
+EXPANDED = yaml.safe_load((REPO / "conf/library/expanded.yaml").read_text())["library"]
+SAMPLED = EXPANDED["sampled"]
+NORMAL = PRESETS["normal"]
+SMALL = yaml.safe_load((ROOT / "conf/features/small.yaml").read_text())
+DAMAGE = {"torque": [0.0, 0.03], "locked_angle": [0.0, 0.5]}
+SMALL_DAMAGE = {**SMALL, "context": {**SMALL["context"], "damage": DAMAGE}}
+
+# -- synthetic libraries ------------------------------------------------------------------
 
 #: Links are drawn between the paper's "normal" and "tall" lengths (Sec. IV), metres.
 LINK_RANGES = ((0.05, 0.1), (0.0191, 0.03), (0.1206, 0.24))
@@ -81,3 +135,36 @@ def synthetic_library(n: int, seed: int = 0, robots: tuple[Morphology, ...] | No
                                 reward=0.0, seed=seed))
     return BehaviorLibrary(examples, {"generator": "tests/conftest.py synthetic_library",
                                       "n": n, "seed": seed})
+
+
+# -- damaged robots -----------------------------------------------------------------------
+
+
+def _damaged_library(n: int = 60, seed: int = 0) -> BehaviorLibrary:
+    """Synthetic examples whose rule has a damage term: a leg with a locked femur gets its
+    amplitude ``a`` at level 18 (it cannot lift, so the rule says: swing wide)."""
+    g = torch.Generator().manual_seed(seed)
+    low, high = param_bounds()
+    intact = synthetic_library(n // 2, seed=seed, robots=(NORMAL, PRESETS["tall"]))
+    library = BehaviorLibrary([Example(f"intact_{ex.id}", ex.behavior, ex.terrain,
+                                       ex.morphology, ex.params, ex.reward) for ex in intact])
+    for i in range(n - n // 2):
+        leg = int(torch.randint(6, (1,), generator=g))
+        base = (NORMAL, PRESETS["tall"])[i % 2]
+        robot = base.with_faults([JointFault(leg, "femur", locked=0.6)], f"d{i}")
+        height = 0.01 * int(torch.randint(6, (1,), generator=g))
+        levels = synthetic_levels(robot.lengths(), height)
+        levels[8 * leg] = 18
+        params = torch.clamp(low + levels * (high - low) / 20, low, high)
+        library.add(Example(f"d{i}_h{height:.3f}", "walk", {"obstacle_height": height}, robot,
+                            tuple(params.tolist()), 0.0))
+    return library
+
+
+@pytest.fixture(scope="module")
+def damage_model():
+    spec = FeatureSpec(SMALL_DAMAGE)
+    discretization = Discretization(spec.levels)
+    data = LabelledSet.from_library(_damaged_library(), spec, discretization)
+    model, _ = train(FactorGraph(spec), data, {"epochs": 300, "lr": 0.05}, seed=0)
+    return model, discretization

@@ -1,5 +1,4 @@
-"""The expanded library over sampled and damaged robots, the expanded model and the
-evaluation on unseen and damaged robots — end to end on small synthetic data."""
+"""Tests of dcgait.beyond and the expanded jobs (library, model, evaluation) end to end."""
 
 from __future__ import annotations
 
@@ -7,11 +6,8 @@ import csv
 import json
 
 import pytest
-import torch
 import yaml
-from conftest import synthetic_library
-from test_damage import SMALL_DAMAGE, _damaged_library
-from test_scripts import FAST, REPO, run
+from conftest import FAST, SAMPLED, SMALL_DAMAGE, _damaged_library, run, synthetic_library
 
 from dcgait.beyond import Beyond, BeyondConfig, comparisons, report
 from dcgait.experiments import summarize
@@ -19,65 +15,13 @@ from dcgait.factor_graph import FactorGraph, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.library import BehaviorLibrary, Example
 from dcgait.plans import sampled_plan
-from dcgait.robot import LINKS, PRESETS, SYMMETRIES, sample_morphology
+from dcgait.robot import PRESETS
 
-EXPANDED = yaml.safe_load((REPO / "conf/library/expanded.yaml").read_text())["library"]
-SAMPLED = EXPANDED["sampled"]
 TINY_PLAN = {**SAMPLED, "robots": 2, "heights_per_robot": 1, "damaged": 2,
              "heights": [0.0, 0.02]}
 
 
-# -- sampled robots ------------------------------------------------------------------------
-
-
-@pytest.mark.parametrize("symmetry", SYMMETRIES)
-def test_sampled_robots_stay_in_range_and_keep_their_symmetry(symmetry):
-    g = torch.Generator().manual_seed(0)
-    robot = sample_morphology("r", g, SAMPLED["ranges"], symmetry)
-    lengths = robot.lengths()
-    for j, link in enumerate(LINKS):
-        lo, hi = SAMPLED["ranges"][link]
-        assert ((lengths[:, j] >= lo) & (lengths[:, j] <= hi)).all()
-    distinct = {"symmetric": 1, "pairs": 3, "sides": 2, "free": 6}[symmetry]
-    assert len({tuple(row) for row in lengths.tolist()}) == distinct
-    if symmetry == "pairs":
-        assert torch.equal(lengths[:3], lengths[3:])
-
-
-def test_the_expanded_plan_is_150_seeded_examples_with_damaged_robots():
-    plan = sampled_plan(SAMPLED)
-    assert len(plan) == 150 and [s for _, _, s in plan] == list(range(150))
-    damaged = [robot for robot, _, _ in plan if robot.faults]
-    assert len(damaged) == 40 and all(len(r.faults) == 1 for r in damaged)
-    kinds = {"locked" if r.faults[0].locked is not None else "weak" for r in damaged}
-    assert kinds == {"locked", "weak"}
-    assert {r.name for r in damaged[::2]} <= {f"d{i:03d}" for i in range(40)}
-    assert {h for _, h, _ in plan} <= set(SAMPLED["heights"])
-    asymmetric = [r for r, _, _ in plan if r.coxa[:3] != r.coxa[3:]]
-    assert asymmetric  # "including asymmetric robots"
-    ids = {(r.name, h) for r, h, _ in plan}
-    assert len(ids) == 150
-    # the same seed draws the same plan; another seed another
-    assert sampled_plan(SAMPLED) == plan
-    assert sampled_plan({**SAMPLED, "seed": 10})[0][0] != plan[0][0]
-
-
-@pytest.mark.parametrize("change,message", [
-    ({"robots": -1}, "library.sampled.robots: -1 must be an integer >= 0"),
-    ({"heights_per_robot": 9}, "library.sampled.heights_per_robot: 9 must be in [1, 6]"),
-    ({"symmetries": ["round"]}, "library.sampled.symmetries"),
-    ({"torque_range": [0.5, 1.5]}, "library.sampled.torque_range"),
-    ({"damaged_presets": ["huge"]}, "['huge'] are not presets"),
-    ({"ranges": {"coxa": [0.1, 0.05], "femur": [0.02, 0.03], "tibia": [0.1, 0.2]}},
-     "library.sampled.ranges.coxa"),
-    ({"ranges": {"coxa": [0.0001, 0.001], "femur": [0.02, 0.03], "tibia": [0.1, 0.2]}},
-     "robot.coxa of leg LF"),
-    ({"extra": 1}, "library.sampled: expected keys"),
-])
-def test_a_bad_sampled_plan_names_the_key(change, message):
-    with pytest.raises(ValueError) as err:
-        sampled_plan({**SAMPLED, **change})
-    assert message in str(err.value)
+# -- building the expanded library --------------------------------------------------------
 
 
 def test_build_library_over_sampled_and_damaged_robots_resumes(tmp_path):
@@ -167,12 +111,8 @@ def test_train_on_several_library_files_with_damage_features(expanded, tmp_path)
 
 
 def test_the_expanded_model_is_trained_on_first_use(expanded, tmp_path):
-    import sys
-
-    sys.path.insert(0, str(REPO / "scripts"))
-    from _cli import expanded_model
-
     from dcgait.factor_graph import load_checkpoint
+    from dcgait.registry import expanded_model
 
     target = tmp_path / "data" / "model_expanded.pt"
     extra = tmp_path / "extra.json"
@@ -343,7 +283,7 @@ def test_the_report_tests_each_model_against_its_rivals_cell_by_cell():
                           "height": height, "phase": phase, "candidate": 0, "chosen": True,
                           "seed": s, "reward": 0.3 + offset + shift + 0.1 * ((s * 7) % 5)
                           + 0.001 * s * (method == "gm_expanded")} for s in range(12)]
-    config = BeyondConfig(heldout_rollouts=12)
+    config = BeyondConfig(fresh_rollouts=12)
     tested = comparisons(config, rows)
     by = {(t["method"], t["baseline"], t["height"]): t for t in tested}
     assert by[("gm_expanded", "retrieval", 0.005)]["win"]

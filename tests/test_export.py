@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from conftest import synthetic_library
+from conftest import ISOLATED, NORMAL, ROOT, TORCH_SITE, synthetic_library
 
 from dcgait import export
 from dcgait.cpg import CPG, tripod_params
@@ -36,7 +36,6 @@ from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.robot import PRESETS
 from dcgait.search import BeamSearch, beam_search
 
-ROOT = Path(__file__).resolve().parent.parent
 PAPER = yaml.safe_load((ROOT / "conf" / "features" / "paper.yaml").read_text())
 SMALL = yaml.safe_load((ROOT / "conf" / "features" / "small.yaml").read_text())
 DTYPES = [torch.float32, torch.float64]
@@ -46,11 +45,6 @@ CONTEXTS = [(robot, height) for robot in ("normal", "tall", "asymmetric")
 LIBRARY_PROVENANCE = {"config": {"cpg": {"omega": 5.0, "gamma": 2.5, "lam": 0.15, "n": 2,
                                          "saturation": 1.5, "cx": 0.0, "cy": 0.0},
                                  "sim": {"control_hz": 120}}}
-#: The robot's interpreter: -I ignores PYTHON* variables, the user site and the working
-#: directory; -S skips site, so no .pth file installs dcgait's editable-install finder. Only
-#: the directory holding torch (and its dependencies) is added back, by hand.
-ISOLATED = [sys.executable, "-I", "-S", "-c"]
-TORCH_SITE = str(Path(torch.__file__).resolve().parents[1])
 
 
 def random_model(spec: FeatureSpec, dtype: torch.dtype, seed: int = 0) -> FactorGraph:
@@ -386,3 +380,36 @@ def test_export_script_writes_artifacts_and_fails_in_one_line(small_checkpoint, 
                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
     assert bad.returncode == 2
     assert bad.stderr.strip().startswith("error: checkpoint") and "\n" not in bad.stderr.strip()
+
+
+# -- damage -------------------------------------------------------------------------------
+
+
+def test_the_robot_module_takes_the_damage_in_a_fresh_process(damage_model, tmp_path):
+    model, discretization = damage_model
+    checkpoint = save_checkpoint(tmp_path / "model.pt", model, discretization, {"t": 1})
+    out, _ = export_torchscript(checkpoint, tmp_path / "robot_inference.pt")
+    robot = NORMAL.with_faults(["RM.femur:locked:0.6"], "hurt")
+    expected = query_beams(RobotInference(model, discretization), robot, 0.02)[0]
+    torch.save({"lengths": robot.lengths()[None], "height": torch.tensor([0.02]),
+                "actuation": robot.actuation()[None]}, tmp_path / "inputs.pt")
+    code = textwrap.dedent(f"""
+        import sys, warnings
+        sys.path.append({TORCH_SITE!r})
+        import torch
+        warnings.simplefilter("ignore", DeprecationWarning)
+        assert "dcgait" not in sys.modules
+        x = torch.load("inputs.pt")
+        module = torch.jit.load("robot_inference.pt")
+        behavior = torch.zeros(1, dtype=torch.long)
+        damaged = module(x["lengths"], x["height"], behavior, x["actuation"])[0]
+        intact = module(x["lengths"], x["height"], behavior)[0]
+        torch.save({{"damaged": damaged, "intact": intact}}, "outputs.pt")
+        """)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    run = subprocess.run(ISOLATED + [code], cwd=tmp_path, env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    got = torch.load(tmp_path / "outputs.pt")
+    assert torch.equal(got["damaged"][0], expected)
+    assert not torch.equal(got["damaged"], got["intact"])

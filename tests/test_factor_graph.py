@@ -11,11 +11,12 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from conftest import random_robots, synthetic_library
+from conftest import NORMAL, random_robots, synthetic_levels, synthetic_library
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dcgait.cpg import param_kinds
+from dcgait.export import query_beams
 from dcgait.factor_graph import (
     CheckpointError,
     FactorGraph,
@@ -359,6 +360,8 @@ def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
     # the grid: each L2 with the same context L2, and 1e-4 with 1e-2 (above it) too
     assert report.count("validation contexts, one at a time |") == 3
     assert "| 0.0001 | 0.01" in report
+    # the test contexts' verdicts carry their paired test over the held-out examples
+    assert report.count("paired Wilcoxon over the") + report.count("equal on every") == 2
 
 
 def test_a_large_context_l2_makes_the_model_ignore_the_context(small_data):
@@ -437,3 +440,20 @@ def test_the_model_and_its_search_load_neither_the_simulator_nor_the_ga():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=Path(__file__).resolve().parent.parent)
     assert out.stdout.strip() == "[]"
+
+
+# -- damage features ----------------------------------------------------------------------
+
+
+def test_a_model_with_damage_features_learns_how_damage_changes_the_gait(damage_model):
+    model, discretization = damage_model
+    robot = NORMAL.with_faults(["RM.femur:locked:0.6"], "hurt")
+    params, _ = query_beams(model, robot, 0.02)
+    intact, _ = query_beams(model, robot.intact, 0.02)
+    levels, intact_levels = discretization.to_levels(params[0]), discretization.to_levels(
+        intact[0])
+    assert int(levels[8 * 4]) == 18  # RM's amplitude follows the damage rule
+    assert int(intact_levels[8 * 4]) == int(synthetic_levels(NORMAL.lengths(), 0.02)[32])
+    # the other legs are unchanged
+    same = [j for j in range(48) if j != 32]
+    assert torch.equal(levels[same], intact_levels[same])

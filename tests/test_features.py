@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from conftest import synthetic_library
+from conftest import NORMAL, ROOT, SMALL, SMALL_DAMAGE, synthetic_library
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -281,3 +281,36 @@ def test_labelled_set_errors(paper):
     tall = Example("h", "walk", {"obstacle_height": 0.2}, ex.morphology, ex.params, 0.0)
     with pytest.raises(ValueError, match=r"example h: context: obstacle_height=0\.2"):
         LabelledSet.from_library([tall], paper, Discretization())
+
+
+# -- damage features ----------------------------------------------------------------------
+
+
+def test_damage_features_mark_the_failed_joints_only():
+    spec = FeatureSpec(SMALL_DAMAGE)
+    assert spec.counts[3] == FeatureSpec(SMALL).counts[3] + 18 * 4
+    names = spec.features["context"]
+    robot = NORMAL.with_faults(["LM.femur:locked:0.6", "RF.tibia:torque:0.02"], "hurt")
+    on = {names[i].name for i in spec.context_features(robot, 0.0, "walk").nonzero()
+          .flatten().tolist() if i in set(sum((v for k, v in spec.context_groups().items()
+                                               if k.startswith("damage")), []))}
+    assert on == {"LM.femur.torque<=0", "LM.femur.torque<=0.03", "LM.femur.locked>=0",
+                  "LM.femur.locked>=0.5", "RF.tibia.torque<=0.03"}
+    intact = spec.context_features(robot.intact, 0.0, "walk")
+    assert intact[len(FeatureSpec(SMALL).features["context"]):].sum() == 0
+    # the spec without damage features sees no difference
+    blind = FeatureSpec(SMALL)
+    assert torch.equal(blind.context_features(robot, 0.0, "walk"),
+                       blind.context_features(robot.intact, 0.0, "walk"))
+
+
+def test_damage_specs_round_trip_and_the_paper_spec_has_no_damage_key():
+    spec = FeatureSpec(SMALL_DAMAGE)
+    assert FeatureSpec.from_dict(spec.to_dict()) == spec
+    assert "damage" not in FeatureSpec(SMALL).to_dict()["context"]
+    expanded = yaml.safe_load((ROOT / "conf/features/expanded.yaml").read_text())
+    assert FeatureSpec(expanded).counts == (2, 180, 48, 366)
+    with pytest.raises(ValueError, match="features.context.damage: expected a mapping"):
+        FeatureSpec({**SMALL, "context": {**SMALL["context"], "damage": {"angle": [0.1]}}})
+    with pytest.raises(ValueError, match="features.context.damage.torque: 'x' is not"):
+        FeatureSpec({**SMALL, "context": {**SMALL["context"], "damage": {"torque": ["x"]}}})

@@ -1,24 +1,16 @@
+"""Tests of dcgait.ga: the steady-state GA, its checkpoints, resampling and warm starts."""
+
 from __future__ import annotations
 
 import pytest
 import torch
+from conftest import CONFIG, HI, LO, TARGET, quadratic
 
-from dcgait.cpg import param_bounds, tripod_params
+from dcgait.cpg import tripod_params
 from dcgait.evaluators import SerialEvaluator
 from dcgait.ga import GAConfig, RolloutFitness, SteadyStateGA
 from dcgait.robot import PRESETS
 from dcgait.sim import SimConfig, Terrain
-
-LO, HI = param_bounds()
-TARGET = LO + 0.3 * (HI - LO)
-
-
-def quadratic(params: torch.Tensor) -> torch.Tensor:
-    """A cheap synthetic fitness with its optimum at TARGET."""
-    return -(((params - TARGET) / (HI - LO)) ** 2).sum(dim=1)
-
-
-CONFIG = GAConfig(population=20, generations=8, offspring=5, rollouts=1)
 
 
 def test_ga_improves_and_never_loses_its_best():
@@ -188,7 +180,7 @@ def test_resampled_leaders_rest_on_many_rollouts_and_resume_exactly(tmp_path):
 
 
 def test_resampled_real_rollouts_use_each_steps_seeds():
-    from dcgait.library import confirmation_seeds, ga_rollout_seeds, resampled_seeds
+    from dcgait.plans import confirmation_seeds, ga_rollout_seeds, resampled_seeds
 
     sim = SimConfig(duration=0.5, startup=0.0)
     seen = []
@@ -206,3 +198,42 @@ def test_resampled_real_rollouts_use_each_steps_seeds():
     assert seen == [[resampled_seeds(7, 1, step)[0]] for step in range(4)]
     assert set(resampled_seeds(7, 3, 40)).isdisjoint(
         ga_rollout_seeds(7, 50) + confirmation_seeds(7, 50) + list(range(1_000_000, 1_100_000)))
+
+
+# -- the warm-started GA ------------------------------------------------------------------
+
+
+def test_a_warm_start_is_the_first_member_and_its_mutants_the_rest():
+    start = LO + 0.7 * (HI - LO)
+    ga = SteadyStateGA(quadratic, GAConfig(population=20, generations=0, offspring=5,
+                                           rollouts=1), seed=0, initial=start)
+    ga.run(progress=False)
+    assert torch.equal(ga.population[0], start)
+    moved = (ga.population[1:] != start).sum(dim=1)
+    # each mutant changes a few genes (rate 0.15 of 48), none leaves the ranges
+    assert (moved >= 1).float().mean() > 0.9 and moved.float().mean() < 16
+    assert ((ga.population >= LO) & (ga.population <= HI)).all()
+    assert not torch.equal(ga.population[1], ga.population[2])
+
+
+def test_a_warm_start_is_never_lost_and_starts_ahead_of_a_cold_run():
+    near = LO + 0.32 * (HI - LO)  # close to the optimum at 0.3
+    warm = SteadyStateGA(quadratic, CONFIG, seed=0, initial=near)
+    best, score = warm.run(progress=False)
+    assert score >= float(quadratic(near[None])[0])
+    cold = SteadyStateGA(quadratic, CONFIG, seed=0)
+    cold.run(progress=False)
+    assert warm.history[0]["best"] > cold.history[-1]["best"]
+    assert torch.equal(SteadyStateGA(quadratic, CONFIG, seed=0, initial=near).run(
+        progress=False)[0], best)
+    assert (best - TARGET).abs().max() < (near - TARGET).abs().max() + 1e-12
+
+
+@pytest.mark.parametrize("initial,message", [
+    (torch.zeros(47), "expected k x 48 gaits"),
+    (torch.zeros(21, 48), "1 <= k <= ga.population=20"),
+    (HI + 1.0, "outside the parameter ranges"),
+])
+def test_a_bad_warm_start_is_one_line(initial, message):
+    with pytest.raises(ValueError, match=message):
+        SteadyStateGA(quadratic, CONFIG, initial=initial)

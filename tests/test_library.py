@@ -1,8 +1,11 @@
+"""Tests of dcgait.library: examples, the behavior library file and its validation."""
+
 from __future__ import annotations
 
 import json
 
 import pytest
+from conftest import NORMAL
 
 from dcgait.cpg import tripod_params
 from dcgait.library import (
@@ -99,3 +102,21 @@ def test_shipped_library_is_valid_and_has_the_papers_composition():
     assert counts == {"normal": 13, "tall": 7, "tall_short_middle": 5,
                       "normal_long_middle": 1, "asymmetric": 1}
     assert {ex.obstacle_height for ex in lib} == {0.0, 0.01, 0.02, 0.03, 0.04, 0.05}
+
+
+# -- entries of damaged robots ------------------------------------------------------------
+
+
+def test_library_entries_keep_their_faults(tmp_path):
+    robot = NORMAL.with_faults(["LM.femur:locked:0.3"], "hurt")
+    ex = Example("hurt_h0.000_s0", "walk", {"obstacle_height": 0.0}, robot,
+                 tuple(tripod_params().tolist()), 0.2)
+    BehaviorLibrary([ex]).save(tmp_path / "lib.json")
+    assert BehaviorLibrary.load(tmp_path / "lib.json")[0].morphology == robot
+    doc = json.loads((tmp_path / "lib.json").read_text())
+    doc["examples"][0]["morphology"]["faults"] = [{"leg": "LM", "joint": "femur",
+                                                   "locked": 9.0}]
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    with pytest.raises(LibraryError, match=r"examples\[0\] \(hurt_h0.000_s0\).morphology: "
+                                           r"damage LM.femur: locked=9.0"):
+        BehaviorLibrary.load(tmp_path / "bad.json")

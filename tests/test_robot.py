@@ -1,3 +1,5 @@
+"""Tests of dcgait.robot: morphologies, presets, URDFs, leg features and joint faults."""
+
 from __future__ import annotations
 
 import math
@@ -8,6 +10,7 @@ from pathlib import Path
 
 import pytest
 import torch
+from conftest import NORMAL
 
 from dcgait.robot import (
     LEG_NAMES,
@@ -176,3 +179,68 @@ def test_nominal_posture_holds_under_gravity(name):
             assert abs(roll) < 0.1 and abs(pitch) < 0.1
     finally:
         world.close()
+
+
+# -- failed joints: the fault model and its URDF ------------------------------------------
+
+
+def test_faults_parse_validate_and_round_trip():
+    robot = NORMAL.with_faults(["LM.femur:locked:0.3", {"leg": 3, "joint": "tibia",
+                                                        "torque": 0.25}], "hurt")
+    assert [f.to_dict() for f in robot.faults] == [
+        {"leg": "LM", "joint": "femur", "locked": 0.3},
+        {"leg": "RF", "joint": "tibia", "torque": 0.25}]
+    assert Morphology(**robot.to_dict()) == robot
+    assert "faults" not in NORMAL.to_dict()  # intact robots keep the paper's file format
+    assert robot.intact == Morphology("hurt", NORMAL.coxa, NORMAL.femur, NORMAL.tibia)
+    table = robot.actuation()
+    assert table.shape == (6, 3, 2)
+    assert table[1, 1].tolist() == [0.0, 0.3] and table[3, 2].tolist() == [0.25, 0.0]
+    assert float(table[..., 0].sum()) == pytest.approx(16.25)
+    limits = robot.joint_limits()
+    assert limits[1, 1].tolist() == [0.3, 0.3] and limits[0, 2].tolist() == [-1.6, 1.6]
+
+
+@pytest.mark.parametrize("fault,message", [
+    ("XX.femur:locked:0.1", "damage.leg='XX'"),
+    ("LM.knee:locked:0.1", "damage.joint='knee' of leg LM"),
+    ("LM.femur:locked:2.0", "damage LM.femur: locked=2.0 is not an angle in the joint's limits"),
+    ("LM.femur:torque:1.0", "damage LM.femur: torque=1.0 is not a fraction in (0, 1)"),
+    ("LM.femur:torque:0", "torque=0.0 is not a fraction"),
+    ("LM.femur:broken:1", "write <leg>.<joint>:locked:<rad>"),
+    ("LM.femur:locked:x", "'x' is not a number"),
+    ({"leg": "LM", "joint": "femur"}, "give either locked=<angle rad> or torque=<fraction>"),
+    ({"leg": "LM", "joint": "femur", "locked": 0.1, "torque": 0.5}, "give either"),
+])
+def test_a_bad_fault_names_the_joint_and_the_fix(fault, message):
+    with pytest.raises(ValueError, match=None) as err:
+        NORMAL.with_faults([fault])
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+def test_one_fault_per_joint_and_a_list_of_faults():
+    with pytest.raises(ValueError, match="LM.femur has more than one fault"):
+        NORMAL.with_faults(["LM.femur:locked:0.1", "LM.femur:torque:0.5"])
+    with pytest.raises(ValueError, match="expected a list of faults"):
+        Morphology("x", NORMAL.coxa, NORMAL.femur, NORMAL.tibia, "LM.femur:locked:0.1")
+
+
+def test_the_urdf_of_a_damaged_robot_locks_and_weakens_its_joints(tmp_path):
+    import shutil
+    import xml.etree.ElementTree as ET
+
+    robot = NORMAL.with_faults(["LM.femur:locked:0.3", "RF.tibia:torque:0.25"], "hurt")
+    text = render_urdf(robot)
+    joints = {j.get("name"): j.find("limit").attrib for j in ET.fromstring(text).iter("joint")
+              if j.find("limit") is not None}
+    assert joints["leg1_femur"]["lower"] == joints["leg1_femur"]["upper"] == "0.3"
+    assert float(joints["leg3_tibia"]["effort"]) == pytest.approx(0.75)
+    assert joints["leg0_femur"] == {"lower": "-1.2", "upper": "1.2", "effort": "3.0",
+                                    "velocity": "8.0"}
+    assert render_urdf(robot.intact) == render_urdf(Morphology(
+        "hurt", NORMAL.coxa, NORMAL.femur, NORMAL.tibia))
+    if shutil.which("check_urdf"):
+        (tmp_path / "hurt.urdf").write_text(text)
+        out = subprocess.run(["check_urdf", str(tmp_path / "hurt.urdf")], capture_output=True,
+                             text=True)
+        assert out.returncode == 0, out.stderr

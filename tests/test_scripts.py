@@ -6,22 +6,14 @@ import csv
 import json
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 import yaml
+from conftest import FAST, REPO, run
 
 from dcgait.factor_graph import FactorGraph, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.robot import PRESETS
-
-REPO = Path(__file__).resolve().parent.parent
-FAST = ["evaluator=serial", "sim.duration=0.5", "sim.startup=0.1", "sim.settle=0.05"]
-
-
-def run(script: str, *args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, f"scripts/{script}", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=600)
 
 
 @pytest.fixture(scope="module")

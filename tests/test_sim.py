@@ -1,3 +1,5 @@
+"""Tests of dcgait.sim: terrain, rollouts, rewards, and robots with failed joints."""
+
 from __future__ import annotations
 
 import math
@@ -7,7 +9,7 @@ import pytest
 import torch
 
 from dcgait.cpg import param_bounds, tripod_params
-from dcgait.robot import HIP_MOUNTS, PRESETS
+from dcgait.robot import HIP_MOUNTS, PRESETS, Morphology
 from dcgait.sim import (
     FELL_REWARD,
     RolloutResult,
@@ -15,6 +17,8 @@ from dcgait.sim import (
     Terrain,
     World,
     cpg_targets,
+    foot_depth,
+    initial_posture,
     perturbation,
     reward,
     rollout,
@@ -182,3 +186,62 @@ def test_urdf_files_survive_workers_racing_to_write_the_same_robot(tmp_path):
             list(pool.map(atomic_write_text, [path] * len(texts), texts))
         assert path.read_text() in texts
         assert [p.name for p in path.parent.iterdir()] == ["robot.urdf"]
+
+
+# -- failed joints: locked and weak joints in simulation ----------------------------------
+
+
+def _joint_angles_during(robot: Morphology, params: torch.Tensor, steps: int = 120):
+    """Joint angles (18) after every control step of a real PyBullet rollout."""
+    config = SimConfig(duration=steps / 120, startup=0.0, settle=0.05)
+    terrain = Terrain()
+    targets = cpg_targets(params.reshape(1, 48), [0], robot, terrain, config)[0]
+    world = World(robot, terrain, config)
+    p, c = world.p, world.client
+    angles = []
+    try:
+        for target in targets:
+            world.command(target.tolist())
+            for _ in range(config.physics_hz // config.control_hz):
+                p.stepSimulation(physicsClientId=c)
+            angles.append([s[0] for s in p.getJointStates(world.robot, world.joints,
+                                                          physicsClientId=c)])
+    finally:
+        world.close()
+    return targets, torch.tensor(angles)
+
+
+def test_a_locked_joint_holds_its_angle_while_the_others_walk():
+    robot = NORMAL.with_faults(["LM.femur:locked:0.6"], "locked")
+    targets, angles = _joint_angles_during(robot, tripod_params())
+    femur = 1 * 3 + 1  # leg LM, femur
+    assert (targets[:, femur] == 0.6).all()
+    assert (angles[:, femur] - 0.6).abs().max() < 0.02
+    assert angles[:, 0 * 3 + 1].max() - angles[:, 0 * 3 + 1].min() > 0.2  # LF femur swings
+
+
+def test_a_weak_joint_cannot_follow_its_targets():
+    femur = 4 * 3 + 1  # leg RM
+
+    def tracking_error(robot):
+        targets, angles = _joint_angles_during(robot, tripod_params(), steps=240)
+        return float((angles[:, femur] - torch.as_tensor(targets)[:, femur]).abs().mean())
+
+    intact = tracking_error(NORMAL)
+    # 2 % of 3 N m cannot carry the stance load (~0.2 N m); 10 % can
+    assert tracking_error(NORMAL.with_faults(["RM.femur:torque:0.02"], "weak")) > 3 * intact
+    assert tracking_error(NORMAL.with_faults(["RM.femur:torque:0.1"], "weak")) < 1.5 * intact
+
+
+def test_a_locked_leg_starts_where_it_is_locked_and_the_body_above_the_lowest_foot():
+    down = NORMAL.with_faults(["LB.femur:locked:-0.3"], "down")
+    posture = initial_posture(down)
+    assert float(posture[2, 1]) == -0.3 and float(posture[0, 1]) == 0.0
+    # a femur pressed down lowers that foot below the others: the body must spawn higher
+    import math
+
+    femur, tibia = NORMAL.femur[2], NORMAL.tibia[2]
+    assert foot_depth(down, posture) == pytest.approx(
+        femur * math.sin(0.3) + tibia * math.cos(0.3), abs=1e-12)
+    assert foot_depth(down, posture) > foot_depth(NORMAL, initial_posture(NORMAL)) == \
+        pytest.approx(tibia)

@@ -39,7 +39,7 @@ bootstrap_resamples: 2000
 # the kept gait of every method again on fresh seeds (from seed + 200, dcgait.seeds), which
 # none chose by; every figure and paired test is on these. 12 pairs: the smallest Wilcoxon p (2 / 2^12)
 # clears Holm's first threshold over 12 cells (0.05 / 12), which 8 pairs cannot
-heldout_rollouts: 12
+fresh_rollouts: 12
 # The same budget on screened proposals (dcgait.verify.screen): 16 proposals (the 8 beams,
 # then 8 draws from the model's distributions) on 2 rollouts each, the 4 best on the 8
 # rollouts above: 16 x 2 + 4 x 8 = 64 rollouts, as 8 candidates x 8 rollouts. Chosen on the

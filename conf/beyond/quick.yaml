@@ -14,5 +14,5 @@ efficiency_budget: 4
 efficiency_rollouts: 1
 ga: {population: 4, generations: 1, offspring: 2, tournament: 2, rollouts: 1}
 bootstrap_resamples: 200
-heldout_rollouts: 2
+fresh_rollouts: 2
 adapt: {candidates: 3, screen_rollouts: 1, keep: 2}

@@ -1,65 +1,83 @@
-"""The damage adaptation library: a GA warm-started from the intact robot's gait, and the plan
-of damaged presets it runs over."""
+"""Tests of dcgait.plans: the sampled and the adapted (damaged-preset) library plans."""
 
 from __future__ import annotations
 
 import pytest
 import torch
 import yaml
-from test_ga import CONFIG, HI, LO, TARGET, quadratic
-from test_scripts import FAST, REPO, run
+from conftest import FAST, REPO, SAMPLED, run
 
 from dcgait.evaluators import SerialEvaluator
-from dcgait.ga import GAConfig, RolloutFitness, SteadyStateGA
+from dcgait.ga import RolloutFitness
 from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary
-from dcgait.plans import adapted_plan, confirmation_seeds, ga_rollout_seeds
-from dcgait.robot import PRESETS
+from dcgait.plans import (
+    adapted_plan,
+    confirmation_seeds,
+    ga_rollout_seeds,
+    sampled_plan,
+)
+from dcgait.robot import LINKS, PRESETS, SYMMETRIES, sample_morphology
 from dcgait.sim import SimConfig, Terrain
 
 LIBRARY = yaml.safe_load((REPO / "conf/library/adapted.yaml").read_text())["library"]
 ADAPTED, ADAPTED_CONFIRM = LIBRARY["adapted"], LIBRARY["confirm_rollouts"]
 PAPER = BehaviorLibrary.load(DEFAULT_LIBRARY)
 
-# -- the warm-started GA -------------------------------------------------------------------
+
+# -- sampled robots -----------------------------------------------------------------------
 
 
-def test_a_warm_start_is_the_first_member_and_its_mutants_the_rest():
-    start = LO + 0.7 * (HI - LO)
-    ga = SteadyStateGA(quadratic, GAConfig(population=20, generations=0, offspring=5,
-                                           rollouts=1), seed=0, initial=start)
-    ga.run(progress=False)
-    assert torch.equal(ga.population[0], start)
-    moved = (ga.population[1:] != start).sum(dim=1)
-    # each mutant changes a few genes (rate 0.15 of 48), none leaves the ranges
-    assert (moved >= 1).float().mean() > 0.9 and moved.float().mean() < 16
-    assert ((ga.population >= LO) & (ga.population <= HI)).all()
-    assert not torch.equal(ga.population[1], ga.population[2])
+@pytest.mark.parametrize("symmetry", SYMMETRIES)
+def test_sampled_robots_stay_in_range_and_keep_their_symmetry(symmetry):
+    g = torch.Generator().manual_seed(0)
+    robot = sample_morphology("r", g, SAMPLED["ranges"], symmetry)
+    lengths = robot.lengths()
+    for j, link in enumerate(LINKS):
+        lo, hi = SAMPLED["ranges"][link]
+        assert ((lengths[:, j] >= lo) & (lengths[:, j] <= hi)).all()
+    distinct = {"symmetric": 1, "pairs": 3, "sides": 2, "free": 6}[symmetry]
+    assert len({tuple(row) for row in lengths.tolist()}) == distinct
+    if symmetry == "pairs":
+        assert torch.equal(lengths[:3], lengths[3:])
 
 
-def test_a_warm_start_is_never_lost_and_starts_ahead_of_a_cold_run():
-    near = LO + 0.32 * (HI - LO)  # close to the optimum at 0.3
-    warm = SteadyStateGA(quadratic, CONFIG, seed=0, initial=near)
-    best, score = warm.run(progress=False)
-    assert score >= float(quadratic(near[None])[0])
-    cold = SteadyStateGA(quadratic, CONFIG, seed=0)
-    cold.run(progress=False)
-    assert warm.history[0]["best"] > cold.history[-1]["best"]
-    assert torch.equal(SteadyStateGA(quadratic, CONFIG, seed=0, initial=near).run(
-        progress=False)[0], best)
-    assert (best - TARGET).abs().max() < (near - TARGET).abs().max() + 1e-12
+def test_the_expanded_plan_is_150_seeded_examples_with_damaged_robots():
+    plan = sampled_plan(SAMPLED)
+    assert len(plan) == 150 and [s for _, _, s in plan] == list(range(150))
+    damaged = [robot for robot, _, _ in plan if robot.faults]
+    assert len(damaged) == 40 and all(len(r.faults) == 1 for r in damaged)
+    kinds = {"locked" if r.faults[0].locked is not None else "weak" for r in damaged}
+    assert kinds == {"locked", "weak"}
+    assert {r.name for r in damaged[::2]} <= {f"d{i:03d}" for i in range(40)}
+    assert {h for _, h, _ in plan} <= set(SAMPLED["heights"])
+    asymmetric = [r for r, _, _ in plan if r.coxa[:3] != r.coxa[3:]]
+    assert asymmetric  # "including asymmetric robots"
+    ids = {(r.name, h) for r, h, _ in plan}
+    assert len(ids) == 150
+    # the same seed draws the same plan; another seed another
+    assert sampled_plan(SAMPLED) == plan
+    assert sampled_plan({**SAMPLED, "seed": 10})[0][0] != plan[0][0]
 
 
-@pytest.mark.parametrize("initial,message", [
-    (torch.zeros(47), "expected k x 48 gaits"),
-    (torch.zeros(21, 48), "1 <= k <= ga.population=20"),
-    (HI + 1.0, "outside the parameter ranges"),
+@pytest.mark.parametrize("change,message", [
+    ({"robots": -1}, "library.sampled.robots: -1 must be an integer >= 0"),
+    ({"heights_per_robot": 9}, "library.sampled.heights_per_robot: 9 must be in [1, 6]"),
+    ({"symmetries": ["round"]}, "library.sampled.symmetries"),
+    ({"torque_range": [0.5, 1.5]}, "library.sampled.torque_range"),
+    ({"damaged_presets": ["huge"]}, "['huge'] are not presets"),
+    ({"ranges": {"coxa": [0.1, 0.05], "femur": [0.02, 0.03], "tibia": [0.1, 0.2]}},
+     "library.sampled.ranges.coxa"),
+    ({"ranges": {"coxa": [0.0001, 0.001], "femur": [0.02, 0.03], "tibia": [0.1, 0.2]}},
+     "robot.coxa of leg LF"),
+    ({"extra": 1}, "library.sampled: expected keys"),
 ])
-def test_a_bad_warm_start_is_one_line(initial, message):
-    with pytest.raises(ValueError, match=message):
-        SteadyStateGA(quadratic, CONFIG, initial=initial)
+def test_a_bad_sampled_plan_names_the_key(change, message):
+    with pytest.raises(ValueError) as err:
+        sampled_plan({**SAMPLED, **change})
+    assert message in str(err.value)
 
 
-# -- the plan ------------------------------------------------------------------------------
+# -- the adapted plan ---------------------------------------------------------------------
 
 
 def test_the_adapted_plan_is_every_preset_and_height_with_seeded_faults():
