@@ -43,6 +43,7 @@ from pathlib import Path
 import torch
 from torch import Tensor
 
+from ._checks import is_int
 from ._io import atomic_write
 from .cpg import CPG, NUM_PARAMS, param_names
 from .factor_graph import CheckpointError, FactorGraph, Scorer, load_checkpoint
@@ -447,7 +448,7 @@ def _load(checkpoint_path: str | Path, spec: FeatureSpec | None, provenance: Map
 
 
 def _inference_module(model_or_checkpoint, width: int) -> torch.nn.Module:
-    if isinstance(width, bool) or not isinstance(width, int) or width < 1:
+    if not is_int(width) or width < 1:
         raise ValueError(f"width must be a positive int, got {width!r}")
     if isinstance(model_or_checkpoint, (str, os.PathLike)):
         return RobotInference.from_checkpoint(model_or_checkpoint, width=width)

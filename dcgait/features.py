@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor
 
+from ._checks import is_int
 from .cpg import NUM_PARAMS, PARAM_RANGES, param_kinds, param_names
 from .library import BEHAVIORS, MAX_OBSTACLE_HEIGHT, BehaviorLibrary, Example
 from .robot import (
@@ -80,7 +81,7 @@ class Discretization(torch.nn.Module):
 
     def __init__(self, levels: int = 21, dtype: torch.dtype = torch.float64) -> None:
         super().__init__()
-        if isinstance(levels, bool) or not isinstance(levels, int) or levels < 2:
+        if not is_int(levels) or levels < 2:
             raise ValueError(f"discretization: levels={levels!r} must be an integer >= 2")
         self.levels = levels
         per_kind = torch.stack(
@@ -576,7 +577,7 @@ def _parse_config(config: Mapping) -> dict:
         raise ValueError(f"features: expected a mapping, got {type(config).__name__}")
     _check_keys("features", config, {"levels", "value", "context"})
     levels = config["levels"]
-    if isinstance(levels, bool) or not isinstance(levels, int) or levels < 2:
+    if not is_int(levels) or levels < 2:
         raise ValueError(f"features.levels: {levels!r} must be an integer >= 2")
     value = config["value"]
     if not isinstance(value, Mapping):
@@ -589,7 +590,7 @@ def _parse_config(config: Mapping) -> dict:
     for test in VALUE_TESTS:
         ts = list(value.get(test, []))
         for t in ts:
-            if isinstance(t, bool) or not isinstance(t, int) or not 0 <= t < levels:
+            if not is_int(t) or not 0 <= t < levels:
                 raise ValueError(f"features.value.{test}: {t!r} is not a level in "
                                  f"[0, {levels - 1}]")
         if len(set(ts)) != len(ts):

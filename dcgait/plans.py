@@ -14,6 +14,7 @@ from pathlib import Path
 
 import torch
 
+from ._checks import is_int
 from .evaluators import Evaluator
 from .ga import GAConfig, RolloutFitness, SteadyStateGA
 from .library import BEHAVIORS, BehaviorLibrary, Example, _is_number, example_id
@@ -191,7 +192,7 @@ def adapted_plan(config: dict, base: BehaviorLibrary,
         raise ValueError(f"{where}: expected keys {sorted(keys)}, got {got}")
     for key, least in (("seed", 0), ("faults_per_cell", 1), ("first_seed", 0)):
         v = config[key]
-        if isinstance(v, bool) or not isinstance(v, int) or v < least:
+        if not is_int(v) or v < least:
             raise ValueError(f"{where}.{key}: {v!r} must be an integer >= {least}")
     presets = list(config["presets"])
     if not presets or set(presets) - set(PRESETS):
@@ -225,7 +226,7 @@ def _check_sampled(config: dict) -> dict:
         raise ValueError(f"{where}: expected keys {sorted(_SAMPLED_KEYS)}, got {got}")
     for key in ("seed", "robots", "heights_per_robot", "damaged"):
         v = config[key]
-        if isinstance(v, bool) or not isinstance(v, int) or v < 0:
+        if not is_int(v) or v < 0:
             raise ValueError(f"{where}.{key}: {v!r} must be an integer >= 0")
     heights = _check_heights(config["heights"], where)
     if not 1 <= config["heights_per_robot"] <= len(heights):

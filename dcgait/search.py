@@ -58,6 +58,8 @@ import numbers
 import torch
 from torch import Tensor, nn
 
+from ._checks import is_int
+
 __all__ = ["BeamSearch", "beam_search", "infer_beams", "infer_candidates", "rank_gaits", "sample"]
 
 
@@ -269,7 +271,7 @@ def sample(
         >>> sample(torch.zeros(48, 21), 5, generator=generator).shape
         torch.Size([5, 48])
     """
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+    if not is_int(n) or n < 1:
         raise ValueError(f"n must be a positive int, got {n!r}")
     if (
         isinstance(temperature, bool)
@@ -291,7 +293,7 @@ def sample(
 
 
 def _check_width(width: int) -> None:
-    if isinstance(width, bool) or not isinstance(width, int) or width < 1:
+    if not is_int(width) or width < 1:
         raise ValueError(f"width must be a positive int, got {width!r}")
 
 

@@ -18,7 +18,7 @@ unseen robots      generator ``base + 77 + k``  random proposals, leave one morp
 cell               generator ``base + 1000 c + m``  a method's proposals in cell ``c``
 =================  ===========================  =============================================
 
-GA runs and the library's re-selection use their own ranges (:mod:`dcgait.library`), and
+GA runs and the library's re-selection use their own ranges (:mod:`dcgait.plans`), and
 the studies' base seeds (1,000,000 for the paper's, 2,000,000 for the beyond one) are apart
 from both.
 """

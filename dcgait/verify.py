@@ -12,6 +12,8 @@ import statistics
 import torch
 from torch import Tensor
 
+from ._checks import is_int
+
 __all__ = ["SCREEN_KEYS", "check_screen_budget", "median_reward", "screen", "verify"]
 
 
@@ -53,7 +55,7 @@ def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[in
         ``(results, best)``: per candidate the list of its rollouts (screening, then for the
         ``keep`` confirmed ones the confirmation), and the kept candidate's index.
     """
-    if isinstance(keep, bool) or not isinstance(keep, int) or not 1 <= keep <= len(params):
+    if not is_int(keep) or not 1 <= keep <= len(params):
         raise ValueError(f"keep={keep!r}: need an integer in [1, {len(params)}] (the number "
                          f"of candidates)")
     if not screen_seeds:
@@ -88,7 +90,7 @@ def check_screen_budget(budget: dict, where: str) -> dict:
                          f"{', '.join(sorted(budget))}")
     for key in SCREEN_KEYS:
         value = budget[key]
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        if not is_int(value) or value < 1:
             raise ValueError(f"{where}.{key}={value!r}: need an integer >= 1")
     if budget["keep"] > budget["candidates"]:
         raise ValueError(f"{where}.keep={budget['keep']} is more than "

@@ -37,6 +37,7 @@ from dcgait.provenance import provenance
 from dcgait.registry import DEFAULT_MODEL, EXPANDED_MODEL, expanded_model
 from dcgait.robot import JointFault, Morphology
 from dcgait.search import infer_candidates
+from dcgait.seeds import SeedPlan
 from dcgait.verify import SCREEN_KEYS, check_screen_budget, median_reward, screen, verify
 
 log = logging.getLogger("dcgait.infer")
@@ -68,15 +69,16 @@ def main(cfg: DictConfig) -> None:
         model, model.spec, discretization, robot, world.obstacle_height, cfg.behavior,
         search.width, search.candidates, torch.Generator().manual_seed(search.seed))
     query_ms = 1e3 * (time.perf_counter() - start)
-    seeds = [search.seed + i for i in range(search.rollouts)]
+    plan = SeedPlan(search.seed)  # the studies' seed plan: choosing and screening seeds apart
+    seeds = plan.protocol(search.rollouts)
     log.info(f"{robot.name} robot, obstacles {world.obstacle_height:.3f} m: {len(params)} "
              f"candidates inferred in {query_ms:.2f} ms; rolling each out on "
              f"{search.rollouts} seeds")
     with evaluator(cfg, sim_config(cfg)) as ev:
         ev.progress = "rollouts"
-        if search.candidates > search.width:  # screened: seeds after the confirmation's
-            first = [search.seed + search.rollouts + i for i in range(search.screen_rollouts)]
-            results, chosen = screen(params, robot, world, ev, first, seeds, search.keep)
+        if search.candidates > search.width:
+            results, chosen = screen(params, robot, world, ev,
+                                     plan.screen(search.screen_rollouts), seeds, search.keep)
         else:
             results, chosen = verify(params, robot, world, ev, seeds)
     beams = [{"rank": i, "source": "beam" if i < search.width else "draw",

@@ -65,10 +65,10 @@ def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
     doc = json.loads((tmp_path / "beams.json").read_text())
     candidates = doc["beams"]
     assert [c["source"] for c in candidates] == ["beam"] * 8 + ["draw"] * 2
-    # screened on the seed after the confirmation's, the 2 best confirmed on 1000000-1
+    # screened on the seed plan's screening seed, the 2 best confirmed on 1000000-1
     assert sorted(len(c["seeds"]) for c in candidates) == [1] * 8 + [3] * 2
     finalists = [c for c in candidates if len(c["seeds"]) == 3]
-    assert all(c["seeds"] == [1000002, 1000000, 1000001] for c in finalists)
+    assert all(c["seeds"] == [1000100, 1000000, 1000001] for c in finalists)
     assert doc["chosen"] in [c["rank"] for c in finalists]
     assert candidates[doc["chosen"]]["median_reward"] == max(c["median_reward"]
                                                             for c in finalists)
