@@ -52,6 +52,7 @@ from ._io import atomic_write
 from .cpg import NUM_PARAMS, param_kinds
 from .features import KINDS, Discretization, FeatureSpec, LabelledSet, retrieve
 from .library import BehaviorLibrary, Example
+from .search import infer_beams
 
 CHECKPOINT_FORMAT = "dcgait.factor_graph"
 CHECKPOINT_VERSION = 1
@@ -129,6 +130,28 @@ class FactorGraph(torch.nn.Module):
             ``B x 2 x 48 x levels``; index 1 of dim 1 is :math:`\phi` = true.
         """
         return self.scores(context).log_softmax(dim=1)
+
+    @property
+    def discretization(self) -> Discretization:
+        """The values of the model's levels: ``spec.levels`` per parameter, uniform over the
+        paper's ranges (all a checkpoint's discretization records)."""
+        return Discretization(self.spec.levels)
+
+    def beams(self, morphology, obstacle_height: float, behavior: str = "walk",
+              width: int = 8) -> tuple[Tensor, Tensor, Tensor]:
+        """The ``width`` most likely CPG parameter sets for one context, exactly, best first.
+
+        Args:
+            morphology: a :class:`~dcgait.robot.Morphology` (or its ``6 x 3`` lengths).
+            obstacle_height: metres.
+            behavior: one of the spec's behaviors.
+
+        Returns:
+            ``(levels, params, log_likelihood)``: ``width x 48`` long, ``width x 48`` float64
+            values, ``width`` (:func:`dcgait.search.infer_beams`).
+        """
+        return infer_beams(self, self.spec, self.discretization, morphology, obstacle_height,
+                           behavior, width)
 
     def log_p_true(self, context: Tensor) -> Tensor:
         r""":math:`\log p(\phi = \text{true} \mid p, l, x)`, what beam search maximizes.

@@ -53,7 +53,7 @@ def main(cfg: DictConfig) -> None:
     world = terrain(cfg)
     checkpoint = cfg.checkpoint or (expanded_model(EXPANDED_MODEL) if robot.faults
                                     else DEFAULT_MODEL)
-    model, discretization, model_provenance = load_checkpoint(checkpoint)
+    model, _, model_provenance = load_checkpoint(checkpoint)
     if robot.faults and not any(model.spec.damage_thresholds.values()):
         raise ValueError(f"damage={[f.to_dict() for f in robot.faults]}: checkpoint "
                          f"{checkpoint} has no damage features, so it would infer the intact "
@@ -66,7 +66,7 @@ def main(cfg: DictConfig) -> None:
         check_screen_budget({k: search[k] for k in SCREEN_KEYS}, "search")
     start = time.perf_counter()
     levels, params, loglik = infer_candidates(
-        model, model.spec, discretization, robot, world.obstacle_height, cfg.behavior,
+        model, model.spec, model.discretization, robot, world.obstacle_height, cfg.behavior,
         search.width, search.candidates, torch.Generator().manual_seed(search.seed))
     query_ms = 1e3 * (time.perf_counter() - start)
     plan = SeedPlan(search.seed)  # the studies' seed plan: choosing and screening seeds apart

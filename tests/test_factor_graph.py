@@ -250,6 +250,21 @@ def test_checkpoint_round_trip(small_data, tmp_path):
     assert torch.equal(loaded.log_p_true(x), model.log_p_true(x))
 
 
+def test_the_model_owns_its_discretization_and_answers_beams(small_data):
+    from dcgait.robot import PRESETS
+    from dcgait.search import infer_beams
+
+    model = train(FactorGraph(small_data.spec), small_data, FAST | {"epochs": 3})[0]
+    assert torch.equal(model.discretization.values,
+                       Discretization(small_data.spec.levels).values)
+    levels, params, log_likelihood = model.beams(PRESETS["tall"], 0.02, width=5)
+    expected = infer_beams(model, model.spec, Discretization(small_data.spec.levels),
+                           PRESETS["tall"], 0.02, width=5)
+    assert levels.shape == (5, 48) and params.dtype == torch.float64
+    assert all(torch.equal(a, b) for a, b in zip((levels, params, log_likelihood), expected))
+    assert torch.equal(params, model.discretization.to_values(levels).double())
+
+
 def test_checkpoint_errors(small_data, paper, tmp_path):
     model = FactorGraph(small_data.spec)
     path = save_checkpoint(tmp_path / "model.pt", model, Discretization(), {})
