@@ -12,11 +12,11 @@ from __future__ import annotations
 import argparse
 
 from dcgait.evaluators import ProcessPoolEvaluator
-from dcgait.experiments import cma_trace, ga_trace
 from dcgait.ga import RolloutFitness
 from dcgait.library import BehaviorLibrary
 from dcgait.plans import ga_rollout_seeds
 from dcgait.sim import SimConfig, Terrain
+from dcgait.studies.paper import cma_trace, ga_trace
 
 
 def main() -> None:

@@ -19,9 +19,9 @@ from _cli import exit_on_user_error, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
-from dcgait.experiments import animate, filmstrip, plot_limit_cycles
 from dcgait.library import BehaviorLibrary
 from dcgait.robot import Morphology
+from dcgait.studies.paper import animate, filmstrip, plot_limit_cycles
 
 
 def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:

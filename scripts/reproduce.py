@@ -7,7 +7,7 @@
 Writes into the Hydra run directory: ``rollouts.csv`` (every rollout), ``fig5_normal.png`` /
 ``fig6_tall.png``, ``anova_<robot>.txt``, ``efficiency.png`` and ``efficiency.csv``,
 ``generalization.csv``, ``filmstrip.png``, ``limit_cycles.png``; for the ``beyond`` stage
-(:mod:`dcgait.beyond`) ``beyond_rollouts.csv``, ``beyond_efficiency.csv``,
+(:mod:`dcgait.studies.beyond`) ``beyond_rollouts.csv``, ``beyond_efficiency.csv``,
 ``beyond_unseen.png``, ``beyond_damaged.png``, ``beyond_efficiency.png``; and
 ``provenance.json`` and ``report.md``, which sets each of the paper's claims beside what was
 measured.
@@ -23,7 +23,6 @@ import logging
 from pathlib import Path
 
 import hydra
-import numpy as np
 import torch
 from _cli import evaluator, exit_on_user_error, sim_config, terrain
 from hydra.core.hydra_config import HydraConfig
@@ -31,7 +30,12 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from dcgait._io import atomic_write_text
-from dcgait.beyond import (
+from dcgait.factor_graph import context_key, load_checkpoint, split_contexts
+from dcgait.library import BehaviorLibrary, load_libraries
+from dcgait.provenance import file_sha256, provenance
+from dcgait.registry import EXPANDED_MODEL, expanded_model
+from dcgait.robot import Morphology
+from dcgait.studies.beyond import (
     ADAPT_METHODS,
     ADAPT_REFERENCES,
     Beyond,
@@ -39,33 +43,28 @@ from dcgait.beyond import (
     comparisons,
     plot_cells,
 )
-from dcgait.beyond import report as beyond_report
-from dcgait.experiments import (
+from dcgait.studies.beyond import report as beyond_report
+from dcgait.studies.paper import (
     BASELINES,
-    EFFICIENCY_POINTS,
+    GENERALIZATION_RIVALS,
     LABELS,
-    SCREENED_METHODS,
     Experiment,
     ExperimentConfig,
     anova,
     filmstrip,
+    held_out_report,
+    held_out_tests,
     median_of,
     paired_tests,
     plot_efficiency,
     plot_figure,
     plot_limit_cycles,
-    resolution,
     rollouts_to_reach,
     summarize,
 )
-from dcgait.factor_graph import context_key, load_checkpoint, split_contexts
-from dcgait.library import BehaviorLibrary, load_libraries
-from dcgait.provenance import file_sha256, provenance
-from dcgait.registry import EXPANDED_MODEL, expanded_model
-from dcgait.robot import Morphology
+from dcgait.studies.paper import report as paper_report
 
 STAGES = ("paper", "beyond")
-GENERALIZATION_RIVALS = ("random", "retrieval", "context_free")
 log = logging.getLogger("dcgait.reproduce")
 
 
@@ -227,13 +226,13 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
     filmstrip(robot, exp.world(height), gaits, out / "filmstrip.png", sim)
     plot_limit_cycles(gaits[LABELS["graphical_model"]], out / "limit_cycles.png",
                       sim.make_cpg(), sim.duration, sim.control_hz, sim.cpg_substeps)
-    return (render_report(config, rows, summary, tests, efficiency_rows, generalization,
-                          generalization_tests) + held_out_report(held_rows, held_tests))
+    return (paper_report(config, rows, summary, tests, efficiency_rows, generalization,
+                         generalization_tests) + held_out_report(held_rows, held_tests))
 
 
 def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path, checkpoint: Path,
                  key: str) -> list[str]:
-    """Unseen robots and failed joints (dcgait.beyond); finished cells are kept in
+    """Unseen robots and failed joints (dcgait.studies.beyond); finished cells are kept in
     ``checkpoint`` (under ``key``), so a stopped run resumes."""
     with tqdm(total=len(beyond.cells()), desc="beyond cells") as bar:
         rows, efficiency_rows, traces, targets = beyond.run(bar, checkpoint, key)
@@ -265,226 +264,6 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path, checkpoint: Pa
         "Figures: " + ", ".join(f"`{Path(f).name}`" for f in figures) + "; every rollout in "
         "`beyond_rollouts.csv`, every test in `beyond_tests.csv`.", ""]
 
-
-def render_report(config, rows, summary, tests, efficiency_rows, generalization,
-                  generalization_tests) -> list[str]:
-    methods = config.methods()
-    lines = ["## Figs. 5-6: median reward of the kept candidate on fresh rollouts (95 % "
-             "bootstrap CI)", "",
-             f"Each method chooses its gait on the protocol's {config.rollouts} rollouts (seeds "
-             f"from {config.seed}); the figures are that gait's "
-             f"{config.fresh_rollouts or config.rollouts} rollouts on seeds no choice saw (from "
-             f"{config.seed + 200}).", ""]
-    for robot in config.robots:
-        lines += [f"### {robot}", "", "| height (m) | " + " | ".join(
-            LABELS[m] for m in methods) + " |", "|---" * (len(methods) + 1) + "|"]
-        for height in config.heights:
-            cells = {s["method"]: s for s in summary if s["robot"] == robot
-                     and s["height"] == height}
-            lines.append(f"| {height:.3f} | " + " | ".join(
-                f"{cells[m]['median']:.3f} [{cells[m]['ci_low']:.3f}, {cells[m]['ci_high']:.3f}]"
-                for m in methods) + " |")
-        lines.append("")
-
-    optimism = []
-    for m in methods:
-        gaps = [median_of(rows, "protocol", robot=robot, height=h, method=m)
-                - median_of(rows, "fresh", robot=robot, height=h, method=m)
-                for robot in config.robots for h in config.heights]
-        optimism.append(f"{LABELS[m]} {sum(gaps) / len(gaps):+.3f}")
-    lines += ["Choosing on the judging rollouts is optimistic: mean (protocol median - fresh "
-              "median) of the kept gait, " + "; ".join(optimism) + ".", ""]
-
-    lines += ["## What the graphical model adds: paired tests on the fresh rollouts", "",
-              "Per cell, the model's kept gait against each rival's on the same seeds "
-              "(Wilcoxon signed-rank, two-sided; Holm-corrected across the cells of each "
-              "comparison). A win or a loss counts only at Holm p < 0.05.", "",
-              "| model | rival | cells | significant wins | significant losses | "
-              "median difference > 0 |", "|---|---|---|---|---|---|"]
-    pairs = list(dict.fromkeys((t["method"], t["baseline"]) for t in tests))
-    for method, rival in pairs:
-        cells = [t for t in tests if (t["method"], t["baseline"]) == (method, rival)]
-        lines.append(f"| {LABELS[method]} | {LABELS[rival]} | {len(cells)} | "
-                     f"{sum(t['win'] for t in cells)} | {sum(t['loss'] for t in cells)} | "
-                     f"{sum(t['median_difference'] > 0 for t in cells)} |")
-    lines += ["", "Every cell's difference and p-values: `paired_tests.csv`.", "",
-              resolution(config.fresh_rollouts or config.rollouts,
-                         len(config.robots) * len(config.heights)), ""]
-
-    def compare(robot, better, worse):
-        return [h for h in config.heights
-                if median_of(rows, "fresh", robot=robot, height=h, method=better)
-                > median_of(rows, "fresh", robot=robot, height=h, method=worse)]
-
-    lines += ["## The paper's claims beside this run (fresh rollouts)", ""]
-    for robot in config.robots:
-        significant = {(t["baseline"], t["height"]) for t in tests
-                       if t["robot"] == robot and t["method"] == "graphical_model" and t["win"]}
-        gm_wins = compare(robot, "graphical_model", "random")
-        ga_wins = compare(robot, "ga", "graphical_model")
-        high = [h for h in config.heights if h >= 0.03]
-        flat_wins = [h for h in high if h in compare(robot, "ga", "ga_flat")]
-        lines += [
-            f"- **{robot}: graphical model beats random** (paper: only at low heights on the "
-            f"normal robot). Here: higher median at {len(gm_wins)} of {len(config.heights)} "
-            f"heights, significantly at "
-            f"{sum(1 for b, _ in significant if b == 'random')}.",
-            f"- **{robot}: GA outperforms the graphical model** (paper: yes). Here: at "
-            f"{len(ga_wins)} of {len(config.heights)} heights.",
-            f"- **{robot}: GA trained with obstacles beats the flat-ground GA at higher "
-            f"obstacles** (paper: yes). Here: at {len(flat_wins)} of {len(high)} heights "
-            f">= 0.03 m.",
-        ]
-    if config.screen:
-        c = config.screen
-        lines += ["", f"{LABELS[SCREENED_METHODS[0]]}: {c['candidates']} proposals (the "
-                  f"{config.candidates} beams, then draws from the model's distributions; "
-                  f"uniform draws for random) on {c['screen_rollouts']} rollout(s) each (seeds "
-                  f"from {config.seed + 100}), the {c['keep']} best also on the "
-                  f"{config.rollouts} protocol rollouts: "
-                  f"{c['candidates'] * c['screen_rollouts'] + c['keep'] * config.rollouts} "
-                  f"rollouts, the paper's methods {config.candidates * config.rollouts}."]
-    if config.baselines:
-        lines += ["", "Baselines: retrieval = the library gaits of the "
-                  f"{config.candidates} nearest contexts (Hamming distance over the model's "
-                  "own boolean context features; ties by height, then reward); context-free ="
-                  f" the {config.candidates} most likely joint levels under each parameter's "
-                  "level frequencies in the library; GA on the grid = the GA gait snapped to "
-                  "the 21 levels (what any model on this grid can at best propose)."]
-    lines += ["", "ANOVA (reward ~ method x height, type II, fresh rollouts) per robot over the "
-              "paper's four methods: `anova_<robot>.txt`; the paper reports both factors and "
-              "their interaction significant (p < 0.01). Over the graphical model and random "
-              "alone: `anova_gm_random_<robot>.txt`.",
-              "", "## Sample efficiency (rollouts to reach 90 % of the GA-in-environment reward)",
-              "", "Every method's best candidate so far is judged on the "
-              f"{config.efficiency_rollouts} rollouts that "
-              "chose it (optimistic: the best of many on few rollouts) and, at "
-              f"{', '.join(str(c) for c in EFFICIENCY_POINTS)} candidates and the whole budget,"
-              " re-rolled on the fresh seeds (`efficiency_fresh.csv`, the dots in "
-              "`efficiency.png`); the GA reward is the library gait's fresh median.", "",
-              "| robot | height | method | best (choosing rollouts) | best, fresh | GA reward | "
-              "rollouts to 90 % (choosing) | rollouts to 90 % (fresh) |",
-              "|---|---|---|---|---|---|---|---|"]
-    for r in efficiency_rows:
-        need, fresh_need = (r[k] if r[k] is not None else "not reached"
-                            for k in ("rollouts_to_90pct", "fresh_rollouts_to_90pct"))
-        lines.append(f"| {r['robot']} | {r['height']:.3f} | {r['method']} | {r['best']:.3f} | "
-                     f"{r['fresh_best']:.3f} | {r['ga_reward']:.3f} | {need} | {fresh_need} |")
-    if generalization:
-        p = {(t["robot"], t["height"], t["baseline"]): t for t in generalization_tests}
-        lines += ["", "## Generalization: leave one morphology out", "",
-                  "The model retrained without any example of the robot; its beams, random "
-                  "sampling, retrieval and the context-free model (both from the rest of the "
-                  "library) each chosen on the protocol's rollouts; medians of the kept gait on "
-                  "fresh rollouts, p: the model against that rival (Wilcoxon by seed, Holm "
-                  "across cells).", "",
-                  "| held-out robot | height | graphical model | "
-                  + " | ".join(LABELS[m] for m in GENERALIZATION_RIVALS) + " | "
-                  + " | ".join(f"p vs {m}" for m in GENERALIZATION_RIVALS) + " |",
-                  "|---|---|---" + "|---" * 2 * len(GENERALIZATION_RIVALS) + "|"]
-        for robot, height in sorted({(g["robot"], g["height"]) for g in generalization}):
-            medians = [median_of(generalization, "fresh", robot=robot, height=height, method=m)
-                       for m in ("graphical_model", *GENERALIZATION_RIVALS)]
-            ps = [p.get((robot, height, m)) for m in GENERALIZATION_RIVALS]
-            lines.append(f"| {robot} | {height:.3f} | " + " | ".join(f"{v:.3f}" for v in medians)
-                         + " | " + " | ".join(f"{t['holm_p']:.3g}" if t else "–" for t in ps)
-                         + " |")
-        lines.append("")
-        for rival in GENERALIZATION_RIVALS:
-            mine = [t for t in generalization_tests if t["baseline"] == rival]
-            lines.append(f"- **unseen robots, graphical model vs {LABELS[rival]}**: significant "
-                         f"wins in {sum(t['win'] for t in mine)} of {len(mine)} cells, losses "
-                         f"in {sum(t['loss'] for t in mine)}, higher median in "
-                         f"{sum(t['median_difference'] > 0 for t in mine)}.")
-    figures = [f"fig{5 + k}_{robot}.png" for k, robot in enumerate(config.robots)]
-    lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures + [
-        "efficiency.png", "filmstrip.png", "limit_cycles.png"]) + ".", ""]
-    return lines
-
-
-#: per proposer family of the leave-one-context-out study: the model's variants, the rivals
-HELD_OUT_FAMILIES = {
-    "choosing among 8": (("graphical_model", "graphical_model_modes"),
-                         ("retrieval", "context_free", "random", "ga")),
-    "one query, no rollouts": (("graphical_model_first", "graphical_model_modes_first"),
-                               ("retrieval_first", "context_free_first", "ga")),
-}
-
-
-def held_out_tests(rows: list[dict]) -> list[dict]:
-    """Every model variant against its family's rivals, Holm across the cells of each split
-    (validation, test) separately; each test dict gets its ``split``."""
-    tests = []
-    for split in ("validation", "test"):
-        mine = [r for r in rows if r["split"] == split]
-        for variants, rivals in HELD_OUT_FAMILIES.values():
-            for variant in variants:
-                tests += [t | {"split": split} for t in paired_tests(mine, variant, rivals)]
-    return tests
-
-
-def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
-    """Leave one context out: the model variant chosen on the validation contexts against
-    the library's own answers on the test contexts, cell by cell."""
-    if not rows:
-        return []
-    shown = ("ga", "graphical_model", "graphical_model_modes", "retrieval", "context_free",
-             "random", "graphical_model_first", "graphical_model_modes_first",
-             "retrieval_first")
-    lines = ["## Contexts the model never saw: leave one context out", "",
-             "Every example of one (robot, height) is removed and the model retrained on the "
-             "rest; retrieval and the context-free model answer from the same rest. The "
-             "contexts are split once (`experiment.split_seed`): the validation contexts "
-             "choose which variant of the model is *the* model, the test contexts judge that "
-             "choice. Two families: choosing the best of 8 candidates on the protocol's "
-             "rollouts, and the first candidate alone (one query, no rollouts). Fresh-rollout "
-             "medians of the kept gait; the held-out GA gait is the reference.", "",
-             "| context | split | " + " | ".join(LABELS[m] for m in shown) + " |",
-             "|---|---" + "|---" * len(shown) + "|"]
-    cells = sorted({(r["robot"], r["height"], r["split"]) for r in rows},
-                   key=lambda c: (c[2] != "validation", c[0], c[1]))
-    for robot, height, split in cells:
-        med = [median_of(rows, "fresh", robot=robot, height=height, method=m) for m in shown]
-        lines.append(f"| {robot} {height:.3f} m | {split} | "
-                     + " | ".join(f"{m:.3f}" for m in med) + " |")
-    lines.append("")
-
-    def verdict(variant: str, rival: str, split: str) -> str:
-        mine = [t for t in tests if t["method"] == variant and t["baseline"] == rival
-                and t["split"] == split]
-        if not mine:
-            return "no cells"
-        return (f"significant wins in {sum(t['win'] for t in mine)} of {len(mine)} cells, "
-                f"losses in {sum(t['loss'] for t in mine)}, higher median in "
-                f"{sum(t['median_difference'] > 0 for t in mine)} (mean paired median "
-                f"difference {np.mean([t['median_difference'] for t in mine]):+.3f})")
-
-    for family, (variants, rivals) in HELD_OUT_FAMILIES.items():
-        retrieval = rivals[0]
-
-        on_validation = {v: float(np.mean([t["median_difference"] for t in tests
-                                           if t["method"] == v and t["baseline"] == retrieval
-                                           and t["split"] == "validation"] or [-np.inf]))
-                         for v in variants}
-        chosen = max(variants, key=on_validation.get)
-        lines += [f"**{family.capitalize()}.** On the validation contexts, against "
-                  f"{LABELS[retrieval]}: "
-                  + "; ".join(f"{LABELS[v]}: {verdict(v, retrieval, 'validation')}"
-                              for v in variants)
-                  + f". Chosen: **{LABELS[chosen]}**"
-                  + ("" if np.isfinite(on_validation[chosen]) else " (no validation cells: "
-                     "the first variant)") + ". On the test contexts:", ""]
-        lines += [f"- vs {LABELS[rival]}: {verdict(chosen, rival, 'test')}" for rival in rivals]
-        lines.append("")
-    fresh = len({r["seed"] for r in rows if r["phase"] == "fresh"})
-    test_cells = len({(r["robot"], r["height"]) for r in rows if r["split"] == "test"})
-    lines += [resolution(fresh, test_cells) + " (Holm runs over the test cells alone.)",
-              "", f"{LABELS['graphical_model_modes']}: the training examples' gaits, snapped "
-              "to the grid, ranked by the retrained model's log-likelihood for the held-out "
-              "context (`dcgait.search.rank_gaits`, a latent gait mode whose beams are whole "
-              "gaits).", "",
-              "Every rollout: `held_out_rollouts.csv`; every test: `held_out_tests.csv`.", ""]
-    return lines
 
 if __name__ == "__main__":
     main()

@@ -96,7 +96,7 @@ def summary(run: Path, beyond: Path | None = None) -> list[str]:
                      held, pick, ("random", "retrieval_first", "context_free_first", "ga"),
                      "test"))
     if (run / "generalization.csv").is_file():
-        from dcgait.experiments import paired_tests
+        from dcgait.studies.paper import paired_tests
 
         gen = [r | {"height": float(r["height"]), "seed": int(r["seed"]),
                     "reward": float(r["reward"]), "chosen": r["chosen"] == "True"}

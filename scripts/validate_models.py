@@ -42,7 +42,6 @@ import yaml
 from _cli import evaluator, exit_on_user_error, sim_config
 from omegaconf import DictConfig, OmegaConf
 
-from dcgait.experiments import gm_proposals
 from dcgait.factor_graph import FactorGraph, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.ga import random_params
@@ -56,6 +55,7 @@ from dcgait.plans import adapted_plan
 from dcgait.robot import PRESETS, sample_morphology
 from dcgait.search import infer_beams
 from dcgait.sim import Terrain
+from dcgait.studies.paper import gm_proposals
 from dcgait.verify import median_reward, screen, verify
 
 REPO = Path(__file__).resolve().parent.parent

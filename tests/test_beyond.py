@@ -1,4 +1,4 @@
-"""Tests of dcgait.beyond and the expanded jobs (library, model, evaluation) end to end."""
+"""Tests of dcgait.studies.beyond and the expanded jobs (library, model, evaluation) end to end."""
 
 from __future__ import annotations
 
@@ -9,13 +9,13 @@ import pytest
 import yaml
 from conftest import FAST, SAMPLED, SMALL_DAMAGE, _damaged_library, run, synthetic_library
 
-from dcgait.beyond import Beyond, BeyondConfig, comparisons, report
-from dcgait.experiments import summarize
 from dcgait.factor_graph import FactorGraph, save_checkpoint, train
 from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.library import BehaviorLibrary, Example
 from dcgait.plans import sampled_plan
 from dcgait.robot import PRESETS
+from dcgait.studies.beyond import Beyond, BeyondConfig, comparisons, report
+from dcgait.studies.paper import summarize
 
 TINY_PLAN = {**SAMPLED, "robots": 2, "heights_per_robot": 1, "damaged": 2,
              "heights": [0.0, 0.02]}

@@ -451,7 +451,7 @@ def test_the_model_and_its_search_load_neither_the_simulator_nor_the_ga():
     # a fresh interpreter: this one has long imported everything
     code = ("import sys, dcgait.factor_graph, dcgait.search, dcgait.export; "
             "print(sorted(m for m in ('pybullet', 'dcgait.ga', 'dcgait.evaluators', "
-            "'dcgait.plans', 'dcgait.verify', 'dcgait.experiments') if m in sys.modules))")
+            "'dcgait.plans', 'dcgait.verify', 'dcgait.studies.paper') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, cwd=Path(__file__).resolve().parent.parent)
     assert out.stdout.strip() == "[]"

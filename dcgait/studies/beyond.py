@@ -35,7 +35,7 @@ and references:
 its kept gait is rolled out again on ``fresh_rollouts`` fresh seeds
 (:meth:`dcgait.seeds.SeedPlan.fresh`, ``phase`` "fresh"), and every reported figure and
 paired test (Wilcoxon by seed, Holm across the cells of a case,
-:func:`dcgait.experiments.paired_tests`) is on those.
+:func:`dcgait.studies.paper.paired_tests`) is on those.
 
 **Adapting with the same budget** (``config.adapt``): the ``adapt_*`` methods spend the
 protocol's rollouts on more, and more varied, proposals: ``adapt.candidates`` (a model's
@@ -48,8 +48,8 @@ model's distribution (its beams first), retrieval (nearest first) and uniform ra
 sampling; each method's final incumbent is re-rolled on the fresh seeds. The target is 90 %
 of the GA's fresh reward on unseen robots and the ``intact`` gait's on damaged ones.
 
-Every rollout is returned as a row (the keys of :meth:`dcgait.experiments.Experiment.figure`
-plus ``case``), so :func:`dcgait.experiments.summarize` and the plots apply unchanged.
+Every rollout is returned as a row (the keys of :meth:`dcgait.studies.paper.Experiment.figure`
+plus ``case``), so :func:`dcgait.studies.paper.summarize` and the plots apply unchanged.
 """
 
 from __future__ import annotations
@@ -61,9 +61,20 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ._io import atomic_write_text
-from .evaluators import Evaluator
-from .experiments import (
+from .._io import atomic_write_text
+from ..evaluators import Evaluator
+from ..factor_graph import FactorGraph, marginal_table
+from ..features import Discretization, retrieve
+from ..ga import GAConfig, RolloutFitness, random_params
+from ..library import BehaviorLibrary, Example
+from ..plans import learn_example
+from ..proposers import Cell, Proposers
+from ..robot import JointFault, Morphology
+from ..search import beam_search, infer_beams
+from ..seeds import SeedPlan
+from ..sim import Terrain
+from ..verify import check_screen_budget, screen, verify
+from .paper import (
     Recorded,
     gm_proposals,
     median_of,
@@ -72,17 +83,6 @@ from .experiments import (
     rollouts_to_reach,
     running_best,
 )
-from .factor_graph import FactorGraph, marginal_table
-from .features import Discretization, retrieve
-from .ga import GAConfig, RolloutFitness, random_params
-from .library import BehaviorLibrary, Example
-from .plans import learn_example
-from .proposers import Cell, Proposers
-from .robot import JointFault, Morphology
-from .search import beam_search, infer_beams
-from .seeds import SeedPlan
-from .sim import Terrain
-from .verify import check_screen_budget, screen, verify
 
 UNSEEN_METHODS = ("ga", "ga_snapped", "gm_expanded", "gm_paper", "retrieval", "context_free",
                   "random")
@@ -421,7 +421,7 @@ class Beyond:
             ``(rows, efficiency_rows, traces, targets)``: every rollout; per cell and method
             the best median reached, its fresh median and the rollouts it took to reach the
             target; the traces and targets keyed by (robot name, height), for
-            :func:`dcgait.experiments.plot_efficiency`.
+            :func:`dcgait.studies.paper.plot_efficiency`.
         """
         done: dict[str, dict] = {}
         if checkpoint is not None and Path(checkpoint).exists():
@@ -473,7 +473,7 @@ def _key(robot: Morphology) -> tuple:
 
 def comparisons(config: BeyondConfig, rows: list[dict]) -> list[dict]:
     """Every model's kept gait against its case's rivals on the fresh rollouts
-    (:func:`dcgait.experiments.paired_tests`: Wilcoxon by seed, Holm across the cells of one
+    (:func:`dcgait.studies.paper.paired_tests`: Wilcoxon by seed, Holm across the cells of one
     case and comparison); each test dict gets its ``case``."""
     out = []
     for case in ("unseen", "damaged"):
@@ -490,7 +490,7 @@ def comparisons(config: BeyondConfig, rows: list[dict]) -> list[dict]:
 def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
            efficiency_rows: list[dict], tested: list[dict]) -> list[str]:
     """The report's section on unseen and damaged robots (markdown lines); ``summary`` is
-    :func:`dcgait.experiments.summarize` of the fresh rollouts, ``tested``
+    :func:`dcgait.studies.paper.summarize` of the fresh rollouts, ``tested``
     :func:`comparisons`."""
     plan = SeedPlan(config.seed)
     lines = ["## Beyond the paper: unseen robots and failed joints", "",

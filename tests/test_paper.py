@@ -5,8 +5,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from dcgait.experiments import BASELINES, METHODS, anova, rollouts_to_reach, summarize
 from dcgait.ga import random_params
+from dcgait.studies.paper import BASELINES, METHODS, anova, rollouts_to_reach, summarize
 
 
 def _rows(effect: float, seed: int = 0) -> list[dict]:
@@ -63,7 +63,7 @@ def test_random_params_are_symmetric_inside_the_given_range():
 def test_a_bad_screening_budget_is_one_line_naming_the_key():
     import pytest
 
-    from dcgait.experiments import ExperimentConfig
+    from dcgait.studies.paper import ExperimentConfig
 
     with pytest.raises(ValueError, match=r"experiment.screen.keep=9 is more than "
                                          r"experiment.screen.candidates=4"):
@@ -84,11 +84,11 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
     from conftest import synthetic_library
 
     from dcgait.evaluators import SerialEvaluator
-    from dcgait.experiments import EFFICIENCY_METHODS, Experiment, ExperimentConfig
     from dcgait.factor_graph import FactorGraph, train
     from dcgait.features import Discretization, FeatureSpec, LabelledSet
     from dcgait.robot import PRESETS
     from dcgait.sim import SimConfig
+    from dcgait.studies.paper import EFFICIENCY_METHODS, Experiment, ExperimentConfig
 
     small = yaml.safe_load((Path(__file__).parents[1] / "conf" / "features" / "small.yaml")
                            .read_text())
