@@ -116,21 +116,21 @@ def held_out_report(library, spec: FeatureSpec, discretization: Discretization,
                  f"**{final['retrieval']:.3f}** |")
     pairs = list(final["per_example"].values())
 
-    def verdict(rival: str, column: int) -> str:
-        """Above or not, and the paired Wilcoxon test over the held-out examples."""
+    def verdict(rival: str, name: str, column: int) -> str:
+        """Above the rival or not, with the paired Wilcoxon test over the held-out examples."""
         mine = [p[0] for p in pairs]
         theirs = [p[column] for p in pairs]
         side = "above" if final["accuracy"] > final[rival] else "not above"
         if all(a == b for a, b in zip(mine, theirs)):
-            return f"{side} (equal on every example)"
+            return f"{side} {name} (equal on every example)"
         p_value = float(wilcoxon(mine, theirs).pvalue)
-        return (f"{side} ({final['accuracy']:.3f} vs {final[rival]:.3f}; paired Wilcoxon over "
-                f"the {len(pairs)} held-out examples p = {p_value:.2g}, "
+        return (f"{side} {name} ({final['accuracy']:.3f} vs {final[rival]:.3f}; paired "
+                f"Wilcoxon over the {len(pairs)} held-out examples p = {p_value:.2g}, "
                 f"{'significant' if p_value < 0.05 else 'not significant'} at 0.05)")
 
     lines += ["", f"On the test contexts, with the penalties the validation contexts chose, "
-              f"the model is {verdict('context_free', 1)} the context-free predictor and "
-              f"{verdict('retrieval', 2)} retrieval. Split seed "
+              f"the model is {verdict('context_free', 'the context-free predictor', 1)} and "
+              f"{verdict('retrieval', 'retrieval', 2)}. Split seed "
               f"{cfg.split_seed}; validation: "
               + ", ".join(names[k] for k in validation) + "; test: "
               + ", ".join(names[k] for k in test) + "."]
