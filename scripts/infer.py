@@ -32,12 +32,12 @@ from omegaconf import DictConfig, OmegaConf
 
 from dcgait._io import atomic_write_text
 from dcgait.factor_graph import load_checkpoint
+from dcgait.pictures import animate
 from dcgait.provenance import provenance
 from dcgait.registry import DEFAULT_MODEL, EXPANDED_MODEL, expanded_model
 from dcgait.robot import JointFault, Morphology
 from dcgait.search import infer_candidates
 from dcgait.seeds import SeedPlan
-from dcgait.studies.paper import animate
 from dcgait.verify import SCREEN_KEYS, check_screen_budget, median_reward, screen, verify
 
 log = logging.getLogger("dcgait.infer")

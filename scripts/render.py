@@ -20,8 +20,8 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig
 
 from dcgait.library import BehaviorLibrary
+from dcgait.pictures import animate, filmstrip, plot_limit_cycles
 from dcgait.robot import Morphology
-from dcgait.studies.paper import animate, filmstrip, plot_limit_cycles
 
 
 def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:

@@ -32,6 +32,7 @@ from tqdm import tqdm
 from dcgait._io import atomic_write_text
 from dcgait.factor_graph import context_key, load_checkpoint, split_contexts
 from dcgait.library import BehaviorLibrary, load_libraries
+from dcgait.pictures import filmstrip, plot_limit_cycles
 from dcgait.provenance import file_sha256, provenance
 from dcgait.registry import EXPANDED_MODEL, expanded_model
 from dcgait.robot import Morphology
@@ -51,14 +52,12 @@ from dcgait.studies.paper import (
     Experiment,
     ExperimentConfig,
     anova,
-    filmstrip,
     held_out_report,
     held_out_tests,
     median_of,
     paired_tests,
     plot_efficiency,
     plot_figure,
-    plot_limit_cycles,
     rollouts_to_reach,
     summarize,
 )
