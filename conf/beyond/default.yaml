@@ -1,4 +1,4 @@
-# scripts/reproduce.py stage "beyond" (dcgait.beyond.BeyondConfig).
+# scripts/reproduce.py stage "beyond" (dcgait.studies.beyond.BeyondConfig).
 # Beyond the paper: robots and heights neither library contains, and robots with a
 # failed joint. Chosen once, before the expanded model was trained, and fixed: the three
 # asymmetric robots are dcgait.robot.sample_morphology draws with seed 2027 (symmetries
