@@ -4,10 +4,11 @@
 
 Reads ``rollouts.csv``, ``paired_tests.csv``, ``held_out_tests.csv`` and ``generalization.csv``
 of a ``dcgait reproduce stages=[paper]`` run (and ``beyond_tests.csv`` of a ``stages=[beyond]``
-run, when given) and prints: the fresh-rollout medians of every
-method per robot and height, per study the paired tests summarized as "cells with a higher
-median / significant wins / significant losses (Holm)", and the README's one-table summary
-(the variant the validation contexts chose, judged on the test contexts).
+run, when given) and prints: the fresh-rollout medians of every method per robot and height,
+per study the paired tests summarized as "cells with a higher median / significant wins /
+significant losses (Holm)", the beyond run's tests of each model against each of its rivals,
+and the README's one-table summary (the variant the validation contexts chose, judged on the
+test contexts).
 """
 
 from __future__ import annotations
@@ -81,6 +82,19 @@ def chosen(tests: list[dict], variants: tuple[str, ...], retrieval: str) -> str:
     return max(variants, key=score)
 
 
+def beyond_summary(tests: list[dict]) -> list[str]:
+    """Per case and model of a beyond run, every rival it was tested against: higher median /
+    significant wins / significant losses."""
+    lines = ["| case | model | rival: higher median / significant wins / significant losses |",
+             "|---|---|---|"]
+    for case, method in dict.fromkeys((t["case"], t["method"]) for t in tests):
+        mine = [t for t in tests if t["case"] == case]
+        rivals = dict.fromkeys(t["baseline"] for t in mine if t["method"] == method)
+        lines.append(f"| {case} | {method} | " + "; ".join(
+            f"{rival}: {cell(mine, method, rival)}" for rival in rivals) + " |")
+    return lines
+
+
 def summary(run: Path, beyond: Path | None = None) -> list[str]:
     """The README's table: higher median / significant wins / significant losses per study."""
     figs = read(run / "paired_tests.csv")
@@ -131,6 +145,8 @@ def main() -> None:
         for split in ("validation", "test"):
             lines += tests_summary(f"leave one context out, {split}", held, split)
     print("\n".join(lines))
+    if beyond is not None:
+        print("\n" + "\n".join(beyond_summary(read(beyond / "beyond_tests.csv"))))
     print("\nCells with a higher median / significant wins / significant losses (Holm):\n")
     print("\n".join(summary(run, beyond)))
 

@@ -114,10 +114,11 @@ def held_out_report(library, spec: FeatureSpec, discretization: Discretization,
     lines.append(f"| **{len(test)} test contexts, one at a time** | {penalties(best)} | "
                  f"**{final['accuracy']:.3f}** | **{final['context_free']:.3f}** | "
                  f"**{final['retrieval']:.3f}** |")
-    pairs = list(final["per_example"].values())
+    pairs = list(final["per_example"].values())  # (model, context-free, retrieval) each
 
-    def verdict(rival: str, name: str, column: int) -> str:
+    def verdict(rival: str, name: str) -> str:
         """Above the rival or not, with the paired Wilcoxon test over the held-out examples."""
+        column = {"context_free": 1, "retrieval": 2}[rival]
         mine = [p[0] for p in pairs]
         theirs = [p[column] for p in pairs]
         side = "above" if final["accuracy"] > final[rival] else "not above"
@@ -129,8 +130,8 @@ def held_out_report(library, spec: FeatureSpec, discretization: Discretization,
                 f"{'significant' if p_value < 0.05 else 'not significant'} at 0.05)")
 
     lines += ["", f"On the test contexts, with the penalties the validation contexts chose, "
-              f"the model is {verdict('context_free', 'the context-free predictor', 1)} and "
-              f"{verdict('retrieval', 'retrieval', 2)}. Split seed "
+              f"the model is {verdict('context_free', 'the context-free predictor')} and "
+              f"{verdict('retrieval', 'retrieval')}. Split seed "
               f"{cfg.split_seed}; validation: "
               + ", ".join(names[k] for k in validation) + "; test: "
               + ", ".join(names[k] for k in test) + "."]

@@ -76,9 +76,11 @@ from ..sim import Terrain
 from ..verify import check_screen_budget, screen, verify
 from .paper import (
     Recorded,
+    ga_proposal,
     gm_proposals,
     median_of,
     paired_tests,
+    random_proposal,
     resolution,
     rollouts_to_reach,
     running_best,
@@ -112,9 +114,7 @@ ADAPT_REFERENCES = {"unseen": ("retrieval", "random"),
 PROPOSERS = Proposers("beyond")
 
 
-@PROPOSERS.register("ga", "GA from scratch")
-def _ga(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return study.ga_gait(cell.robot, cell.height).params_tensor()[None]
+PROPOSERS.register("ga", "GA from scratch")(ga_proposal)
 
 
 @PROPOSERS.register("ga_snapped", "GA gait snapped to the grid")
@@ -162,10 +162,7 @@ def _context_free(study: Beyond, cell: Cell, generator: torch.Generator) -> torc
     return study.context_free
 
 
-@PROPOSERS.register("random", "random")
-def _random(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return random_params(study.config.candidates, generator, symmetric=True,
-                         low=study.random_low, high=study.random_high)
+PROPOSERS.register("random", "random")(random_proposal)
 
 
 def _screened_model(model: str, blind: bool = False):

@@ -67,8 +67,9 @@ PROPOSERS = Proposers("paper")
 
 
 @PROPOSERS.register("ga", "GA (in environment)")
-def _ga(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return exp.ga_gait(cell.robot, cell.height).params_tensor()[None]
+def ga_proposal(study, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    """The GA gait of the cell (any study with ``ga_gait(robot, height)``), ``1 x 48``."""
+    return study.ga_gait(cell.robot, cell.height).params_tensor()[None]
 
 
 @PROPOSERS.register("ga_flat", "GA (flat ground)")
@@ -77,9 +78,11 @@ def _ga_flat(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.T
 
 
 @PROPOSERS.register("random", "random")
-def _random(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return random_params(exp.config.candidates, generator, symmetric=True, low=exp.random_low,
-                         high=exp.random_high)
+def random_proposal(study, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    """``config.candidates`` uniform gaits with symmetric coupling in the range the study's
+    library spans (``random_low``, ``random_high``)."""
+    return random_params(study.config.candidates, generator, symmetric=True,
+                         low=study.random_low, high=study.random_high)
 
 
 @PROPOSERS.register("graphical_model", "graphical model")
@@ -671,13 +674,13 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
            generalization_tests: list[dict]) -> list[str]:
     """The report's sections on Figs. 5-6, the paired tests, sample efficiency and unseen
     robots (markdown lines), from the study's rows and tests."""
-    methods = config.methods()
+    methods, plan = config.methods(), SeedPlan(config.seed)
     lines = ["## Figs. 5-6: median reward of the kept candidate on fresh rollouts (95 % "
              "bootstrap CI)", "",
              f"Each method chooses its gait on the protocol's {config.rollouts} rollouts (seeds "
              f"from {config.seed}); the figures are that gait's "
              f"{config.fresh_rollouts or config.rollouts} rollouts on seeds no choice saw (from "
-             f"{config.seed + 200}).", ""]
+             f"{plan.fresh(1)[0]}).", ""]
     for robot in config.robots:
         lines += [f"### {robot}", "", "| height (m) | " + " | ".join(
             LABELS[m] for m in methods) + " |", "|---" * (len(methods) + 1) + "|"]
@@ -743,7 +746,7 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
         lines += ["", f"{LABELS[SCREENED_METHODS[0]]}: {c['candidates']} proposals (the "
                   f"{config.candidates} beams, then draws from the model's distributions; "
                   f"uniform draws for random) on {c['screen_rollouts']} rollout(s) each (seeds "
-                  f"from {config.seed + 100}), the {c['keep']} best also on the "
+                  f"from {plan.screen(1)[0]}), the {c['keep']} best also on the "
                   f"{config.rollouts} protocol rollouts: "
                   f"{c['candidates'] * c['screen_rollouts'] + c['keep'] * config.rollouts} "
                   f"rollouts, the paper's methods {config.candidates * config.rollouts}."]
