@@ -93,6 +93,7 @@ class GAConfig:
     reselect: int = 0
     reselect_rollouts: int = 8
     reevaluate: int = 0
+    shrink: bool = False
 
     def __post_init__(self) -> None:
         if not 2 <= self.population:
@@ -114,6 +115,9 @@ class GAConfig:
             raise ValueError(f"ga.reselect={self.reselect}: expected in [0, population]")
         if not 0 <= self.reevaluate <= self.population:
             raise ValueError(f"ga.reevaluate={self.reevaluate}: expected in [0, population]")
+        if self.shrink and not self.reevaluate:
+            raise ValueError("ga.shrink needs ga.reevaluate > 0 (it weighs each member's "
+                             "rollouts, which a fixed-seed GA does not keep)")
         if not 1 <= self.reselect_rollouts <= 50:
             raise ValueError(f"ga.reselect_rollouts={self.reselect_rollouts}: expected 1..50")
 
@@ -186,6 +190,10 @@ class SteadyStateGA:
         self.generation = 0
         self.step = 0  # steady-state steps taken; the initial population is step 0
         self.samples: list[torch.Tensor] = []  # resampled GA: each member's rewards so far
+        # shrunk fitness: each member's cohort (0: the initial population, 1: a child) and
+        # the first-rollout medians of each cohort, which fit the cohort's prior
+        self.cohorts: list[int] = []
+        self.born: list[list[float]] = [[], []]
         self.closed = False  # resampled GA: the leaders' closing re-evaluation is done
         self.history: list[dict] = []
         self._writer = None
@@ -196,12 +204,13 @@ class SteadyStateGA:
                 "population": self.population, "scores": self.scores,
                 "generation": self.generation, "rng": self.generator.get_state(),
                 "history": self.history, "step": self.step, "samples": self.samples,
-                "closed": self.closed}
+                "closed": self.closed, "cohorts": self.cohorts,
+                "born": [torch.tensor(b, dtype=torch.float64) for b in self.born]}
 
     def load_state_dict(self, state: dict) -> None:
         if state.get("format") != CHECKPOINT_FORMAT:
             raise ValueError("GA checkpoint: not a dcgait GA checkpoint")
-        if state["config"] != self.config.to_dict() or state["seed"] != self.seed:
+        if GAConfig.from_record(state["config"]) != self.config or state["seed"] != self.seed:
             raise ValueError("GA checkpoint: it was written with other GA settings or seed; "
                              "delete it or use the settings it was made with")
         self.population, self.scores = state["population"], state["scores"]
@@ -209,6 +218,8 @@ class SteadyStateGA:
         self.generator.set_state(state["rng"])
         self.step, self.samples = int(state.get("step", 0)), list(state.get("samples", []))
         self.closed = bool(state.get("closed", False))
+        self.cohorts = [int(c) for c in state.get("cohorts", [0] * len(self.samples))]
+        self.born = [b.tolist() for b in state.get("born", [])] or [[], []]
 
     def _save(self) -> None:
         if self.checkpoint is None:
@@ -274,8 +285,9 @@ class SteadyStateGA:
             self.population = self._initial_population()
             if cfg.reevaluate:
                 self.samples = list(self._sample(self.population))
-                self.scores = torch.tensor([_median(r) for r in self.samples],
-                                           dtype=torch.float64)
+                self.cohorts = [0] * len(self.samples)
+                self.born = [[_median(r) for r in self.samples], []]
+                self.scores = self._scores()
             else:
                 self.scores = self._evaluate(self.population)
             self._log()
@@ -345,12 +357,42 @@ class SteadyStateGA:
         n = children.shape[0]
         for i, member in enumerate(leaders.tolist()):
             self.samples[member] = torch.cat([self.samples[member], rewards[n + i]])
-            self.scores[member] = _median(self.samples[member])
+        self.born[1] = (self.born[1] + [_median(r) for r in rewards[:n]])[-self.config.population:]
+        self.scores = self._scores()
+        model = self._noise_model()
         for child, sample in zip(children, rewards[:n]):
-            worst, score = int(torch.argmin(self.scores)), _median(sample)
+            worst, score = int(torch.argmin(self.scores)), _posterior(sample, 1, model)
             if score > self.scores[worst]:
                 self.population[worst], self.scores[worst] = child, score
-                self.samples[worst] = sample.clone()
+                self.samples[worst], self.cohorts[worst] = sample.clone(), 1
+
+    def _scores(self) -> torch.Tensor:
+        """Every member's fitness from its rollouts so far (resampled GA)."""
+        model = self._noise_model()
+        return torch.tensor([_posterior(r, c, model) for r, c in zip(self.samples, self.cohorts)],
+                            dtype=torch.float64)
+
+    def _noise_model(self) -> tuple[float, list[tuple[float, float] | None]] | None:
+        """With ``shrink``: the variance of one rollout about a member's median (pooled over
+        the population's members) and, per cohort, the mean and variance of its true medians
+        (those of its first medians less the noise's share); None without ``shrink`` or
+        before there is enough to fit it."""
+        if not self.config.shrink:
+            return None
+        spread = [r.numpy() for r in self.samples if len(r) > 1 and torch.isfinite(r).all()]
+        dof = sum(len(r) - 1 for r in spread)
+        if not dof:
+            return None
+        noise = float(sum(((r - r.mean()) ** 2).sum() for r in spread) / dof)
+        priors = []
+        for born in self.born:
+            first = np.asarray([b for b in born if np.isfinite(b)])
+            if len(first) < 2:  # no children yet: their scores wait for the first step
+                priors.append(None)
+                continue
+            spread_of_true = first.var(ddof=1) - _median_noise(noise, self.config.rollouts)
+            priors.append((float(first.mean()), max(float(spread_of_true), 1e-12)))
+        return noise, priors
 
     def _sample(self, params: torch.Tensor, step: int = 0) -> torch.Tensor:
         rewards = torch.as_tensor(self.fitness.rewards(params, step), dtype=torch.float64)
@@ -393,6 +435,34 @@ def gait_image(params: torch.Tensor, seconds: float = 2.0, size: int = 64) -> to
     for leg in range(6):
         image[row[:, leg], col[:, leg] + leg * size] = 255
     return image
+
+
+def _posterior(rewards: torch.Tensor, cohort: int,
+               model: tuple[float, list[tuple[float, float] | None]] | None) -> float:
+    """A member's fitness from its ``R`` rewards: their median, or under ``model``
+    (:meth:`SteadyStateGA._noise_model`) the posterior mean of its true median.
+
+    The median of n rollouts is modelled as the true median plus normal noise, the true
+    median as drawn from a normal prior fitted to the member's cohort (the initial population,
+    or the last ``population`` children bred). The posterior mean weighs the median by how
+    many rollouts it rests on: a child that was lucky on its first rollouts is pulled toward
+    its cohort, a leader re-rolled tens of times keeps its median, and the best member's
+    fitness is no longer the luckiest of hundreds of noisy draws (a posterior mean is not
+    biased by selecting on it, where the maximum of raw medians is).
+    """
+    median = _median(rewards)
+    if model is None or model[1][cohort] is None or not np.isfinite(median):
+        return median
+    noise, priors = model
+    prior_mean, prior_var = priors[cohort]
+    weight = prior_var / (prior_var + _median_noise(noise, len(rewards)))
+    return prior_mean + weight * (median - prior_mean)
+
+
+def _median_noise(variance: float, n: int) -> float:
+    """The variance of the median of ``n`` normal draws of ``variance`` (pi/2 asymptotically;
+    exact for n = 1, 2)."""
+    return variance * (1.0 if n <= 2 else np.pi / 2) / n
 
 
 def _median(rewards: torch.Tensor) -> float:

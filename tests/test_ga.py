@@ -237,3 +237,44 @@ def test_a_warm_start_is_never_lost_and_starts_ahead_of_a_cold_run():
 def test_a_bad_warm_start_is_one_line(initial, message):
     with pytest.raises(ValueError, match=message):
         SteadyStateGA(quadratic, CONFIG, initial=initial)
+
+
+def test_shrunk_fitness_is_an_honest_estimate_of_the_best_gait():
+    """With the resampled fitness alone the best member's fitness still overstates its true
+    fitness (the luckiest of hundreds of noisy draws); the posterior mean (``shrink``) cuts
+    that by more than half, over twelve GA seeds on the paper's GA settings."""
+    paper = GAConfig(population=50, generations=10, offspring=25, rollouts=3, reevaluate=5)
+
+    def overfit(config):
+        gaps = []
+        for seed in range(12):
+            best, score = SteadyStateGA(NoisyQuadratic(scale=0.35), config,
+                                        seed=seed).run(progress=False)
+            gaps.append(score - float(quadratic(best[None])[0]))
+        return sum(gaps) / len(gaps)
+
+    resampled = overfit(paper)
+    shrunk = overfit(GAConfig(**{**paper.to_dict(), "shrink": True}))
+    assert resampled > 0.1
+    assert shrunk < 0.5 * resampled
+
+
+def test_shrink_needs_resampling_and_resumes_exactly(tmp_path):
+    with pytest.raises(ValueError, match="ga.shrink needs ga.reevaluate"):
+        GAConfig(shrink=True)
+    config = GAConfig(**{**NOISY.to_dict(), "reevaluate": 3, "shrink": True})
+    full = SteadyStateGA(NoisyQuadratic(), config, seed=4).run(progress=False)
+    fitness = NoisyQuadratic()
+    original = fitness.rewards
+
+    def dies_in_generation_2(params, step=None):
+        if step == 4 + 1:
+            raise Interrupt
+        return original(params, step)
+
+    fitness.rewards = dies_in_generation_2
+    ckpt = tmp_path / "ga.pt"
+    with pytest.raises(Interrupt):
+        SteadyStateGA(fitness, config, seed=4, checkpoint=ckpt).run(progress=False)
+    resumed = SteadyStateGA(NoisyQuadratic(), config, seed=4, checkpoint=ckpt).run(progress=False)
+    assert torch.equal(resumed[0], full[0]) and resumed[1] == full[1]

@@ -9,5 +9,7 @@ include_tripod: false  # put dcgait.cpg.tripod_params() into the first populatio
 rollouts: 3            # rollouts per candidate and step (common to the step's candidates)
 reevaluate: 5          # each step re-rolls the 5 fittest on its new seeds; fitness = median
                        # over all of a member's rollouts (0: every step on the same seeds)
+shrink: true           # fitness = the posterior mean of a member's median (its cohort's prior,
+                       # the pooled rollout noise): a lucky child is not taken at its word
 reselect: 4            # the entry's gait: the best of the final population's 4 fittest ...
 reselect_rollouts: 8   # ... by the median over this many seeds the GA never trained on
