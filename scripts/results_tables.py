@@ -110,13 +110,13 @@ def summary(run: Path, beyond: Path | None = None) -> list[str]:
                      held, pick, ("random", "retrieval_first", "context_free_first", "ga"),
                      "test"))
     if (run / "generalization.csv").is_file():
-        from dcgait.studies.paper import paired_tests
+        from dcgait.studies.paper import GENERALIZATION_RIVALS, paired_tests
 
         gen = [r | {"height": float(r["height"]), "seed": int(r["seed"]),
                     "reward": float(r["reward"]), "chosen": r["chosen"] == "True"}
                for r in read(run / "generalization.csv")]
         tests = [{k: str(v) for k, v in t.items()} for t in
-                 paired_tests(gen, "graphical_model", ("random", "retrieval", "context_free"))]
+                 paired_tests(gen, "graphical_model", GENERALIZATION_RIVALS)]
         rows.append(("unseen robots", "beams", tests, "graphical_model", RIVALS, None))
     if beyond is not None:
         tests = read(beyond / "beyond_tests.csv")

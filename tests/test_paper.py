@@ -113,7 +113,7 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
 
     rows = exp.leave_one_morphology_out("tall")
     assert {r["method"] for r in rows} == {"graphical_model", "random", "retrieval",
-                                          "context_free"}
+                                          "context_free", "ga", "ga_snapped"}
     assert {r["robot"] for r in rows} == {"tall"}
     assert sorted({r["seed"] for r in rows if r["phase"] == "fresh"}) == exp.fresh_seeds
     assert all(r["chosen"] for r in rows if r["phase"] == "fresh")

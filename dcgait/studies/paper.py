@@ -370,8 +370,9 @@ class Experiment:
     # -- generalization --------------------------------------------------------------
     def leave_one_morphology_out(self, robot_name: str) -> list[dict]:
         """Train without ``robot_name``'s examples, infer for it; against random sampling,
-        retrieval and the context-free model from the rest of the library, each chosen on
-        the protocol's rollouts and judged on fresh ones (rows as :meth:`figure`'s)."""
+        retrieval and the context-free model from the rest of the library, and the robot's
+        own GA gait as is and snapped to the grid (the ceiling), each chosen on the protocol's
+        rollouts and judged on fresh ones (rows as :meth:`figure`'s)."""
         rest = [ex for ex in self.library if ex.morphology.name != robot_name]
         held = [ex for ex in self.library if ex.morphology.name == robot_name]
         if not held or not rest:
@@ -391,6 +392,10 @@ class Experiment:
                                         low=self.random_low, high=self.random_high),
                 "retrieval": retrieve(rest, self.spec, robot, height, self.config.candidates),
                 "context_free": context_free}
+            gait = self.ga_gait(robot, height).params_tensor()
+            proposals["ga"] = gait[None]
+            proposals["ga_snapped"] = self.discretization.to_values(
+                self.discretization.to_levels(gait))[None]
             for method, params in proposals.items():
                 rows += self._judge(method, robot_name, robot, height, params)
         return rows
@@ -666,7 +671,7 @@ def median_of(rows: list[dict], phase: str | None = None, **match) -> float:
 # -- the report ---------------------------------------------------------------------------
 
 #: the rivals of the model on robots it never saw (:meth:`Experiment.leave_one_morphology_out`)
-GENERALIZATION_RIVALS = ("random", "retrieval", "context_free")
+GENERALIZATION_RIVALS = ("random", "retrieval", "context_free", "ga_snapped", "ga")
 
 
 def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], tests: list[dict],
@@ -781,9 +786,10 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
         lines += ["", "## Generalization: leave one morphology out", "",
                   "The model retrained without any example of the robot; its beams, random "
                   "sampling, retrieval and the context-free model (both from the rest of the "
-                  "library) each chosen on the protocol's rollouts; medians of the kept gait on "
-                  "fresh rollouts, p: the model against that rival (Wilcoxon by seed, Holm "
-                  "across cells).", "",
+                  "library) each chosen on the protocol's rollouts, and the robot's own GA gait "
+                  "(the library's, or learned for the height it lacks) on the grid and as is; "
+                  "medians of the kept gait on fresh rollouts, p: the model against that rival "
+                  "(Wilcoxon by seed, Holm across cells).", "",
                   "| held-out robot | height | graphical model | "
                   + " | ".join(LABELS[m] for m in GENERALIZATION_RIVALS) + " | "
                   + " | ".join(f"p vs {m}" for m in GENERALIZATION_RIVALS) + " |",
