@@ -60,7 +60,8 @@ from torch import Tensor, nn
 
 from ._checks import is_int
 
-__all__ = ["BeamSearch", "beam_search", "infer_beams", "infer_candidates", "rank_gaits", "sample"]
+__all__ = ["BeamSearch", "beam_search", "infer_beams", "infer_candidates", "rank_gaits", "sample",
+           "table_candidates"]
 
 
 def _beam_search(log_p_true: Tensor, width: int) -> tuple[Tensor, Tensor]:
@@ -361,12 +362,21 @@ def infer_candidates(model, spec, discretization, morphology, obstacle_height: f
         the ``width`` beams when ``candidates <= width``), beams first.
     """
     table = _context_table(model, spec, morphology, obstacle_height, behavior)
+    levels, log_likelihood = table_candidates(table, width, candidates, generator)
+    return levels, discretization.to_values(levels).double(), log_likelihood
+
+
+def table_candidates(table: Tensor, width: int, candidates: int,
+                     generator: torch.Generator | None = None) -> tuple[Tensor, Tensor]:
+    """A ``P x L`` table's ``width`` beams, then ``candidates - width`` draws from its
+    per-parameter distributions: ``levels`` (``max(candidates, R) x P``) and their
+    log-likelihoods, beams first."""
     levels, log_likelihood = beam_search(table, width)
     if candidates > len(levels):
         draws = sample(table, candidates - len(levels), generator=generator)
         levels = torch.cat([levels, draws])
         log_likelihood = torch.cat([log_likelihood, table.gather(1, draws.T).sum(0)])
-    return levels, discretization.to_values(levels).double(), log_likelihood
+    return levels, log_likelihood
 
 
 def rank_gaits(model, spec, discretization, gaits: Tensor, morphology, obstacle_height: float,

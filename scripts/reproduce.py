@@ -193,11 +193,14 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
             key = (robot, height)
             traces[key], fresh[key] = exp.efficiency(robot, height)
             targets[key] = median_of(rows, "fresh", robot=robot, height=height, method="ga")
+            snapped = (median_of(rows, "fresh", robot=robot, height=height, method="ga_snapped")
+                       if config.baselines else None)
             for method, trace in traces[key].items():
                 reached = [c * per for c, m in fresh[key][method] if m >= 0.9 * targets[key]]
                 efficiency_rows.append({
                     "robot": robot, "height": height, "method": method, "best": trace[-1],
                     "fresh_best": fresh[key][method][-1][1], "ga_reward": targets[key],
+                    "ga_snapped_reward": snapped,
                     "rollouts_to_90pct": rollouts_to_reach(trace, 0.9 * targets[key], per),
                     "fresh_rollouts_to_90pct": reached[0] if reached else None})
     write_csv(out / "efficiency.csv", efficiency_rows)

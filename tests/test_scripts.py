@@ -133,8 +133,8 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     assert sorted(int(r["seed"]) for r in kept) == [1000000, 1000001, 1000100]
     with (tmp_path / "efficiency_fresh.csv").open() as f:
         incumbents = list(csv.DictReader(f))  # budget 4: the incumbent after 4 candidates
-    assert {r["method"] for r in incumbents} == {"graphical_model", "random", "cma_es",
-                                                 "ga_scratch", "retrieval"}
+    assert {r["method"] for r in incumbents} == {"graphical_model", "context_free", "random",
+                                                 "cma_es", "ga_scratch", "retrieval"}
     assert all(r["candidates"] == "4" for r in incumbents)
     for name in ("fig5_normal.png", "efficiency.png", "filmstrip.png", "limit_cycles.png",
                  "anova_normal.txt", "anova_gm_random_normal.txt", "paired_tests.csv",

@@ -53,7 +53,7 @@ from ..library import BehaviorLibrary, Example
 from ..plans import learn_example
 from ..proposers import Cell, Proposers
 from ..robot import Morphology
-from ..search import beam_search, infer_beams, infer_candidates, rank_gaits
+from ..search import beam_search, infer_beams, infer_candidates, rank_gaits, table_candidates
 from ..seeds import SeedPlan
 from ..sim import Terrain
 from ..verify import check_screen_budget, screen, verify
@@ -280,6 +280,9 @@ class Experiment:
         recorded = {method: Recorded(fitness) for method in EFFICIENCY_METHODS}
         recorded["graphical_model"](gm_proposals(self.model, self.discretization, robot,
                                                  height, budget, cfg.candidates, generator))
+        levels, _ = table_candidates(marginal_table(self.library, self.discretization),
+                                     cfg.candidates, budget, generator)
+        recorded["context_free"](self.discretization.to_values(levels[:budget]).double())
         recorded["random"](random_params(budget, generator))
         cma_trace(recorded["cma_es"], budget, cfg.seed)
         ga_trace(recorded["ga_scratch"], budget, cfg.seed,
@@ -422,7 +425,8 @@ class Recorded:
 
 #: candidates after which the efficiency study re-rolls each method's incumbent on fresh seeds
 EFFICIENCY_POINTS = (4, 8, 16, 32)
-EFFICIENCY_METHODS = ("graphical_model", "random", "cma_es", "ga_scratch", "retrieval")
+EFFICIENCY_METHODS = ("graphical_model", "context_free", "random", "cma_es", "ga_scratch",
+                      "retrieval")
 
 
 def _in_phase(row: dict, phase: str | None) -> bool:
@@ -772,15 +776,18 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
               "chose it (optimistic: the best of many on few rollouts) and, at "
               f"{', '.join(str(c) for c in EFFICIENCY_POINTS)} candidates and the whole budget,"
               " re-rolled on the fresh seeds (`efficiency_fresh.csv`, the dots in "
-              "`efficiency.png`); the GA reward is the library gait's fresh median.", "",
+              "`efficiency.png`); the GA reward is the library gait's fresh median, GA on the "
+              "grid the same gait snapped to the 21 levels (fresh median).", "",
               "| robot | height | method | best (choosing rollouts) | best, fresh | GA reward | "
-              "rollouts to 90 % (choosing) | rollouts to 90 % (fresh) |",
-              "|---|---|---|---|---|---|---|---|"]
+              "GA on the grid | rollouts to 90 % (choosing) | rollouts to 90 % (fresh) |",
+              "|---|---|---|---|---|---|---|---|---|"]
     for r in efficiency_rows:
         need, fresh_need = (r[k] if r[k] is not None else "not reached"
                             for k in ("rollouts_to_90pct", "fresh_rollouts_to_90pct"))
+        snapped = "–" if r.get("ga_snapped_reward") is None else f"{r['ga_snapped_reward']:.3f}"
         lines.append(f"| {r['robot']} | {r['height']:.3f} | {r['method']} | {r['best']:.3f} | "
-                     f"{r['fresh_best']:.3f} | {r['ga_reward']:.3f} | {need} | {fresh_need} |")
+                     f"{r['fresh_best']:.3f} | {r['ga_reward']:.3f} | {snapped} | {need} | "
+                     f"{fresh_need} |")
     if generalization:
         p = {(t["robot"], t["height"], t["baseline"]): t for t in generalization_tests}
         lines += ["", "## Generalization: leave one morphology out", "",
