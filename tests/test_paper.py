@@ -3,6 +3,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import pytest
 import torch
 
 from dcgait.ga import random_params
@@ -117,3 +118,14 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
     assert {r["robot"] for r in rows} == {"tall"}
     assert sorted({r["seed"] for r in rows if r["phase"] == "fresh"}) == exp.fresh_seeds
     assert all(r["chosen"] for r in rows if r["phase"] == "fresh")
+
+
+def test_level_spread_counts_the_levels_candidates_differ_in():
+    from dcgait.studies.paper import level_spread
+
+    levels = torch.zeros(3, 48, dtype=torch.long)
+    levels[1, :4] = 1   # differs from row 0 in 4 levels
+    levels[2, :10] = 2  # from row 0 in 10, from row 1 in 10
+    assert level_spread(levels) == pytest.approx((4 + 10 + 10) / 3)
+    assert level_spread(levels[:1]) is None
+    assert level_spread(levels[[0, 0]]) == 0.0

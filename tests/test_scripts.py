@@ -156,6 +156,8 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     first = [r for r in held if r["method"].endswith("_first")]
     assert {r["phase"] for r in first} == {"fresh"} and {r["candidate"] for r in first} == {"0"}
     assert {r["split"] for r in held} <= {"validation", "test"}
+    assert all(r["spread"] == "" for r in first)
+    assert all(0.0 <= float(r["spread"]) <= 48.0 for r in held if r["method"] == "retrieval")
     assert len({(r["robot"], r["height"]) for r in held}) == 1
     assert (tmp_path / "held_out_tests.csv").stat().st_size > 0
     report = (tmp_path / "report.md").read_text()

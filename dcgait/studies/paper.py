@@ -313,7 +313,8 @@ class Experiment:
         """Every example of one context removed, the model retrained on the rest; its gaits
         for that context against the rest's retrieval and context-free gaits and random
         sampling, each chosen on the protocol's rollouts and judged on fresh ones, beside the
-        held-out GA gait (the reference; chosen by its re-selection median). The first
+        held-out GA gait (the reference; chosen by its re-selection median); each row's
+        ``spread`` is :func:`level_spread` of its method's candidates. The first
         candidate of each proposer (:data:`HELD_OUT_FIRST`) is judged on the fresh rollouts
         too, without any choosing: what one query gives a robot.
 
@@ -339,10 +340,13 @@ class Experiment:
                 torch.stack([ex.params_tensor() for ex in rest]), robot, height, n=n)[0]}
         rows = []
         for method, params in proposals.items():
-            rows += self._judge(method, robot.name, robot, height, params)
+            spread = level_spread(self.discretization.to_levels(params))
+            rows += [r | {"spread": spread}
+                     for r in self._judge(method, robot.name, robot, height, params)]
             if method in HELD_OUT_FIRST:
-                rows += self._judge(HELD_OUT_FIRST[method], robot.name, robot, height,
-                                    params[:1], choose=False)
+                rows += [r | {"spread": None} for r in self._judge(
+                    HELD_OUT_FIRST[method], robot.name, robot, height, params[:1],
+                    choose=False)]
         return rows
 
     def _judge(self, method: str, name: str, robot: Morphology, height: float,
@@ -842,6 +846,16 @@ def held_out_tests(rows: list[dict]) -> list[dict]:
     return tests
 
 
+def level_spread(levels: torch.Tensor) -> float | None:
+    """How different a method's candidates are: the mean, over pairs of the ``n x 48``
+    candidates, of the number of parameters on different levels (None for one candidate)."""
+    n = levels.shape[0]
+    if n < 2:
+        return None
+    differ = (levels.unsqueeze(0) != levels.unsqueeze(1)).sum(-1).double()
+    return float(differ.sum() / (n * (n - 1)))
+
+
 def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
     """Leave one context out: the model variant chosen on the validation contexts against
     the library's own answers on the test contexts, cell by cell."""
@@ -895,6 +909,16 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
                      "the first variant)") + ". On the test contexts:", ""]
         lines += [f"- vs {LABELS[rival]}: {verdict(chosen, rival, 'test')}" for rival in rivals]
         lines.append("")
+    spread = {m: [float(r["spread"]) for r in rows if r["method"] == m and r["split"] == "test"
+                  and r["phase"] == "fresh" and r.get("spread") not in (None, "")]
+              for m in HELD_OUT_FAMILIES["choosing among 8"][0]
+              + HELD_OUT_FAMILIES["choosing among 8"][1]}
+    spread = {m: np.mean(v) for m, v in spread.items() if v}
+    if spread:
+        lines += ["**How different the candidates are** (what choosing among 8 can find): on "
+                  "the test contexts, each method's candidates differ pairwise in a mean of "
+                  + ", ".join(f"{v:.1f} ({LABELS[m]})" for m, v in spread.items())
+                  + " of the 48 parameters' levels.", ""]
     fresh = len({r["seed"] for r in rows if r["phase"] == "fresh"})
     test_cells = len({(r["robot"], r["height"]) for r in rows if r["split"] == "test"})
     lines += [resolution(fresh, test_cells) + " (Holm runs over the test cells alone.)",
