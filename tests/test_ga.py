@@ -133,6 +133,21 @@ class NoisyQuadratic:
 NOISY = GAConfig(population=20, generations=8, offspring=5, rollouts=3)
 
 
+def killed_at_step(config: GAConfig, seed: int, step: int, checkpoint) -> None:
+    """A resampled GA run on :class:`NoisyQuadratic` killed as its step ``step`` starts."""
+    fitness = NoisyQuadratic()
+    original = fitness.rewards
+
+    def dies(params, at=None):
+        if at == step:
+            raise Interrupt
+        return original(params, at)
+
+    fitness.rewards = dies
+    with pytest.raises(Interrupt):
+        SteadyStateGA(fitness, config, seed=seed, checkpoint=checkpoint).run(progress=False)
+
+
 def test_resampling_shrinks_the_overfit_of_the_training_fitness():
     """On fixed seeds the GA's best fitness overstates its true fitness by more than when
     each step resamples and the leaders are re-rolled (averaged over six GA seeds)."""
@@ -159,18 +174,8 @@ def test_resampled_leaders_rest_on_many_rollouts_and_resume_exactly(tmp_path):
     assert full[1] == pytest.approx(float(ga.samples[int(torch.argmax(ga.scores))].median()),
                                     abs=1.0) and full[1] == float(ga.scores.max())
 
-    fitness = NoisyQuadratic()
-    original = fitness.rewards
-
-    def dies_in_generation_3(params, step=None):
-        if step == 2 * 4 + 1:  # the first step of generation 3
-            raise Interrupt
-        return original(params, step)
-
-    fitness.rewards = dies_in_generation_3
     ckpt = tmp_path / "ga.pt"
-    with pytest.raises(Interrupt):
-        SteadyStateGA(fitness, config, seed=2, checkpoint=ckpt).run(progress=False)
+    killed_at_step(config, 2, 2 * 4 + 1, ckpt)  # the first step of generation 3
     assert torch.load(ckpt, weights_only=True)["generation"] == 2
     resumed = SteadyStateGA(NoisyQuadratic(), config, seed=2, checkpoint=ckpt).run(progress=False)
     assert torch.equal(resumed[0], full[0]) and resumed[1] == full[1]
@@ -264,17 +269,7 @@ def test_shrink_needs_resampling_and_resumes_exactly(tmp_path):
         GAConfig(shrink=True)
     config = GAConfig(**{**NOISY.to_dict(), "reevaluate": 3, "shrink": True})
     full = SteadyStateGA(NoisyQuadratic(), config, seed=4).run(progress=False)
-    fitness = NoisyQuadratic()
-    original = fitness.rewards
-
-    def dies_in_generation_2(params, step=None):
-        if step == 4 + 1:
-            raise Interrupt
-        return original(params, step)
-
-    fitness.rewards = dies_in_generation_2
     ckpt = tmp_path / "ga.pt"
-    with pytest.raises(Interrupt):
-        SteadyStateGA(fitness, config, seed=4, checkpoint=ckpt).run(progress=False)
+    killed_at_step(config, 4, 4 + 1, ckpt)  # the first step of generation 2
     resumed = SteadyStateGA(NoisyQuadratic(), config, seed=4, checkpoint=ckpt).run(progress=False)
     assert torch.equal(resumed[0], full[0]) and resumed[1] == full[1]
