@@ -32,6 +32,11 @@ that stays on top now earns its place on tens of rollouts, and a child that was 
 is re-rolled as soon as it is among the k fittest. After the last step, the k fittest that
 rest on their first rollouts alone are re-rolled until none does.
 The fitness must then offer ``rewards(params, step) -> N x R`` (:class:`RolloutFitness`).
+With ``shrink`` as well, a member's fitness is the posterior mean of its true median
+(:func:`_posterior`) rather than its median: the best of hundreds of medians of 3 rollouts is
+still an optimistic estimate of the gait it names, a posterior mean is not (on the tests'
+noisy quadratic with the simulator's noise, the best member's overstatement falls from
++0.19 to +0.05).
 
 A run checkpoints atomically after every generation (population, fitness, RNG state,
 history); resuming from a checkpoint continues exactly where the run stopped, so an
