@@ -163,8 +163,11 @@ beyond:
     mutation_scale: 0.1
     include_tripod: true
     rollouts: 2
+    reevaluate: 3
+    reselect: 3
+    reselect_rollouts: 6
   bootstrap_resamples: 2000
-  heldout_rollouts: 8
+  fresh_rollouts: 12
   adapt:
     candidates: 16
     screen_rollouts: 2
@@ -209,9 +212,11 @@ train:
   batch_size: 0
   epochs: 1000
   l2: 0.0001
+  context_l2: null
   true_class_weight: 1.0
   tol: 0.0001
   patience: 3
+  grad_tol: 1.0e-06
   dtype: float32
   log_every: 10
   histogram_every: 25

@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /work/run_wt/out/paper
+    dir: build/paper
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -112,15 +112,14 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/work/run_wt/out/paper
+    - hydra.run.dir=build/paper
     - hydra.mode=RUN
     task:
     - stages=[paper]
-    - experiment.fresh_rollouts=12
   job:
     name: reproduce
     chdir: null
-    override_dirname: experiment.fresh_rollouts=12,stages=[paper]
+    override_dirname: stages=[paper]
     id: ???
     num: ???
     config_name: reproduce
@@ -134,18 +133,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/run_wt
+    cwd: /work/build_wt
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/run_wt/conf
+    - path: /work/build_wt/conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/run_wt/out/paper
+    output_dir: /work/build_wt/build/paper
     choices:
       library: paper
       train: default

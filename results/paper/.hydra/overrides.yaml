@@ -1,2 +1,1 @@
 - stages=[paper]
-- experiment.fresh_rollouts=12
