@@ -111,6 +111,11 @@ class Discretization(torch.nn.Module):
         distance = (params.to(self.values.dtype).unsqueeze(-1) - self.values).abs()
         return distance.argmin(dim=-1)
 
+    def snap(self, params: Tensor) -> Tensor:
+        """``params`` (``... x 48``) moved to their nearest levels' values, dtype of
+        :attr:`values`: what any model on this grid can propose for that gait."""
+        return self.to_values(self.to_levels(params))
+
     def to_values(self, levels: Tensor) -> Tensor:
         """The value of each parameter's level.
 

@@ -292,7 +292,7 @@ class SteadyStateGA:
                 self.samples = list(self._sample(self.population))
                 self.cohorts = [0] * len(self.samples)
                 self.born = [[_median(r) for r in self.samples], []]
-                self.scores = self._scores()
+                self.scores = self._scores(self._noise_model())
             else:
                 self.scores = self._evaluate(self.population)
             self._log()
@@ -363,17 +363,17 @@ class SteadyStateGA:
         for i, member in enumerate(leaders.tolist()):
             self.samples[member] = torch.cat([self.samples[member], rewards[n + i]])
         self.born[1] = (self.born[1] + [_median(r) for r in rewards[:n]])[-self.config.population:]
-        self.scores = self._scores()
         model = self._noise_model()
+        self.scores = self._scores(model)
         for child, sample in zip(children, rewards[:n]):
             worst, score = int(torch.argmin(self.scores)), _posterior(sample, 1, model)
             if score > self.scores[worst]:
                 self.population[worst], self.scores[worst] = child, score
                 self.samples[worst], self.cohorts[worst] = sample.clone(), 1
 
-    def _scores(self) -> torch.Tensor:
-        """Every member's fitness from its rollouts so far (resampled GA)."""
-        model = self._noise_model()
+    def _scores(self, model: tuple[float, list[tuple[float, float] | None]] | None,
+                ) -> torch.Tensor:
+        """Every member's fitness from its rollouts so far under ``model`` (resampled GA)."""
         return torch.tensor([_posterior(r, c, model) for r, c in zip(self.samples, self.cohorts)],
                             dtype=torch.float64)
 

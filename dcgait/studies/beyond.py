@@ -121,7 +121,7 @@ PROPOSERS.register("ga", "GA from scratch")(ga_proposal)
 def _ga_snapped(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     discretization = study.models["gm_expanded"][1]
     gait = study.ga_gait(cell.robot, cell.height).params_tensor()
-    return discretization.to_values(discretization.to_levels(gait))[None].double()
+    return discretization.snap(gait)[None].double()
 
 
 @PROPOSERS.register("intact", "intact robot's gait (expanded model)")

@@ -119,7 +119,7 @@ def _context_free(exp: Experiment, cell: Cell, generator: torch.Generator) -> to
 @PROPOSERS.register("ga_snapped", "GA gait on the 21-level grid")
 def _ga_snapped(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     gait = exp.ga_gait(cell.robot, cell.height).params_tensor()
-    return exp.discretization.to_values(exp.discretization.to_levels(gait))[None]
+    return exp.discretization.snap(gait)[None]
 
 
 def _screen_budget(exp: Experiment) -> dict:
@@ -401,8 +401,7 @@ class Experiment:
                 "context_free": context_free}
             gait = self.ga_gait(robot, height).params_tensor()
             proposals["ga"] = gait[None]
-            proposals["ga_snapped"] = self.discretization.to_values(
-                self.discretization.to_levels(gait))[None]
+            proposals["ga_snapped"] = self.discretization.snap(gait)[None]
             for method, params in proposals.items():
                 rows += self._judge(method, robot_name, robot, height, params)
         return rows
