@@ -203,13 +203,14 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
                     "ga_snapped_reward": snapped,
                     "rollouts_to_90pct": rollouts_to_reach(trace, 0.9 * targets[key], per),
                     "fresh_rollouts_to_90pct": reached[0] if reached else None})
-    write_csv(out / "efficiency.csv", efficiency_rows)
-    write_csv(out / "efficiency_fresh.csv", [
-        {"robot": k[0], "height": k[1], "method": m, "candidates": c, "rollouts": c * per,
-         "fresh_median": v} for k, methods in fresh.items() for m, pts in methods.items()
-        for c, v in pts])
-    plot_efficiency(traces, {k: 0.9 * v for k, v in targets.items()}, per,
-                    out / "efficiency.png", fresh, "90 % of the GA gait's fresh median")
+    if efficiency_rows:  # experiment.efficiency_heights=[] skips the study
+        write_csv(out / "efficiency.csv", efficiency_rows)
+        write_csv(out / "efficiency_fresh.csv", [
+            {"robot": k[0], "height": k[1], "method": m, "candidates": c, "rollouts": c * per,
+             "fresh_median": v} for k, methods in fresh.items() for m, pts in methods.items()
+            for c, v in pts])
+        plot_efficiency(traces, {k: 0.9 * v for k, v in targets.items()}, per,
+                        out / "efficiency.png", fresh, "90 % of the GA gait's fresh median")
 
     generalization, generalization_tests = [], []
     if config.generalization:

@@ -772,18 +772,20 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
     lines += ["", "ANOVA (reward ~ method x height, type II, fresh rollouts) per robot over the "
               "paper's four methods: `anova_<robot>.txt`; the paper reports both factors and "
               "their interaction significant (p < 0.01). Over the graphical model and random "
-              "alone: `anova_gm_random_<robot>.txt`.",
-              "", "## Sample efficiency (rollouts to reach 90 % of the GA-in-environment reward)",
-              "", "Every method's best candidate so far is judged on the "
-              f"{config.efficiency_rollouts} rollouts that "
-              "chose it (optimistic: the best of many on few rollouts) and, at "
-              f"{', '.join(str(c) for c in EFFICIENCY_POINTS)} candidates and the whole budget,"
-              " re-rolled on the fresh seeds (`efficiency_fresh.csv`, the dots in "
-              "`efficiency.png`); the GA reward is the library gait's fresh median, GA on the "
-              "grid the same gait snapped to the 21 levels (fresh median).", "",
-              "| robot | height | method | best (choosing rollouts) | best, fresh | GA reward | "
-              "GA on the grid | rollouts to 90 % (choosing) | rollouts to 90 % (fresh) |",
-              "|---|---|---|---|---|---|---|---|---|"]
+              "alone: `anova_gm_random_<robot>.txt`."]
+    if efficiency_rows:
+        lines += [
+            "", "## Sample efficiency (rollouts to reach 90 % of the GA-in-environment reward)",
+            "", "Every method's best candidate so far is judged on the "
+            f"{config.efficiency_rollouts} rollouts that "
+            "chose it (optimistic: the best of many on few rollouts) and, at "
+            f"{', '.join(str(c) for c in EFFICIENCY_POINTS)} candidates and the whole budget,"
+            " re-rolled on the fresh seeds (`efficiency_fresh.csv`, the dots in "
+            "`efficiency.png`); the GA reward is the library gait's fresh median, GA on the "
+            "grid the same gait snapped to the 21 levels (fresh median).", "",
+            "| robot | height | method | best (choosing rollouts) | best, fresh | GA reward | "
+            "GA on the grid | rollouts to 90 % (choosing) | rollouts to 90 % (fresh) |",
+            "|---|---|---|---|---|---|---|---|---|"]
     for r in efficiency_rows:
         need, fresh_need = (r[k] if r[k] is not None else "not reached"
                             for k in ("rollouts_to_90pct", "fresh_rollouts_to_90pct"))
@@ -819,8 +821,9 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
                          f"in {sum(t['loss'] for t in mine)}, higher median in "
                          f"{sum(t['median_difference'] > 0 for t in mine)}.")
     figures = [f"fig{5 + k}_{robot}.png" for k, robot in enumerate(config.robots)]
+    figures += ["efficiency.png"] if efficiency_rows else []
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures + [
-        "efficiency.png", "filmstrip.png", "limit_cycles.png"]) + ".", ""]
+        "filmstrip.png", "limit_cycles.png"]) + ".", ""]
     return lines
 
 
