@@ -173,6 +173,21 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     assert "| Figs. 5-6 | graphical_model | random: " in tables.stdout
 
 
+def test_reproduce_without_sample_efficiency(trained, tmp_path):
+    # Figs. 5-6 alone, e.g. at the heights the library lacks
+    out = run("reproduce.py", "stages=[paper]", "experiment=quick", "experiment.heights=[0.05]",
+              "experiment.efficiency_heights=[]", "experiment.held_out_contexts=0",
+              "experiment.screen={}", "experiment.baselines=false",
+              f"library.path={trained / 'library.json'}",
+              f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
+              f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert not (tmp_path / "efficiency.csv").exists()
+    report = (tmp_path / "report.md").read_text()
+    assert "Sample efficiency" not in report and "efficiency.png" not in report
+    assert "| 0.050 |" in report
+
+
 def test_library_multirun_jobs_share_one_file(tmp_path):
     """Two parallel Hydra jobs (joblib) add their entries to the same library, under a lock."""
     lib = tmp_path / "lib.json"
