@@ -41,22 +41,34 @@ from collections.abc import Mapping
 from pathlib import Path
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor
 
 from ._checks import is_int
 from ._io import atomic_write
 from .cpg import CPG, NUM_PARAMS, param_names
 from .factor_graph import CheckpointError, FactorGraph, Scorer, load_checkpoint
-from .features import ContextEncoder, Discretization, FeatureSpec, validate_height
+from .features import (
+    DAMAGE_TESTS,
+    THRESHOLD_TOLERANCE,
+    ContextEncoder,
+    Discretization,
+    FeatureSpec,
+    validate_height,
+)
 from .provenance import file_sha256
 from .robot import (
     JOINT_LIMITS,
     JOINT_VELOCITY,
+    LEG_FEATURE_NAMES,
     LEG_NAMES,
     LINKS,
     MAX_LENGTH,
     MIN_LENGTH,
+    NUM_JOINTS,
+    NUM_LEGS,
     Morphology,
+    analytic_leg_features,
     joint_names,
 )
 from .search import BeamSearch
@@ -64,6 +76,7 @@ from .sim import MAX_OBSTACLE_HEIGHT
 
 __all__ = [
     "ContextScorer",
+    "LookupScorer",
     "RobotInference",
     "export_program",
     "export_torchscript",
@@ -114,6 +127,113 @@ class ContextScorer(torch.nn.Module):
         return self.scorer(self.encoder(lengths, obstacle_height, behavior, actuation))
 
 
+class LookupScorer(torch.nn.Module):
+    r"""Context to :math:`\log p(\phi = \text{true} \mid p, l, x)` without the context vector.
+
+    The same function as :class:`ContextScorer`, for one query a fraction of its memory
+    traffic. Every context feature is a threshold test, and the tests of one quantity (a leg's
+    femur, a joint's torque fraction, the obstacle height) form a *family* whose true tests
+    are a prefix of its thresholds in order; the folded table's columns of a family are
+    therefore summed in that order once, here, and a query adds one precomputed row per
+    family — the row of its *bin*, the number of the family's tests it passes — instead of
+    multiplying the whole ``(48 L) x C`` table (1 MB in float64, which also evicts the rest
+    of the query from the cache). Bins of 0 add nothing and are not read.
+
+    Args:
+        spec: the model's features.
+        scorer: its folded :class:`~dcgait.factor_graph.Scorer` (float64).
+
+    Attributes:
+        rows: ``R x 48 L`` float64: row 0 zeros, then per family the cumulative sums of its
+            columns of the folded table, one row per bin ``>= 1``.
+    """
+
+    def __init__(self, spec: FeatureSpec, scorer: Scorer) -> None:
+        super().__init__()
+        table = scorer.table
+        num_params, num_levels, num_features = table.shape
+        columns = table.reshape(num_params * num_levels, num_features).T  # C x 48 L
+        tolerance = THRESHOLD_TOLERANCE
+        blocks: list[Tensor] = [torch.zeros(1, columns.shape[1], dtype=columns.dtype)]
+        start = 1
+
+        def family(order: list[int]) -> int:
+            """Append a family's cumulative rows; the row index of its bin 0 (bin b is b on)."""
+            nonlocal start
+            blocks.append(columns[order].cumsum(0))
+            first, start = start - 1, start + len(order)
+            return first
+
+        nb, nh = len(spec.behaviors), len(spec.obstacle_heights)
+        # The behaviors are one categorical family: behavior b reads its own column.
+        self.behavior_base = family(list(range(nb))) + 1
+        blocks[-1] = columns[:nb]
+        heights = sorted(range(nh), key=lambda i: spec.obstacle_heights[i])
+        self.height_base = family([nb + i for i in heights])
+        self.register_buffer("height_cut", torch.tensor(
+            [spec.obstacle_heights[i] for i in heights], dtype=torch.float64) - tolerance)
+        per_leg = sum(len(t) for t in spec.leg_thresholds.values())
+        widest = max((len(t) for t in spec.leg_thresholds.values()), default=0)
+        cuts, leg_base = [], [[0] * len(spec.leg_thresholds) for _ in range(NUM_LEGS)]
+        for f, thresholds in enumerate(spec.leg_thresholds.values()):
+            order = sorted(range(len(thresholds)), key=lambda i: thresholds[i])
+            cut = torch.tensor([thresholds[i] for i in order], dtype=torch.float64) - tolerance
+            cuts.append(torch.cat([cut, torch.full((widest - len(order),), math.inf,
+                                                   dtype=torch.float64)]))
+            offset = nb + nh + sum(len(t) for t in list(spec.leg_thresholds.values())[:f])
+            for leg in range(NUM_LEGS):
+                leg_base[leg][f] = family([offset + leg * per_leg + i for i in order])
+        self.register_buffer("leg_columns", torch.tensor(
+            [LEG_FEATURE_NAMES.index(c) for c in spec.leg_thresholds], dtype=torch.long))
+        self.register_buffer("leg_cut", torch.stack(cuts) if cuts
+                             else torch.zeros(0, 0, dtype=torch.float64))
+        self.register_buffer("leg_base", torch.tensor(leg_base, dtype=torch.long))
+        torque, locked = (spec.damage_thresholds[t] for t in DAMAGE_TESTS)
+        self.damage = bool(torque or locked)
+        self.register_buffer("torque_cut", torch.tensor(sorted(torque, reverse=True),
+                                                        dtype=torch.float64) + tolerance)
+        self.register_buffer("locked_cut", torch.tensor(sorted(locked),
+                                                        dtype=torch.float64) - tolerance)
+        offset, per_joint = nb + nh + NUM_LEGS * per_leg, len(torque) + len(locked)
+        weak_base, locked_base = [], []
+        for joint in range(NUM_JOINTS):
+            first = offset + joint * per_joint
+            weak_base.append(family([first + i for i in sorted(
+                range(len(torque)), key=lambda i: -torque[i])]) if torque else 0)
+            locked_base.append(family([first + len(torque) + i for i in sorted(
+                range(len(locked)), key=lambda i: locked[i])]) if locked else 0)
+        self.register_buffer("weak_base", torch.tensor(weak_base, dtype=torch.long))
+        self.register_buffer("locked_base", torch.tensor(locked_base, dtype=torch.long))
+        self.register_buffer("rows", torch.cat(blocks).contiguous())
+        self.tolerance = tolerance
+        self.num_params, self.num_levels, self.num_joints = num_params, num_levels, NUM_JOINTS
+
+    def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor,
+                actuation: Tensor | None = None) -> Tensor:
+        """As :meth:`ContextScorer.forward`: ``B x 48 x L`` log-probabilities."""
+        legs = analytic_leg_features(lengths.to(torch.float64)).index_select(2, self.leg_columns)
+        leg_bin = (legs.unsqueeze(-1) >= self.leg_cut).sum(-1)  # B x 6 x F
+        height_bin = (obstacle_height.to(torch.float64).unsqueeze(1) >= self.height_cut).sum(
+            1, keepdim=True)
+        index = [behavior.unsqueeze(1) + self.behavior_base,
+                 torch.where(height_bin > 0, height_bin + self.height_base, 0),
+                 torch.where(leg_bin > 0, leg_bin + self.leg_base, 0).flatten(1)]
+        if self.damage:
+            if actuation is None:
+                torque = torch.ones(lengths.size(0), self.num_joints, dtype=torch.float64)
+                angle = torch.zeros(lengths.size(0), self.num_joints, dtype=torch.float64)
+            else:
+                joints = actuation.to(torch.float64).reshape(-1, self.num_joints, 2)
+                torque, angle = joints.select(2, 0), joints.select(2, 1)
+            weak_bin = (torque.unsqueeze(-1) <= self.torque_cut).sum(-1)
+            locked_bin = ((angle.unsqueeze(-1) >= self.locked_cut).sum(-1)
+                          * (torque <= self.tolerance))
+            index += [torch.where(weak_bin > 0, weak_bin + self.weak_base, 0),
+                      torch.where(locked_bin > 0, locked_bin + self.locked_base, 0)]
+        logit = F.embedding_bag(torch.cat(index, dim=1), self.rows, mode="sum", padding_idx=0)
+        return F.logsigmoid(logit).view(-1, self.num_params, self.num_levels)
+
+
 class RobotInference(torch.nn.Module):
     """The whole online query, context to beams, as one fixed-shape scriptable module.
 
@@ -129,7 +249,7 @@ class RobotInference(torch.nn.Module):
         width: the beam width (the paper's 8).
 
     Attributes:
-        scoring: :class:`ContextScorer`.
+        scoring: :class:`LookupScorer` (the function of :class:`ContextScorer`).
         search: :class:`~dcgait.search.BeamSearch` of ``width``.
         level_values: ``48 x L`` float64 buffer, the value of every level of every parameter.
         behaviors: the spec's behavior names; ``behavior`` indexes this list.
@@ -139,6 +259,8 @@ class RobotInference(torch.nn.Module):
         leg_names, link_names: the rows and columns of ``lengths`` (for the messages).
         joint_limits: ``3 x 2`` float64 buffer, (lower, upper) angle of coxa, femur and tibia
             joints, radians: the range of a locked joint's angle in ``actuation``.
+        actuation_low, actuation_high: ``3 x 2`` float64 buffers, the bounds of ``actuation``
+            per link: torque fraction in ``[0, 1]``, locked angle within the joint limits.
         beam_width: ``width``.
 
     Raises:
@@ -162,7 +284,7 @@ class RobotInference(torch.nn.Module):
         if discretization.levels != spec.levels:
             raise ValueError(f"robot inference: discretization has {discretization.levels} "
                              f"levels but the features expect {spec.levels}")
-        self.scoring = ContextScorer.from_model(model)
+        self.scoring = LookupScorer(spec, ContextScorer.from_model(model).scorer)
         self.search = BeamSearch(width)
         values = discretization.values.to(torch.float64).contiguous()
         self.register_buffer("level_values", values)
@@ -175,6 +297,10 @@ class RobotInference(torch.nn.Module):
         self.leg_names, self.link_names = list(LEG_NAMES), list(LINKS)
         self.register_buffer("joint_limits", torch.tensor([JOINT_LIMITS[link] for link in LINKS],
                                                           dtype=torch.float64))
+        self.register_buffer("actuation_low", torch.stack(
+            [torch.zeros(len(LINKS), dtype=torch.float64), self.joint_limits[:, 0]], dim=1))
+        self.register_buffer("actuation_high", torch.stack(
+            [torch.ones(len(LINKS), dtype=torch.float64), self.joint_limits[:, 1]], dim=1))
         self.beam_width = width
 
     @classmethod
@@ -231,27 +357,37 @@ class RobotInference(torch.nn.Module):
         if behavior.dtype != torch.long:
             raise ValueError("behavior: expected an int64 tensor of indices into "
                              + str(self.behaviors))
-        # NaN fails both comparisons, so it is caught with the out-of-range values.
-        bad = ~((lengths >= self.min_length) & (lengths <= self.max_length))
-        if bool(bad.any()):
-            b, leg, link = _first(bad)
-            raise ValueError("lengths[" + str(b) + ", " + str(leg) + ", " + str(link) + "] ("
-                             + self.leg_names[leg] + " " + self.link_names[link] + ") = "
-                             + _fmt(float(lengths[b, leg, link])) + " is outside ["
-                             + _fmt(self.min_length) + ", " + _fmt(self.max_length) + "] m")
-        bad = ~((obstacle_height >= 0.0) & (obstacle_height <= self.max_obstacle_height))
-        if bool(bad.any()):
-            b = int(bad.nonzero()[0, 0])
-            raise ValueError("obstacle_height[" + str(b) + "] = "
-                             + _fmt(float(obstacle_height[b])) + " is outside [0.0, "
-                             + _fmt(self.max_obstacle_height) + "] m")
-        bad = (behavior < 0) | (behavior >= len(self.behaviors))
-        if bool(bad.any()):
-            b = int(bad.nonzero()[0, 0])
-            raise ValueError("behavior[" + str(b) + "] = " + str(int(behavior[b]))
-                             + " is not an index into " + str(self.behaviors))
+        if batch > 0:
+            # One reduction per input on the good path; NaN propagates through it and fails
+            # both comparisons. The entry and its bound are found only to raise.
+            low, high = torch.aminmax(lengths)
+            if not (float(low) >= self.min_length and float(high) <= self.max_length):
+                self._raise_lengths(lengths)
+            low, high = torch.aminmax(obstacle_height)
+            if not (float(low) >= 0.0 and float(high) <= self.max_obstacle_height):
+                self._raise_height(obstacle_height)
+            low, high = torch.aminmax(behavior)
+            if int(low) < 0 or int(high) >= len(self.behaviors):
+                bad = (behavior < 0) | (behavior >= len(self.behaviors))
+                b = int(bad.nonzero()[0, 0])
+                raise ValueError("behavior[" + str(b) + "] = " + str(int(behavior[b]))
+                                 + " is not an index into " + str(self.behaviors))
         if actuation is not None:
             self._check_actuation(actuation, batch)
+
+    def _raise_lengths(self, lengths: Tensor) -> None:
+        bad = ~((lengths >= self.min_length) & (lengths <= self.max_length))
+        b, leg, link = _first(bad)
+        raise ValueError("lengths[" + str(b) + ", " + str(leg) + ", " + str(link) + "] ("
+                         + self.leg_names[leg] + " " + self.link_names[link] + ") = "
+                         + _fmt(float(lengths[b, leg, link])) + " is outside ["
+                         + _fmt(self.min_length) + ", " + _fmt(self.max_length) + "] m")
+
+    def _raise_height(self, obstacle_height: Tensor) -> None:
+        bad = ~((obstacle_height >= 0.0) & (obstacle_height <= self.max_obstacle_height))
+        b = int(bad.nonzero()[0, 0])
+        raise ValueError("obstacle_height[" + str(b) + "] = " + _fmt(float(obstacle_height[b]))
+                         + " is outside [0.0, " + _fmt(self.max_obstacle_height) + "] m")
 
     def _check_actuation(self, actuation: Tensor, batch: int) -> None:
         if (actuation.dim() != 4 or actuation.size(0) != batch or actuation.size(1) != 6
@@ -260,6 +396,9 @@ class RobotInference(torch.nn.Module):
                              + str(batch) + " x 6 x 3 x 2 (torque fraction, locked angle)")
         if not actuation.is_floating_point():
             raise ValueError("actuation: an integer tensor, expected float64 or float32")
+        # 3 x 2 bounds of (torque fraction, locked angle) per link; NaN fails them too.
+        if bool(((actuation >= self.actuation_low) & (actuation <= self.actuation_high)).all()):
+            return
         fraction, angle = actuation[..., 0], actuation[..., 1]
         bad = ~((fraction >= 0.0) & (fraction <= 1.0))
         if bool(bad.any()):

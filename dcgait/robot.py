@@ -456,12 +456,14 @@ def analytic_leg_features(lengths: torch.Tensor,
     Returns:
         ``... x 6 x 6`` (coxa, femur, tibia, reach, depth, extent per leg).
     """
-    coxa, femur, tibia = lengths[..., 0], lengths[..., 1], lengths[..., 2]
-    splay = nominal_posture(lengths)[..., 2]
+    # The splay of nominal_posture, computed inline and kept ``... x 6 x 1``: one query's
+    # encoder is dominated by per-operation dispatch, so fewer, wider operations.
+    coxa, femur, tibia = (lengths.narrow(-1, i, 1) for i in range(3))
+    splay = torch.acos(torch.clamp(tibia.amin(dim=-2, keepdim=True) / tibia, max=1.0))
     reach = coxa + femur + tibia
     depth = tibia * torch.cos(splay)
     extent = 2.0 * (coxa + femur + tibia * torch.sin(splay)) * sin_half_sweep
-    return torch.stack([coxa, femur, tibia, reach, depth, extent], dim=-1)
+    return torch.cat([lengths, reach, depth, extent], dim=-1)
 
 
 #: How :func:`sample_morphology` lets the six legs share lengths.

@@ -15,11 +15,13 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from conftest import ISOLATED, NORMAL, ROOT, TORCH_SITE, synthetic_library
+from conftest import ISOLATED, NORMAL, ROOT, SMALL_DAMAGE, TORCH_SITE, synthetic_library
 
 from dcgait import export
 from dcgait.cpg import CPG, tripod_params
 from dcgait.export import (
+    ContextScorer,
+    LookupScorer,
     RobotInference,
     export_program,
     export_torchscript,
@@ -140,6 +142,31 @@ def jit_load(path, extra_files=None):
 
 def test_doctests():
     assert doctest.testmod(export).failed == 0
+
+
+@pytest.mark.parametrize("config", [PAPER, SMALL_DAMAGE], ids=["paper", "damage"])
+def test_lookup_scorer_is_the_context_scorer(config):
+    spec = FeatureSpec(config)
+    dense = ContextScorer.from_model(random_model(spec, torch.float64, seed=3))
+    lookup = script(LookupScorer(spec, dense.scorer))
+    generator = torch.Generator().manual_seed(0)
+    batch = 64
+    lengths = 0.02 + 0.3 * torch.rand(batch, 6, 3, generator=generator, dtype=torch.float64)
+    presets = torch.stack([p.lengths(torch.float64) for p in PRESETS.values()])
+    lengths[:len(presets)] = presets
+    heights = 0.1 * torch.rand(batch, generator=generator, dtype=torch.float64)
+    # on and just beside every height threshold, where a test flips
+    edges = torch.tensor(spec.obstacle_heights, dtype=torch.float64)
+    edges = torch.cat([edges, edges - 1e-6, edges - 1.1e-6]).clamp(min=0.0)[:batch]
+    heights[:len(edges)] = edges
+    behavior = torch.zeros(batch, dtype=torch.long)
+    actuation = torch.stack([torch.stack([torch.ones(6, 3), torch.zeros(6, 3)], -1)] * batch)
+    actuation = actuation.double()
+    actuation[::3, 1, 1] = torch.tensor([0.0, 0.3], dtype=torch.float64)  # locked femur
+    actuation[1::3, 2, 0, 0] = torch.rand(len(range(1, batch, 3)), generator=generator)  # weak
+    for args in ((lengths, heights, behavior, actuation), (lengths, heights, behavior)):
+        torch.testing.assert_close(lookup(*args), dense(*args), rtol=0, atol=1e-12)
+    assert lookup(lengths[:0], heights[:0], behavior[:0]).shape == (0, 48, spec.levels)
 
 
 @pytest.mark.parametrize("weights", DTYPES)
