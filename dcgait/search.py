@@ -380,24 +380,39 @@ def table_candidates(table: Tensor, width: int, candidates: int,
 
 
 def rank_gaits(model, spec, discretization, gaits: Tensor, morphology, obstacle_height: float,
-               behavior: str = "walk", n: int = 8) -> tuple[Tensor, Tensor]:
+               behavior: str = "walk", n: int = 8, snap: bool = True) -> tuple[Tensor, Tensor]:
     """Whole gaits ranked by the model: a latent gait mode whose values are ``gaits`` (e.g.
     a library's), scored for one context by the sum over parameters of the model's log p of
     each gait's level. Unlike the beams, every candidate is one coherent gait rather than
     per-parameter levels combined from different ones.
 
     Args:
-        gaits: ``G x 48`` parameter vectors; each is snapped to the grid.
+        gaits: ``G x 48`` parameter vectors, scored by their levels on the grid.
+        snap: return the ranked gaits on the grid (the model's own vocabulary: distinct level
+            vectors) rather than as given (distinct gaits, equal scores in the given order).
 
     Returns:
-        ``(params, log_likelihood)``: the ``min(n, G')`` best distinct snapped gaits
-        (``float64``, best first; ``G'`` distinct ones) and their scores.
+        ``(params, log_likelihood)``: the ``min(n, G')`` best of the ``G'`` distinct gaits
+        (``float64``, best first) and their scores.
     """
     table = _context_table(model, spec, morphology, obstacle_height, behavior)
-    levels = torch.unique(discretization.to_levels(gaits), dim=0)
+    if snap:
+        levels = torch.unique(discretization.to_levels(gaits), dim=0)
+        candidates = discretization.to_values(levels).double()
+    else:
+        candidates = gaits.double()[_first_distinct(gaits)]
+        levels = discretization.to_levels(candidates)
     scores = table.gather(1, levels.T).sum(0)
     order = torch.argsort(scores, descending=True, stable=True)[:n]
-    return discretization.to_values(levels[order]).double(), scores[order]
+    return candidates[order], scores[order]
+
+
+def _first_distinct(rows: Tensor) -> Tensor:
+    """Indices of the first occurrence of each distinct row, in order."""
+    _, inverse = torch.unique(rows, dim=0, return_inverse=True)
+    first = torch.full((int(inverse.max()) + 1,), rows.shape[0], dtype=torch.long)
+    first.scatter_reduce_(0, inverse, torch.arange(rows.shape[0]), reduce="amin")
+    return torch.sort(first).values
 
 
 def _context_table(model, spec, morphology, obstacle_height: float, behavior: str) -> Tensor:

@@ -100,12 +100,15 @@ def summary(run: Path, beyond: Path | None = None) -> list[str]:
     figs = read(run / "paired_tests.csv")
     rows = [("Figs. 5-6", "beams", figs, "graphical_model", RIVALS, None)]
     if (run / "held_out_tests.csv").is_file():
+        from dcgait.studies.paper import HELD_OUT_FAMILIES
+
+        choosing, one_query = (v for v, _ in HELD_OUT_FAMILIES.values())
         held = read(run / "held_out_tests.csv")
-        pick = chosen(held, ("graphical_model", "graphical_model_modes"), "retrieval")
+        # a run made before a variant existed has no tests of it: chosen() passes it over
+        pick = chosen(held, choosing, "retrieval")
         rows.append(("unseen contexts, test", f"{pick} (chosen on validation)", held, pick,
                      RIVALS, "test"))
-        pick = chosen(held, ("graphical_model_first", "graphical_model_modes_first"),
-                      "retrieval_first")
+        pick = chosen(held, one_query, "retrieval_first")
         rows.append(("unseen contexts, test, one query", f"{pick} (chosen on validation)",
                      held, pick, ("random", "retrieval_first", "context_free_first", "ga"),
                      "test"))

@@ -394,3 +394,11 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
     assert all(any(torch.equal(r, s) for s in snapped) for r in ranked)
     assert torch.allclose(scores, table.gather(
         1, discretization.to_levels(ranked).T).sum(0))
+    # as given: the same ranking, each candidate a library gait itself, duplicates once
+    raw, raw_scores = search.rank_gaits(model, spec, discretization, torch.cat([gaits, gaits]),
+                                        example.morphology, example.obstacle_height,
+                                        example.behavior, n=5, snap=False)
+    assert torch.equal(raw[0], gaits[0].double()) and raw_scores[0] == scores[0]
+    assert all(any(torch.equal(r, g) for g in gaits.double()) for r in raw)
+    assert len({tuple(r.tolist()) for r in raw}) == 5 and (raw_scores[:-1] >= raw_scores[1:]).all()
+    assert torch.equal(raw_scores, table.gather(1, discretization.to_levels(raw).T).sum(0))

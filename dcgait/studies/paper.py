@@ -134,14 +134,17 @@ LABELS = {**PROPOSERS.labels(),
           "graphical_model_modes": "graphical model, whole library gaits",
           "graphical_model_first": "graphical model, first beam only",
           "graphical_model_modes_first": "graphical model, top library gait only",
+          "graphical_model_gaits": "graphical model, whole library gaits as built",
+          "graphical_model_gaits_first": "graphical model, top library gait as built",
           "retrieval_first": "retrieval, nearest gait only",
           "context_free_first": "context-free, first beam only"}
 #: proposers of :meth:`Experiment.leave_one_context_out` that choose among several candidates,
 #: and their one-candidate forms (what a robot gets from one query, without rollouts)
-HELD_OUT_CHOOSING = ("graphical_model", "graphical_model_modes", "retrieval", "context_free",
-                     "random")
+HELD_OUT_CHOOSING = ("graphical_model", "graphical_model_modes", "graphical_model_gaits",
+                     "retrieval", "context_free", "random")
 HELD_OUT_FIRST = {"graphical_model": "graphical_model_first",
                   "graphical_model_modes": "graphical_model_modes_first",
+                  "graphical_model_gaits": "graphical_model_gaits_first",
                   "retrieval": "retrieval_first", "context_free": "context_free_first"}
 
 
@@ -327,6 +330,7 @@ class Experiment:
         robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.candidates
         generator = self.plan.held_out_context_generator()
         levels, _ = beam_search(marginal_table(rest, self.discretization), n)
+        gaits = torch.stack([ex.params_tensor() for ex in rest])
         proposals = {
             "ga": max(held, key=lambda ex: ex.reward).params_tensor()[None],
             "random": random_params(n, generator, symmetric=True, low=self.random_low,
@@ -336,8 +340,10 @@ class Experiment:
             "retrieval": retrieve(rest, self.spec, robot, height, n),
             "context_free": self.discretization.to_values(levels).double(),
             "graphical_model_modes": rank_gaits(
-                model, self.spec, self.discretization,
-                torch.stack([ex.params_tensor() for ex in rest]), robot, height, n=n)[0]}
+                model, self.spec, self.discretization, gaits, robot, height, n=n)[0],
+            "graphical_model_gaits": rank_gaits(
+                model, self.spec, self.discretization, gaits, robot, height, n=n,
+                snap=False)[0]}
         rows = []
         for method, params in proposals.items():
             spread = level_spread(self.discretization.to_levels(params))
@@ -829,9 +835,10 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
 
 #: per proposer family of the leave-one-context-out study: the model's variants, the rivals
 HELD_OUT_FAMILIES = {
-    "choosing among 8": (("graphical_model", "graphical_model_modes"),
+    "choosing among 8": (("graphical_model", "graphical_model_modes", "graphical_model_gaits"),
                          ("retrieval", "context_free", "random", "ga")),
-    "one query, no rollouts": (("graphical_model_first", "graphical_model_modes_first"),
+    "one query, no rollouts": (("graphical_model_first", "graphical_model_modes_first",
+                                "graphical_model_gaits_first"),
                                ("retrieval_first", "context_free_first", "ga")),
 }
 
@@ -863,9 +870,9 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
     the library's own answers on the test contexts, cell by cell."""
     if not rows:
         return []
-    shown = ("ga", "graphical_model", "graphical_model_modes", "retrieval", "context_free",
-             "random", "graphical_model_first", "graphical_model_modes_first",
-             "retrieval_first")
+    shown = ("ga", "graphical_model", "graphical_model_modes", "graphical_model_gaits",
+             "retrieval", "context_free", "random", "graphical_model_first",
+             "graphical_model_modes_first", "graphical_model_gaits_first", "retrieval_first")
     lines = ["## Contexts the model never saw: leave one context out", "",
              "Every example of one (robot, height) is removed and the model retrained on the "
              "rest; retrieval and the context-free model answer from the same rest. The "
@@ -927,6 +934,8 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
               "", f"{LABELS['graphical_model_modes']}: the training examples' gaits, snapped "
               "to the grid, ranked by the retrained model's log-likelihood for the held-out "
               "context (`dcgait.search.rank_gaits`, a latent gait mode whose beams are whole "
-              "gaits).", "",
+              "gaits); " + LABELS["graphical_model_gaits"] + ": the same ranking, each "
+              "candidate the library's gait itself, off the grid (what the grid's snapping "
+              "costs a gait is in the Figs. 5-6 columns GA and GA on the grid).", "",
               "Every rollout: `held_out_rollouts.csv`; every test: `held_out_tests.csv`.", ""]
     return lines
