@@ -157,17 +157,20 @@ class LookupScorer(torch.nn.Module):
         blocks: list[Tensor] = [torch.zeros(1, columns.shape[1], dtype=columns.dtype)]
         start = 1
 
-        def family(order: list[int]) -> int:
-            """Append a family's cumulative rows; the row index of its bin 0 (bin b is b on)."""
+        def append(rows: Tensor) -> int:
+            """Append rows; the index of the first."""
             nonlocal start
-            blocks.append(columns[order].cumsum(0))
-            first, start = start - 1, start + len(order)
-            return first
+            blocks.append(rows)
+            start += len(rows)
+            return start - len(rows)
+
+        def family(order: list[int]) -> int:
+            """A family's cumulative rows; the index its bin ``b >= 1`` is read at, less b."""
+            return append(columns[order].cumsum(0)) - 1
 
         nb, nh = len(spec.behaviors), len(spec.obstacle_heights)
         # The behaviors are one categorical family: behavior b reads its own column.
-        self.behavior_base = family(list(range(nb))) + 1
-        blocks[-1] = columns[:nb]
+        self.behavior_base = append(columns[:nb])
         heights = sorted(range(nh), key=lambda i: spec.obstacle_heights[i])
         self.height_base = family([nb + i for i in heights])
         self.register_buffer("height_cut", torch.tensor(
