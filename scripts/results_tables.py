@@ -1,6 +1,7 @@
 """The markdown tables docs/results.md and the README quote, generated from a reproduction.
 
-    python scripts/results_tables.py results/paper results/beyond
+    python scripts/results_tables.py results/paper results/beyond \
+        --held-out results/held_out_gaits --heights results/missing_heights
 
 Reads ``rollouts.csv``, ``paired_tests.csv``, ``held_out_tests.csv`` and ``generalization.csv``
 of a ``dcgait reproduce stages=[paper]`` run (and ``beyond_tests.csv`` of a ``stages=[beyond]``
@@ -8,14 +9,16 @@ run, when given) and prints: the fresh-rollout medians of every method per robot
 per study the paired tests summarized as "cells with a higher median / significant wins /
 significant losses (Holm)", the beyond run's tests of each model against each of its rivals,
 and the README's one-table summary (the variant the validation contexts chose, judged on the
-test contexts).
+test contexts). ``--held-out`` takes the leave-one-context-out tests from another run (one
+with more model variants), ``--heights`` adds the Figs. 5-6 tests of a run at heights the
+library lacks.
 """
 
 from __future__ import annotations
 
+import argparse
 import csv
 import statistics
-import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -95,15 +98,20 @@ def beyond_summary(tests: list[dict]) -> list[str]:
     return lines
 
 
-def summary(run: Path, beyond: Path | None = None) -> list[str]:
+def summary(run: Path, beyond: Path | None = None, held_out: Path | None = None,
+            heights: Path | None = None) -> list[str]:
     """The README's table: higher median / significant wins / significant losses per study."""
     figs = read(run / "paired_tests.csv")
     rows = [("Figs. 5-6", "beams", figs, "graphical_model", RIVALS, None)]
-    if (run / "held_out_tests.csv").is_file():
+    if heights is not None:
+        rows.append(("heights the library lacks", "beams", read(heights / "paired_tests.csv"),
+                     "graphical_model", RIVALS, None))
+    held_run = held_out or run
+    if (held_run / "held_out_tests.csv").is_file():
         from dcgait.studies.paper import HELD_OUT_FAMILIES
 
         choosing, one_query = (v for v, _ in HELD_OUT_FAMILIES.values())
-        held = read(run / "held_out_tests.csv")
+        held = read(held_run / "held_out_tests.csv")
         # a run made before a variant existed has no tests of it: chosen() passes it over
         pick = chosen(held, choosing, "retrieval")
         rows.append(("unseen contexts, test", f"{pick} (chosen on validation)", held, pick,
@@ -137,21 +145,33 @@ def summary(run: Path, beyond: Path | None = None) -> list[str]:
 
 
 def main() -> None:
-    run = Path(sys.argv[1] if len(sys.argv) > 1 else "results/paper")
-    beyond = Path(sys.argv[2]) if len(sys.argv) > 2 else None
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", type=Path, nargs="?", default=Path("results/paper"),
+                        help="a dcgait reproduce stages=[paper] run")
+    parser.add_argument("beyond", type=Path, nargs="?", help="a stages=[beyond] run")
+    parser.add_argument("--held-out", type=Path, help="the leave-one-context-out run to quote")
+    parser.add_argument("--heights", type=Path, help="a Figs. 5-6 run at heights the library "
+                        "lacks")
+    args = parser.parse_args()
+    run, held_run = args.run, args.held_out or args.run
     print("\n".join(medians(read(run / "rollouts.csv"))))
+    if args.heights is not None:
+        print("\n".join(medians(read(args.heights / "rollouts.csv"))))
     print("| study | model | rival: higher median / significant wins / significant losses |")
     print("|---|---|---|")
     lines = tests_summary("Figs. 5-6", read(run / "paired_tests.csv"))
-    if (run / "held_out_tests.csv").is_file():
-        held = read(run / "held_out_tests.csv")
+    if args.heights is not None:
+        lines += tests_summary("heights the library lacks",
+                               read(args.heights / "paired_tests.csv"))
+    if (held_run / "held_out_tests.csv").is_file():
+        held = read(held_run / "held_out_tests.csv")
         for split in ("validation", "test"):
             lines += tests_summary(f"leave one context out, {split}", held, split)
     print("\n".join(lines))
-    if beyond is not None:
-        print("\n" + "\n".join(beyond_summary(read(beyond / "beyond_tests.csv"))))
+    if args.beyond is not None:
+        print("\n" + "\n".join(beyond_summary(read(args.beyond / "beyond_tests.csv"))))
     print("\nCells with a higher median / significant wins / significant losses (Holm):\n")
-    print("\n".join(summary(run, beyond)))
+    print("\n".join(summary(run, args.beyond, args.held_out, args.heights)))
 
 
 if __name__ == "__main__":

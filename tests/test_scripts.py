@@ -172,6 +172,10 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     assert tables.returncode == 0, tables.stderr[-2000:]
     assert "| normal: height (m) | GA |" in tables.stdout
     assert "| Figs. 5-6 | graphical_model | random: " in tables.stdout
+    tables = run("results_tables.py", str(tmp_path), "--held-out", str(tmp_path),
+                 "--heights", str(tmp_path))
+    assert tables.returncode == 0, tables.stderr[-2000:]
+    assert "| heights the library lacks (2 cells) | beams |" in tables.stdout
 
 
 def test_reproduce_without_sample_efficiency(trained, tmp_path):
