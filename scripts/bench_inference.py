@@ -71,6 +71,14 @@ def latencies(call, repeats: int, warmup: int = 100) -> np.ndarray:
     return times
 
 
+def aten_calls(call, repeats: int = 10) -> int:
+    """ATen operator calls of one ``call()`` (nested ones included), by the profiler."""
+    with torch.autograd.profiler.profile() as prof:
+        for _ in range(repeats):
+            call()
+    return sum(event.count for event in prof.key_averages()) // repeats
+
+
 def _spin(seconds: float) -> None:
     end = time.perf_counter() + seconds
     while time.perf_counter() < end:
@@ -174,6 +182,15 @@ def main() -> None:
         print(f"  {name:48s} {value * 1e3:9.2f} ms = {value / args.batch * 1e6:.1f} us/query, "
               f"{args.batch / value:,.0f} queries/s")
 
+    with torch.no_grad():
+        table = scripted.scoring(*query)
+        stages = {"input checks": lambda: scripted.check_inputs(*query),
+                  "context to log p (LookupScorer)": lambda: scripted.scoring(*query),
+                  "exact beam search": lambda: scripted.search(table)}
+        print("one query, robot_inference.pt, by stage: median us, ATen calls")
+        for name, call in stages.items():
+            print(f"  {name:48s} {median_seconds(call, args.repeats, warmup=100) * 1e6:9.1f} "
+                  f"{aten_calls(call):9d}")
     print(f"one query, robot_inference.pt, {args.repeats * 5} calls: median and p99, ms")
     with torch.no_grad():
         quiet = latencies(lambda: scripted(*query), args.repeats * 5)
