@@ -1,0 +1,6 @@
+- stages=[paper]
+- experiment.robots=[normal]
+- experiment.heights=[0.0]
+- experiment.efficiency_heights=[]
+- experiment.generalization=false
+- experiment.screen={}

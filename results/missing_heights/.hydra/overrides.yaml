@@ -1,0 +1,5 @@
+- stages=[paper]
+- experiment.heights=[0.015,0.025,0.035,0.045]
+- experiment.efficiency_heights=[]
+- experiment.generalization=false
+- experiment.held_out_contexts=0
