@@ -14,9 +14,10 @@ checkpoint: ${data:model.pt}
 # GA gaits for heights the library lacks are learned once and kept here (the file name gets
 # the library file's digest, so another library never reuses them).
 cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
-# Which parts to run: "paper" (Figs. 5-6 and the paper's open questions), "beyond" (the
-# unseen robots, failed joints; needs the expanded library and model below).
-stages: [paper, beyond]
+# Which parts to run: "paper" (Figs. 5-6 and the paper's open questions), "heights" (Figs.
+# 5-6 at experiment.lacking_heights, into missing_heights/), "beyond" (the unseen robots,
+# failed joints; needs the expanded library and model below).
+stages: [paper, heights, beyond]
 # the libraries the expanded model learns from besides the paper's (conf/train_expanded.yaml)
 expanded_library_files:
   - ${data:library_expanded.json}

@@ -16,8 +16,9 @@ composed of :class:`~dcgait.features.ContextEncoder` (:math:`h`),
 :class:`~dcgait.factor_graph.Scorer` (the folded table :math:`G`, ``48 x L x C``) and
 :class:`~dcgait.search.BeamSearch` (exact top-k), with each beam's levels mapped to parameter
 values by the :class:`~dcgait.features.Discretization`; the robot's module computes
-:math:`G h` as :class:`LookupScorer`, one precomputed row per threshold family. Everything after the fold is fixed-shape
-tensor code, so :class:`RobotInference` scripts, and the robot needs torch but not dcgait.
+:math:`G h` as :class:`LookupScorer`, one precomputed row per threshold family. Everything
+after the fold is fixed-shape tensor code, so :class:`RobotInference` scripts, and the robot
+needs torch but not dcgait.
 
 The artifacts compute in float64: the folded table is ``48 x 21 x 132`` (1 MB) and its cost is
 a ``1008 x 132`` matrix-vector product, so float32 would save nothing worth the rounding of a

@@ -63,7 +63,7 @@ from dcgait.studies.paper import (
 )
 from dcgait.studies.paper import report as paper_report
 
-STAGES = ("paper", "beyond")
+STAGES = ("paper", "heights", "beyond")
 log = logging.getLogger("dcgait.reproduce")
 
 
@@ -108,16 +108,28 @@ def main(cfg: DictConfig) -> None:
                 f"{record['library_git_revision']}; model git {record['model_git_revision']}; "
                 f"{record['date']}. Every number below is measured by this run; nothing is "
                 f"tuned by hand.", ""]
+    # GA gaits learned for heights the library lacks belong to that library
+    cache = Path(cfg.cache)
+    cache = cache.with_name(f"{cache.stem}_{file_sha256(cfg.library.path)[:12]}{cache.suffix}")
+    train_config = OmegaConf.to_container(cfg.train, resolve=True)
     with evaluator(cfg, sim) as ev:
         if "paper" in stages:
-            # GA gaits learned for heights the library lacks belong to that library
-            cache = Path(cfg.cache)
-            cache = cache.with_name(f"{cache.stem}_{file_sha256(cfg.library.path)[:12]}"
-                                    f"{cache.suffix}")
             exp = Experiment(library, model, model.spec, discretization, ev, config,
-                             base_terrain, cache,
-                             OmegaConf.to_container(cfg.train, resolve=True))
+                             base_terrain, cache, train_config)
             sections += paper_stage(exp, config, library, sim, out)
+        if "heights" in stages:
+            # a study of its own, in its own folder: the paper's protocol where the library
+            # has no example, so that no method can simply return the library's gait
+            lacking = config.at_lacking_heights()
+            exp = Experiment(library, model, model.spec, discretization, ev, lacking,
+                             base_terrain, cache, train_config)
+            (out / "missing_heights").mkdir(exist_ok=True)
+            lines = paper_stage(exp, lacking, library, sim, out / "missing_heights")
+            atomic_write_text(out / "missing_heights" / "report.md", "\n".join(
+                ["# Heights the library lacks", "", *sections[:2], *lines]) + "\n")
+            sections += ["## Heights the library lacks", "",
+                         f"Figs. 5-6 at {', '.join(f'{h:g}' for h in lacking.heights)} m, every "
+                         "baseline, paired tests: `missing_heights/report.md`.", ""]
         if "beyond" in stages:
             beyond = Beyond({"gm_paper": (model, discretization),
                              "gm_expanded": (expanded_graph, expanded_discretization)},

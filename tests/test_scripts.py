@@ -178,19 +178,21 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     assert "| heights the library lacks (2 cells) | beams |" in tables.stdout
 
 
-def test_reproduce_without_sample_efficiency(trained, tmp_path):
-    # Figs. 5-6 alone, e.g. at the heights the library lacks
-    out = run("reproduce.py", "stages=[paper]", "experiment=quick", "experiment.heights=[0.05]",
-              "experiment.efficiency_heights=[]", "experiment.held_out_contexts=0",
+def test_reproduce_heights_the_library_lacks(trained, tmp_path):
+    # Figs. 5-6 alone, in a folder of its own, the GA learned for the height
+    out = run("reproduce.py", "stages=[heights]", "experiment=quick",
               "experiment.screen={}", "experiment.baselines=false",
               f"library.path={trained / 'library.json'}",
               f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
               f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert not (tmp_path / "efficiency.csv").exists()
-    report = (tmp_path / "report.md").read_text()
-    assert "Sample efficiency" not in report and "efficiency.png" not in report
-    assert "| 0.050 |" in report
+    study = tmp_path / "missing_heights"
+    assert (study / "rollouts.csv").stat().st_size > 0
+    assert not (study / "efficiency.csv").exists() and not (tmp_path / "rollouts.csv").exists()
+    report = (study / "report.md").read_text()
+    assert "| 0.025 |" in report and "Sample efficiency" not in report
+    assert "efficiency.png" not in report and "leave one context out" not in report
+    assert "`missing_heights/report.md`" in (tmp_path / "report.md").read_text()
 
 
 def test_library_multirun_jobs_share_one_file(tmp_path):

@@ -18,6 +18,7 @@ ga: {}                   # overrides of the library's GA settings for heights it
 # 2 rollouts each, the 4 best on the 8 rollouts above. {} leaves only the paper's methods.
 screen: {candidates: 16, screen_rollouts: 2, keep: 4}
 split_seed: 0             # which held-out contexts choose the model variant (validation), which judge it (test)
+lacking_heights: [0.015, 0.025, 0.035, 0.045]   # the heights stage: Figs. 5-6 where the library has no example
 held_out_contexts: null    # leave-one-context-out over every library context (0: none)
 baselines: true           # retrieval, context-free and the GA gait on the grid beside them
 fresh_rollouts: 12        # rollouts of each kept gait on fresh seeds (null: rollouts); 12 lets Holm over 14 cells declare a win

@@ -14,6 +14,7 @@ bootstrap_resamples: 200
 ga: {population: 4, generations: 1, offspring: 2, tournament: 2, rollouts: 1}
 screen: {candidates: 3, screen_rollouts: 1, keep: 2}
 split_seed: 0             # which held-out contexts choose the model variant (validation), which judge it (test)
+lacking_heights: [0.025]   # the heights stage: Figs. 5-6 where the library has no example
 held_out_contexts: 1
 baselines: true
 fresh_rollouts: null

@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import math
 import statistics
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -178,6 +178,9 @@ class ExperimentConfig:
     #: :func:`dcgait.factor_graph.split_contexts`: which held-out contexts choose the
     #: proposer (validation) and which judge it (test)
     split_seed: int = 0
+    #: heights the library lacks, for ``dcgait reproduce``'s ``heights`` stage (Figs. 5-6 and
+    #: its baselines there, the GA learned for each)
+    lacking_heights: tuple[float, ...] = (0.015, 0.025, 0.035, 0.045)
 
     def __post_init__(self) -> None:
         check_screen_budget(self.screen, "experiment.screen")
@@ -190,6 +193,11 @@ class ExperimentConfig:
 
     def to_dict(self) -> dict:
         return asdict(self)
+
+    def at_lacking_heights(self) -> ExperimentConfig:
+        """Figs. 5-6 alone, at :attr:`lacking_heights`."""
+        return replace(self, heights=self.lacking_heights, efficiency_heights=(),
+                       generalization=False, held_out_contexts=0)
 
 
 class Experiment:
