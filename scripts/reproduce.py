@@ -1,12 +1,14 @@
 """Reproduce the paper's experiments (Figs. 5-6) and go beyond them, with one command.
 
     python scripts/reproduce.py                      # the paper's protocol, then beyond it
+    python scripts/reproduce.py stages=[heights]     # only the heights the library lacks
     python scripts/reproduce.py stages=[beyond]      # only unseen robots and failed joints
-    python scripts/reproduce.py experiment=quick beyond=quick   # a smoke run of both
+    python scripts/reproduce.py experiment=quick beyond=quick   # a smoke run of all
 
 Writes into the Hydra run directory: ``rollouts.csv`` (every rollout), ``fig5_normal.png`` /
 ``fig6_tall.png``, ``anova_<robot>.txt``, ``efficiency.png`` and ``efficiency.csv``,
-``generalization.csv``, ``filmstrip.png``, ``limit_cycles.png``; for the ``beyond`` stage
+``generalization.csv``, ``filmstrip.png``, ``limit_cycles.png``; for the ``heights`` stage
+the same Figs. 5-6 files and a ``report.md`` in ``missing_heights/``; for the ``beyond`` stage
 (:mod:`dcgait.studies.beyond`) ``beyond_rollouts.csv``, ``beyond_efficiency.csv``,
 ``beyond_unseen.png``, ``beyond_damaged.png``, ``beyond_efficiency.png``; and
 ``provenance.json`` and ``report.md``, which sets each of the paper's claims beside what was
