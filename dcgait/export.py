@@ -170,24 +170,29 @@ class LookupScorer(torch.nn.Module):
             """A family's cumulative rows; the index its bin ``b >= 1`` is read at, less b."""
             return append(columns[order].cumsum(0)) - 1
 
-        nb, nh = len(spec.behaviors), len(spec.obstacle_heights)
+        groups = spec.context_groups()  # feature indices of each family, by kind
+
+        def sorted_by(thresholds, indices: list[int], reverse: bool = False) -> list[int]:
+            """``indices`` (one per threshold) in the order in which their tests come true."""
+            order = sorted(range(len(thresholds)), key=lambda i: thresholds[i], reverse=reverse)
+            return [indices[i] for i in order]
+
         # The behaviors are one categorical family: behavior b reads its own column.
-        self.behavior_base = append(columns[:nb])
-        heights = sorted(range(nh), key=lambda i: spec.obstacle_heights[i])
-        self.height_base = family([nb + i for i in heights])
-        self.register_buffer("height_cut", torch.tensor(
-            [spec.obstacle_heights[i] for i in heights], dtype=torch.float64) - tolerance)
-        per_leg = sum(len(t) for t in spec.leg_thresholds.values())
+        self.behavior_base = append(columns[groups["behavior"]])
+        heights = spec.obstacle_heights
+        self.height_base = family(sorted_by(heights, groups["obstacle_height"]))
+        self.register_buffer("height_cut", torch.tensor(sorted(heights),
+                                                        dtype=torch.float64) - tolerance)
         widest = max((len(t) for t in spec.leg_thresholds.values()), default=0)
         cuts, leg_base = [], [[0] * len(spec.leg_thresholds) for _ in range(NUM_LEGS)]
-        for f, thresholds in enumerate(spec.leg_thresholds.values()):
-            order = sorted(range(len(thresholds)), key=lambda i: thresholds[i])
-            cut = torch.tensor([thresholds[i] for i in order], dtype=torch.float64) - tolerance
-            cuts.append(torch.cat([cut, torch.full((widest - len(order),), math.inf,
+        for f, (column, thresholds) in enumerate(spec.leg_thresholds.items()):
+            cut = torch.tensor(sorted(thresholds), dtype=torch.float64) - tolerance
+            cuts.append(torch.cat([cut, torch.full((widest - len(thresholds),), math.inf,
                                                    dtype=torch.float64)]))
-            offset = nb + nh + sum(len(t) for t in list(spec.leg_thresholds.values())[:f])
+            indices = groups[f"leg_{column}"]  # leg by leg
             for leg in range(NUM_LEGS):
-                leg_base[leg][f] = family([offset + leg * per_leg + i for i in order])
+                leg_base[leg][f] = family(sorted_by(
+                    thresholds, indices[leg * len(thresholds):(leg + 1) * len(thresholds)]))
         self.register_buffer("leg_columns", torch.tensor(
             [LEG_FEATURE_NAMES.index(c) for c in spec.leg_thresholds], dtype=torch.long))
         self.register_buffer("leg_cut", torch.stack(cuts) if cuts
@@ -199,14 +204,14 @@ class LookupScorer(torch.nn.Module):
                                                         dtype=torch.float64) + tolerance)
         self.register_buffer("locked_cut", torch.tensor(sorted(locked),
                                                         dtype=torch.float64) - tolerance)
-        offset, per_joint = nb + nh + NUM_LEGS * per_leg, len(torque) + len(locked)
-        weak_base, locked_base = [], []
-        for joint in range(NUM_JOINTS):
-            first = offset + joint * per_joint
-            weak_base.append(family([first + i for i in sorted(
-                range(len(torque)), key=lambda i: -torque[i])]) if torque else 0)
-            locked_base.append(family([first + len(torque) + i for i in sorted(
-                range(len(locked)), key=lambda i: locked[i])]) if locked else 0)
+        weak_base, locked_base = [0] * NUM_JOINTS, [0] * NUM_JOINTS
+        for thresholds, test, base, reverse in ((torque, "torque", weak_base, True),
+                                                (locked, "locked_angle", locked_base, False)):
+            # a joint is weak at every torque threshold at or above its fraction
+            indices = groups.get(f"damage_{test}", [])  # joint by joint
+            for joint in range(NUM_JOINTS if thresholds else 0):
+                base[joint] = family(sorted_by(thresholds, indices[
+                    joint * len(thresholds):(joint + 1) * len(thresholds)], reverse))
         self.register_buffer("weak_base", torch.tensor(weak_base, dtype=torch.long))
         self.register_buffer("locked_base", torch.tensor(locked_base, dtype=torch.long))
         self.register_buffer("rows", torch.cat(blocks).contiguous())

@@ -407,12 +407,12 @@ def rank_gaits(model, spec, discretization, gaits: Tensor, morphology, obstacle_
     return candidates[order], scores[order]
 
 
-def _first_distinct(rows: Tensor) -> Tensor:
+def _first_distinct(rows: Tensor) -> list[int]:
     """Indices of the first occurrence of each distinct row, in order."""
-    _, inverse = torch.unique(rows, dim=0, return_inverse=True)
-    first = torch.full((int(inverse.max()) + 1,), rows.shape[0], dtype=torch.long)
-    first.scatter_reduce_(0, inverse, torch.arange(rows.shape[0]), reduce="amin")
-    return torch.sort(first).values
+    first: dict[tuple, int] = {}
+    for i, row in enumerate(rows.tolist()):
+        first.setdefault(tuple(row), i)
+    return list(first.values())
 
 
 def _context_table(model, spec, morphology, obstacle_height: float, behavior: str) -> Tensor:

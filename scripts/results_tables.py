@@ -85,6 +85,17 @@ def chosen(tests: list[dict], variants: tuple[str, ...], retrieval: str) -> str:
     return max(variants, key=score)
 
 
+def same_gait(rows: list[dict], method: str, rival: str) -> tuple[int, int]:
+    """In how many held-out contexts ``method``'s kept gait scored exactly what ``rival``'s did
+    on every fresh seed (the same gait: rollouts are deterministic), of how many."""
+    fresh = defaultdict(lambda: defaultdict(dict))
+    for r in rows:
+        if r["phase"] == "fresh" and r["method"] in (method, rival):
+            fresh[(r["robot"], r["height"])][r["method"]][r["seed"]] = r["reward"]
+    both = [cell for cell in fresh.values() if method in cell and rival in cell]
+    return sum(cell[method] == cell[rival] for cell in both), len(both)
+
+
 def beyond_summary(tests: list[dict]) -> list[str]:
     """Per case and model of a beyond run, every rival it was tested against: higher median /
     significant wins / significant losses."""
@@ -168,6 +179,14 @@ def main() -> None:
         for split in ("validation", "test"):
             lines += tests_summary(f"leave one context out, {split}", held, split)
     print("\n".join(lines))
+    if (held_run / "held_out_rollouts.csv").is_file():
+        from dcgait.studies.paper import HELD_OUT_FAMILIES
+
+        pick = chosen(read(held_run / "held_out_tests.csv"),
+                      HELD_OUT_FAMILIES["choosing among 8"][0], "retrieval")
+        same, cells = same_gait(read(held_run / "held_out_rollouts.csv"), pick, "retrieval")
+        print(f"\nleave one context out: {pick} (chosen on validation) kept retrieval's own gait "
+              f"in {same} of {cells} contexts")
     if args.beyond is not None:
         print("\n" + "\n".join(beyond_summary(read(args.beyond / "beyond_tests.csv"))))
     print("\nCells with a higher median / significant wins / significant losses (Holm):\n")

@@ -176,6 +176,7 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
                  "--heights", str(tmp_path))
     assert tables.returncode == 0, tables.stderr[-2000:]
     assert "| heights the library lacks (2 cells) | beams |" in tables.stdout
+    assert "(chosen on validation) kept retrieval's own gait in " in tables.stdout
 
 
 def test_reproduce_heights_the_library_lacks(trained, tmp_path):
