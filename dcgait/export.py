@@ -60,9 +60,9 @@ from .features import (
 )
 from .provenance import file_sha256
 from .robot import (
+    _SIN_HALF_COXA_SWEEP,
     JOINT_LIMITS,
     JOINT_VELOCITY,
-    LEG_FEATURE_NAMES,
     LEG_NAMES,
     LINKS,
     MAX_LENGTH,
@@ -70,7 +70,6 @@ from .robot import (
     NUM_JOINTS,
     NUM_LEGS,
     Morphology,
-    analytic_leg_features,
     joint_names,
 )
 from .search import BeamSearch
@@ -179,25 +178,46 @@ class LookupScorer(torch.nn.Module):
 
         # The behaviors are one categorical family: behavior b reads its own column.
         self.behavior_base = append(columns[groups["behavior"]])
-        heights = spec.obstacle_heights
-        self.height_base = family(sorted_by(heights, groups["obstacle_height"]))
-        self.register_buffer("height_cut", torch.tensor(sorted(heights),
-                                                        dtype=torch.float64) - tolerance)
-        widest = max((len(t) for t in spec.leg_thresholds.values()), default=0)
-        cuts, leg_base = [], [[0] * len(spec.leg_thresholds) for _ in range(NUM_LEGS)]
-        for f, (column, thresholds) in enumerate(spec.leg_thresholds.items()):
-            cut = torch.tensor(sorted(thresholds), dtype=torch.float64) - tolerance
-            cuts.append(torch.cat([cut, torch.full((widest - len(thresholds),), math.inf,
-                                                   dtype=torch.float64)]))
-            indices = groups[f"leg_{column}"]  # leg by leg
-            for leg in range(NUM_LEGS):
-                leg_base[leg][f] = family(sorted_by(
-                    thresholds, indices[leg * len(thresholds):(leg + 1) * len(thresholds)]))
-        self.register_buffer("leg_columns", torch.tensor(
-            [LEG_FEATURE_NAMES.index(c) for c in spec.leg_thresholds], dtype=torch.long))
-        self.register_buffer("leg_cut", torch.stack(cuts) if cuts
-                             else torch.zeros(0, 0, dtype=torch.float64))
-        self.register_buffer("leg_base", torch.tensor(leg_base, dtype=torch.long))
+        # Every threshold family but the damage ones is a column of one B x 6 x (F + 1) matrix
+        # of values, the leg features of each leg and, in leg 0's last column, the obstacle
+        # height; a cell with no family has no thresholds (cut +inf, bin 0, row not read).
+        # The values are linear in z = (coxa, femur, tibia, sqrt(tibia^2 - shortest^2),
+        # shortest tibia, height), the closed form of analytic_leg_features: depth is the
+        # shortest tibia on every leg, so the six legs' depth tests are one family.
+        names = list(spec.leg_thresholds) + ["obstacle_height"]
+        thresholds = list(spec.leg_thresholds.values()) + [list(spec.obstacle_heights)]
+        widest = max((len(t) for t in thresholds), default=0)
+        cut = torch.full((NUM_LEGS, len(names), widest), math.inf, dtype=torch.float64)
+        family_base = torch.zeros(NUM_LEGS, len(names), dtype=torch.long)
+        for f, (name, tests) in enumerate(zip(names, thresholds)):
+            if not tests:
+                continue
+            if name == "obstacle_height":
+                per_leg = [groups["obstacle_height"]] + [[]] * (NUM_LEGS - 1)
+            else:
+                indices = groups[f"leg_{name}"]  # leg by leg
+                per_leg = [indices[leg * len(tests):(leg + 1) * len(tests)]
+                           for leg in range(NUM_LEGS)]
+            if name == "depth":
+                per_leg = [sum(per_leg, [])] + [[]] * (NUM_LEGS - 1)
+            for leg, family_indices in enumerate(per_leg):
+                if not family_indices:
+                    continue
+                order = sorted(range(len(tests)), key=lambda i: tests[i])
+                rows = sum(columns[[family_indices[i + n * len(tests)] for i in order]].cumsum(0)
+                           for n in range(len(family_indices) // len(tests)))
+                family_base[leg, f] = append(rows) - 1
+                cut[leg, f, :len(tests)] = torch.tensor(sorted(tests),
+                                                        dtype=torch.float64) - tolerance
+        self.register_buffer("cut", cut)
+        self.register_buffer("family_base", family_base)
+        sweep = 2.0 * _SIN_HALF_COXA_SWEEP
+        linear = {"coxa": [1.0, 0, 0, 0, 0, 0], "femur": [0, 1.0, 0, 0, 0, 0],
+                  "tibia": [0, 0, 1.0, 0, 0, 0], "reach": [1.0, 1.0, 1.0, 0, 0, 0],
+                  "depth": [0, 0, 0, 0, 1.0, 0], "extent": [sweep, sweep, 0, sweep, 0, 0],
+                  "obstacle_height": [0, 0, 0, 0, 0, 1.0]}
+        self.register_buffer("value_map", torch.tensor([linear[n] for n in names],
+                                                       dtype=torch.float64).T.contiguous())
         torque, locked = (spec.damage_thresholds[t] for t in DAMAGE_TESTS)
         self.damage = bool(torque or locked)
         self.register_buffer("torque_cut", torch.tensor(sorted(torque, reverse=True),
@@ -221,13 +241,15 @@ class LookupScorer(torch.nn.Module):
     def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor,
                 actuation: Tensor | None = None) -> Tensor:
         """As :meth:`ContextScorer.forward`: ``B x 48 x L`` log-probabilities."""
-        legs = analytic_leg_features(lengths.to(torch.float64)).index_select(2, self.leg_columns)
-        leg_bin = (legs.unsqueeze(-1) >= self.leg_cut).sum(-1)  # B x 6 x F
-        height_bin = (obstacle_height.to(torch.float64).unsqueeze(1) >= self.height_cut).sum(
-            1, keepdim=True)
+        x = lengths.to(torch.float64)
+        tibia = x.narrow(2, 2, 1)
+        shortest = tibia.amin(1, keepdim=True)
+        z = torch.cat([x, torch.sqrt((tibia - shortest) * (tibia + shortest)),
+                       shortest.expand(-1, 6, 1),
+                       obstacle_height.to(torch.float64).view(-1, 1, 1).expand(-1, 6, 1)], dim=2)
+        bins = (torch.matmul(z, self.value_map).unsqueeze(-1) >= self.cut).sum(-1)
         index = [behavior.unsqueeze(1) + self.behavior_base,
-                 torch.where(height_bin > 0, height_bin + self.height_base, 0),
-                 torch.where(leg_bin > 0, leg_bin + self.leg_base, 0).flatten(1)]
+                 torch.where(bins > 0, bins + self.family_base, 0).flatten(1)]
         if self.damage:
             if actuation is None:
                 torque = torch.ones(lengths.size(0), self.num_joints, dtype=torch.float64)

@@ -38,13 +38,28 @@ sums keep strict inequalities and equal sums fall to the rank vector. Hence:
    block ``a`` and ``b`` in the top-k of block ``b``, so the top-k of the ``k x k`` grid of sums
    of the two blocks' beams is the top-k of both blocks together.
 
-The searched parameters are merged pairwise in a balanced binary tree: ``ceil(log2(min(k, P)))``
-batched steps (3 for the paper's width 8) that each merge all pairs at once, instead of ``P``
-sequential steps. The leaves are padded to a power of two with neutral factors (one option of
-log-likelihood 0, the others ``-inf``) placed *first*, where their ``-inf`` options are
-lexicographically last, so they never displace a real assignment. Between merges every beam is
-kept in rank-lexicographic order, so the flat index ``i * k + j`` of a grid cell is the order of
-the joined rank vectors and a stable descending sort of the grid breaks equal sums exactly.
+**Subsets of single deviations** (``2 <= k <= 8`` and ``P (L - 1) >= k - 1``, the robot's
+case). Let a *single* be the argmax with one parameter moved to one other level; singles are
+ordered like assignments (cost ``best_p - log_p_true[p, l]``, then the later parameter, then
+the better rank). An assignment that moves a parameter to a level whose single is not among
+the ``k - 1`` first singles is preceded by that single (it costs at least as much and its
+rank vector is lexicographically larger), hence by those ``k - 1`` singles and the argmax: it
+is not in the top-k. So the top-k assignments are the argmax moved by *subsets* of the first
+``k - 1`` singles, at most one per parameter. List those singles by parameter, and within a
+parameter by rank; then the rank vector of a subset compares as its bit mask (bit ``j`` set:
+single ``j`` applied), because a parameter's block of bits outweighs every later parameter's
+and a worse rank is a higher bit. A stable ascending sort of the ``2 ** (k - 1)`` subset costs,
+invalid subsets (two singles of one parameter) last, is therefore the exact order. The first
+singles come from the ``k - 1`` parameters of the cheapest rank-1 singles (2. above), so only
+their rows are searched; no parameter's levels are ranked in full.
+
+Otherwise the searched parameters are merged pairwise in a balanced binary tree:
+``ceil(log2(min(k, P)))`` batched steps that each merge all pairs at once (3. above). The
+leaves are padded to a power of two with neutral factors (one option of log-likelihood 0, the
+others ``-inf``) placed *first*, where their ``-inf`` options are lexicographically last, so
+they never displace a real assignment. Between merges every beam is kept in
+rank-lexicographic order, so the flat index ``i * k + j`` of a grid cell is the order of the
+joined rank vectors and a stable descending sort of the grid breaks equal sums exactly.
 
 **Sampling** draws each parameter independently from ``softmax(log_p_true[p] / temperature)``,
 the informed sampling distribution (against the paper's uninformed uniform baseline).
@@ -52,10 +67,12 @@ the informed sampling distribution (against the paper's uninformed uniform basel
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 
 import torch
+import torch.nn.functional as F
 from torch import Tensor, nn
 
 from ._checks import is_int
@@ -64,17 +81,108 @@ __all__ = ["BeamSearch", "beam_search", "infer_beams", "infer_candidates", "rank
            "table_candidates"]
 
 
-def _beam_search(log_p_true: Tensor, width: int) -> tuple[Tensor, Tensor]:
+#: The widest beam searched by subsets of single deviations (its tables grow as ``4 ** width``).
+_SUBSET_WIDTH = 8
+
+
+@functools.cache
+def _subset_tables(width: int) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """Constant tables of the subset search of ``width`` (``k = width - 1`` singles).
+
+    Returns:
+        ``members`` (long ``S x k``, the subsets of at most ``log2(width)`` singles in
+        ascending order of their bit masks; a row's entry ``j`` is 1 where the subset applies
+        single ``j``), ``member_mask`` (the same, bool), ``penalty`` (float64
+        ``2**(k-1) x S``: NaN where a subset applies two singles of
+        one parameter, given the *pattern* of which neighbours in the list of singles share a
+        parameter, bit ``j``: singles ``j`` and ``j + 1`` do; else 0) and ``powers`` (long
+        ``k - 1``, ``2 ** j``). Empty tensors for widths the subset search does not take.
+    """
+    if not 2 <= width <= _SUBSET_WIDTH:
+        empty = torch.zeros(0, 0, dtype=torch.long)
+        return empty, empty.bool(), empty.double(), torch.zeros(0, dtype=torch.long)
+    k = width - 1
+    # A subset's proper subsets all precede it, so one of more than log2(width) singles never
+    # makes the top `width`; the others stay in ascending order of their masks.
+    masks = [s for s in range(2**k) if 2 ** bin(s).count("1") <= width]
+    members = (torch.tensor(masks).unsqueeze(1) >> torch.arange(k)) & 1
+    neighbours = (torch.arange(2 ** (k - 1)).unsqueeze(1) >> torch.arange(k - 1)) & 1
+    invalid = torch.zeros(2 ** (k - 1), len(masks), dtype=torch.bool)
+    for j in range(k):
+        for m in range(j + 1, k):
+            # singles are listed by parameter, so j and m share one iff every neighbour between does
+            shared = neighbours[:, j:m].all(1)
+            invalid |= shared.unsqueeze(1) & (members[:, j] & members[:, m]).bool().unsqueeze(0)
+    penalty = torch.zeros(invalid.shape, dtype=torch.float64).masked_fill(invalid, math.nan)
+    return members, members.bool(), penalty, 2 ** torch.arange(k - 1)
+
+
+def _beam_search(log_p_true: Tensor, width: int, members: Tensor, member_mask: Tensor,
+                 penalty: Tensor, powers: Tensor) -> tuple[Tensor, Tensor]:
     """Exact top-``width`` joint assignments; the TorchScript-able core, without input checks.
 
     Args:
         log_p_true: ``B x P x L`` floating log-likelihoods without NaN or ``+inf``.
         width: The beam width, ``>= 1``.
+        members, member_mask, penalty, powers: :func:`_subset_tables` of ``width``.
 
     Returns:
         ``levels`` (long, ``B x R x P``) and ``log_likelihood`` (``B x R``), best first, with
         ``R = min(width, L ** P)``.
     """
+    batch, num_params, num_levels = log_p_true.shape
+    if members.numel() > 0 and num_params * (num_levels - 1) >= width - 1:
+        return _subset_search(log_p_true, width, members, member_mask, penalty, powers)
+    return _tree_search(log_p_true, width)
+
+
+def _subset_search(log_p_true: Tensor, width: int, members: Tensor, member_mask: Tensor,
+                   penalty: Tensor, powers: Tensor) -> tuple[Tensor, Tensor]:
+    """The top-``width`` by subsets of the first ``width - 1`` singles (module docstring).
+
+    Needs the tables of :func:`_subset_tables` and ``P * (L - 1) >= width - 1``.
+    """
+    batch, num_params, num_levels = log_p_true.shape
+    k = width - 1
+    dtype = log_p_true.dtype
+    # The lowest level among equal maxima, as the order wants.
+    best, argmax = log_p_true.max(2, keepdim=True)  # B x P x 1
+    masked = log_p_true.scatter(2, argmax, -math.inf)
+    # Cost of each parameter's rank-1 single, parameters reversed so that a stable sort puts
+    # the later parameter first among equal costs; a parameter -inf everywhere costs NaN (last).
+    rank1 = (best - masked.amax(2, keepdim=True)).flip(1).view(batch, num_params)
+    searched = torch.sort(torch.sort(rank1, dim=1, stable=True).indices.narrow(
+        1, 0, min(k, num_params)), dim=1).values  # reversed parameter indices, ascending
+    param = (num_params - 1) - searched  # B x n, descending
+    # Costs of the searched parameters' singles, flat index row * L + level. The argmax itself
+    # is NaN, which sorts after every level (+inf ones too); -inf - -inf is a +inf level.
+    at = param.unsqueeze(2)
+    rows = log_p_true.gather(1, at.expand(-1, -1, num_levels))
+    cost = torch.nan_to_num(best.gather(1, at) - rows, nan=math.inf, posinf=math.inf)
+    cost = cost.scatter(2, argmax.gather(1, at), math.nan).flatten(1)
+    first = torch.sort(cost, dim=1, stable=True).indices.narrow(1, 0, k)  # in the singles' order
+    # Listed by parameter and, within one, by rank: the order that makes a subset's bit mask
+    # its rank vector's order.
+    row, by_row = torch.sort(torch.div(first, num_levels, rounding_mode="floor"), dim=1,
+                             stable=True)
+    singles = first.gather(1, by_row)
+    pattern = ((row.narrow(1, 1, k - 1) == row.narrow(1, 0, k - 1)) * powers).sum(1)
+    # A sum by selection, not a product: 0 * inf would be NaN.
+    subset_cost = (torch.where(member_mask, cost.gather(1, singles).unsqueeze(1), 0.0).sum(2)
+                   + F.embedding(pattern, penalty.to(dtype)))  # B x S, invalid NaN
+    subset_cost, subset = torch.sort(subset_cost, dim=1, stable=True)
+    log_likelihood = best.sum(1) - subset_cost.narrow(1, 0, width)
+    param = param.gather(1, row)
+    argmax = argmax.view(batch, num_params)
+    shift = torch.remainder(singles, num_levels) - argmax.gather(1, param)
+    moves = F.embedding(subset.narrow(1, 0, width), members) * shift.unsqueeze(1)
+    levels = argmax.unsqueeze(1).expand(-1, width, -1).scatter_add(
+        2, param.unsqueeze(1).expand(-1, width, -1), moves)
+    return levels, log_likelihood
+
+
+def _tree_search(log_p_true: Tensor, width: int) -> tuple[Tensor, Tensor]:
+    """The top-``width`` by parameter pruning and a merge tree (module docstring)."""
     batch, num_params, num_levels = log_p_true.shape
     num_rows = 1  # min(width, L ** P) without overflow, in few steps
     for _ in range(num_params):
@@ -187,6 +295,9 @@ class BeamSearch(nn.Module):
         super().__init__()
         _check_width(width)
         self.beam_width = width
+        for name, table in zip(("members", "member_mask", "penalty", "powers"),
+                               _subset_tables(width)):
+            self.register_buffer(name, table.clone())
 
     def forward(self, log_p_true: Tensor) -> tuple[Tensor, Tensor]:
         """Search a batch of tables.
@@ -199,7 +310,8 @@ class BeamSearch(nn.Module):
             ``levels`` (long, ``B x R x P``) and ``log_likelihood`` (``B x R``), best first, with
             ``R = min(width, L ** P)``.
         """
-        return _beam_search(log_p_true, self.beam_width)
+        return _beam_search(log_p_true, self.beam_width, self.members, self.member_mask,
+                            self.penalty, self.powers)
 
     def extra_repr(self) -> str:
         return f"width={self.beam_width}"
@@ -222,7 +334,7 @@ def beam_search(log_p_true: Tensor, width: int = 8) -> tuple[Tensor, Tensor]:
     Returns:
         ``levels`` (long, ``R x P`` or ``B x R x P``) and ``log_likelihood`` (``R`` or
         ``B x R``) with ``R = min(width, L ** P)``; ``log_likelihood[r]`` is
-        ``sum_p log_p_true[p, levels[r, p]]``, summed in tree order.
+        ``sum_p log_p_true[p, levels[r, p]]`` (up to rounding, module docstring).
 
     Raises:
         ValueError: On a table of the wrong rank, dtype or content, or ``width < 1``.
@@ -236,7 +348,7 @@ def beam_search(log_p_true: Tensor, width: int = 8) -> tuple[Tensor, Tensor]:
     _check_width(width)
     batched = _check_table(log_p_true)
     table = log_p_true if batched else log_p_true.unsqueeze(0)
-    levels, log_likelihood = _beam_search(table, width)
+    levels, log_likelihood = _beam_search(table, width, *_subset_tables(width))
     if batched:
         return levels, log_likelihood
     return levels.squeeze(0), log_likelihood.squeeze(0)

@@ -208,6 +208,23 @@ def test_batched_equals_per_item(batch, num_params, num_levels, width, dtype):
         assert torch.equal(log_likelihood[item], item_log_likelihood)
 
 
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("width", [2, 3, 5, 8])
+def test_the_two_exact_searches_agree(width, dtype):
+    # The subset search (the robot's) and the merge tree are two proofs of the same order.
+    for seed, (batch, num_params, num_levels) in enumerate([(64, 48, 21), (64, 5, 3), (64, 9, 2)]):
+        log_p_true = _tied_batch(batch, num_params, num_levels, dtype, seed=seed)
+        log_p_true[0] = NEG_INF  # every assignment impossible: distinct rows all the same
+        if num_params * (num_levels - 1) < width - 1:
+            continue
+        subset = search._subset_search(log_p_true, width, *search._subset_tables(width))
+        tree = search._tree_search(log_p_true, width)
+        finite = torch.isfinite(tree[1])
+        assert torch.equal(subset[1], tree[1])
+        assert torch.equal(subset[0][finite], tree[0][finite])
+        assert len(set(map(tuple, subset[0][0].tolist()))) == width
+
+
 def test_empty_batch():
     levels, log_likelihood = beam_search(torch.zeros(0, 48, 21), width=8)
     assert levels.shape == (0, 8, 48) and log_likelihood.shape == (0, 8)
