@@ -159,7 +159,13 @@ def test_lookup_scorer_is_the_context_scorer(config):
     edges = torch.tensor(spec.obstacle_heights, dtype=torch.float64)
     edges = torch.cat([edges, edges - 1e-6, edges - 1.1e-6]).clamp(min=0.0)[:batch]
     heights[:len(edges)] = edges
-    behavior = torch.zeros(batch, dtype=torch.long)
+    # and each link length on and beside its own thresholds, one leg per row
+    for link, name in enumerate(("coxa", "femur", "tibia")):
+        cuts = torch.tensor(spec.leg_thresholds.get(name, []), dtype=torch.float64)
+        cuts = torch.cat([cuts, cuts - 1e-6, cuts - 1.1e-6])
+        rows = torch.arange(len(cuts)) + 8 * link + len(presets)
+        lengths[rows, rows % 6, link] = cuts
+    behavior = torch.randint(len(spec.behaviors), (batch,), generator=generator)
     actuation = torch.stack([torch.stack([torch.ones(6, 3), torch.zeros(6, 3)], -1)] * batch)
     actuation = actuation.double()
     actuation[::3, 1, 1] = torch.tensor([0.0, 0.3], dtype=torch.float64)  # locked femur
