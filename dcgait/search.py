@@ -77,8 +77,8 @@ from torch import Tensor, nn
 
 from ._checks import is_int
 
-__all__ = ["BeamSearch", "beam_search", "infer_beams", "infer_candidates", "rank_gaits", "sample",
-           "table_candidates"]
+__all__ = ["BeamSearch", "beam_search", "infer_beams", "infer_candidates", "rank_gaits",
+           "refine_gaits", "sample", "table_candidates"]
 
 
 #: The widest beam searched by subsets of single deviations (its tables grow as ``4 ** width``).
@@ -517,6 +517,40 @@ def rank_gaits(model, spec, discretization, gaits: Tensor, morphology, obstacle_
     scores = table.gather(1, levels.T).sum(0)
     order = torch.argsort(scores, descending=True, stable=True)[:n]
     return candidates[order], scores[order]
+
+
+def refine_gaits(model, spec, discretization, gaits: Tensor, morphology,
+                 obstacle_height: float, behavior: str = "walk", n: int = 8, reach: int = 1,
+                 ) -> tuple[Tensor, Tensor]:
+    """Whole gaits ranked by the model, each then adapted to the context by the model.
+
+    The ``n`` best of :func:`rank_gaits` (as given, ``snap=False``); in each, every parameter
+    moves to the level the model scores highest for this context among the levels within
+    ``reach`` of its own, where that level scores strictly higher; a parameter that does not
+    move keeps its value as given. The gait stays the coherent library gait except where the
+    model's context-dependent factors prefer a neighbouring level (the ``near`` value tests
+    see one level either side), which is what the factors can add to retrieval: a library
+    gait moved towards the context rather than a combination of levels from several gaits.
+
+    Returns:
+        ``(params, log_likelihood)``: ``min(n, G')`` gaits (``float64``), in the ranking's
+        order, and their scores after the moves.
+    """
+    if not is_int(reach) or reach < 0:
+        raise ValueError(f"reach must be an int >= 0, got {reach!r}")
+    ranked, _ = rank_gaits(model, spec, discretization, gaits, morphology, obstacle_height,
+                           behavior, n=n, snap=False)
+    table = _context_table(model, spec, morphology, obstacle_height, behavior)
+    levels = discretization.to_levels(ranked)  # n x 48
+    window = (levels.unsqueeze(-1) + torch.arange(-reach, reach + 1)).clamp(
+        0, table.shape[1] - 1)  # n x 48 x (2 reach + 1)
+    scores = table.unsqueeze(0).expand(len(levels), -1, -1).gather(2, window)
+    best, at = scores.max(-1)
+    own = table.gather(1, levels.T).T
+    moved = best > own
+    refined = torch.where(moved, window.gather(2, at.unsqueeze(-1)).squeeze(-1), levels)
+    params = torch.where(moved, discretization.to_values(refined).double(), ranked)
+    return params, torch.where(moved, best, own).sum(-1)
 
 
 def _first_distinct(rows: Tensor) -> list[int]:

@@ -151,9 +151,9 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
         held = list(csv.DictReader(f))
     assert {r["method"] for r in held} == {
         "ga", "random", "graphical_model", "retrieval", "context_free", "graphical_model_modes",
-        "graphical_model_gaits", "graphical_model_first", "graphical_model_modes_first",
-        "graphical_model_gaits_first", "retrieval_first",
-        "context_free_first"}
+        "graphical_model_gaits", "graphical_model_refined", "graphical_model_first",
+        "graphical_model_modes_first", "graphical_model_gaits_first",
+        "graphical_model_refined_first", "retrieval_first", "context_free_first"}
     first = [r for r in held if r["method"].endswith("_first")]
     assert {r["phase"] for r in first} == {"fresh"} and {r["candidate"] for r in first} == {"0"}
     assert {r["split"] for r in held} <= {"validation", "test"}

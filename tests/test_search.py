@@ -419,3 +419,25 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
     assert all(any(torch.equal(r, g) for g in gaits.double()) for r in raw)
     assert len({tuple(r.tolist()) for r in raw}) == 5 and (raw_scores[:-1] >= raw_scores[1:]).all()
     assert torch.equal(raw_scores, table.gather(1, discretization.to_levels(raw).T).sum(0))
+    # refined: each ranked gait, a parameter moved only to a better-scoring neighbouring level
+    from conftest import ROBOTS
+    total = 0
+    for robot, height in [(r, h) for r in ROBOTS[:6] for h in (0.0, 0.015, 0.047)]:
+        raw, raw_scores = search.rank_gaits(model, spec, discretization, gaits, robot, height,
+                                            n=5, snap=False)
+        table = model.log_p_true(spec.context_features(robot, height, "walk")[None].float())
+        table = table[0].double()
+        refined, refined_scores = search.refine_gaits(model, spec, discretization, gaits,
+                                                      robot, height, n=5)
+        raw_levels, new_levels = (discretization.to_levels(p) for p in (raw, refined))
+        moved = refined != raw
+        total += int(moved.sum())
+        assert torch.equal(moved, new_levels != raw_levels)  # values kept where not moved
+        assert bool(((new_levels - raw_levels).abs() <= 1).all())
+        own, now = (table.gather(1, lv.T).T for lv in (raw_levels, new_levels))
+        assert bool((now[moved] > own[moved]).all())
+        assert torch.allclose(refined_scores, now.sum(-1))
+        assert bool((refined_scores >= raw_scores).all())
+        assert torch.equal(search.refine_gaits(model, spec, discretization, gaits, robot,
+                                               height, n=5, reach=0)[0], raw)
+    assert total > 0

@@ -53,7 +53,14 @@ from ..library import BehaviorLibrary, Example
 from ..plans import learn_example
 from ..proposers import Cell, Proposers
 from ..robot import Morphology
-from ..search import beam_search, infer_beams, infer_candidates, rank_gaits, table_candidates
+from ..search import (
+    beam_search,
+    infer_beams,
+    infer_candidates,
+    rank_gaits,
+    refine_gaits,
+    table_candidates,
+)
 from ..seeds import SeedPlan
 from ..sim import Terrain
 from ..verify import check_screen_budget, screen, verify
@@ -136,15 +143,18 @@ LABELS = {**PROPOSERS.labels(),
           "graphical_model_modes_first": "graphical model, top library gait only",
           "graphical_model_gaits": "graphical model, whole library gaits as built",
           "graphical_model_gaits_first": "graphical model, top library gait as built",
+          "graphical_model_refined": "graphical model, library gaits refined",
+          "graphical_model_refined_first": "graphical model, top library gait refined",
           "retrieval_first": "retrieval, nearest gait only",
           "context_free_first": "context-free, first beam only"}
 #: proposers of :meth:`Experiment.leave_one_context_out` that choose among several candidates,
 #: and their one-candidate forms (what a robot gets from one query, without rollouts)
 HELD_OUT_CHOOSING = ("graphical_model", "graphical_model_modes", "graphical_model_gaits",
-                     "retrieval", "context_free", "random")
+                     "graphical_model_refined", "retrieval", "context_free", "random")
 HELD_OUT_FIRST = {"graphical_model": "graphical_model_first",
                   "graphical_model_modes": "graphical_model_modes_first",
                   "graphical_model_gaits": "graphical_model_gaits_first",
+                  "graphical_model_refined": "graphical_model_refined_first",
                   "retrieval": "retrieval_first", "context_free": "context_free_first"}
 
 
@@ -351,7 +361,9 @@ class Experiment:
                 model, self.spec, self.discretization, gaits, robot, height, n=n)[0],
             "graphical_model_gaits": rank_gaits(
                 model, self.spec, self.discretization, gaits, robot, height, n=n,
-                snap=False)[0]}
+                snap=False)[0],
+            "graphical_model_refined": refine_gaits(
+                model, self.spec, self.discretization, gaits, robot, height, n=n)[0]}
         rows = []
         for method, params in proposals.items():
             spread = level_spread(self.discretization.to_levels(params))
@@ -843,10 +855,11 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
 
 #: per proposer family of the leave-one-context-out study: the model's variants, the rivals
 HELD_OUT_FAMILIES = {
-    "choosing among 8": (("graphical_model", "graphical_model_modes", "graphical_model_gaits"),
+    "choosing among 8": (("graphical_model", "graphical_model_modes", "graphical_model_gaits",
+                          "graphical_model_refined"),
                          ("retrieval", "context_free", "random", "ga")),
     "one query, no rollouts": (("graphical_model_first", "graphical_model_modes_first",
-                                "graphical_model_gaits_first"),
+                                "graphical_model_gaits_first", "graphical_model_refined_first"),
                                ("retrieval_first", "context_free_first", "ga")),
 }
 
@@ -879,8 +892,9 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
     if not rows:
         return []
     shown = ("ga", "graphical_model", "graphical_model_modes", "graphical_model_gaits",
-             "retrieval", "context_free", "random", "graphical_model_first",
-             "graphical_model_modes_first", "graphical_model_gaits_first", "retrieval_first")
+             "graphical_model_refined", "retrieval", "context_free", "random",
+             "graphical_model_first", "graphical_model_modes_first", "graphical_model_gaits_first",
+             "graphical_model_refined_first", "retrieval_first")
     lines = ["## Contexts the model never saw: leave one context out", "",
              "Every example of one (robot, height) is removed and the model retrained on the "
              "rest; retrieval and the context-free model answer from the same rest. The "
@@ -944,6 +958,10 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
               "context (`dcgait.search.rank_gaits`, a latent gait mode whose beams are whole "
               "gaits); " + LABELS["graphical_model_gaits"] + ": the same ranking, each "
               "candidate the library's gait itself, off the grid (what the grid's snapping "
-              "costs a gait is in the Figs. 5-6 columns GA and GA on the grid).", "",
+              "costs a gait is in the Figs. 5-6 columns GA and GA on the grid); "
+              + LABELS["graphical_model_refined"] + ": each of those gaits with every parameter "
+              "moved to the neighbouring level (one either side) that the retrained model scores "
+              "higher for the held-out context, its own value kept where none does "
+              "(`dcgait.search.refine_gaits`).", "",
               "Every rollout: `held_out_rollouts.csv`; every test: `held_out_tests.csv`.", ""]
     return lines
