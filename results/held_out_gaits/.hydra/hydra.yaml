@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: build/held_out_gaits
+    dir: build/held_out_refined
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -112,7 +112,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=build/held_out_gaits
+    - hydra.run.dir=build/held_out_refined
     - hydra.mode=RUN
     task:
     - stages=[paper]
@@ -138,18 +138,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/held_wt
+    cwd: /work/refined
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/held_wt/conf
+    - path: /work/refined/conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/held_wt/build/held_out_gaits
+    output_dir: /work/refined/build/held_out_refined
     choices:
       library: paper
       train: default
