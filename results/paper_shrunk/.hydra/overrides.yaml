@@ -1,0 +1,3 @@
+- stages=[paper]
+- train=shrunk
+- checkpoint=build/shrunk_model/model.pt
