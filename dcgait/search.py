@@ -48,10 +48,12 @@ is not in the top-k. So the top-k assignments are the argmax moved by *subsets* 
 ``k - 1`` singles, at most one per parameter. List those singles by parameter, and within a
 parameter by rank; then the rank vector of a subset compares as its bit mask (bit ``j`` set:
 single ``j`` applied), because a parameter's block of bits outweighs every later parameter's
-and a worse rank is a higher bit. A stable ascending sort of the ``2 ** (k - 1)`` subset costs,
-invalid subsets (two singles of one parameter) last, is therefore the exact order. The first
-singles come from the ``k - 1`` parameters of the cheapest rank-1 singles (2. above), so only
-their rows are searched; no parameter's levels are ranked in full.
+and a worse rank is a higher bit. A subset is preceded by each of its proper subsets, so only
+subsets of at most ``log2(k)`` singles can be in the top-k (64 for width 8), and a stable
+ascending sort of their costs in the order of their masks, invalid subsets (two singles of
+one parameter) last, is therefore the exact order. The first singles come from the
+``k - 1`` parameters of the cheapest rank-1 singles (2. above), so only their rows are
+searched; no parameter's levels are ranked in full.
 
 Otherwise the searched parameters are merged pairwise in a balanced binary tree:
 ``ceil(log2(min(k, P)))`` batched steps that each merge all pairs at once (3. above). The
@@ -81,7 +83,8 @@ __all__ = ["BeamSearch", "beam_search", "infer_beams", "infer_candidates", "rank
            "refine_gaits", "sample", "table_candidates"]
 
 
-#: The widest beam searched by subsets of single deviations (its tables grow as ``4 ** width``).
+#: The widest beam searched by subsets of single deviations (its tables grow as ``2 ** width``
+#: squared).
 _SUBSET_WIDTH = 8
 
 
