@@ -165,9 +165,11 @@ class LookupScorer(torch.nn.Module):
             start += len(rows)
             return start - len(rows)
 
-        def family(order: list[int]) -> int:
-            """A family's cumulative rows; the index its bin ``b >= 1`` is read at, less b."""
-            return append(columns[order].cumsum(0)) - 1
+        def family(*orders: list[int]) -> int:
+            """A family's cumulative rows, summed over ``orders`` (the columns of tests that
+            come true together, each in order); the index its bin ``b >= 1`` is read at,
+            less b."""
+            return append(sum(columns[order].cumsum(0) for order in orders)) - 1
 
         groups = spec.context_groups()  # feature indices of each family, by kind
 
@@ -193,22 +195,18 @@ class LookupScorer(torch.nn.Module):
             if not tests:
                 continue
             if name == "obstacle_height":
-                per_leg = [groups["obstacle_height"]] + [[]] * (NUM_LEGS - 1)
+                per_leg = [[groups["obstacle_height"]]] + [[]] * (NUM_LEGS - 1)
             else:
                 indices = groups[f"leg_{name}"]  # leg by leg
-                per_leg = [indices[leg * len(tests):(leg + 1) * len(tests)]
+                per_leg = [[indices[leg * len(tests):(leg + 1) * len(tests)]]
                            for leg in range(NUM_LEGS)]
             if name == "depth":
                 per_leg = [sum(per_leg, [])] + [[]] * (NUM_LEGS - 1)
-            for leg, family_indices in enumerate(per_leg):
-                if not family_indices:
-                    continue
-                order = sorted(range(len(tests)), key=lambda i: tests[i])
-                rows = sum(columns[[family_indices[i + n * len(tests)] for i in order]].cumsum(0)
-                           for n in range(len(family_indices) // len(tests)))
-                family_base[leg, f] = append(rows) - 1
-                cut[leg, f, :len(tests)] = torch.tensor(sorted(tests),
-                                                        dtype=torch.float64) - tolerance
+            for leg, parts in enumerate(per_leg):
+                if parts:
+                    family_base[leg, f] = family(*(sorted_by(tests, part) for part in parts))
+                    cut[leg, f, :len(tests)] = torch.tensor(sorted(tests),
+                                                            dtype=torch.float64) - tolerance
         self.register_buffer("cut", cut)
         self.register_buffer("family_base", family_base)
         sweep = 2.0 * _SIN_HALF_COXA_SWEEP
@@ -244,6 +242,7 @@ class LookupScorer(torch.nn.Module):
         x = lengths.to(torch.float64)
         tibia = x.narrow(2, 2, 1)
         shortest = tibia.amin(1, keepdim=True)
+        # 6 legs (TorchScript reads no module-level constant)
         z = torch.cat([x, torch.sqrt((tibia - shortest) * (tibia + shortest)),
                        shortest.expand(-1, 6, 1),
                        obstacle_height.to(torch.float64).view(-1, 1, 1).expand(-1, 6, 1)], dim=2)

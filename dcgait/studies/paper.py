@@ -147,15 +147,12 @@ LABELS = {**PROPOSERS.labels(),
           "graphical_model_refined_first": "graphical model, top library gait refined",
           "retrieval_first": "retrieval, nearest gait only",
           "context_free_first": "context-free, first beam only"}
-#: proposers of :meth:`Experiment.leave_one_context_out` that choose among several candidates,
-#: and their one-candidate forms (what a robot gets from one query, without rollouts)
-HELD_OUT_CHOOSING = ("graphical_model", "graphical_model_modes", "graphical_model_gaits",
-                     "graphical_model_refined", "retrieval", "context_free", "random")
-HELD_OUT_FIRST = {"graphical_model": "graphical_model_first",
-                  "graphical_model_modes": "graphical_model_modes_first",
-                  "graphical_model_gaits": "graphical_model_gaits_first",
-                  "graphical_model_refined": "graphical_model_refined_first",
-                  "retrieval": "retrieval_first", "context_free": "context_free_first"}
+#: the model's variants in :meth:`Experiment.leave_one_context_out`, each choosing among several
+#: candidates
+HELD_OUT_VARIANTS = ("graphical_model", "graphical_model_modes", "graphical_model_gaits",
+                     "graphical_model_refined")
+#: their and the library's one-candidate forms (what a robot gets from one query, no rollouts)
+HELD_OUT_FIRST = {m: m + "_first" for m in (*HELD_OUT_VARIANTS, "retrieval", "context_free")}
 
 
 @dataclass(frozen=True)
@@ -855,11 +852,8 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
 
 #: per proposer family of the leave-one-context-out study: the model's variants, the rivals
 HELD_OUT_FAMILIES = {
-    "choosing among 8": (("graphical_model", "graphical_model_modes", "graphical_model_gaits",
-                          "graphical_model_refined"),
-                         ("retrieval", "context_free", "random", "ga")),
-    "one query, no rollouts": (("graphical_model_first", "graphical_model_modes_first",
-                                "graphical_model_gaits_first", "graphical_model_refined_first"),
+    "choosing among 8": (HELD_OUT_VARIANTS, ("retrieval", "context_free", "random", "ga")),
+    "one query, no rollouts": (tuple(HELD_OUT_FIRST[m] for m in HELD_OUT_VARIANTS),
                                ("retrieval_first", "context_free_first", "ga")),
 }
 
@@ -891,10 +885,8 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
     the library's own answers on the test contexts, cell by cell."""
     if not rows:
         return []
-    shown = ("ga", "graphical_model", "graphical_model_modes", "graphical_model_gaits",
-             "graphical_model_refined", "retrieval", "context_free", "random",
-             "graphical_model_first", "graphical_model_modes_first", "graphical_model_gaits_first",
-             "graphical_model_refined_first", "retrieval_first")
+    shown = ("ga", *HELD_OUT_VARIANTS, "retrieval", "context_free", "random",
+             *HELD_OUT_FAMILIES["one query, no rollouts"][0], "retrieval_first")
     lines = ["## Contexts the model never saw: leave one context out", "",
              "Every example of one (robot, height) is removed and the model retrained on the "
              "rest; retrieval and the context-free model answer from the same rest. The "
