@@ -136,17 +136,18 @@ class LookupScorer(torch.nn.Module):
     femur, a joint's torque fraction, the obstacle height) form a *family* whose true tests
     are a prefix of its thresholds in order; the folded table's columns of a family are
     therefore summed in that order once, here, and a query adds one precomputed row per
-    family — the row of its *bin*, the number of the family's tests it passes — instead of
-    multiplying the whole ``(48 L) x C`` table (1 MB in float64, which also evicts the rest
-    of the query from the cache). Bins of 0 add nothing and are not read.
+    family — the row of its *bin*, the number of the family's tests it passes (bin 0 a row of
+    zeros) — instead of multiplying the whole ``(48 L) x C`` table (1 MB in float64, which
+    also evicts the rest of the query from the cache).
 
     Args:
         spec: the model's features.
         scorer: its folded :class:`~dcgait.factor_graph.Scorer` (float64).
 
     Attributes:
-        rows: ``R x 48 L`` float64: row 0 zeros, then per family the cumulative sums of its
-            columns of the folded table, one row per bin ``>= 1``.
+        rows: ``R x 48 L`` float64: row 0 zeros, then per family a row of zeros (bin 0) and
+            the cumulative sums of its columns of the folded table, one row per bin ``>= 1``
+            (the behaviors' rows: each behavior's column alone).
     """
 
     def __init__(self, spec: FeatureSpec, scorer: Scorer) -> None:
@@ -155,21 +156,22 @@ class LookupScorer(torch.nn.Module):
         num_params, num_levels, num_features = table.shape
         columns = table.reshape(num_params * num_levels, num_features).T  # C x 48 L
         tolerance = THRESHOLD_TOLERANCE
-        blocks: list[Tensor] = [torch.zeros(1, columns.shape[1], dtype=columns.dtype)]
+        zero = torch.zeros(1, columns.shape[1], dtype=columns.dtype)
+        blocks: list[Tensor] = [zero]
         start = 1
 
-        def append(rows: Tensor) -> int:
-            """Append rows; the index of the first."""
+        def family(rows: Tensor) -> int:
+            """Append a family's rows after a zero row (bin 0 adds nothing); the index of the
+            zero row, which bin ``b`` is read ``b`` rows after."""
             nonlocal start
-            blocks.append(rows)
-            start += len(rows)
-            return start - len(rows)
+            blocks.extend([zero, rows])
+            start += 1 + len(rows)
+            return start - 1 - len(rows)
 
-        def family(*orders: list[int]) -> int:
-            """A family's cumulative rows, summed over ``orders`` (the columns of tests that
-            come true together, each in order); the index its bin ``b >= 1`` is read at,
-            less b."""
-            return append(sum(columns[order].cumsum(0) for order in orders)) - 1
+        def cumulative(*orders: list[int]) -> Tensor:
+            """A family's rows: cumulative sums over ``orders`` (the columns of tests that
+            come true together, each in order)."""
+            return sum(columns[order].cumsum(0) for order in orders)
 
         groups = spec.context_groups()  # feature indices of each family, by kind
 
@@ -178,17 +180,17 @@ class LookupScorer(torch.nn.Module):
             order = sorted(range(len(thresholds)), key=lambda i: thresholds[i], reverse=reverse)
             return [indices[i] for i in order]
 
-        # The behaviors are one categorical family: behavior b reads its own column.
-        self.behavior_base = append(columns[groups["behavior"]])
-        # Every threshold family but the damage ones is a column of one B x 6 x (F + 1) matrix
-        # of values, the leg features of each leg and, in leg 0's last column, the obstacle
-        # height; a cell with no family has no thresholds (cut +inf, bin 0, row not read).
-        # The values are linear in z = (coxa, femur, tibia, sqrt(tibia^2 - shortest^2),
-        # shortest tibia, height), the closed form of analytic_leg_features: depth is the
-        # shortest tibia on every leg, so the six legs' depth tests are one family.
-        names = list(spec.leg_thresholds) + ["obstacle_height"]
+        # Every family but the damage ones is a column of one B x 6 x (F + 2) matrix of
+        # values: the leg features of each leg and, in leg 0's last two columns, the obstacle
+        # height and the behavior index; a cell with no family has no thresholds (cut +inf,
+        # bin 0 at row 0). The values are linear in z = (coxa, femur, tibia,
+        # sqrt(tibia^2 - shortest^2), shortest tibia, height, behavior), the closed form of
+        # analytic_leg_features: depth is the shortest tibia on every leg, so the six legs'
+        # depth tests are one family. The behavior is categorical: its cuts are 0, 1, ...
+        # (less a half), so behavior b is bin b + 1, whose row is b's column alone.
+        names = list(spec.leg_thresholds) + ["obstacle_height", "behavior"]
         thresholds = list(spec.leg_thresholds.values()) + [list(spec.obstacle_heights)]
-        widest = max((len(t) for t in thresholds), default=0)
+        widest = max([len(t) for t in thresholds] + [len(spec.behaviors)])
         cut = torch.full((NUM_LEGS, len(names), widest), math.inf, dtype=torch.float64)
         family_base = torch.zeros(NUM_LEGS, len(names), dtype=torch.long)
         for f, (name, tests) in enumerate(zip(names, thresholds)):
@@ -204,16 +206,21 @@ class LookupScorer(torch.nn.Module):
                 per_leg = [sum(per_leg, [])] + [[]] * (NUM_LEGS - 1)
             for leg, parts in enumerate(per_leg):
                 if parts:
-                    family_base[leg, f] = family(*(sorted_by(tests, part) for part in parts))
+                    family_base[leg, f] = family(cumulative(
+                        *(sorted_by(tests, part) for part in parts)))
                     cut[leg, f, :len(tests)] = torch.tensor(sorted(tests),
                                                             dtype=torch.float64) - tolerance
+        behavior = len(names) - 1
+        family_base[0, behavior] = family(columns[groups["behavior"]])
+        cut[0, behavior, :len(spec.behaviors)] = torch.arange(len(spec.behaviors)) - 0.5
         self.register_buffer("cut", cut)
         self.register_buffer("family_base", family_base)
         sweep = 2.0 * _SIN_HALF_COXA_SWEEP
-        linear = {"coxa": [1.0, 0, 0, 0, 0, 0], "femur": [0, 1.0, 0, 0, 0, 0],
-                  "tibia": [0, 0, 1.0, 0, 0, 0], "reach": [1.0, 1.0, 1.0, 0, 0, 0],
-                  "depth": [0, 0, 0, 0, 1.0, 0], "extent": [sweep, sweep, 0, sweep, 0, 0],
-                  "obstacle_height": [0, 0, 0, 0, 0, 1.0]}
+        linear = {"coxa": [1.0, 0, 0, 0, 0, 0, 0], "femur": [0, 1.0, 0, 0, 0, 0, 0],
+                  "tibia": [0, 0, 1.0, 0, 0, 0, 0], "reach": [1.0, 1.0, 1.0, 0, 0, 0, 0],
+                  "depth": [0, 0, 0, 0, 1.0, 0, 0], "extent": [sweep, sweep, 0, sweep, 0, 0, 0],
+                  "obstacle_height": [0, 0, 0, 0, 0, 1.0, 0],
+                  "behavior": [0, 0, 0, 0, 0, 0, 1.0]}
         self.register_buffer("value_map", torch.tensor([linear[n] for n in names],
                                                        dtype=torch.float64).T.contiguous())
         torque, locked = (spec.damage_thresholds[t] for t in DAMAGE_TESTS)
@@ -228,8 +235,8 @@ class LookupScorer(torch.nn.Module):
             # a joint is weak at every torque threshold at or above its fraction
             indices = groups.get(f"damage_{test}", [])  # joint by joint
             for joint in range(NUM_JOINTS if thresholds else 0):
-                base[joint] = family(sorted_by(thresholds, indices[
-                    joint * len(thresholds):(joint + 1) * len(thresholds)], reverse))
+                base[joint] = family(cumulative(sorted_by(thresholds, indices[
+                    joint * len(thresholds):(joint + 1) * len(thresholds)], reverse)))
         self.register_buffer("weak_base", torch.tensor(weak_base, dtype=torch.long))
         self.register_buffer("locked_base", torch.tensor(locked_base, dtype=torch.long))
         self.register_buffer("rows", torch.cat(blocks).contiguous())
@@ -245,10 +252,10 @@ class LookupScorer(torch.nn.Module):
         # 6 legs (TorchScript reads no module-level constant)
         z = torch.cat([x, torch.sqrt((tibia - shortest) * (tibia + shortest)),
                        shortest.expand(-1, 6, 1),
-                       obstacle_height.to(torch.float64).view(-1, 1, 1).expand(-1, 6, 1)], dim=2)
-        bins = (torch.matmul(z, self.value_map).unsqueeze(-1) >= self.cut).sum(-1)
-        index = [behavior.unsqueeze(1) + self.behavior_base,
-                 torch.where(bins > 0, bins + self.family_base, 0).flatten(1)]
+                       obstacle_height.to(torch.float64).view(-1, 1, 1).expand(-1, 6, 1),
+                       behavior.to(torch.float64).view(-1, 1, 1).expand(-1, 6, 1)], dim=2)
+        index = ((torch.matmul(z, self.value_map).unsqueeze(-1) >= self.cut).sum(-1)
+                 + self.family_base).flatten(1)
         if self.damage:
             if actuation is None:
                 torque = torch.ones(lengths.size(0), self.num_joints, dtype=torch.float64)
@@ -259,9 +266,12 @@ class LookupScorer(torch.nn.Module):
             weak_bin = (torque.unsqueeze(-1) <= self.torque_cut).sum(-1)
             locked_bin = ((angle.unsqueeze(-1) >= self.locked_cut).sum(-1)
                           * (torque <= self.tolerance))
-            index += [torch.where(weak_bin > 0, weak_bin + self.weak_base, 0),
-                      torch.where(locked_bin > 0, locked_bin + self.locked_base, 0)]
-        logit = F.embedding_bag(torch.cat(index, dim=1), self.rows, mode="sum", padding_idx=0)
+            index = torch.cat([index, weak_bin + self.weak_base, locked_bin + self.locked_base],
+                              dim=1)
+        # torch.embedding_bag itself (mode 0 = sum), without the functional's argument checks
+        offsets = torch.arange(0, index.numel(), index.size(1), device=index.device)
+        logit = torch.embedding_bag(self.rows, index.view(-1), offsets, False, 0, False, None,
+                                    False, 0)[0]
         return F.logsigmoid(logit).view(-1, self.num_params, self.num_levels)
 
 

@@ -53,7 +53,12 @@ subsets of at most ``log2(k)`` singles can be in the top-k (64 for width 8), and
 ascending sort of their costs in the order of their masks, invalid subsets (two singles of
 one parameter) last, is therefore the exact order. The first singles come from the
 ``k - 1`` parameters of the cheapest rank-1 singles (2. above), so only their rows are
-searched; no parameter's levels are ranked in full.
+searched; no parameter's levels are ranked in full. When the ``k`` cheapest entries of the
+whole table's costs (argmax entries ``+inf``) are distinct, the first ``k - 1`` singles are
+finite with no tie for the order to break, so one ``topk`` of all ``P x L`` costs gives them
+in order and nothing is sorted but the short lists above; a trained float64 model's tables take this
+route, tables with ties among those singles take the route above (both are tested against
+the merge tree). ``torch.export``, which does not branch on data, traces the latter.
 
 Otherwise the searched parameters are merged pairwise in a balanced binary tree:
 ``ceil(log2(min(k, P)))`` batched steps that each merge all pairs at once (3. above). The
@@ -150,6 +155,47 @@ def _subset_search(log_p_true: Tensor, width: int, members: Tensor, member_mask:
     dtype = log_p_true.dtype
     # The lowest level among equal maxima, as the order wants.
     best, argmax = log_p_true.max(2, keepdim=True)  # B x P x 1
+    # Every single's cost, flat index p * L + level; the argmax itself +inf.
+    cost = (best - log_p_true).scatter_(2, argmax, math.inf).flatten(1)
+    value, first = torch.topk(cost, k + 1, dim=1, largest=False)
+    if _may_branch() and bool((value.narrow(1, 0, k) < value.narrow(1, 1, k)).all()):
+        # The k + 1 smallest costs are distinct (so finite, and no argmax): the first k
+        # singles are topk's, in its order, with no tie for the order to break.
+        param, by_param = torch.sort(torch.div(first.narrow(1, 0, k), num_levels,
+                                               rounding_mode="floor"),
+                                     dim=1, descending=True, stable=True)
+        level = torch.remainder(first.gather(1, by_param), num_levels)
+        single_cost = value.gather(1, by_param)
+    else:
+        param, level, single_cost = _first_singles(log_p_true, best, argmax, k)
+    # Listed by parameter (the later first) and, within one, by rank: the order that makes a
+    # subset's bit mask its rank vector's order.
+    pattern = ((param.narrow(1, 1, k - 1) == param.narrow(1, 0, k - 1)) * powers).sum(1)
+    # A sum by selection, not a product: 0 * inf would be NaN.
+    subset_cost = (torch.where(member_mask, single_cost.unsqueeze(1), 0.0).sum(2)
+                   + penalty.to(dtype).index_select(0, pattern))  # B x S, invalid NaN
+    subset_cost, subset = torch.sort(subset_cost, dim=1, stable=True)
+    log_likelihood = best.sum(1) - subset_cost.narrow(1, 0, width)
+    argmax = argmax.view(batch, num_params)
+    shift = level - argmax.gather(1, param)
+    moves = F.embedding(subset.narrow(1, 0, width), members) * shift.unsqueeze(1)
+    levels = argmax.unsqueeze(1).expand(-1, width, -1).scatter_add(
+        2, param.unsqueeze(1).expand(-1, width, -1), moves)
+    return levels, log_likelihood
+
+
+def _may_branch() -> bool:
+    """Whether the search may take a path by its data (not while ``torch.export`` traces it)."""
+    if torch.jit.is_scripting():
+        return True
+    return not torch.compiler.is_exporting()
+
+
+def _first_singles(log_p_true: Tensor, best: Tensor, argmax: Tensor, k: int,
+                   ) -> tuple[Tensor, Tensor, Tensor]:
+    """The first ``k`` singles in their order, ties included: each one's parameter, level and
+    cost (``B x k`` each), listed by parameter (the later first) and, within one, by rank."""
+    batch, num_params, num_levels = log_p_true.shape
     masked = log_p_true.scatter(2, argmax, -math.inf)
     # Cost of each parameter's rank-1 single, parameters reversed so that a stable sort puts
     # the later parameter first among equal costs; a parameter -inf everywhere costs NaN (last).
@@ -164,24 +210,11 @@ def _subset_search(log_p_true: Tensor, width: int, members: Tensor, member_mask:
     cost = torch.nan_to_num(best.gather(1, at) - rows, nan=math.inf, posinf=math.inf)
     cost = cost.scatter(2, argmax.gather(1, at), math.nan).flatten(1)
     first = torch.sort(cost, dim=1, stable=True).indices.narrow(1, 0, k)  # in the singles' order
-    # Listed by parameter and, within one, by rank: the order that makes a subset's bit mask
-    # its rank vector's order.
     row, by_row = torch.sort(torch.div(first, num_levels, rounding_mode="floor"), dim=1,
                              stable=True)
     singles = first.gather(1, by_row)
-    pattern = ((row.narrow(1, 1, k - 1) == row.narrow(1, 0, k - 1)) * powers).sum(1)
-    # A sum by selection, not a product: 0 * inf would be NaN.
-    subset_cost = (torch.where(member_mask, cost.gather(1, singles).unsqueeze(1), 0.0).sum(2)
-                   + F.embedding(pattern, penalty.to(dtype)))  # B x S, invalid NaN
-    subset_cost, subset = torch.sort(subset_cost, dim=1, stable=True)
-    log_likelihood = best.sum(1) - subset_cost.narrow(1, 0, width)
-    param = param.gather(1, row)
-    argmax = argmax.view(batch, num_params)
-    shift = torch.remainder(singles, num_levels) - argmax.gather(1, param)
-    moves = F.embedding(subset.narrow(1, 0, width), members) * shift.unsqueeze(1)
-    levels = argmax.unsqueeze(1).expand(-1, width, -1).scatter_add(
-        2, param.unsqueeze(1).expand(-1, width, -1), moves)
-    return levels, log_likelihood
+    return (param.gather(1, row), torch.remainder(singles, num_levels),
+            cost.gather(1, singles))
 
 
 def _tree_search(log_p_true: Tensor, width: int) -> tuple[Tensor, Tensor]:

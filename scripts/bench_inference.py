@@ -11,9 +11,11 @@ Measures, on one thread, the median latency of a single query and the batched th
   48-step beam search;
 
 and prints them against the paper's 0.075 s per query (Sec. V); then the single query's
-median and p99 from Python (TorchScript) and from the C++ client (``examples/robot_client``,
-when built) with one thread, and torch's default threads beside one thread while every core
-is kept busy by other processes (a robot's controller shares its cores)::
+median and p99 from Python (TorchScript, under ``torch.inference_mode`` as the robot should
+run it, and under ``torch.no_grad``) and from the C++ client (``examples/robot_client``,
+when built, under ``c10::InferenceMode``) with one thread, and torch's default threads beside
+one thread while every core is kept busy by other processes (a robot's controller shares its
+cores). Timings are under inference mode unless said otherwise::
 
     python scripts/bench_inference.py                 # dcgait/data/model.pt, else random weights
     python scripts/bench_inference.py --checkpoint outputs/.../model.pt
@@ -157,7 +159,7 @@ def main() -> None:
         "scoring_program.pt2 + BeamSearch TorchScript": lambda: scripted_search(
             program(*query)),
     }
-    with torch.no_grad():
+    with torch.inference_mode():
         seconds = {name: median_seconds(call, args.repeats, warmup=100)
                    for name, call in singles.items()}
         naive_name = f"naive: all of W per query + {spec.counts[2]}-step beam"
@@ -182,7 +184,7 @@ def main() -> None:
         print(f"  {name:48s} {value * 1e3:9.2f} ms = {value / args.batch * 1e6:.1f} us/query, "
               f"{args.batch / value:,.0f} queries/s")
 
-    with torch.no_grad():
+    with torch.inference_mode():
         table = scripted.scoring(*query)
         stages = {"input checks": lambda: scripted.check_inputs(*query),
                   "context to log p (LookupScorer)": lambda: scripted.scoring(*query),
@@ -192,12 +194,13 @@ def main() -> None:
             print(f"  {name:48s} {median_seconds(call, args.repeats, warmup=100) * 1e6:9.1f} "
                   f"{aten_calls(call):9d}")
     print(f"one query, robot_inference.pt, {args.repeats * 5} calls: median and p99, ms")
-    with torch.no_grad():
-        quiet = latencies(lambda: scripted(*query), args.repeats * 5)
-    print(f"  {'Python, ' + str(args.threads) + ' thread(s)':48s} "
-          f"{np.median(quiet) * 1e3:9.3f} {np.percentile(quiet, 99) * 1e3:9.3f}")
+    for mode in (torch.inference_mode, torch.no_grad):
+        with mode():
+            quiet = latencies(lambda: scripted(*query), args.repeats * 5)
+        print(f"  {'Python, ' + str(args.threads) + ' thread(s), ' + mode.__name__:48s} "
+              f"{np.median(quiet) * 1e3:9.3f} {np.percentile(quiet, 99) * 1e3:9.3f}")
     if cpp:
-        print(f"  {'C++ client, 1 thread':48s} {cpp[0]:9.3f} {cpp[1]:9.3f}")
+        print(f"  {'C++ client, 1 thread, InferenceMode':48s} {cpp[0]:9.3f} {cpp[1]:9.3f}")
     else:
         print(f"  C++ client: not built ({args.cpp}); see examples/robot_client/CMakeLists.txt")
     busy = [multiprocessing.Process(target=_spin, args=(3600.0,), daemon=True)
@@ -208,7 +211,7 @@ def main() -> None:
         loaded = {}
         for threads in dict.fromkeys((1, default_threads)):
             torch.set_num_threads(threads)
-            with torch.no_grad():
+            with torch.inference_mode():
                 loaded[threads] = latencies(lambda: scripted(*query), args.repeats, warmup=20)
     finally:
         for p in busy:

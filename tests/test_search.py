@@ -225,6 +225,45 @@ def test_the_two_exact_searches_agree(width, dtype):
         assert len(set(map(tuple, subset[0][0].tolist()))) == width
 
 
+def _distinct_singles_batch(batch, num_params, num_levels, dtype, seed):
+    """Tables whose singles cost distinct integers 1, 2, ... (so the search takes its path
+    for distinct singles) while sums of them tie (1 + 2 = 3): the listing order decides."""
+    generator = torch.Generator().manual_seed(seed)
+    cost = torch.stack([torch.randperm(num_params * num_levels, generator=generator)
+                        for _ in range(batch)]).view(batch, num_params, num_levels)
+    # each parameter's cheapest entry is its argmax (cost 0), the others cost their rank
+    rank = cost.argsort(-1).argsort(-1)
+    log_p_true = -torch.where(rank == 0, 0, cost + 1).to(dtype)
+    return log_p_true
+
+
+@pytest.mark.parametrize("dtype", DTYPES)
+@pytest.mark.parametrize("width", [2, 3, 5, 8])
+def test_the_search_by_distinct_singles_is_the_exact_order(width, dtype):
+    shapes = [(64, 48, 21), (64, 5, 3), (64, 9, 2)]
+    for seed, (batch, num_params, num_levels) in enumerate(shapes):
+        if num_params * (num_levels - 1) < width - 1:
+            continue
+        tables = [_distinct_singles_batch(batch, num_params, num_levels, dtype, seed),
+                  torch.randn(batch, num_params, num_levels, dtype=dtype,
+                              generator=torch.Generator().manual_seed(seed))]
+        for log_p_true in tables:
+            best = log_p_true.max(2, keepdim=True)
+            cost = (best.values - log_p_true).scatter(2, best.indices, math.inf).flatten(1)
+            first = cost.topk(width, dim=1, largest=False).values
+            assert bool((first[:, 1:] > first[:, :-1]).all())  # the path under test is taken
+            subset = search._subset_search(log_p_true, width, *search._subset_tables(width))
+            tree = search._tree_search(log_p_true, width)
+            assert torch.equal(subset[0], tree[0])
+            # equal sums, by another order of additions (exact on the integer tables)
+            torch.testing.assert_close(subset[1], tree[1])
+            # a batch with one tied table searches every table by the general path: the same
+            mixed = torch.cat([log_p_true, torch.zeros_like(log_p_true[:1])])
+            together = search._subset_search(mixed, width, *search._subset_tables(width))
+            assert torch.equal(together[0][:-1], subset[0])
+            assert torch.equal(together[1][:-1], subset[1])
+
+
 def test_empty_batch():
     levels, log_likelihood = beam_search(torch.zeros(0, 48, 21), width=8)
     assert levels.shape == (0, 8, 48) and log_likelihood.shape == (0, 8)

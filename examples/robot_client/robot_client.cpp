@@ -17,6 +17,10 @@
 // (one thread per core) only adds hand-offs, and on a core shared with the controller a
 // descheduled worker stalls every parallel op (milliseconds instead of microseconds). So
 // the client runs torch with one thread, set before the first op.
+//
+// Inference mode: the query runs under c10::InferenceMode rather than NoGradGuard. Its
+// tensors skip autograd's version counters and view tracking, which on a query of ~80
+// small ops is a fifth of the time (scripts/bench_inference.py prints both).
 #include <ATen/Parallel.h>
 #include <torch/script.h>
 
@@ -82,7 +86,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   inference.eval();
-  torch::NoGradGuard no_grad;
+  c10::InferenceMode inference_mode;
   std::vector<torch::jit::IValue> query{lengths, height, behavior};
   c10::intrusive_ptr<c10::ivalue::Tuple> beams;
   try {
