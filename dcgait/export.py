@@ -254,8 +254,13 @@ class LookupScorer(torch.nn.Module):
                        shortest.expand(-1, 6, 1),
                        obstacle_height.to(torch.float64).view(-1, 1, 1).expand(-1, 6, 1),
                        behavior.to(torch.float64).view(-1, 1, 1).expand(-1, 6, 1)], dim=2)
-        index = ((torch.matmul(z, self.value_map).unsqueeze(-1) >= self.cut).sum(-1)
-                 + self.family_base).flatten(1)
+        bins = (torch.matmul(z, self.value_map).unsqueeze(-1) >= self.cut).sum(-1)
+        index = bins + self.family_base
+        if index.size(0) > 1:
+            # A batch reads bin 0 as the padding row, which the bag skips (a third fewer rows
+            # to add); one context adds the zero rows and saves the op. The sums are the same.
+            index = torch.where(bins > 0, index, 0)
+        index = index.flatten(1)
         if self.damage:
             if actuation is None:
                 torque = torch.ones(lengths.size(0), self.num_joints, dtype=torch.float64)

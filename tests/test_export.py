@@ -171,7 +171,10 @@ def test_lookup_scorer_is_the_context_scorer(config):
     actuation[::3, 1, 1] = torch.tensor([0.0, 0.3], dtype=torch.float64)  # locked femur
     actuation[1::3, 2, 0, 0] = torch.rand(len(range(1, batch, 3)), generator=generator)  # weak
     for args in ((lengths, heights, behavior, actuation), (lengths, heights, behavior)):
-        torch.testing.assert_close(lookup(*args), dense(*args), rtol=0, atol=1e-12)
+        scores = lookup(*args)
+        torch.testing.assert_close(scores, dense(*args), rtol=0, atol=1e-12)
+        for b in range(0, batch, 5):  # one context at a time: the same sums, to the bit
+            assert torch.equal(lookup(*(a[b:b + 1] for a in args)), scores[b:b + 1])
     assert lookup(lengths[:0], heights[:0], behavior[:0]).shape == (0, 48, spec.levels)
 
 
