@@ -6,6 +6,7 @@ import math
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
@@ -94,7 +95,10 @@ def test_features_tell_robots_apart_and_level_the_body():
 
 
 def test_analytic_features_script():
-    scripted = torch.jit.script(analytic_leg_features)
+    with warnings.catch_warnings():
+        # TorchScript is deprecated since torch 2.9 but is the robot's artifact format.
+        warnings.simplefilter("ignore", DeprecationWarning)
+        scripted = torch.jit.script(analytic_leg_features)
     x = PRESETS["tall_short_middle"].lengths()
     assert torch.equal(scripted(x), analytic_leg_features(x))
 
