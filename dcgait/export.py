@@ -730,7 +730,9 @@ def _context_md(spec: FeatureSpec, artifact: str, width: int | None) -> str:
                    f"(`discretization.json`).")
     else:
         usage = (f'    module = torch.jit.load("{artifact}")\n'
-                 f"    params, log_likelihood = module(lengths, obstacle_height, behavior)\n"
+                 f"    torch.set_num_threads(1)  # a query is ~80 small ops: no pool\n"
+                 f"    with torch.inference_mode():  # C++: c10::InferenceMode (no_grad: +20 %)\n"
+                 f"        params, log_likelihood = module(lengths, obstacle_height, behavior)\n"
                  f"    # a damaged robot: module(lengths, obstacle_height, behavior, actuation)")
         outputs = (f"- `params`: B x {width} x 48 float64, the {width} most likely parameter "
                    f"sets (exact top-{width}), best first.\n  Per leg i: `a_i, b_i, K[i,0..5]` "
