@@ -20,7 +20,7 @@
 //
 // Inference mode: the query runs under c10::InferenceMode rather than NoGradGuard. Its
 // tensors skip autograd's version counters and view tracking, which on a query of ~80
-// small ops is a fifth of the time (scripts/bench_inference.py prints both).
+// small ops is a sixth of the time (scripts/bench_inference.py prints both).
 #include <ATen/Parallel.h>
 #include <torch/script.h>
 
