@@ -32,6 +32,11 @@ experiment:
     screen_rollouts: 2
     keep: 4
   split_seed: 0
+  lacking_heights:
+  - 0.015
+  - 0.025
+  - 0.035
+  - 0.045
   held_out_contexts: null
   baselines: true
   fresh_rollouts: 12

@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: build/paper
+    dir: build/paper_rerun
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -112,7 +112,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=build/paper
+    - hydra.run.dir=build/paper_rerun
     - hydra.mode=RUN
     task:
     - stages=[paper]
@@ -133,18 +133,18 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /work/build_wt
+    cwd: /work/rerun
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /work/build_wt/conf
+    - path: /work/rerun/conf
       schema: file
       provider: main
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /work/build_wt/build/paper
+    output_dir: /work/rerun/build/paper_rerun
     choices:
       library: paper
       train: default
