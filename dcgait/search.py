@@ -56,8 +56,8 @@ one parameter) last, is therefore the exact order. The first singles come from t
 searched; no parameter's levels are ranked in full. When the ``k`` cheapest entries of the
 whole table's costs (argmax entries ``+inf``) are distinct, the first ``k - 1`` singles are
 finite with no tie for the order to break, so one ``topk`` of all ``P x L`` costs gives them
-in order and nothing is sorted but the ``k - 1`` singles and the subsets. A trained float64
-model's tables take this route; tables with ties among those singles take the one above
+in order and nothing is sorted but the ``k - 1`` singles and the subsets. The shipped model's
+tables take this route (in 2,000 random contexts); tables with ties there take the one above
 (both are tested against the merge tree), which ``torch.export``, not branching on data,
 always traces.
 
