@@ -168,7 +168,7 @@ def _subset_search(log_p_true: Tensor, width: int, members: Tensor, member_mask:
         level = torch.remainder(first.gather(1, by_param), num_levels)
         single_cost = value.gather(1, by_param)
     else:
-        param, level, single_cost = _first_singles(log_p_true, best, argmax, k)
+        param, level, single_cost = _first_singles(cost.view_as(log_p_true), argmax, k)
     # Listed by parameter (the later first) and, within one, by rank: the order that makes a
     # subset's bit mask its rank vector's order.
     pattern = ((param.narrow(1, 1, k - 1) == param.narrow(1, 0, k - 1)) * powers).sum(1)
@@ -192,30 +192,31 @@ def _may_branch() -> bool:
     return not torch.compiler.is_exporting()
 
 
-def _first_singles(log_p_true: Tensor, best: Tensor, argmax: Tensor, k: int,
-                   ) -> tuple[Tensor, Tensor, Tensor]:
+def _first_singles(cost: Tensor, argmax: Tensor, k: int) -> tuple[Tensor, Tensor, Tensor]:
     """The first ``k`` singles in their order, ties included: each one's parameter, level and
-    cost (``B x k`` each), listed by parameter (the later first) and, within one, by rank."""
-    batch, num_params, num_levels = log_p_true.shape
-    masked = log_p_true.scatter(2, argmax, -math.inf)
+    cost (``B x k`` each), listed by parameter (the later first) and, within one, by rank.
+
+    ``cost`` is ``B x P x L``, ``best - log_p_true`` with each argmax ``+inf``.
+    """
+    batch, num_params, num_levels = cost.shape
     # Cost of each parameter's rank-1 single, parameters reversed so that a stable sort puts
     # the later parameter first among equal costs; a parameter -inf everywhere costs NaN (last).
-    rank1 = (best - masked.amax(2, keepdim=True)).flip(1).view(batch, num_params)
+    rank1 = cost.amin(2).flip(1)
     searched = torch.sort(torch.sort(rank1, dim=1, stable=True).indices.narrow(
         1, 0, min(k, num_params)), dim=1).values  # reversed parameter indices, ascending
     param = (num_params - 1) - searched  # B x n, descending
     # Costs of the searched parameters' singles, flat index row * L + level. The argmax itself
     # is NaN, which sorts after every level (+inf ones too); -inf - -inf is a +inf level.
     at = param.unsqueeze(2)
-    rows = log_p_true.gather(1, at.expand(-1, -1, num_levels))
-    cost = torch.nan_to_num(best.gather(1, at) - rows, nan=math.inf, posinf=math.inf)
-    cost = cost.scatter(2, argmax.gather(1, at), math.nan).flatten(1)
-    first = torch.sort(cost, dim=1, stable=True).indices.narrow(1, 0, k)  # in the singles' order
+    rows = torch.nan_to_num(cost.gather(1, at.expand(-1, -1, num_levels)), nan=math.inf,
+                            posinf=math.inf)  # nan_to_num's default would clip +inf
+    rows = rows.scatter(2, argmax.gather(1, at), math.nan).flatten(1)
+    first = torch.sort(rows, dim=1, stable=True).indices.narrow(1, 0, k)  # the singles' order
     row, by_row = torch.sort(torch.div(first, num_levels, rounding_mode="floor"), dim=1,
                              stable=True)
     singles = first.gather(1, by_row)
     return (param.gather(1, row), torch.remainder(singles, num_levels),
-            cost.gather(1, singles))
+            rows.gather(1, singles))
 
 
 def _tree_search(log_p_true: Tensor, width: int) -> tuple[Tensor, Tensor]:
@@ -545,6 +546,12 @@ def rank_gaits(model, spec, discretization, gaits: Tensor, morphology, obstacle_
         (``float64``, best first) and their scores.
     """
     table = _context_table(model, spec, morphology, obstacle_height, behavior)
+    return _rank_by_table(table, discretization, gaits, n, snap)
+
+
+def _rank_by_table(table: Tensor, discretization, gaits: Tensor, n: int, snap: bool,
+                   ) -> tuple[Tensor, Tensor]:
+    """:func:`rank_gaits` on one context's ``P x L`` table."""
     if snap:
         levels = torch.unique(discretization.to_levels(gaits), dim=0)
         candidates = discretization.to_values(levels).double()
@@ -575,9 +582,8 @@ def refine_gaits(model, spec, discretization, gaits: Tensor, morphology,
     """
     if not is_int(reach) or reach < 0:
         raise ValueError(f"reach must be an int >= 0, got {reach!r}")
-    ranked, _ = rank_gaits(model, spec, discretization, gaits, morphology, obstacle_height,
-                           behavior, n=n, snap=False)
     table = _context_table(model, spec, morphology, obstacle_height, behavior)
+    ranked, _ = _rank_by_table(table, discretization, gaits, n, snap=False)
     levels = discretization.to_levels(ranked)  # n x 48
     window = (levels.unsqueeze(-1) + torch.arange(-reach, reach + 1)).clamp(
         0, table.shape[1] - 1)  # n x 48 x (2 reach + 1)

@@ -233,8 +233,7 @@ def _distinct_singles_batch(batch, num_params, num_levels, dtype, seed):
                         for _ in range(batch)]).view(batch, num_params, num_levels)
     # each parameter's cheapest entry is its argmax (cost 0), the others cost their rank
     rank = cost.argsort(-1).argsort(-1)
-    log_p_true = -torch.where(rank == 0, 0, cost + 1).to(dtype)
-    return log_p_true
+    return -torch.where(rank == 0, 0, cost + 1).to(dtype)
 
 
 @pytest.mark.parametrize("dtype", DTYPES)
