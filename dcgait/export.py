@@ -180,49 +180,54 @@ class LookupScorer(torch.nn.Module):
             order = sorted(range(len(thresholds)), key=lambda i: thresholds[i], reverse=reverse)
             return [indices[i] for i in order]
 
-        # Every family but the damage ones is a column of one B x 6 x (F + 2) matrix of
-        # values: the leg features of each leg and, in leg 0's last two columns, the obstacle
-        # height and the behavior index; a cell with no family has no thresholds (cut +inf,
-        # bin 0 at row 0). The values are linear in z = (coxa, femur, tibia,
-        # sqrt(tibia^2 - shortest^2), shortest tibia, height, behavior), the closed form of
-        # analytic_leg_features: depth is the shortest tibia on every leg, so the six legs'
-        # depth tests are one family. The behavior is categorical: its cuts are 0, 1, ...
-        # (less a half), so behavior b is bin b + 1, whose row is b's column alone.
-        names = list(spec.leg_thresholds) + ["obstacle_height", "behavior"]
-        thresholds = list(spec.leg_thresholds.values()) + [list(spec.obstacle_heights)]
-        widest = max([len(t) for t in thresholds] + [len(spec.behaviors)])
-        cut = torch.full((NUM_LEGS, len(names), widest), math.inf, dtype=torch.float64)
-        family_base = torch.zeros(NUM_LEGS, len(names), dtype=torch.long)
-        for f, (name, tests) in enumerate(zip(names, thresholds)):
-            if not tests:
-                continue
-            if name == "obstacle_height":
-                per_leg = [[groups["obstacle_height"]]] + [[]] * (NUM_LEGS - 1)
-            else:
-                indices = groups[f"leg_{name}"]  # leg by leg
-                per_leg = [[indices[leg * len(tests):(leg + 1) * len(tests)]]
-                           for leg in range(NUM_LEGS)]
-            if name == "depth":
-                per_leg = [sum(per_leg, [])] + [[]] * (NUM_LEGS - 1)
-            for leg, parts in enumerate(per_leg):
-                if parts:
-                    family_base[leg, f] = family(cumulative(
-                        *(sorted_by(tests, part) for part in parts)))
-                    cut[leg, f, :len(tests)] = torch.tensor(sorted(tests),
-                                                            dtype=torch.float64) - tolerance
-        behavior = len(names) - 1
-        family_base[0, behavior] = family(columns[groups["behavior"]])
-        cut[0, behavior, :len(spec.behaviors)] = torch.arange(len(spec.behaviors)) - 0.5
-        self.register_buffer("cut", cut)
-        self.register_buffer("family_base", family_base)
+        # Every family but the damage ones is a column of one B x C matrix of values: first
+        # the leg families, leg by leg, each linear in (coxa, femur, tibia, sqrt(tibia^2 -
+        # shortest^2)) of its leg (the closed form of analytic_leg_features), then the three
+        # quantities of the whole robot: depth (the shortest tibia: the six legs' depth tests
+        # are one family), the obstacle height and the behavior. The behavior is categorical:
+        # its cuts are 0, 1, ... (less a half), so behavior b is bin b + 1, whose row is b's
+        # column alone. A quantity without tests has cuts +inf: bin 0, row 0.
         sweep = 2.0 * _SIN_HALF_COXA_SWEEP
-        linear = {"coxa": [1.0, 0, 0, 0, 0, 0, 0], "femur": [0, 1.0, 0, 0, 0, 0, 0],
-                  "tibia": [0, 0, 1.0, 0, 0, 0, 0], "reach": [1.0, 1.0, 1.0, 0, 0, 0, 0],
-                  "depth": [0, 0, 0, 0, 1.0, 0, 0], "extent": [sweep, sweep, 0, sweep, 0, 0, 0],
-                  "obstacle_height": [0, 0, 0, 0, 0, 1.0, 0],
-                  "behavior": [0, 0, 0, 0, 0, 0, 1.0]}
-        self.register_buffer("value_map", torch.tensor([linear[n] for n in names],
-                                                       dtype=torch.float64).T.contiguous())
+        linear = {"coxa": [1.0, 0, 0, 0], "femur": [0, 1.0, 0, 0], "tibia": [0, 0, 1.0, 0],
+                  "reach": [1.0, 1.0, 1.0, 0], "extent": [sweep, sweep, 0, sweep]}
+        leg_cells: list[tuple[int, str, list[float], int]] = []  # (leg, name, cuts, base)
+        robot_cells: list[tuple[list[float], int]] = []  # (cuts, base)
+        for name, tests in spec.leg_thresholds.items():
+            if not tests:
+                if name == "depth":
+                    robot_cells.append(([], 0))
+                continue
+            indices = groups[f"leg_{name}"]  # leg by leg
+            per_leg = [indices[leg * len(tests):(leg + 1) * len(tests)]
+                       for leg in range(NUM_LEGS)]
+            cuts = [t - tolerance for t in sorted(tests)]
+            if name == "depth":
+                robot_cells.append((cuts, family(cumulative(
+                    *(sorted_by(tests, part) for part in per_leg)))))
+            else:
+                leg_cells.extend((leg, name, cuts, family(cumulative(sorted_by(tests, part))))
+                                 for leg, part in enumerate(per_leg))
+        if "depth" not in spec.leg_thresholds:
+            robot_cells.append(([], 0))
+        heights = list(spec.obstacle_heights)
+        robot_cells.append(([t - tolerance for t in sorted(heights)], family(cumulative(
+            sorted_by(heights, groups["obstacle_height"]))) if heights else 0))
+        robot_cells.append(([b - 0.5 for b in range(len(spec.behaviors))],
+                            family(columns[groups["behavior"]])))
+        leg_cells.sort(key=lambda cell: cell[0])  # leg by leg, stable
+        all_cuts = [cell[2] for cell in leg_cells] + [cell[0] for cell in robot_cells]
+        cut = torch.full((len(all_cuts), max(1, *map(len, all_cuts))), math.inf,
+                         dtype=torch.float64)
+        for c, cuts in enumerate(all_cuts):
+            cut[c, :len(cuts)] = torch.tensor(cuts, dtype=torch.float64)
+        width = len(linear["coxa"])
+        value_map = torch.zeros(NUM_LEGS * width, len(leg_cells), dtype=torch.float64)
+        for c, (leg, name, _, _) in enumerate(leg_cells):
+            value_map[leg * width:(leg + 1) * width, c] = torch.tensor(linear[name])
+        self.register_buffer("cut", cut)
+        self.register_buffer("family_base", torch.tensor(
+            [cell[3] for cell in leg_cells] + [cell[1] for cell in robot_cells]))
+        self.register_buffer("value_map", value_map)
         torque, locked = (spec.damage_thresholds[t] for t in DAMAGE_TESTS)
         self.damage = bool(torque or locked)
         self.register_buffer("torque_cut", torch.tensor(sorted(torque, reverse=True),
@@ -249,18 +254,16 @@ class LookupScorer(torch.nn.Module):
         x = lengths.to(torch.float64)
         tibia = x.narrow(2, 2, 1)
         shortest = tibia.amin(1, keepdim=True)
-        # 6 legs (TorchScript reads no module-level constant)
-        z = torch.cat([x, torch.sqrt((tibia - shortest) * (tibia + shortest)),
-                       shortest.expand(-1, 6, 1),
-                       obstacle_height.to(torch.float64).view(-1, 1, 1).expand(-1, 6, 1),
-                       behavior.to(torch.float64).view(-1, 1, 1).expand(-1, 6, 1)], dim=2)
-        bins = (torch.matmul(z, self.value_map).unsqueeze(-1) >= self.cut).sum(-1)
+        legs = torch.cat([x, torch.sqrt((tibia - shortest) * (tibia + shortest))], dim=2)
+        # cat promotes the height and the behavior index to float64, exactly
+        values = torch.cat([torch.matmul(legs.flatten(1), self.value_map), shortest.view(-1, 1),
+                            obstacle_height.view(-1, 1), behavior.view(-1, 1)], dim=1)
+        bins = (values.unsqueeze(-1) >= self.cut).sum(-1)
         index = bins + self.family_base
         if index.size(0) > 1:
-            # A batch reads bin 0 as the padding row, which the bag skips (a third fewer rows
-            # to add); one context adds the zero rows and saves the op. The sums are the same.
+            # A batch reads bin 0 as the padding row, which the bag skips (fewer rows to add);
+            # one context adds the zero rows and saves the op. The sums are the same.
             index = torch.where(bins > 0, index, 0)
-        index = index.flatten(1)
         if self.damage:
             if actuation is None:
                 torque = torch.ones(lengths.size(0), self.num_joints, dtype=torch.float64)
