@@ -172,9 +172,10 @@ def _subset_search(log_p_true: Tensor, width: int, members: Tensor, member_mask:
     # Listed by parameter (the later first) and, within one, by rank: the order that makes a
     # subset's bit mask its rank vector's order.
     pattern = ((param.narrow(1, 1, k - 1) == param.narrow(1, 0, k - 1)) * powers).sum(1)
-    # A sum by selection, not a product: 0 * inf would be NaN.
-    subset_cost = (torch.where(member_mask, single_cost.unsqueeze(1), 0.0).sum(2)
-                   + penalty.to(dtype).index_select(0, pattern))  # B x S, invalid NaN
+    # A sum by selection, not a product (0 * inf would be NaN); a subset's other entries
+    # are its penalty, 0 or NaN (an invalid subset leaves out at least one of the k singles).
+    subset_cost = torch.where(member_mask, single_cost.unsqueeze(1), penalty.to(dtype)
+                              .index_select(0, pattern).unsqueeze(2)).sum(2)  # B x S
     subset_cost, subset = torch.sort(subset_cost, dim=1, stable=True)
     log_likelihood = best.sum(1) - subset_cost.narrow(1, 0, width)
     argmax = argmax.view(batch, num_params)
