@@ -245,6 +245,7 @@ class LookupScorer(torch.nn.Module):
         self.register_buffer("weak_base", torch.tensor(weak_base, dtype=torch.long))
         self.register_buffer("locked_base", torch.tensor(locked_base, dtype=torch.long))
         self.register_buffer("rows", torch.cat(blocks).contiguous())
+        self.register_buffer("one_bag", torch.zeros(1, dtype=torch.long))
         self.tolerance = tolerance
         self.num_params, self.num_levels, self.num_joints = num_params, num_levels, NUM_JOINTS
 
@@ -277,7 +278,8 @@ class LookupScorer(torch.nn.Module):
             index = torch.cat([index, weak_bin + self.weak_base, locked_bin + self.locked_base],
                               dim=1)
         # torch.embedding_bag itself (mode 0 = sum), without the functional's argument checks
-        offsets = torch.arange(0, index.numel(), index.size(1), device=index.device)
+        offsets = (self.one_bag if index.size(0) == 1 else  # one context: no arange to make
+                   torch.arange(0, index.numel(), index.size(1), device=index.device))
         logit = torch.embedding_bag(self.rows, index.view(-1), offsets, False, 0, False, None,
                                     False, 0)[0]
         return F.logsigmoid(logit).view(-1, self.num_params, self.num_levels)
