@@ -168,6 +168,12 @@ def main() -> None:
             "RobotInference eager": lambda: module(*batch),
             "robot_inference.pt TorchScript": lambda: scripted(*batch),
         }.items()}
+        if default_threads != args.threads:
+            # A batch is offline work, free to use every core; the robot's query is not.
+            torch.set_num_threads(default_threads)
+            batched[f"robot_inference.pt TorchScript, {default_threads} threads"] = \
+                median_seconds(lambda: scripted(*batch), args.batch_repeats, warmup=3)
+            torch.set_num_threads(args.threads)
 
     load = ", ".join(f"{value:.1f}" for value in os.getloadavg())
     print(f"{spec} ({source}); beam width {width}; {args.threads} thread(s), "
