@@ -282,6 +282,14 @@ class LookupScorer(torch.nn.Module):
                    torch.arange(0, index.numel(), index.size(1), device=index.device))
         logit = torch.embedding_bag(self.rows, index.view(-1), offsets, False, 0, False, None,
                                     False, 0)[0]
+        if logit.size(0) > 1:
+            # In place and 32 contexts (a quarter MB) at a time: a batch-sized output and
+            # buffer would be fresh pages to fault in on every call, a third of its time.
+            buffer = torch.empty(0, dtype=logit.dtype, device=logit.device)
+            for start in range(0, logit.size(0), 32):
+                part = logit.narrow(0, start, min(32, logit.size(0) - start))
+                torch.ops.aten.log_sigmoid_forward(part, output=part, buffer=buffer)
+            return logit.view(-1, self.num_params, self.num_levels)
         return F.logsigmoid(logit).view(-1, self.num_params, self.num_levels)
 
 
@@ -381,7 +389,7 @@ class RobotInference(torch.nn.Module):
             order) and ``log_likelihood`` (``B x width`` float64), best first.
         """
         self.check_inputs(lengths, obstacle_height, behavior, actuation)
-        levels, log_likelihood = self.search(
+        levels, log_likelihood = self.search.search_owned(
             self.scoring(lengths, obstacle_height, behavior, actuation))
         return torch.take(self.level_values, levels + self.level_offsets), log_likelihood
 

@@ -127,13 +127,16 @@ def _subset_tables(width: int) -> tuple[Tensor, Tensor, Tensor, Tensor]:
 
 
 def _beam_search(log_p_true: Tensor, width: int, members: Tensor, member_mask: Tensor,
-                 penalty: Tensor, powers: Tensor) -> tuple[Tensor, Tensor]:
+                 penalty: Tensor, powers: Tensor, overwrite: bool = False
+                 ) -> tuple[Tensor, Tensor]:
     """Exact top-``width`` joint assignments; the TorchScript-able core, without input checks.
 
     Args:
         log_p_true: ``B x P x L`` floating log-likelihoods without NaN or ``+inf``.
         width: The beam width, ``>= 1``.
         members, member_mask, penalty, powers: :func:`_subset_tables` of ``width``.
+        overwrite: whether the search may overwrite ``log_p_true`` (a table its caller no
+            longer needs), saving a temporary of its size.
 
     Returns:
         ``levels`` (long, ``B x R x P``) and ``log_likelihood`` (``B x R``), best first, with
@@ -141,15 +144,18 @@ def _beam_search(log_p_true: Tensor, width: int, members: Tensor, member_mask: T
     """
     batch, num_params, num_levels = log_p_true.shape
     if members.numel() > 0 and num_params * (num_levels - 1) >= width - 1:
-        return _subset_search(log_p_true, width, members, member_mask, penalty, powers)
+        return _subset_search(log_p_true, width, members, member_mask, penalty, powers,
+                              overwrite)
     return _tree_search(log_p_true, width)
 
 
 def _subset_search(log_p_true: Tensor, width: int, members: Tensor, member_mask: Tensor,
-                   penalty: Tensor, powers: Tensor) -> tuple[Tensor, Tensor]:
+                   penalty: Tensor, powers: Tensor, overwrite: bool = False
+                   ) -> tuple[Tensor, Tensor]:
     """The top-``width`` by subsets of the first ``width - 1`` singles (module docstring).
 
-    Needs the tables of :func:`_subset_tables` and ``P * (L - 1) >= width - 1``.
+    Needs the tables of :func:`_subset_tables` and ``P * (L - 1) >= width - 1``; with
+    ``overwrite``, ``log_p_true`` becomes the costs.
     """
     batch, num_params, num_levels = log_p_true.shape
     k = width - 1
@@ -157,7 +163,8 @@ def _subset_search(log_p_true: Tensor, width: int, members: Tensor, member_mask:
     # The lowest level among equal maxima, as the order wants.
     best, argmax = log_p_true.max(2, keepdim=True)  # B x P x 1
     # Every single's cost, flat index p * L + level; the argmax itself +inf.
-    cost = (best - log_p_true).scatter_(2, argmax, math.inf).flatten(1)
+    cost = torch.sub(best, log_p_true, out=log_p_true) if overwrite else best - log_p_true
+    cost = cost.scatter_(2, argmax, math.inf).flatten(1)
     value, first = torch.topk(cost, k + 1, dim=1, largest=False)
     if _may_branch() and bool((value.narrow(1, 0, k) < value.narrow(1, 1, k)).all()):
         # The k + 1 smallest costs are distinct (so finite, and no argmax): the first k
@@ -351,6 +358,13 @@ class BeamSearch(nn.Module):
         """
         return _beam_search(log_p_true, self.beam_width, self.members, self.member_mask,
                             self.penalty, self.powers)
+
+    @torch.jit.export
+    def search_owned(self, log_p_true: Tensor) -> tuple[Tensor, Tensor]:
+        """:meth:`forward` of a table the caller hands over: its contents are overwritten
+        (for a batch, one batch-sized temporary fewer to allocate and fault in)."""
+        return _beam_search(log_p_true, self.beam_width, self.members, self.member_mask,
+                            self.penalty, self.powers, True)
 
     def extra_repr(self) -> str:
         return f"width={self.beam_width}"

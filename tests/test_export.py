@@ -150,7 +150,7 @@ def test_lookup_scorer_is_the_context_scorer(config):
     dense = ContextScorer.from_model(random_model(spec, torch.float64, seed=3))
     lookup = script(LookupScorer(spec, dense.scorer))
     generator = torch.Generator().manual_seed(0)
-    batch = 64
+    batch = 70  # two whole chunks of the batch's in-place log-sigmoid and a part
     lengths = 0.02 + 0.3 * torch.rand(batch, 6, 3, generator=generator, dtype=torch.float64)
     presets = torch.stack([p.lengths(torch.float64) for p in PRESETS.values()])
     lengths[:len(presets)] = presets

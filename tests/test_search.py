@@ -276,13 +276,19 @@ def _script(width: int) -> torch.jit.ScriptModule:
 
 
 @pytest.mark.parametrize("dtype", DTYPES)
-def test_scripted_equals_eager(dtype):
+def test_scripted_and_owned_equal_eager(dtype):
+    # search_owned may overwrite its table and must give the same bits as forward
     for width in sorted({width for *_, width in SHAPES}):
         scripted, eager = _script(width), BeamSearch(width)
         for batch, num_params, num_levels, _ in SHAPES:
-            log_p_true = _tied_batch(batch, num_params, num_levels, dtype, seed=4)
-            for got, expected in zip(scripted(log_p_true), eager(log_p_true), strict=True):
-                assert torch.equal(got, expected)
+            for log_p_true in (_tied_batch(batch, num_params, num_levels, dtype, seed=4),
+                               torch.randn(batch, num_params, num_levels, dtype=dtype,
+                                           generator=torch.Generator().manual_seed(4))):
+                expected = eager(log_p_true)
+                for got in (scripted(log_p_true), scripted.search_owned(log_p_true.clone()),
+                            eager.search_owned(log_p_true.clone())):
+                    for a, b in zip(got, expected, strict=True):
+                        assert torch.equal(a, b)
 
 
 def test_scripted_module_survives_save_and_load(tmp_path):
