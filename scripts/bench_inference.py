@@ -12,8 +12,9 @@ Measures, on one thread, the median latency of a single query and the batched th
 
 and prints them against the paper's 0.075 s per query (Sec. V); then the single query's
 median and p99 from Python (TorchScript, under ``torch.inference_mode`` as the robot should
-run it, and under ``torch.no_grad``) and from the C++ client (``examples/robot_client``,
-when built, under ``c10::InferenceMode``) with one thread, and torch's default threads beside
+run it, and under ``torch.no_grad``; in this process and in a robot-like one that loads only
+torch and the module) and from the C++ client (``examples/robot_client``, when built, under
+``c10::InferenceMode``) with one thread, and torch's default threads beside
 one thread while every core is kept busy by other processes (a robot's controller shares its
 cores). Timings are under inference mode unless said otherwise::
 
@@ -28,6 +29,7 @@ import argparse
 import multiprocessing
 import os
 import subprocess
+import sys
 import tempfile
 import time
 import warnings
@@ -96,6 +98,38 @@ def cpp_latency(binary: Path, inference: Path, cpg: Path, lengths, repeats: int)
     return float(words[3]), float(words[5])
 
 
+#: A robot's Python process: torch and the exported module, nothing else (dcgait not
+#: imported, no eager model in memory, whose heap slows every small op a few per cent).
+PYTHON_CLIENT = """
+import sys, time, warnings
+import numpy as np, torch
+warnings.simplefilter("ignore", DeprecationWarning)  # TorchScript is the robot's format
+torch.set_num_threads(1)
+module = torch.jit.load(sys.argv[1])
+query = (torch.tensor([float(v) for v in sys.argv[3:]], dtype=torch.float64).view(1, 6, 3),
+         torch.tensor([0.02], dtype=torch.float64), torch.zeros(1, dtype=torch.long))
+for mode in (torch.inference_mode, torch.no_grad):
+    with mode():
+        for _ in range(500):
+            module(*query)
+        times = np.empty(int(sys.argv[2]))
+        for i in range(len(times)):
+            start = time.perf_counter()
+            module(*query)
+            times[i] = time.perf_counter() - start
+    print(np.median(times) * 1e3, np.percentile(times, 99) * 1e3)
+"""
+
+
+def python_client_latency(inference: Path, lengths, repeats: int) -> list[tuple[float, float]]:
+    """Median and p99 of one query, ms, from :data:`PYTHON_CLIENT` in a fresh process:
+    under inference mode, then under ``no_grad``."""
+    out = subprocess.run([sys.executable, "-c", PYTHON_CLIENT, str(inference), str(repeats),
+                          *(repr(float(v)) for v in lengths)],
+                         capture_output=True, text=True, timeout=600, check=True)
+    return [tuple(map(float, line.split())) for line in out.stdout.splitlines()]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, default=REPO / "dcgait/data/model.pt")
@@ -127,9 +161,10 @@ def main() -> None:
             scripted = torch.jit.load(str(inference_path))
             scripted_search = torch.jit.script(BeamSearch(width))
         program = torch.export.load(str(program_path)).module()
-        cpp = (cpp_latency(args.cpp, inference_path, inference_path.parent / "cpg.pt",
-                           PRESETS["normal"].lengths().flatten().tolist(), args.repeats * 5)
-               if args.cpp.is_file() else None)
+        normal = PRESETS["normal"].lengths().flatten().tolist()
+        client = python_client_latency(inference_path, normal, args.repeats * 5)
+        cpp = (cpp_latency(args.cpp, inference_path, inference_path.parent / "cpg.pt", normal,
+                           args.repeats * 5) if args.cpp.is_file() else None)
 
     robot, height = PRESETS["normal"], 0.02
     query = (robot.lengths().unsqueeze(0), torch.tensor([height], dtype=torch.float64),
@@ -203,8 +238,10 @@ def main() -> None:
     for mode in (torch.inference_mode, torch.no_grad):
         with mode():
             quiet = latencies(lambda: scripted(*query), args.repeats * 5)
-        print(f"  {'Python, ' + str(args.threads) + ' thread(s), ' + mode.__name__:48s} "
+        print(f"  {'Python, this process, ' + mode.__name__:48s} "
               f"{np.median(quiet) * 1e3:9.3f} {np.percentile(quiet, 99) * 1e3:9.3f}")
+    for mode, (median, p99) in zip(("inference_mode", "no_grad"), client, strict=True):
+        print(f"  {'Python client process, 1 thread, ' + mode:48s} {median:9.3f} {p99:9.3f}")
     if cpp:
         print(f"  {'C++ client, 1 thread, InferenceMode':48s} {cpp[0]:9.3f} {cpp[1]:9.3f}")
     else:
