@@ -178,7 +178,8 @@ def _subset_search(log_p_true: Tensor, width: int, members: Tensor, member_mask:
         param, level, single_cost = _first_singles(cost.view_as(log_p_true), argmax, k)
     # Listed by parameter (the later first) and, within one, by rank: the order that makes a
     # subset's bit mask its rank vector's order.
-    pattern = ((param.narrow(1, 1, k - 1) == param.narrow(1, 0, k - 1)) * powers).sum(1)
+    pattern = torch.matmul((param.narrow(1, 1, k - 1) == param.narrow(1, 0, k - 1))
+                           .to(torch.long), powers)
     # A sum by selection, not a product (0 * inf would be NaN); a subset's other entries
     # are its penalty, 0 or NaN (an invalid subset leaves out at least one of the k singles).
     subset_cost = torch.where(member_mask, single_cost.unsqueeze(1), penalty.to(dtype)
