@@ -311,3 +311,31 @@ def test_ctrl_c_stops_a_library_build_cleanly_and_it_resumes_to_the_same_result(
     a, b = (BehaviorLibrary.load(tmp_path / f"{n}.json") for n in ("interrupted", "whole"))
     assert a.ids() == b.ids() == ["normal_h0.000_s0", "normal_h0.000_s1"]
     assert all(a[i].params == b[i].params and a[i].reward == b[i].reward for i in a.ids())
+
+
+def _tables(text: str) -> list[str]:
+    """The markdown tables of ``text``, each as its lines joined."""
+    tables, rows = [], []
+    for line in text.splitlines() + [""]:
+        if line.startswith("|"):
+            rows.append(line)
+        elif rows:
+            tables.append("\n".join(rows))
+            rows = []
+    return tables
+
+
+def test_the_readme_and_results_tables_are_the_committed_runs():
+    # The README's summary and docs/results.md's Figs. 5-6 medians are pasted from
+    # results_tables.py's output on the committed results; they must still be what it prints.
+    out = run("results_tables.py", "results/paper", "results/beyond",
+              "--heights", "results/missing_heights")
+    assert out.returncode == 0, out.stderr[-2000:]
+    tables = _tables(out.stdout)
+    summary = [t for t in tables if t.startswith("| study | model | random | retrieval |")]
+    medians = [t for t in tables if t.startswith(("| normal: height (m) |",
+                                                   "| tall: height (m) |"))]
+    assert len(summary) == 1 and summary[0] in _tables((REPO / "README.md").read_text())
+    results = _tables((REPO / "docs/results.md").read_text())
+    # results/paper's two robots come first, then the heights the library lacks
+    assert len(medians) == 4 and all(t in results for t in medians[:2])
