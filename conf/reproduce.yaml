@@ -16,8 +16,10 @@ checkpoint: ${data:model.pt}
 cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
 # Which parts to run: "paper" (Figs. 5-6 and the paper's open questions), "heights" (Figs.
 # 5-6 at experiment.lacking_heights, into missing_heights/), "beyond" (the unseen robots,
-# failed joints; needs the expanded library and model below).
-stages: [paper, heights, beyond]
+# failed joints; needs the expanded library and model below), "ceiling" (every library gait
+# on every held-out context: what choosing among the library's gaits can reach, into
+# library_ceiling/).
+stages: [paper, heights, beyond, ceiling]
 # the libraries the expanded model learns from besides the paper's (conf/train_expanded.yaml)
 expanded_library_files:
   - ${data:library_expanded.json}

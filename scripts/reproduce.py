@@ -3,6 +3,7 @@
     python scripts/reproduce.py                      # the paper's protocol, then beyond it
     python scripts/reproduce.py stages=[heights]     # only the heights the library lacks
     python scripts/reproduce.py stages=[beyond]      # only unseen robots and failed joints
+    python scripts/reproduce.py stages=[ceiling]     # what choosing library gaits can reach
     python scripts/reproduce.py experiment=quick beyond=quick   # a smoke run of all
 
 Writes into the Hydra run directory: ``rollouts.csv`` (every rollout), ``fig5_normal.png`` /
@@ -10,7 +11,9 @@ Writes into the Hydra run directory: ``rollouts.csv`` (every rollout), ``fig5_no
 ``generalization.csv``, ``filmstrip.png``, ``limit_cycles.png``; for the ``heights`` stage
 the same Figs. 5-6 files and a ``report.md`` in ``missing_heights/``; for the ``beyond`` stage
 (:mod:`dcgait.studies.beyond`) ``beyond_rollouts.csv``, ``beyond_efficiency.csv``,
-``beyond_unseen.png``, ``beyond_damaged.png``, ``beyond_efficiency.png``; and
+``beyond_unseen.png``, ``beyond_damaged.png``, ``beyond_efficiency.png``; for the ``ceiling``
+stage ``ceiling_rollouts.csv``, ``ceiling_tests.csv`` and a ``report.md`` in
+``library_ceiling/``; and
 ``provenance.json`` and ``report.md``, which sets each of the paper's claims beside what was
 measured.
 """
@@ -54,6 +57,8 @@ from dcgait.studies.paper import (
     Experiment,
     ExperimentConfig,
     anova,
+    ceiling_choices,
+    ceiling_report,
     held_out_report,
     held_out_tests,
     median_of,
@@ -65,7 +70,7 @@ from dcgait.studies.paper import (
 )
 from dcgait.studies.paper import report as paper_report
 
-STAGES = ("paper", "heights", "beyond")
+STAGES = ("paper", "heights", "beyond", "ceiling")
 log = logging.getLogger("dcgait.reproduce")
 
 
@@ -132,6 +137,11 @@ def main(cfg: DictConfig) -> None:
             sections += ["## Heights the library lacks", "",
                          f"Figs. 5-6 at {', '.join(f'{h:g}' for h in lacking.heights)} m, every "
                          "baseline, paired tests: `missing_heights/report.md`.", ""]
+        if "ceiling" in stages:
+            exp = Experiment(library, model, model.spec, discretization, ev, config,
+                             base_terrain, cache, train_config)
+            sections += ceiling_stage(exp, config, library, out / "library_ceiling",
+                                      sections[:2])
         if "beyond" in stages:
             beyond = Beyond({"gm_paper": (model, discretization),
                              "gm_expanded": (expanded_graph, expanded_discretization)},
@@ -151,7 +161,7 @@ def main(cfg: DictConfig) -> None:
                         *sections]) + "\n"
     atomic_write_text(out / "report.md", report)
     for line in report.splitlines():  # the claims; the tables are in the report
-        if line.startswith(("**", "- vs ", "- **unseen", "With ")):
+        if line.startswith(("**", "- vs ", "- **unseen", "- **validation", "- **test", "With ")):
             log.info(line)
     log.info(f"wrote {out / 'report.md'} and its figures and tables")
 
@@ -159,6 +169,36 @@ def main(cfg: DictConfig) -> None:
 def _tuples(node) -> dict:
     return {k: tuple(v) if isinstance(v, list) else v
             for k, v in OmegaConf.to_container(node, resolve=True).items()}
+
+
+def context_splits(library: BehaviorLibrary, config: ExperimentConfig) -> dict[tuple, str]:
+    """(robot, height) of every library context to "validation" or "test"."""
+    validation, _ = split_contexts(library, seed=config.split_seed)
+    return {(e.morphology.name, e.obstacle_height): "validation"
+            if context_key(e) in validation else "test" for e in library}
+
+
+def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibrary,
+                  out: Path, header: list[str]) -> list[str]:
+    """Every library gait on every held-out context: what choosing among them can reach."""
+    rows = []
+    for key in tqdm(exp.held_out_contexts(), desc="library ceiling"):
+        rows += exp.library_ceiling(key)
+    if not rows:
+        return []
+    out.mkdir(exist_ok=True)
+    split = context_splits(library, config)
+    write_csv(out / "ceiling_rollouts.csv", [r | {"split": split[(r["robot"], r["height"])]}
+                                            for r in rows])
+    kept = ceiling_choices(rows)
+    write_csv(out / "ceiling_tests.csv", [
+        t for m in ("every_gait", "best_gait_fresh") for t in paired_tests(kept, m,
+                                                                           ("retrieval",))])
+    lines = ceiling_report(kept, split)
+    atomic_write_text(out / "report.md", "\n".join(["# The library's ceiling", "", *header,
+                                                   *lines]) + "\n")
+    return lines[:1] + ["", "Cell by cell: `library_ceiling/report.md`.", ""] + [
+        line for line in lines if line.startswith("- **")] + [""]
 
 
 def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibrary, sim,
@@ -191,9 +231,7 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
         held_rows += exp.leave_one_context_out(key)
     held_tests = []
     if held_rows:
-        validation, test = split_contexts(library, seed=config.split_seed)
-        split = {(e.morphology.name, e.obstacle_height): "validation"
-                 if context_key(e) in validation else "test" for e in library}
+        split = context_splits(library, config)
         for r in held_rows:
             r["split"] = split[(r["robot"], r["height"])]
         write_csv(out / "held_out_rollouts.csv", held_rows)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import statistics
 import subprocess
 import sys
 
@@ -339,3 +340,39 @@ def test_the_readme_and_results_tables_are_the_committed_runs():
     results = _tables((REPO / "docs/results.md").read_text())
     # results/paper's two robots come first, then the heights the library lacks
     assert len(medians) == 4 and all(t in results for t in medians[:2])
+
+
+def test_reproduce_library_ceiling(trained, tmp_path):
+    # every library gait on the held-out context, and the same kept gaits as the held-out study
+    out = run("reproduce.py", "stages=[paper,ceiling]", "experiment=quick",
+              "experiment.screen={}", f"library.path={trained / 'library.json'}",
+              f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
+              f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    study = tmp_path / "library_ceiling"
+    with open(study / "ceiling_rollouts.csv") as f:
+        rows = list(csv.DictReader(f))
+    gaits = {r["candidate"] for r in rows} - {"-1"}
+    assert len(gaits) == 24  # the 26 examples but the held-out context's two
+    assert len(rows) == len(gaits) * (2 + 2) + 2  # protocol and fresh each, the GA fresh
+    from dcgait.studies.paper import ceiling_choices
+
+    for r in rows:
+        r.update({k: int(r[k]) for k in ("candidate", "seed", "retrieval",
+                                         "graphical_model_gaits")},
+                 reward=float(r["reward"]), height=float(r["height"]))
+    kept = ceiling_choices(rows)
+    with open(tmp_path / "held_out_rollouts.csv") as f:
+        held = [r for r in csv.DictReader(f) if r["phase"] == "fresh" and r["chosen"] == "True"]
+    for method in ("retrieval", "graphical_model_gaits", "ga"):
+        mine = sorted((r["seed"], r["reward"]) for r in kept if r["method"] == method)
+        theirs = sorted((int(r["seed"]), float(r["reward"])) for r in held
+                        if r["method"] == method)
+        assert mine == theirs and len(mine) == 2, method
+    best = max(statistics.median(r["reward"] for r in kept if r["method"] == m)
+               for m in ("retrieval", "graphical_model_gaits", "every_gait"))
+    assert statistics.median(
+        r["reward"] for r in kept if r["method"] == "best_gait_fresh") >= best
+    report = (study / "report.md").read_text()
+    assert "| normal 0.040 m | test |" in report and "retrieval keeps the library's" in report
+    assert "`library_ceiling/report.md`" in (tmp_path / "report.md").read_text()

@@ -372,6 +372,47 @@ class Experiment:
                     choose=False)]
         return rows
 
+    def library_ceiling(self, key: tuple) -> list[dict]:
+        """What any choice among the library's own gaits can reach on a held-out context.
+
+        The context's examples are removed as in :meth:`leave_one_context_out`, and every gait
+        of the rest is rolled out on the protocol's seeds and on the fresh ones (the held-out
+        GA gait on the fresh ones beside them), so that retrieval, the retrained model's
+        ranking of the gaits as built (the variant the validation contexts chose) and the
+        choice among all of them are answered by the same rollouts (:func:`ceiling_choices`).
+
+        Returns one row per rollout: ``robot``, ``height``, ``candidate`` (the gait's index
+        in the rest, -1 for the held-out GA gait), ``phase``, ``seed``, ``reward``, and per
+        method of :data:`CEILING_RANKERS` the gait's place among its candidates (-1: not one).
+        """
+        held = [ex for ex in self.library if context_key(ex) == key]
+        rest = [ex for ex in self.library if context_key(ex) != key]
+        model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
+            rest, self.spec, self.discretization), self.train_config, seed=0)
+        robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.candidates
+        gaits = torch.stack([ex.params_tensor() for ex in rest])
+        proposed = {"retrieval": retrieve(rest, self.spec, robot, height, n),
+                    "graphical_model_gaits": rank_gaits(model, self.spec, self.discretization,
+                                                        gaits, robot, height, n=n,
+                                                        snap=False)[0]}
+        places = {m: [int((gaits == p).all(1).nonzero()[0, 0]) for p in params]
+                  for m, params in proposed.items()}
+        ga = max(held, key=lambda ex: ex.reward).params_tensor()[None]
+        rows = []
+        for candidates, phases, first in ((gaits, (("protocol", self.seeds),
+                                                   ("fresh", self.fresh_seeds)), 0),
+                                          (ga, (("fresh", self.fresh_seeds),), -1)):
+            for phase, seeds in phases:
+                results, _ = verify(candidates, robot, self.world(height), self.evaluator,
+                                    seeds)
+                for c, rs in enumerate(results):
+                    index = c if first == 0 else -1
+                    rows += [{"robot": robot.name, "height": height, "candidate": index,
+                              "phase": phase, "seed": r.seed, "reward": r.reward,
+                              **{m: places[m].index(index) if index in places[m] else -1
+                                 for m in CEILING_RANKERS}} for r in rs]
+        return rows
+
     def _judge(self, method: str, name: str, robot: Morphology, height: float,
                params: torch.Tensor, screened: bool = False, choose: bool = True,
                ) -> list[dict]:
@@ -878,6 +919,122 @@ def level_spread(levels: torch.Tensor) -> float | None:
         return None
     differ = (levels.unsqueeze(0) != levels.unsqueeze(1)).sum(-1).double()
     return float(differ.sum() / (n * (n - 1)))
+
+
+#: the methods whose candidates :meth:`Experiment.library_ceiling` records, in their order
+CEILING_RANKERS = ("retrieval", "graphical_model_gaits")
+#: what :func:`ceiling_choices` keeps per held-out context
+CEILING_METHODS = ("ga", "best_gait_fresh", "every_gait", "graphical_model_gaits", "retrieval")
+CEILING_LABELS = {"ga": LABELS["ga"],
+                  "best_gait_fresh": "the library's best gait on the judging rollouts "
+                                     "(optimistic)",
+                  "every_gait": "every library gait, chosen on the protocol's rollouts",
+                  "graphical_model_gaits": LABELS["graphical_model_gaits"],
+                  "retrieval": LABELS["retrieval"]}
+
+
+def ceiling_choices(rows: list[dict]) -> list[dict]:
+    """:meth:`Experiment.library_ceiling`'s rollouts as each method's kept gait: its fresh
+    rollouts, rows as :meth:`Experiment.figure`'s (``chosen`` true, ``phase`` "fresh").
+
+    Retrieval and the model keep the candidate of highest protocol median, the first among
+    equals in their own order (:func:`~dcgait.verify.verify`'s rule); ``every_gait`` the same
+    among all of the rest's gaits in library order; ``best_gait_fresh`` the gait of highest
+    fresh median, chosen on the rollouts it is judged on (an upper bound, optimistic by its
+    choice); ``ga`` is the held-out GA gait.
+    """
+    by_cell: dict[tuple, list[dict]] = {}
+    for r in rows:
+        by_cell.setdefault((r["robot"], r["height"]), []).append(r)
+    out = []
+    for (robot, height), cell in by_cell.items():
+        runs: dict[tuple, dict[int, float]] = {}
+        for r in cell:
+            runs.setdefault((r["phase"], r["candidate"]), {})[r["seed"]] = r["reward"]
+        gaits = sorted({r["candidate"] for r in cell if r["candidate"] >= 0})
+        order = {m: sorted({r["candidate"]: r[m] for r in cell if r[m] >= 0}.items(),
+                           key=lambda item: item[1]) for m in CEILING_RANKERS}
+        kept = {"ga": -1, "best_gait_fresh": _best_median(runs, "fresh", gaits),
+                "every_gait": _best_median(runs, "protocol", gaits),
+                **{m: _best_median(runs, "protocol", [c for c, _ in order[m]])
+                   for m in CEILING_RANKERS}}
+        for method, c in kept.items():
+            out += [{"method": method, "robot": robot, "height": height, "phase": "fresh",
+                     "candidate": c, "gaits": len(gaits), "chosen": True, "seed": seed,
+                     "reward": reward} for seed, reward in runs[("fresh", c)].items()]
+    return out
+
+
+def _best_median(runs: dict[tuple, dict[int, float]], phase: str, candidates: list[int]) -> int:
+    """The candidate of highest median reward in ``phase``, the first among equals."""
+    medians = [statistics.median(runs[(phase, c)].values()) for c in candidates]
+    return candidates[medians.index(max(medians))]
+
+
+def _mean_gap(rows: list[dict], cells: list[tuple], method: str) -> float:
+    """Mean over ``cells`` of ``method``'s fresh median less retrieval's."""
+    return float(np.mean([median_of(rows, "fresh", robot=r, height=h, method=method)
+                          - median_of(rows, "fresh", robot=r, height=h, method="retrieval")
+                          for r, h in cells]))
+
+
+def ceiling_report(rows: list[dict], split: dict[tuple, str]) -> list[str]:
+    """The library ceiling, cell by cell, and what it says of re-ranking the library.
+
+    Args:
+        rows: :func:`ceiling_choices`'s.
+        split: (robot, height) to "validation" or "test".
+    """
+    if not rows:
+        return []
+    cells = sorted({(r["robot"], r["height"]) for r in rows},
+                   key=lambda c: (split[c] != "validation", c))
+    kept = {(r["robot"], r["height"], r["method"]): r["candidate"] for r in rows}
+    low, high = min(r["gaits"] for r in rows), max(r["gaits"] for r in rows)
+    gaits = str(low) if low == high else f"{low}–{high}"
+    tests = {(t["robot"], t["height"], t["method"]): t for m in ("every_gait", "best_gait_fresh")
+             for t in paired_tests(rows, m, ("retrieval",))}
+    lines = ["## What choosing among the library's own gaits can reach", "",
+             "Every gait of the library but the held-out context's, rolled out on that context "
+             "on the protocol's and the fresh seeds (the leave-one-context-out setting): "
+             "retrieval and the model's ranking (the library's gaits as built, the variant the "
+             "validation contexts chose) choose among their candidates on the protocol's "
+             f"rollouts, \"every library gait\" among all of them the same way ({gaits} gaits "
+             "on the protocol's rollouts each), and the library's best gait on the judging "
+             "rollouts bounds what any choice of one of these gaits can reach (chosen on the "
+             "rollouts it is judged on, so optimistic). Fresh-rollout medians; p: paired "
+             "Wilcoxon against retrieval, Holm over the cells.", "",
+             "| context | split | " + " | ".join(CEILING_LABELS[m] for m in CEILING_METHODS)
+             + " | p, every gait | p, best gait | retrieval keeps the best gait |",
+             "|---|---" + "|---" * (len(CEILING_METHODS) + 3) + "|"]
+    for robot, height in cells:
+        med = [median_of(rows, "fresh", robot=robot, height=height, method=m)
+               for m in CEILING_METHODS]
+        p = [tests[(robot, height, m)]["holm_p"] for m in ("every_gait", "best_gait_fresh")]
+        same = kept[(robot, height, "retrieval")] == kept[(robot, height, "best_gait_fresh")]
+        lines.append(f"| {robot} {height:.3f} m | {split[(robot, height)]} | "
+                     + " | ".join(f"{m:.3f}" for m in med) + " | "
+                     + " | ".join(f"{q:.3f}" for q in p) + f" | {'yes' if same else 'no'} |")
+    lines.append("")
+    for part in ("validation", "test"):
+        mine = [c for c in cells if split[c] == part]
+        if not mine:
+            continue
+        wins = {m: sum(tests[(r, h, m)]["win"] for r, h in mine)
+                for m in ("every_gait", "best_gait_fresh")}
+        gap = {m: _mean_gap(rows, mine, m)
+               for m in ("best_gait_fresh", "every_gait", "graphical_model_gaits")}
+        same = sum(kept[(r, h, "retrieval")] == kept[(r, h, "best_gait_fresh")]
+                   for r, h in mine)
+        lines.append(
+            f"- **{part}** ({len(mine)} contexts): retrieval keeps the library's best gait in "
+            f"{same}; the best gait's fresh median is above retrieval's by a mean of "
+            f"{gap['best_gait_fresh']:+.3f} ({wins['best_gait_fresh']} significant, on the "
+            f"rollouts it was chosen on): the most any ranking of the library's gaits could "
+            f"add. Choosing among every gait on the protocol's rollouts: "
+            f"{gap['every_gait']:+.3f} ({wins['every_gait']} significant wins); the model's "
+            f"ranking: {gap['graphical_model_gaits']:+.3f}.")
+    return lines + [""]
 
 
 def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
