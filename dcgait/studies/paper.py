@@ -959,9 +959,12 @@ def ceiling_choices(rows: list[dict]) -> list[dict]:
                 **{m: _best_median(runs, "protocol", [c for c, _ in order[m]])
                    for m in CEILING_RANKERS}}
         for method, c in kept.items():
+            # the kept gait's place among each ranker's candidates (-1: not one of them)
+            places = {f"{m}_place": dict(order[m]).get(c, -1) for m in CEILING_RANKERS}
             out += [{"method": method, "robot": robot, "height": height, "phase": "fresh",
-                     "candidate": c, "gaits": len(gaits), "chosen": True, "seed": seed,
-                     "reward": reward} for seed, reward in runs[("fresh", c)].items()]
+                     "candidate": c, "gaits": len(gaits), **places, "chosen": True,
+                     "seed": seed, "reward": reward}
+                    for seed, reward in runs[("fresh", c)].items()]
     return out
 
 
@@ -990,6 +993,8 @@ def ceiling_report(rows: list[dict], split: dict[tuple, str]) -> list[str]:
     cells = sorted({(r["robot"], r["height"]) for r in rows},
                    key=lambda c: (split[c] != "validation", c))
     kept = {(r["robot"], r["height"], r["method"]): r["candidate"] for r in rows}
+    place = {(r["robot"], r["height"], m): r[f"{m}_place"] for r in rows
+             if r["method"] == "best_gait_fresh" for m in CEILING_RANKERS}
     low, high = min(r["gaits"] for r in rows), max(r["gaits"] for r in rows)
     gaits = str(low) if low == high else f"{low}–{high}"
     tests = {(t["robot"], t["height"], t["method"]): t for m in ("every_gait", "best_gait_fresh")
@@ -1026,8 +1031,11 @@ def ceiling_report(rows: list[dict], split: dict[tuple, str]) -> list[str]:
                for m in ("best_gait_fresh", "every_gait", "graphical_model_gaits")}
         same = sum(kept[(r, h, "retrieval")] == kept[(r, h, "best_gait_fresh")]
                    for r, h in mine)
+        among = {m: sum(place[(r, h, m)] >= 0 for r, h in mine) for m in CEILING_RANKERS}
         lines.append(
-            f"- **{part}** ({len(mine)} contexts): retrieval keeps the library's best gait in "
+            f"- **{part}** ({len(mine)} contexts): the library's best gait is among "
+            f"retrieval's candidates in {among['retrieval']} and the model's in "
+            f"{among['graphical_model_gaits']}; retrieval keeps it in "
             f"{same}; the best gait's fresh median is above retrieval's by a mean of "
             f"{gap['best_gait_fresh']:+.3f} ({wins['best_gait_fresh']} significant, on the "
             f"rollouts it was chosen on): the most any ranking of the library's gaits could "
