@@ -374,5 +374,6 @@ def test_reproduce_library_ceiling(trained, tmp_path):
     assert statistics.median(
         r["reward"] for r in kept if r["method"] == "best_gait_fresh") >= best
     report = (study / "report.md").read_text()
-    assert "| normal 0.040 m | test |" in report and "the library's best gait is among retrieval's" in report
+    assert "| normal 0.040 m | test |" in report
+    assert "the library's best gait is among retrieval's candidates in " in report
     assert "`library_ceiling/report.md`" in (tmp_path / "report.md").read_text()
