@@ -398,19 +398,17 @@ class Experiment:
         places = {m: [int((gaits == p).all(1).nonzero()[0, 0]) for p in params]
                   for m, params in proposed.items()}
         ga = max(held, key=lambda ex: ex.reward).params_tensor()[None]
+        every = list(range(len(gaits)))
         rows = []
-        for candidates, phases, first in ((gaits, (("protocol", self.seeds),
-                                                   ("fresh", self.fresh_seeds)), 0),
-                                          (ga, (("fresh", self.fresh_seeds),), -1)):
-            for phase, seeds in phases:
-                results, _ = verify(candidates, robot, self.world(height), self.evaluator,
-                                    seeds)
-                for c, rs in enumerate(results):
-                    index = c if first == 0 else -1
-                    rows += [{"robot": robot.name, "height": height, "candidate": index,
-                              "phase": phase, "seed": r.seed, "reward": r.reward,
-                              **{m: places[m].index(index) if index in places[m] else -1
-                                 for m in CEILING_RANKERS}} for r in rs]
+        for candidates, indices, phase, seeds in (
+                (gaits, every, "protocol", self.seeds), (gaits, every, "fresh", self.fresh_seeds),
+                (ga, [-1], "fresh", self.fresh_seeds)):
+            results, _ = verify(candidates, robot, self.world(height), self.evaluator, seeds)
+            for index, rs in zip(indices, results, strict=True):
+                rows += [{"robot": robot.name, "height": height, "candidate": index,
+                          "phase": phase, "seed": r.seed, "reward": r.reward,
+                          **{m: places[m].index(index) if index in places[m] else -1
+                             for m in CEILING_RANKERS}} for r in rs]
         return rows
 
     def _judge(self, method: str, name: str, robot: Morphology, height: float,
