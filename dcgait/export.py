@@ -191,29 +191,23 @@ class LookupScorer(torch.nn.Module):
         linear = {"coxa": [1.0, 0, 0, 0], "femur": [0, 1.0, 0, 0], "tibia": [0, 0, 1.0, 0],
                   "reach": [1.0, 1.0, 1.0, 0], "extent": [sweep, sweep, 0, sweep]}
         leg_cells: list[tuple[int, str, list[float], int]] = []  # (leg, name, cuts, base)
-        robot_cells: list[tuple[list[float], int]] = []  # (cuts, base)
+        depth: tuple[list[float], int] = ([], 0)  # (cuts, base)
         for name, tests in spec.leg_thresholds.items():
             if not tests:
-                if name == "depth":
-                    robot_cells.append(([], 0))
                 continue
             indices = groups[f"leg_{name}"]  # leg by leg
             per_leg = [indices[leg * len(tests):(leg + 1) * len(tests)]
                        for leg in range(NUM_LEGS)]
             cuts = [t - tolerance for t in sorted(tests)]
             if name == "depth":
-                robot_cells.append((cuts, family(cumulative(
-                    *(sorted_by(tests, part) for part in per_leg)))))
+                depth = (cuts, family(cumulative(*(sorted_by(tests, part) for part in per_leg))))
             else:
                 leg_cells.extend((leg, name, cuts, family(cumulative(sorted_by(tests, part))))
                                  for leg, part in enumerate(per_leg))
-        if "depth" not in spec.leg_thresholds:
-            robot_cells.append(([], 0))
         heights = list(spec.obstacle_heights)
-        robot_cells.append(([t - tolerance for t in sorted(heights)], family(cumulative(
-            sorted_by(heights, groups["obstacle_height"]))) if heights else 0))
-        robot_cells.append(([b - 0.5 for b in range(len(spec.behaviors))],
-                            family(columns[groups["behavior"]])))
+        robot_cells = [depth, ([t - tolerance for t in sorted(heights)], family(cumulative(
+            sorted_by(heights, groups["obstacle_height"]))) if heights else 0),
+            ([b - 0.5 for b in range(len(spec.behaviors))], family(columns[groups["behavior"]]))]
         leg_cells.sort(key=lambda cell: cell[0])  # leg by leg, stable
         all_cuts = [cell[2] for cell in leg_cells] + [cell[0] for cell in robot_cells]
         cut = torch.full((len(all_cuts), max(1, *map(len, all_cuts))), math.inf,

@@ -59,6 +59,7 @@ from dcgait.studies.paper import (
     anova,
     ceiling_choices,
     ceiling_report,
+    ceiling_tests,
     held_out_report,
     held_out_tests,
     median_of,
@@ -191,10 +192,9 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
     write_csv(out / "ceiling_rollouts.csv", [r | {"split": split[(r["robot"], r["height"])]}
                                             for r in rows])
     kept = ceiling_choices(rows)
-    write_csv(out / "ceiling_tests.csv", [
-        t for m in ("every_gait", "best_gait_fresh") for t in paired_tests(kept, m,
-                                                                           ("retrieval",))])
-    lines = ceiling_report(kept, split)
+    tests = ceiling_tests(kept)
+    write_csv(out / "ceiling_tests.csv", tests)
+    lines = ceiling_report(kept, tests, split)
     atomic_write_text(out / "report.md", "\n".join(["# The library's ceiling", "", *header,
                                                    *lines]) + "\n")
     return lines[:1] + ["", "Cell by cell: `library_ceiling/report.md`.", ""] + [

@@ -327,6 +327,14 @@ class Experiment:
         n = self.config.held_out_contexts
         return keys if n is None else keys[:n]
 
+    def _without(self, key: tuple) -> tuple[list[Example], list[Example], FactorGraph]:
+        """The context's examples, the rest of the library, and the model retrained on it."""
+        held = [ex for ex in self.library if context_key(ex) == key]
+        rest = [ex for ex in self.library if context_key(ex) != key]
+        model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
+            rest, self.spec, self.discretization), self.train_config, seed=0)
+        return held, rest, model
+
     def leave_one_context_out(self, key: tuple) -> list[dict]:
         """Every example of one context removed, the model retrained on the rest; its gaits
         for that context against the rest's retrieval and context-free gaits and random
@@ -338,10 +346,7 @@ class Experiment:
 
         Returns rows as :meth:`figure`'s, ``robot`` the held-out robot's name.
         """
-        held = [ex for ex in self.library if context_key(ex) == key]
-        rest = [ex for ex in self.library if context_key(ex) != key]
-        model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
-            rest, self.spec, self.discretization), self.train_config, seed=0)
+        held, rest, model = self._without(key)
         robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.candidates
         generator = self.plan.held_out_context_generator()
         levels, _ = beam_search(marginal_table(rest, self.discretization), n)
@@ -385,10 +390,7 @@ class Experiment:
         in the rest, -1 for the held-out GA gait), ``phase``, ``seed``, ``reward``, and per
         method of :data:`CEILING_RANKERS` the gait's place among its candidates (-1: not one).
         """
-        held = [ex for ex in self.library if context_key(ex) == key]
-        rest = [ex for ex in self.library if context_key(ex) != key]
-        model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
-            rest, self.spec, self.discretization), self.train_config, seed=0)
+        held, rest, model = self._without(key)
         robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.candidates
         gaits = torch.stack([ex.params_tensor() for ex in rest])
         proposed = {"retrieval": retrieve(rest, self.spec, robot, height, n),
@@ -979,11 +981,19 @@ def _mean_gap(rows: list[dict], cells: list[tuple], method: str) -> float:
                           for r, h in cells]))
 
 
-def ceiling_report(rows: list[dict], split: dict[tuple, str]) -> list[str]:
+def ceiling_tests(rows: list[dict]) -> list[dict]:
+    """:func:`paired_tests` of the choice among every gait and of the best gait against
+    retrieval, on :func:`ceiling_choices`'s rows."""
+    return [t for m in ("every_gait", "best_gait_fresh")
+            for t in paired_tests(rows, m, ("retrieval",))]
+
+
+def ceiling_report(rows: list[dict], tests: list[dict], split: dict[tuple, str]) -> list[str]:
     """The library ceiling, cell by cell, and what it says of re-ranking the library.
 
     Args:
         rows: :func:`ceiling_choices`'s.
+        tests: :func:`ceiling_tests`'s.
         split: (robot, height) to "validation" or "test".
     """
     if not rows:
@@ -995,8 +1005,7 @@ def ceiling_report(rows: list[dict], split: dict[tuple, str]) -> list[str]:
              if r["method"] == "best_gait_fresh" for m in CEILING_RANKERS}
     low, high = min(r["gaits"] for r in rows), max(r["gaits"] for r in rows)
     gaits = str(low) if low == high else f"{low}–{high}"
-    tests = {(t["robot"], t["height"], t["method"]): t for m in ("every_gait", "best_gait_fresh")
-             for t in paired_tests(rows, m, ("retrieval",))}
+    tests = {(t["robot"], t["height"], t["method"]): t for t in tests}
     lines = ["## What choosing among the library's own gaits can reach", "",
              "Every gait of the library but the held-out context's, rolled out on that context "
              "on the protocol's and the fresh seeds (the leave-one-context-out setting): "
