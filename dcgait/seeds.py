@@ -13,6 +13,7 @@ screen             ``base + 100 + i``           the first round of the screened 
 fresh              ``base + 200 + i``           every reported figure: the kept gait again
 held-out contexts  generator ``base + 300``     random proposals, leave one context out
 efficiency         ``base + 500 + i``           the sample-efficiency traces
+transfer           ``base + 600 + i``           every library gait in every library context
 efficiency draws   generator ``base + 7``       their proposals
 unseen robots      generator ``base + 77 + k``  random proposals, leave one morphology out
 cell               generator ``base + 1000 c + m``  a method's proposals in cell ``c``
@@ -51,6 +52,10 @@ class SeedPlan:
     def efficiency(self, n: int) -> list[int]:
         """Rollout seeds of the sample-efficiency traces."""
         return [self.base + 500 + i for i in range(n)]
+
+    def transfer(self, n: int) -> list[int]:
+        """Rollout seeds of the library's cross-evaluation (:mod:`dcgait.transfer`)."""
+        return [self.base + 600 + i for i in range(n)]
 
     def efficiency_generator(self) -> torch.Generator:
         """The generator of the sample-efficiency traces' proposals."""

@@ -60,6 +60,7 @@ from dcgait.studies.paper import (
     ceiling_choices,
     ceiling_report,
     ceiling_tests,
+    choose_transfer,
     held_out_report,
     held_out_tests,
     median_of,
@@ -68,6 +69,10 @@ from dcgait.studies.paper import (
     plot_figure,
     rollouts_to_reach,
     summarize,
+    transfer_choices,
+    transfer_method,
+    transfer_report,
+    transfer_tests,
 )
 from dcgait.studies.paper import report as paper_report
 
@@ -181,13 +186,17 @@ def context_splits(library: BehaviorLibrary, config: ExperimentConfig) -> dict[t
 
 def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibrary,
                   out: Path, header: list[str]) -> list[str]:
-    """Every library gait on every held-out context: what choosing among them can reach."""
-    rows = []
-    for key in tqdm(exp.held_out_contexts(), desc="library ceiling"):
-        rows += exp.library_ceiling(key)
-    if not rows:
+    """Every library gait on every held-out context: what choosing among them can reach, and
+    the transfer ranker chosen on the validation contexts."""
+    keys = exp.held_out_contexts()
+    if not keys:
         return []
     out.mkdir(exist_ok=True)
+    cross, cross_rows = exp.cross_evaluation()
+    write_csv(out / "transfer_rollouts.csv", cross_rows)
+    rows = []
+    for key in tqdm(keys, desc="library ceiling"):
+        rows += exp.library_ceiling(key)
     split = context_splits(library, config)
     write_csv(out / "ceiling_rollouts.csv", [r | {"split": split[(r["robot"], r["height"])]}
                                             for r in rows])
@@ -195,6 +204,23 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
     tests = ceiling_tests(kept)
     write_csv(out / "ceiling_tests.csv", tests)
     lines = ceiling_report(kept, tests, split)
+
+    designs = exp.transfer_designs()
+    rankings = {d: {} for d in designs}
+    for key in keys:
+        held = next(ex for ex in library if context_key(ex) == key)
+        orders = {(h, s): exp.transfer_ranking(cross, key, h, s) for h, s, _ in designs}
+        for h, s, k in designs:
+            rankings[(h, s, k)][(held.morphology.name, held.obstacle_height)] = orders[(h, s)]
+    kept += transfer_choices(rows, rankings)
+    chosen, gaps = choose_transfer(kept, designs, split)
+    tests = transfer_tests(kept, split, transfer_method(chosen))
+    lacking = exp.transfer_at_lacking_heights(cross, chosen)
+    lacking_tests = paired_tests(lacking, "transfer", ("retrieval",))
+    write_csv(out / "transfer_tests.csv", [t | {"held_out": "context"} for t in tests]
+              + [t | {"held_out": "height", "split": "test"} for t in lacking_tests])
+    write_csv(out / "transfer_lacking_heights.csv", lacking)
+    lines += transfer_report(kept, tests, split, chosen, gaps, lacking, lacking_tests)
     atomic_write_text(out / "report.md", "\n".join(["# The library's ceiling", "", *header,
                                                    *lines]) + "\n")
     return lines[:1] + ["", "Cell by cell: `library_ceiling/report.md`.", ""] + [

@@ -22,3 +22,10 @@ lacking_heights: [0.015, 0.025, 0.035, 0.045]   # the heights stage: Figs. 5-6 w
 held_out_contexts: null    # leave-one-context-out over every library context (0: none)
 baselines: true           # retrieval, context-free and the GA gait on the grid beside them
 fresh_rollouts: 12        # rollouts of each kept gait on fresh seeds (null: rollouts); 12 lets Holm over 14 cells declare a win
+# The transfer ranker (dcgait.transfer, the ceiling stage): every library gait rolled out in every
+# library context on seeds of their own; a held-out context's gaits ranked by a softmax-weighted mean
+# of their rewards in the other contexts. Every combination is tried, one chosen on validation contexts.
+transfer_height_scales: [0.005, 0.01, 0.02]   # metres of obstacle height per unit of distance
+transfer_length_scales: [0.05, 0.2]           # metres of summed link-length difference per unit
+transfer_candidates: [1, 3, 8]                # top gaits the protocol's rollouts choose among
+transfer_rollouts: null                        # rollouts per gait and context (null: rollouts)

@@ -18,3 +18,7 @@ lacking_heights: [0.025]   # the heights stage: Figs. 5-6 where the library has 
 held_out_contexts: 1
 baselines: true
 fresh_rollouts: null
+transfer_height_scales: [0.01]
+transfer_length_scales: [0.05]
+transfer_candidates: [1, 2]
+transfer_rollouts: 1

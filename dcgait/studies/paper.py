@@ -43,6 +43,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from ..cpg import NUM_PARAMS, param_bounds
 from ..evaluators import Evaluator
@@ -63,7 +64,8 @@ from ..search import (
 )
 from ..seeds import SeedPlan
 from ..sim import Terrain
-from ..verify import check_screen_budget, screen, verify
+from ..transfer import CrossEvaluation
+from ..verify import check_screen_budget, median_reward, screen, verify
 
 METHODS = ("ga", "ga_flat", "random", "graphical_model")
 SCREENED_METHODS = ("graphical_model_screened", "random_screened")
@@ -188,6 +190,15 @@ class ExperimentConfig:
     #: heights the library lacks, for ``dcgait reproduce``'s ``heights`` stage (Figs. 5-6 and
     #: its baselines there, the GA learned for each)
     lacking_heights: tuple[float, ...] = (0.015, 0.025, 0.035, 0.045)
+    #: the transfer ranker's designs (:mod:`dcgait.transfer`), every combination tried and
+    #: one chosen on the validation contexts: the distance's height and length scales
+    #: (metres) and how many of its top gaits the protocol's rollouts choose among
+    transfer_height_scales: tuple[float, ...] = (0.005, 0.01, 0.02)
+    transfer_length_scales: tuple[float, ...] = (0.05, 0.2)
+    transfer_candidates: tuple[int, ...] = (1, 3, 8)
+    #: rollouts of each library gait in each library context for the cross-evaluation
+    #: (None: ``rollouts``)
+    transfer_rollouts: int | None = None
 
     def __post_init__(self) -> None:
         check_screen_budget(self.screen, "experiment.screen")
@@ -411,6 +422,68 @@ class Experiment:
                           "phase": phase, "seed": r.seed, "reward": r.reward,
                           **{m: places[m].index(index) if index in places[m] else -1
                              for m in CEILING_RANKERS}} for r in rs]
+        return rows
+
+    # -- which library gait transfers ---------------------------------------------------
+    def cross_evaluation(self, progress: bool = True) -> tuple[CrossEvaluation, list[dict]]:
+        """Every library gait rolled out in every library context (robot and height, library
+        order) on the transfer seeds, which no choice or report uses.
+
+        Returns:
+            the :class:`~dcgait.transfer.CrossEvaluation` of their medians, and one row per
+            rollout: ``gait`` (library index), ``robot``, ``height``, ``seed``, ``reward``.
+        """
+        contexts = list(dict.fromkeys((ex.morphology.name, ex.obstacle_height)
+                                      for ex in self.library))
+        robots = {ex.morphology.name: ex.morphology for ex in self.library}
+        gaits = torch.stack([ex.params_tensor() for ex in self.library])
+        seeds = self.plan.transfer(self.config.transfer_rollouts or self.config.rollouts)
+        medians, rows = [], []
+        for name, height in tqdm(contexts, desc="cross-evaluation", disable=not progress):
+            results, _ = verify(gaits, robots[name], self.world(height), self.evaluator, seeds)
+            medians.append([median_reward(rs) for rs in results])
+            rows += [{"gait": g, "robot": name, "height": height, "seed": r.seed,
+                      "reward": r.reward} for g, rs in enumerate(results) for r in rs]
+        cross = CrossEvaluation(tuple(robots[n] for n, _ in contexts),
+                                torch.tensor([h for _, h in contexts], dtype=torch.float64),
+                                torch.tensor(medians, dtype=torch.float64).T)
+        return cross, rows
+
+    def transfer_designs(self) -> list[tuple[float, float, int]]:
+        """Every ``(height_scale, length_scale, candidates)`` of the config, in grid order."""
+        c = self.config
+        return [(h, s, k) for h in c.transfer_height_scales for s in c.transfer_length_scales
+                for k in c.transfer_candidates]
+
+    def transfer_ranking(self, cross: CrossEvaluation, key: tuple, height_scale: float,
+                         length_scale: float) -> list[int]:
+        """For held-out context ``key``: the rest of the library's gaits (their indices in
+        the rest, as :meth:`library_ceiling`'s ``candidate``) by the reward the transfer
+        regression predicts from every other context, best first."""
+        held = [i for i, ex in enumerate(self.library) if context_key(ex) == key]
+        rest = [i for i, ex in enumerate(self.library) if context_key(ex) != key]
+        robot, height = self.library[held[0]].morphology, self.library[held[0]].obstacle_height
+        others = torch.tensor([c != (robot.name, height) for c in cross.contexts])
+        order = cross.rank(robot, height, height_scale, length_scale, others, rest)
+        return [rest.index(g) for g in order]
+
+    def transfer_at_lacking_heights(self, cross: CrossEvaluation,
+                                    design: tuple[float, float, int]) -> list[dict]:
+        """The transfer ranker's top gaits (``design``'s) and retrieval's, each chosen on the
+        protocol's rollouts and judged on fresh ones, for every robot of the config at every
+        height of :attr:`ExperimentConfig.lacking_heights` (rows as :meth:`figure`'s)."""
+        height_scale, length_scale, n = design
+        gaits = torch.stack([ex.params_tensor() for ex in self.library])
+        robots = {ex.morphology.name: ex.morphology for ex in self.library}
+        rows = []
+        for name in self.config.robots:
+            for height in self.config.lacking_heights:
+                order = cross.rank(robots[name], height, height_scale, length_scale)
+                for method, params in (
+                        ("transfer", gaits[order[:n]]),
+                        ("retrieval", retrieve(self.library, self.spec, robots[name], height,
+                                               self.config.candidates))):
+                    rows += self._judge(method, name, robots[name], height, params)
         return rows
 
     def _judge(self, method: str, name: str, robot: Morphology, height: float,
@@ -943,14 +1016,8 @@ def ceiling_choices(rows: list[dict]) -> list[dict]:
     fresh median, chosen on the rollouts it is judged on (an upper bound, optimistic by its
     choice); ``ga`` is the held-out GA gait.
     """
-    by_cell: dict[tuple, list[dict]] = {}
-    for r in rows:
-        by_cell.setdefault((r["robot"], r["height"]), []).append(r)
     out = []
-    for (robot, height), cell in by_cell.items():
-        runs: dict[tuple, dict[int, float]] = {}
-        for r in cell:
-            runs.setdefault((r["phase"], r["candidate"]), {})[r["seed"]] = r["reward"]
+    for (robot, height), (cell, runs) in _ceiling_cells(rows).items():
         gaits = sorted({r["candidate"] for r in cell if r["candidate"] >= 0})
         order = {m: sorted({r["candidate"]: r[m] for r in cell if r[m] >= 0}.items(),
                            key=lambda item: item[1]) for m in CEILING_RANKERS}
@@ -966,6 +1033,144 @@ def ceiling_choices(rows: list[dict]) -> list[dict]:
                      "seed": seed, "reward": reward}
                     for seed, reward in runs[("fresh", c)].items()]
     return out
+
+
+def _ceiling_cells(rows: list[dict]) -> dict[tuple, tuple[list[dict], dict]]:
+    """:meth:`Experiment.library_ceiling`'s rows by (robot, height): the cell's rows and its
+    rewards by (phase, candidate) and seed."""
+    cells: dict[tuple, tuple[list[dict], dict]] = {}
+    for r in rows:
+        cell, runs = cells.setdefault((r["robot"], r["height"]), ([], {}))
+        cell.append(r)
+        runs.setdefault((r["phase"], r["candidate"]), {})[r["seed"]] = r["reward"]
+    return cells
+
+
+def transfer_method(design: tuple[float, float, int]) -> str:
+    """The method name of one transfer design ``(height_scale, length_scale, candidates)``."""
+    return "transfer_h{:g}_l{:g}_k{}".format(*design)
+
+
+def transfer_choices(rows: list[dict], rankings: dict[tuple, dict[tuple, list[int]]]
+                     ) -> list[dict]:
+    """Each transfer design's kept gait per held-out context, rows as
+    :func:`ceiling_choices`'s: the first ``candidates`` gaits of its ranking, the one of
+    highest protocol median kept (the first among equals), judged on its fresh rollouts.
+
+    Args:
+        rows: :meth:`Experiment.library_ceiling`'s.
+        rankings: design to (robot, height) to the gaits' ``candidate`` indices, best first
+            (:meth:`Experiment.transfer_ranking`).
+    """
+    cells = _ceiling_cells(rows)
+    out = []
+    for design, ranking in rankings.items():
+        for (robot, height), order in ranking.items():
+            runs = cells[(robot, height)][1]
+            c = _best_median(runs, "protocol", order[:design[2]])
+            out += [{"method": transfer_method(design), "robot": robot, "height": height,
+                     "phase": "fresh", "candidate": c, "chosen": True, "seed": seed,
+                     "reward": reward} for seed, reward in runs[("fresh", c)].items()]
+    return out
+
+
+def choose_transfer(rows: list[dict], designs: list[tuple], split: dict[tuple, str]
+                    ) -> tuple[tuple, dict[tuple, float]]:
+    """The design of highest mean fresh median less retrieval's over the validation contexts
+    (the first among equals), and every design's mean there.
+
+    Args:
+        rows: :func:`ceiling_choices`'s and :func:`transfer_choices`'s together.
+    """
+    validation = sorted({(r["robot"], r["height"]) for r in rows
+                         if split[(r["robot"], r["height"])] == "validation"})
+    gaps = {d: _mean_gap(rows, validation, transfer_method(d)) for d in designs}
+    return max(designs, key=lambda d: gaps[d]), gaps
+
+
+def transfer_tests(rows: list[dict], split: dict[tuple, str], method: str) -> list[dict]:
+    """:func:`paired_tests` of ``method`` against retrieval, Holm over each split's cells
+    (each test gets its ``split``)."""
+    tests = []
+    for part in ("validation", "test"):
+        mine = [r for r in rows if split[(r["robot"], r["height"])] == part]
+        tests += [t | {"split": part} for t in paired_tests(mine, method, ("retrieval",))]
+    return tests
+
+
+def transfer_report(rows: list[dict], tests: list[dict], split: dict[tuple, str],
+                    chosen: tuple, gaps: dict[tuple, float], lacking: list[dict],
+                    lacking_tests: list[dict]) -> list[str]:
+    """The transfer ranker: every design's validation figure, the chosen one cell by cell
+    on the held-out contexts against retrieval, and at the heights the library lacks.
+
+    Args:
+        rows: :func:`ceiling_choices`'s and :func:`transfer_choices`'s together.
+        tests: :func:`transfer_tests`'s for the chosen design.
+        chosen, gaps: :func:`choose_transfer`'s.
+        lacking, lacking_tests: :meth:`Experiment.transfer_at_lacking_heights`'s rows and
+            their :func:`paired_tests` against retrieval.
+    """
+    method = transfer_method(chosen)
+    validation = sorted({(r["robot"], r["height"]) for r in rows
+                         if split[(r["robot"], r["height"])] == "validation"})
+    lines = ["## Which library gait transfers: the transfer ranker", "",
+             "Every library gait was also rolled out in every library context on seeds of "
+             "their own (the cross-evaluation, `transfer_rollouts.csv`). For a held-out context "
+             "the transfer ranker predicts each remaining gait's reward as the mean of its "
+             "medians in the other contexts, weighted by a softmax of minus the distance "
+             "|Δ height| / height scale + Σ |Δ link length| / length scale, and the protocol's "
+             "rollouts choose among its top gaits. Each design's mean over the "
+             f"{len(validation)} validation contexts of its fresh median less retrieval's "
+             "(from the rollouts above, so no new rollouts); the highest is chosen:", "",
+             "| height scale (m) | length scale (m) | top gaits | validation: mean less "
+             "retrieval |", "|---|---|---|---|"]
+    lines += [f"| {h:g} | {s:g} | {k} | {gaps[(h, s, k)]:+.3f}"
+              + (" (chosen)" if (h, s, k) == chosen else "") + " |" for h, s, k in gaps]
+    lines += ["", "The chosen design on every held-out context; fresh-rollout medians, p: "
+              "paired Wilcoxon against retrieval, Holm over each split's cells.", "",
+              "| context | split | transfer | retrieval | median paired difference | p | "
+              "verdict |", "|---|---|---|---|---|---|---|"]
+    by = {(t["robot"], t["height"]): t for t in tests}
+    cells = sorted(by, key=lambda c: (split[c] != "validation", c))
+    for robot, height in cells:
+        t = by[(robot, height)]
+        lines.append(
+            f"| {robot} {height:.3f} m | {split[(robot, height)]} | "
+            f"{median_of(rows, 'fresh', robot=robot, height=height, method=method):.3f} | "
+            f"{median_of(rows, 'fresh', robot=robot, height=height, method='retrieval'):.3f}"
+            f" | {t['median_difference']:+.3f} | {t['holm_p']:.3f} | {_verdict(t)} |")
+    if lacking_tests:
+        lines += ["", "At the heights the library lacks (the whole library to regress on and "
+                  "to retrieve from; every cell is a test, Holm over them):", "",
+                  "| robot | height (m) | transfer | retrieval | median paired difference | p |"
+                  " verdict |", "|---|---|---|---|---|---|---|"]
+        for t in lacking_tests:
+            lines.append(
+                f"| {t['robot']} | {t['height']:g} | "
+                + " | ".join(f"{median_of(lacking, 'fresh', robot=t['robot'], height=t['height'], method=m):.3f}"  # noqa: E501
+                             for m in ("transfer", "retrieval"))
+                + f" | {t['median_difference']:+.3f} | {t['holm_p']:.3f} | {_verdict(t)} |")
+    lines.append("")
+    groups = [(f"transfer, {part}", [by[c] for c in cells if split[c] == part])
+              for part in ("validation", "test")]
+    groups.append(("transfer, heights the library lacks", lacking_tests))
+    for name, mine in groups:
+        if not mine:
+            continue
+        diffs = [t["median_difference"] for t in mine]
+        lines.append(
+            f"- **{name}** ({len(mine)} cells, design {method}): against retrieval a higher "
+            f"paired median in {sum(d > 0 for d in diffs)}, lower in "
+            f"{sum(d < 0 for d in diffs)}, equal in {sum(d == 0 for d in diffs)}; "
+            f"{sum(t['win'] for t in mine)} significant wins, "
+            f"{sum(t['loss'] for t in mine)} significant losses; mean paired median "
+            f"difference {np.mean(diffs):+.3f}.")
+    return lines + [""]
+
+
+def _verdict(test: dict) -> str:
+    return "win" if test["win"] else "loss" if test["loss"] else "no significant difference"
 
 
 def _best_median(runs: dict[tuple, dict[int, float]], phase: str, candidates: list[int]) -> int:
