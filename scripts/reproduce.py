@@ -215,12 +215,21 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
     kept += transfer_choices(rows, rankings)
     chosen, gaps = choose_transfer(kept, designs, split)
     tests = transfer_tests(kept, split, transfer_method(chosen))
-    lacking = exp.transfer_at_lacking_heights(cross, chosen)
-    lacking_tests = paired_tests(lacking, "transfer", ("retrieval",))
-    write_csv(out / "transfer_tests.csv", [t | {"held_out": "context"} for t in tests]
-              + [t | {"held_out": "height", "split": "test"} for t in lacking_tests])
-    write_csv(out / "transfer_lacking_heights.csv", lacking)
-    lines += transfer_report(kept, tests, split, chosen, gaps, lacking, lacking_tests)
+    robots = {ex.morphology.name: ex.morphology for ex in library}
+    elsewhere = {}  # held-out kind: (rows, tests), every cell a test one
+    for kind, cells, without in (
+            ("height", [(r, h) for r in config.robots for h in config.lacking_heights], False),
+            ("robot", [(r, h) for r in sorted(robots) for h in config.generalization_heights],
+             True)):
+        judged = []
+        for name, height in tqdm(cells, desc=f"transfer, held-out {kind}s"):
+            judged += exp.transfer_and_retrieval(cross, chosen, robots[name], height, without)
+        elsewhere[kind] = judged, paired_tests(judged, "transfer", ("retrieval",))
+        write_csv(out / f"transfer_held_out_{kind}s.csv", judged)
+    write_csv(out / "transfer_tests.csv", [t | {"held_out": "context"} for t in tests] + [
+        t | {"held_out": kind, "split": "test"} for kind, (_, ts) in elsewhere.items()
+        for t in ts])
+    lines += transfer_report(kept, tests, split, chosen, gaps, elsewhere)
     atomic_write_text(out / "report.md", "\n".join(["# The library's ceiling", "", *header,
                                                    *lines]) + "\n")
     return lines[:1] + ["", "Cell by cell: `library_ceiling/report.md`.", ""] + [

@@ -345,7 +345,7 @@ def test_the_readme_and_results_tables_are_the_committed_runs():
 def test_reproduce_library_ceiling(trained, tmp_path):
     # every library gait on the held-out context, and the same kept gaits as the held-out study
     out = run("reproduce.py", "stages=[paper,ceiling]", "experiment=quick",
-              "experiment.screen={}", f"library.path={trained / 'library.json'}",
+              "experiment.screen={}", "experiment.generalization=true", f"library.path={trained / 'library.json'}",
               f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
               f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -377,3 +377,25 @@ def test_reproduce_library_ceiling(trained, tmp_path):
     assert "| normal 0.040 m | test |" in report
     assert "the library's best gait is among retrieval's candidates in " in report
     assert "`library_ceiling/report.md`" in (tmp_path / "report.md").read_text()
+    # the cross-evaluation: every library gait in every library context, on seeds of its own
+    with open(study / "transfer_rollouts.csv") as f:
+        cross = list(csv.DictReader(f))
+    contexts = {(r["robot"], r["height"]) for r in cross}
+    assert len(cross) == 26 * len(contexts) and len(contexts) > 1
+    assert not {int(r["seed"]) for r in cross} & {r["seed"] for r in rows}
+    assert "## Which library gait transfers" in report and "| 0.01 | 0.05 | 2 |" in report
+    assert "- **transfer, " in (tmp_path / "report.md").read_text()
+    with open(study / "transfer_tests.csv") as f:
+        tests = list(csv.DictReader(f))
+    cells = {(t["held_out"], t["robot"], t["height"]) for t in tests}
+    assert {c for c in cells if c[0] != "robot"} == {("context", "normal", "0.04"),
+                                                     ("height", "normal", "0.025")}
+    assert {c[1] for c in cells if c[0] == "robot"} == {r for r, _ in contexts}
+    # leave one morphology out: retrieval's rollouts are those of the paper stage's
+    with open(study / "transfer_held_out_robots.csv") as f:
+        mine = sorted((r["robot"], r["seed"], r["reward"]) for r in csv.DictReader(f)
+                      if r["method"] == "retrieval")
+    with open(tmp_path / "generalization.csv") as f:
+        theirs = sorted((r["robot"], r["seed"], r["reward"]) for r in csv.DictReader(f)
+                        if r["method"] == "retrieval")
+    assert mine == theirs and mine

@@ -467,23 +467,26 @@ class Experiment:
         order = cross.rank(robot, height, height_scale, length_scale, others, rest)
         return [rest.index(g) for g in order]
 
-    def transfer_at_lacking_heights(self, cross: CrossEvaluation,
-                                    design: tuple[float, float, int]) -> list[dict]:
-        """The transfer ranker's top gaits (``design``'s) and retrieval's, each chosen on the
-        protocol's rollouts and judged on fresh ones, for every robot of the config at every
-        height of :attr:`ExperimentConfig.lacking_heights` (rows as :meth:`figure`'s)."""
+    def transfer_and_retrieval(self, cross: CrossEvaluation, design: tuple[float, float, int],
+                               robot: Morphology, height: float, without_robot: bool = False
+                               ) -> list[dict]:
+        """The transfer ranker's top gaits (``design``'s) and retrieval's for one cell, each
+        chosen on the protocol's rollouts and judged on fresh ones (rows as
+        :meth:`figure`'s). With ``without_robot`` neither sees the robot's own examples nor
+        its contexts (leave one morphology out)."""
         height_scale, length_scale, n = design
+        mine = [ex.morphology.name == robot.name and without_robot for ex in self.library]
+        rest = [ex for ex, out in zip(self.library, mine) if not out]
+        others = torch.tensor([not (without_robot and name == robot.name)
+                               for name, _ in cross.contexts])
+        order = cross.rank(robot, height, height_scale, length_scale, others,
+                           [i for i, out in enumerate(mine) if not out])
         gaits = torch.stack([ex.params_tensor() for ex in self.library])
-        robots = {ex.morphology.name: ex.morphology for ex in self.library}
         rows = []
-        for name in self.config.robots:
-            for height in self.config.lacking_heights:
-                order = cross.rank(robots[name], height, height_scale, length_scale)
-                for method, params in (
-                        ("transfer", gaits[order[:n]]),
-                        ("retrieval", retrieve(self.library, self.spec, robots[name], height,
-                                               self.config.candidates))):
-                    rows += self._judge(method, name, robots[name], height, params)
+        for method, params in (("transfer", gaits[order[:n]]),
+                               ("retrieval", retrieve(rest, self.spec, robot, height,
+                                                      self.config.candidates))):
+            rows += self._judge(method, robot.name, robot, height, params)
         return rows
 
     def _judge(self, method: str, name: str, robot: Morphology, height: float,
@@ -1098,18 +1101,26 @@ def transfer_tests(rows: list[dict], split: dict[tuple, str], method: str) -> li
     return tests
 
 
+#: what :func:`transfer_report` calls each held-out kind beside the held-out contexts
+TRANSFER_ELSEWHERE = {"height": "heights the library lacks (the whole library to regress on and "
+                                "to retrieve from)",
+                      "robot": "robots the library lacks (leave one morphology out: neither "
+                               "method sees the robot's examples or contexts)"}
+
+
 def transfer_report(rows: list[dict], tests: list[dict], split: dict[tuple, str],
-                    chosen: tuple, gaps: dict[tuple, float], lacking: list[dict],
-                    lacking_tests: list[dict]) -> list[str]:
-    """The transfer ranker: every design's validation figure, the chosen one cell by cell
-    on the held-out contexts against retrieval, and at the heights the library lacks.
+                    chosen: tuple, gaps: dict[tuple, float],
+                    elsewhere: dict[str, tuple[list[dict], list[dict]]]) -> list[str]:
+    """The transfer ranker: every design's validation figure, then the chosen one cell by
+    cell against retrieval on the held-out contexts and on the other held-out kinds.
 
     Args:
         rows: :func:`ceiling_choices`'s and :func:`transfer_choices`'s together.
         tests: :func:`transfer_tests`'s for the chosen design.
         chosen, gaps: :func:`choose_transfer`'s.
-        lacking, lacking_tests: :meth:`Experiment.transfer_at_lacking_heights`'s rows and
-            their :func:`paired_tests` against retrieval.
+        elsewhere: per kind of :data:`TRANSFER_ELSEWHERE`, the rows of
+            :meth:`Experiment.transfer_and_retrieval` and their :func:`paired_tests` against
+            retrieval.
     """
     method = transfer_method(chosen)
     validation = sorted({(r["robot"], r["height"]) for r in rows
@@ -1133,28 +1144,18 @@ def transfer_report(rows: list[dict], tests: list[dict], split: dict[tuple, str]
               "verdict |", "|---|---|---|---|---|---|---|"]
     by = {(t["robot"], t["height"]): t for t in tests}
     cells = sorted(by, key=lambda c: (split[c] != "validation", c))
-    for robot, height in cells:
-        t = by[(robot, height)]
-        lines.append(
-            f"| {robot} {height:.3f} m | {split[(robot, height)]} | "
-            f"{median_of(rows, 'fresh', robot=robot, height=height, method=method):.3f} | "
-            f"{median_of(rows, 'fresh', robot=robot, height=height, method='retrieval'):.3f}"
-            f" | {t['median_difference']:+.3f} | {t['holm_p']:.3f} | {_verdict(t)} |")
-    if lacking_tests:
-        lines += ["", "At the heights the library lacks (the whole library to regress on and "
-                  "to retrieve from; every cell is a test, Holm over them):", "",
-                  "| robot | height (m) | transfer | retrieval | median paired difference | p |"
-                  " verdict |", "|---|---|---|---|---|---|---|"]
-        for t in lacking_tests:
-            lines.append(
-                f"| {t['robot']} | {t['height']:g} | "
-                + " | ".join(f"{median_of(lacking, 'fresh', robot=t['robot'], height=t['height'], method=m):.3f}"  # noqa: E501
-                             for m in ("transfer", "retrieval"))
-                + f" | {t['median_difference']:+.3f} | {t['holm_p']:.3f} | {_verdict(t)} |")
-    lines.append("")
+    lines += [_transfer_row(rows, by[c], method, f"{c[0]} {c[1]:.3f} m | {split[c]}")
+              for c in cells]
     groups = [(f"transfer, {part}", [by[c] for c in cells if split[c] == part])
               for part in ("validation", "test")]
-    groups.append(("transfer, heights the library lacks", lacking_tests))
+    for kind, (kind_rows, kind_tests) in elsewhere.items():
+        lines += ["", f"On {TRANSFER_ELSEWHERE[kind]}; every cell a test one, Holm over them:",
+                  "", "| robot | height (m) | transfer | retrieval | median paired difference "
+                  "| p | verdict |", "|---|---|---|---|---|---|---|"]
+        lines += [_transfer_row(kind_rows, t, "transfer", f"{t['robot']} | {t['height']:g}")
+                  for t in kind_tests]
+        groups.append((f"transfer, {TRANSFER_ELSEWHERE[kind].split(' (')[0]}", kind_tests))
+    lines.append("")
     for name, mine in groups:
         if not mine:
             continue
@@ -1167,6 +1168,13 @@ def transfer_report(rows: list[dict], tests: list[dict], split: dict[tuple, str]
             f"{sum(t['loss'] for t in mine)} significant losses; mean paired median "
             f"difference {np.mean(diffs):+.3f}.")
     return lines + [""]
+
+
+def _transfer_row(rows: list[dict], test: dict, method: str, cell: str) -> str:
+    medians = [median_of(rows, "fresh", robot=test["robot"], height=test["height"], method=m)
+               for m in (method, "retrieval")]
+    return (f"| {cell} | {medians[0]:.3f} | {medians[1]:.3f} | "
+            f"{test['median_difference']:+.3f} | {test['holm_p']:.3f} | {_verdict(test)} |")
 
 
 def _verdict(test: dict) -> str:
