@@ -1,7 +1,8 @@
 """The markdown tables docs/results.md and the README quote, generated from a reproduction.
 
     python scripts/results_tables.py results/paper results/beyond \
-        --held-out results/held_out_gaits --heights results/missing_heights
+        --held-out results/held_out_gaits --heights results/missing_heights \
+        --ceiling results/library_ceiling
 
 Reads ``rollouts.csv``, ``paired_tests.csv``, ``held_out_tests.csv`` and ``generalization.csv``
 of a ``dcgait reproduce stages=[paper]`` run (and ``beyond_tests.csv`` of a ``stages=[beyond]``
@@ -11,7 +12,7 @@ significant losses (Holm)", the beyond run's tests of each model against each of
 and the README's one-table summary (the variant the validation contexts chose, judged on the
 test contexts). ``--held-out`` takes the leave-one-context-out tests from another run (one
 with more model variants), ``--heights`` adds the Figs. 5-6 tests of a run at heights the
-library lacks.
+library lacks, ``--ceiling`` the transfer ranker's tests of a ``stages=[ceiling]`` run.
 """
 
 from __future__ import annotations
@@ -110,7 +111,7 @@ def beyond_summary(tests: list[dict]) -> list[str]:
 
 
 def summary(run: Path, beyond: Path | None = None, held_out: Path | None = None,
-            heights: Path | None = None) -> list[str]:
+            heights: Path | None = None, ceiling: Path | None = None) -> list[str]:
     """The README's table: higher median / significant wins / significant losses per study."""
     figs = read(run / "paired_tests.csv")
     rows = [("Figs. 5-6", "beams", figs, "graphical_model", RIVALS, None)]
@@ -140,6 +141,16 @@ def summary(run: Path, beyond: Path | None = None, held_out: Path | None = None,
         tests = [{k: str(v) for k, v in t.items()} for t in
                  paired_tests(gen, "graphical_model", GENERALIZATION_RIVALS)]
         rows.append(("unseen robots", "beams", tests, "graphical_model", RIVALS, None))
+    if ceiling is not None and (ceiling / "transfer_tests.csv").is_file():
+        tests = read(ceiling / "transfer_tests.csv")
+        contexts = [t for t in tests if t["held_out"] == "context"]
+        for kind, study in (("context", "unseen contexts, test"),
+                            ("height", "heights the library lacks"), ("robot", "unseen robots")):
+            mine = [t for t in tests if t["held_out"] == kind]
+            if mine:
+                rows.append((study, "transfer ranker (chosen on validation)", mine,
+                             contexts[0]["method"] if kind == "context" else "transfer",
+                             RIVALS, "test"))
     if beyond is not None:
         tests = read(beyond / "beyond_tests.csv")
         for case, study in (("unseen", "unseen robots, expanded model"),
@@ -163,6 +174,8 @@ def main() -> None:
     parser.add_argument("--held-out", type=Path, help="the leave-one-context-out run to quote")
     parser.add_argument("--heights", type=Path, help="a Figs. 5-6 run at heights the library "
                         "lacks")
+    parser.add_argument("--ceiling", type=Path, help="a stages=[ceiling] run (its transfer "
+                        "ranker's tests)")
     args = parser.parse_args()
     run, held_run = args.run, args.held_out or args.run
     print("\n".join(medians(read(run / "rollouts.csv"))))
@@ -190,7 +203,7 @@ def main() -> None:
     if args.beyond is not None:
         print("\n" + "\n".join(beyond_summary(read(args.beyond / "beyond_tests.csv"))))
     print("\nCells with a higher median / significant wins / significant losses (Holm):\n")
-    print("\n".join(summary(run, args.beyond, args.held_out, args.heights)))
+    print("\n".join(summary(run, args.beyond, args.held_out, args.heights, args.ceiling)))
 
 
 if __name__ == "__main__":

@@ -330,7 +330,7 @@ def test_the_readme_and_results_tables_are_the_committed_runs():
     # The README's summary and docs/results.md's Figs. 5-6 medians are pasted from
     # results_tables.py's output on the committed results; they must still be what it prints.
     out = run("results_tables.py", "results/paper", "results/beyond",
-              "--heights", "results/missing_heights")
+              "--heights", "results/missing_heights", "--ceiling", "results/library_ceiling")
     assert out.returncode == 0, out.stderr[-2000:]
     tables = _tables(out.stdout)
     summary = [t for t in tables if t.startswith("| study | model | random | retrieval |")]
@@ -345,7 +345,8 @@ def test_the_readme_and_results_tables_are_the_committed_runs():
 def test_reproduce_library_ceiling(trained, tmp_path):
     # every library gait on the held-out context, and the same kept gaits as the held-out study
     out = run("reproduce.py", "stages=[paper,ceiling]", "experiment=quick",
-              "experiment.screen={}", "experiment.generalization=true", f"library.path={trained / 'library.json'}",
+              "experiment.screen={}", "experiment.generalization=true",
+              f"library.path={trained / 'library.json'}",
               f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
               f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -399,3 +400,7 @@ def test_reproduce_library_ceiling(trained, tmp_path):
         theirs = sorted((r["robot"], r["seed"], r["reward"]) for r in csv.DictReader(f)
                         if r["method"] == "retrieval")
     assert mine == theirs and mine
+    tables = run("results_tables.py", str(tmp_path), "--ceiling", str(study))
+    assert tables.returncode == 0, tables.stderr[-2000:]
+    assert "| heights the library lacks (1 cells) | transfer ranker (chosen on validation) | " \
+           "– | " in tables.stdout

@@ -1166,8 +1166,16 @@ def transfer_report(rows: list[dict], tests: list[dict], split: dict[tuple, str]
             f"{sum(d < 0 for d in diffs)}, equal in {sum(d == 0 for d in diffs)}; "
             f"{sum(t['win'] for t in mine)} significant wins, "
             f"{sum(t['loss'] for t in mine)} significant losses; mean paired median "
-            f"difference {np.mean(diffs):+.3f}.")
+            f"difference {np.mean(diffs):+.3f}; across the cells (each cell's paired median "
+            f"one pair, ties dropped) Wilcoxon p = {_across_cells(diffs):.3f}.")
     return lines + [""]
+
+
+def _across_cells(diffs: list[float]) -> float:
+    """Two-sided Wilcoxon signed-rank p of the cells' paired medians (1 when all are 0)."""
+    from scipy.stats import wilcoxon
+
+    return 1.0 if not np.any(diffs) else float(wilcoxon(diffs).pvalue)
 
 
 def _transfer_row(rows: list[dict], test: dict, method: str, cell: str) -> str:
