@@ -54,6 +54,7 @@ from dcgait.studies.paper import (
     BASELINES,
     GENERALIZATION_RIVALS,
     LABELS,
+    TRANSFER_KINDS,
     Experiment,
     ExperimentConfig,
     anova,
@@ -70,7 +71,6 @@ from dcgait.studies.paper import (
     rollouts_to_reach,
     summarize,
     transfer_choices,
-    transfer_method,
     transfer_report,
     transfer_tests,
 )
@@ -214,22 +214,15 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
             rankings[(h, s, k)][(held.morphology.name, held.obstacle_height)] = orders[(h, s)]
     kept += transfer_choices(rows, rankings)
     chosen, gaps = choose_transfer(kept, designs, split)
-    tests = transfer_tests(kept, split, transfer_method(chosen))
-    robots = {ex.morphology.name: ex.morphology for ex in library}
-    elsewhere = {}  # held-out kind: (rows, tests), every cell a test one
-    for kind, cells, without in (
-            ("height", [(r, h) for r in config.robots for h in config.lacking_heights], False),
-            ("robot", [(r, h) for r in sorted(robots) for h in config.generalization_heights],
-             True)):
-        judged = []
-        for name, height in tqdm(cells, desc=f"transfer, held-out {kind}s"):
-            judged += exp.transfer_and_retrieval(cross, chosen, robots[name], height, without)
-        elsewhere[kind] = judged, paired_tests(judged, "transfer", ("retrieval",))
-        write_csv(out / f"transfer_held_out_{kind}s.csv", judged)
-    write_csv(out / "transfer_tests.csv", [t | {"held_out": "context"} for t in tests] + [
-        t | {"held_out": kind, "split": "test"} for kind, (_, ts) in elsewhere.items()
-        for t in ts])
-    lines += transfer_report(kept, tests, split, chosen, gaps, elsewhere)
+    judged = {}
+    for kind in TRANSFER_KINDS:
+        judged[kind] = []
+        for cell in tqdm(exp.transfer_cells(kind), desc=f"transfer, held-out {kind}s"):
+            judged[kind] += exp.transfer_cell(cross, chosen, *cell)
+        write_csv(out / f"transfer_held_out_{kind}s.csv", judged[kind])
+    tests = transfer_tests(judged, split)
+    write_csv(out / "transfer_tests.csv", tests)
+    lines += transfer_report(kept, split, chosen, gaps, judged, tests)
     atomic_write_text(out / "report.md", "\n".join(["# The library's ceiling", "", *header,
                                                    *lines]) + "\n")
     return lines[:1] + ["", "Cell by cell: `library_ceiling/report.md`.", ""] + [

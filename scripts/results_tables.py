@@ -143,13 +143,11 @@ def summary(run: Path, beyond: Path | None = None, held_out: Path | None = None,
         rows.append(("unseen robots", "beams", tests, "graphical_model", RIVALS, None))
     if ceiling is not None and (ceiling / "transfer_tests.csv").is_file():
         tests = read(ceiling / "transfer_tests.csv")
-        contexts = [t for t in tests if t["held_out"] == "context"]
         for kind, study in (("context", "unseen contexts, test"),
                             ("height", "heights the library lacks"), ("robot", "unseen robots")):
             mine = [t for t in tests if t["held_out"] == kind]
             if mine:
-                rows.append((study, "transfer ranker (chosen on validation)", mine,
-                             contexts[0]["method"] if kind == "context" else "transfer",
+                rows.append((study, "transfer ranker (chosen on validation)", mine, "transfer",
                              RIVALS, "test"))
     if beyond is not None:
         tests = read(beyond / "beyond_tests.csv")

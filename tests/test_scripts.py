@@ -392,15 +392,22 @@ def test_reproduce_library_ceiling(trained, tmp_path):
     assert {c for c in cells if c[0] != "robot"} == {("context", "normal", "0.04"),
                                                      ("height", "normal", "0.025")}
     assert {c[1] for c in cells if c[0] == "robot"} == {r for r, _ in contexts}
-    # leave one morphology out: retrieval's rollouts are those of the paper stage's
-    with open(study / "transfer_held_out_robots.csv") as f:
-        mine = sorted((r["robot"], r["seed"], r["reward"]) for r in csv.DictReader(f)
-                      if r["method"] == "retrieval")
-    with open(tmp_path / "generalization.csv") as f:
-        theirs = sorted((r["robot"], r["seed"], r["reward"]) for r in csv.DictReader(f)
-                        if r["method"] == "retrieval")
-    assert mine == theirs and mine
+    assert {t["baseline"] for t in tests} == {"retrieval", "random", "context_free", "ga",
+                                              "ga_snapped"}
+    # each rival's rollouts are those of the study of its kind
+    for kind, theirs, match in (("contexts", "held_out_rollouts.csv", ("normal", "0.04")),
+                                ("robots", "generalization.csv", None)):
+        with open(study / f"transfer_held_out_{kind}.csv") as f:
+            mine = list(csv.DictReader(f))
+        with open(tmp_path / theirs) as f:
+            other = list(csv.DictReader(f))
+        for method in ("retrieval", "random", "context_free", "ga"):
+            pick = [sorted((r["robot"], r["height"], r["phase"], r["seed"], r["reward"])
+                           for r in rs if r["method"] == method and r["chosen"] == "True"
+                           and (match is None or (r["robot"], r["height"]) == match))
+                    for rs in (mine, other)]
+            assert pick[0] == pick[1] and pick[0], (kind, method)
     tables = run("results_tables.py", str(tmp_path), "--ceiling", str(study))
     assert tables.returncode == 0, tables.stderr[-2000:]
     assert "| heights the library lacks (1 cells) | transfer ranker (chosen on validation) | " \
-           "– | " in tables.stdout
+           in tables.stdout

@@ -148,7 +148,8 @@ LABELS = {**PROPOSERS.labels(),
           "graphical_model_refined": "graphical model, library gaits refined",
           "graphical_model_refined_first": "graphical model, top library gait refined",
           "retrieval_first": "retrieval, nearest gait only",
-          "context_free_first": "context-free, first beam only"}
+          "context_free_first": "context-free, first beam only",
+          "transfer": "transfer ranker"}
 #: the model's variants in :meth:`Experiment.leave_one_context_out`, each choosing among several
 #: candidates
 HELD_OUT_VARIANTS = ("graphical_model", "graphical_model_modes", "graphical_model_gaits",
@@ -460,32 +461,92 @@ class Experiment:
         """For held-out context ``key``: the rest of the library's gaits (their indices in
         the rest, as :meth:`library_ceiling`'s ``candidate``) by the reward the transfer
         regression predicts from every other context, best first."""
-        held = [i for i, ex in enumerate(self.library) if context_key(ex) == key]
-        rest = [i for i, ex in enumerate(self.library) if context_key(ex) != key]
-        robot, height = self.library[held[0]].morphology, self.library[held[0]].obstacle_height
-        others = torch.tensor([c != (robot.name, height) for c in cross.contexts])
-        order = cross.rank(robot, height, height_scale, length_scale, others, rest)
-        return [rest.index(g) for g in order]
+        left_out = [context_key(ex) == key for ex in self.library]
+        held = self.library[left_out.index(True)]
+        rest = [i for i, out in enumerate(left_out) if not out]
+        return [rest.index(g) for g in self._transfer_order(
+            cross, held.morphology, held.obstacle_height, height_scale, length_scale, left_out)]
 
-    def transfer_and_retrieval(self, cross: CrossEvaluation, design: tuple[float, float, int],
-                               robot: Morphology, height: float, without_robot: bool = False
-                               ) -> list[dict]:
-        """The transfer ranker's top gaits (``design``'s) and retrieval's for one cell, each
-        chosen on the protocol's rollouts and judged on fresh ones (rows as
-        :meth:`figure`'s). With ``without_robot`` neither sees the robot's own examples nor
-        its contexts (leave one morphology out)."""
-        height_scale, length_scale, n = design
-        mine = [ex.morphology.name == robot.name and without_robot for ex in self.library]
-        rest = [ex for ex, out in zip(self.library, mine) if not out]
-        others = torch.tensor([not (without_robot and name == robot.name)
-                               for name, _ in cross.contexts])
-        order = cross.rank(robot, height, height_scale, length_scale, others,
-                           [i for i, out in enumerate(mine) if not out])
+    def _transfer_order(self, cross: CrossEvaluation, robot: Morphology, height: float,
+                        height_scale: float, length_scale: float, left_out: list[bool]
+                        ) -> list[int]:
+        """The library indices of the examples not ``left_out``, by the transfer ranker's
+        predicted reward, best first; contexts that only left-out examples were learned for
+        are left out of the regression too."""
+        rest = {(ex.morphology.name, ex.obstacle_height)
+                for ex, out in zip(self.library, left_out) if not out}
+        gone = {(ex.morphology.name, ex.obstacle_height)
+                for ex, out in zip(self.library, left_out) if out} - rest
+        return cross.rank(robot, height, height_scale, length_scale,
+                          torch.tensor([c not in gone for c in cross.contexts]),
+                          [i for i, out in enumerate(left_out) if not out])
+
+    def transfer_cells(self, kind: str) -> list[tuple]:
+        """The cells of one held-out kind of the transfer study, each ``(robot, height,
+        left_out, random, ga)``: which library examples neither the ranker nor a rival may
+        use (``left_out``, one bool each), and the random and GA candidates, drawn as the
+        study of that kind draws them (so their rollouts are that study's).
+
+        Kinds: ``"context"`` (:meth:`held_out_contexts`, as :meth:`leave_one_context_out`),
+        ``"height"`` (every robot of the config at :attr:`ExperimentConfig.lacking_heights`,
+        as the ``heights`` stage's Figs. 5-6) and ``"robot"`` (every library robot at
+        :attr:`ExperimentConfig.generalization_heights`, as
+        :meth:`leave_one_morphology_out`).
+        """
+        c, n = self.config, self.config.candidates
+        bounds = {"low": self.random_low, "high": self.random_high}
+        cells = []
+        if kind == "context":
+            for key in self.held_out_contexts():
+                left_out = [context_key(ex) == key for ex in self.library]
+                held = [ex for ex, out in zip(self.library, left_out) if out]
+                cells.append((held[0].morphology, held[0].obstacle_height, left_out,
+                              random_params(n, self.plan.held_out_context_generator(),
+                                            symmetric=True, **bounds),
+                              max(held, key=lambda ex: ex.reward).params_tensor()[None]))
+        elif kind == "height":
+            for name in c.robots:
+                robot = Morphology.preset(name)
+                for h_index, height in enumerate(c.lacking_heights):
+                    generator = self.plan.cell_generator(h_index, c.methods().index("random"))
+                    cells.append((robot, height, [False] * len(self.library),
+                                  random_params(n, generator, symmetric=True, **bounds),
+                                  self.ga_gait(robot, height).params_tensor()[None]))
+        elif kind == "robot":
+            robots = {ex.morphology.name: ex.morphology for ex in self.library}
+            for name in sorted(robots):
+                for h_index, height in enumerate(c.generalization_heights):
+                    cells.append((robots[name], height,
+                                  [ex.morphology.name == name for ex in self.library],
+                                  random_params(n, self.plan.held_out_robot_generator(h_index),
+                                                **bounds),
+                                  self.ga_gait(robots[name], height).params_tensor()[None]))
+        else:
+            raise ValueError(f"transfer kind={kind!r}: use context, height or robot")
+        return cells
+
+    def transfer_cell(self, cross: CrossEvaluation, design: tuple[float, float, int],
+                      robot: Morphology, height: float, left_out: list[bool],
+                      random: torch.Tensor, ga: torch.Tensor) -> list[dict]:
+        """The transfer ranker's top gaits (``design``'s) beside random, retrieval, the
+        context-free model, the GA gait and it on the grid, for one cell of
+        :meth:`transfer_cells`: each chosen on the protocol's rollouts and judged on fresh
+        ones (rows as :meth:`figure`'s). Neither the ranker nor retrieval nor the
+        context-free model sees a ``left_out`` example, nor the ranker a context that only
+        left-out examples were learned for."""
+        height_scale, length_scale, top = design
+        n = self.config.candidates
+        rest = [ex for ex, out in zip(self.library, left_out) if not out]
+        order = self._transfer_order(cross, robot, height, height_scale, length_scale,
+                                     left_out)
         gaits = torch.stack([ex.params_tensor() for ex in self.library])
+        levels, _ = beam_search(marginal_table(rest, self.discretization), n)
+        proposals = {"transfer": gaits[order[:top]], "random": random,
+                     "retrieval": retrieve(rest, self.spec, robot, height, n),
+                     "context_free": self.discretization.to_values(levels).double(),
+                     "ga": ga, "ga_snapped": self.discretization.snap(ga[0])[None]}
         rows = []
-        for method, params in (("transfer", gaits[order[:n]]),
-                               ("retrieval", retrieve(rest, self.spec, robot, height,
-                                                      self.config.candidates))):
+        for method, params in proposals.items():
             rows += self._judge(method, robot.name, robot, height, params)
         return rows
 
@@ -1080,7 +1141,8 @@ def transfer_choices(rows: list[dict], rankings: dict[tuple, dict[tuple, list[in
 def choose_transfer(rows: list[dict], designs: list[tuple], split: dict[tuple, str]
                     ) -> tuple[tuple, dict[tuple, float]]:
     """The design of highest mean fresh median less retrieval's over the validation contexts
-    (the first among equals), and every design's mean there.
+    (the first among equals; the first design when there are none), and every design's mean
+    there.
 
     Args:
         rows: :func:`ceiling_choices`'s and :func:`transfer_choices`'s together.
@@ -1088,41 +1150,53 @@ def choose_transfer(rows: list[dict], designs: list[tuple], split: dict[tuple, s
     validation = sorted({(r["robot"], r["height"]) for r in rows
                          if split[(r["robot"], r["height"])] == "validation"})
     gaps = {d: _mean_gap(rows, validation, transfer_method(d)) for d in designs}
+    if not validation:  # a smoke run: nothing to choose on
+        return designs[0], gaps
     return max(designs, key=lambda d: gaps[d]), gaps
 
 
-def transfer_tests(rows: list[dict], split: dict[tuple, str], method: str) -> list[dict]:
-    """:func:`paired_tests` of ``method`` against retrieval, Holm over each split's cells
-    (each test gets its ``split``)."""
+#: the held-out kinds of the transfer study (:meth:`Experiment.transfer_cells`), as the
+#: report names them
+TRANSFER_KINDS = {"context": "contexts held out one at a time",
+                  "height": "heights the library lacks",
+                  "robot": "robots the library lacks (leave one morphology out)"}
+#: the transfer ranker's rivals (:meth:`Experiment.transfer_cell`)
+TRANSFER_RIVALS = ("retrieval", "random", "context_free", "ga", "ga_snapped")
+
+
+def transfer_tests(judged: dict[str, list[dict]], split: dict[tuple, str]) -> list[dict]:
+    """:func:`paired_tests` of the transfer ranker against each of :data:`TRANSFER_RIVALS`
+    per held-out kind, Holm over the cells of each split (held-out contexts: validation and
+    test; the other kinds are all test); each test gets ``held_out`` (the kind) and
+    ``split``.
+
+    Args:
+        judged: kind to :meth:`Experiment.transfer_cell`'s rows of its cells.
+        split: (robot, height) of each held-out context to "validation" or "test".
+    """
     tests = []
-    for part in ("validation", "test"):
-        mine = [r for r in rows if split[(r["robot"], r["height"])] == part]
-        tests += [t | {"split": part} for t in paired_tests(mine, method, ("retrieval",))]
+    for kind, rows in judged.items():
+        parts = ("validation", "test") if kind == "context" else ("test",)
+        for part in parts:
+            mine = [r for r in rows if kind != "context"
+                    or split[(r["robot"], r["height"])] == part]
+            tests += [t | {"held_out": kind, "split": part}
+                      for t in paired_tests(mine, "transfer", TRANSFER_RIVALS)]
     return tests
 
 
-#: what :func:`transfer_report` calls each held-out kind beside the held-out contexts
-TRANSFER_ELSEWHERE = {"height": "heights the library lacks (the whole library to regress on and "
-                                "to retrieve from)",
-                      "robot": "robots the library lacks (leave one morphology out: neither "
-                               "method sees the robot's examples or contexts)"}
-
-
-def transfer_report(rows: list[dict], tests: list[dict], split: dict[tuple, str],
-                    chosen: tuple, gaps: dict[tuple, float],
-                    elsewhere: dict[str, tuple[list[dict], list[dict]]]) -> list[str]:
+def transfer_report(rows: list[dict], split: dict[tuple, str], chosen: tuple,
+                    gaps: dict[tuple, float], judged: dict[str, list[dict]],
+                    tests: list[dict]) -> list[str]:
     """The transfer ranker: every design's validation figure, then the chosen one cell by
-    cell against retrieval on the held-out contexts and on the other held-out kinds.
+    cell against its rivals on each held-out kind.
 
     Args:
-        rows: :func:`ceiling_choices`'s and :func:`transfer_choices`'s together.
-        tests: :func:`transfer_tests`'s for the chosen design.
+        rows: :func:`ceiling_choices`'s and :func:`transfer_choices`'s together (the
+            designs' validation figures).
         chosen, gaps: :func:`choose_transfer`'s.
-        elsewhere: per kind of :data:`TRANSFER_ELSEWHERE`, the rows of
-            :meth:`Experiment.transfer_and_retrieval` and their :func:`paired_tests` against
-            retrieval.
+        judged, tests: :func:`transfer_tests`'s arguments and result.
     """
-    method = transfer_method(chosen)
     validation = sorted({(r["robot"], r["height"]) for r in rows
                          if split[(r["robot"], r["height"])] == "validation"})
     lines = ["## Which library gait transfers: the transfer ranker", "",
@@ -1138,37 +1212,52 @@ def transfer_report(rows: list[dict], tests: list[dict], split: dict[tuple, str]
              "retrieval |", "|---|---|---|---|"]
     lines += [f"| {h:g} | {s:g} | {k} | {gaps[(h, s, k)]:+.3f}"
               + (" (chosen)" if (h, s, k) == chosen else "") + " |" for h, s, k in gaps]
-    lines += ["", "The chosen design on every held-out context; fresh-rollout medians, p: "
-              "paired Wilcoxon against retrieval, Holm over each split's cells.", "",
-              "| context | split | transfer | retrieval | median paired difference | p | "
-              "verdict |", "|---|---|---|---|---|---|---|"]
-    by = {(t["robot"], t["height"]): t for t in tests}
-    cells = sorted(by, key=lambda c: (split[c] != "validation", c))
-    lines += [_transfer_row(rows, by[c], method, f"{c[0]} {c[1]:.3f} m | {split[c]}")
-              for c in cells]
-    groups = [(f"transfer, {part}", [by[c] for c in cells if split[c] == part])
-              for part in ("validation", "test")]
-    for kind, (kind_rows, kind_tests) in elsewhere.items():
-        lines += ["", f"On {TRANSFER_ELSEWHERE[kind]}; every cell a test one, Holm over them:",
-                  "", "| robot | height (m) | transfer | retrieval | median paired difference "
-                  "| p | verdict |", "|---|---|---|---|---|---|---|"]
-        lines += [_transfer_row(kind_rows, t, "transfer", f"{t['robot']} | {t['height']:g}")
-                  for t in kind_tests]
-        groups.append((f"transfer, {TRANSFER_ELSEWHERE[kind].split(' (')[0]}", kind_tests))
-    lines.append("")
-    for name, mine in groups:
-        if not mine:
-            continue
-        diffs = [t["median_difference"] for t in mine]
-        lines.append(
-            f"- **{name}** ({len(mine)} cells, design {method}): against retrieval a higher "
-            f"paired median in {sum(d > 0 for d in diffs)}, lower in "
-            f"{sum(d < 0 for d in diffs)}, equal in {sum(d == 0 for d in diffs)}; "
-            f"{sum(t['win'] for t in mine)} significant wins, "
-            f"{sum(t['loss'] for t in mine)} significant losses; mean paired median "
-            f"difference {np.mean(diffs):+.3f}; across the cells (each cell's paired median "
-            f"one pair, ties dropped) Wilcoxon p = {_across_cells(diffs):.3f}.")
-    return lines + [""]
+    by = {(t["held_out"], t["robot"], t["height"], t["baseline"]): t for t in tests}
+    methods = ("transfer", *TRANSFER_RIVALS)
+    bullets = []
+    for kind, judged_rows in judged.items():
+        cells = sorted({(r["robot"], r["height"]) for r in judged_rows},
+                       key=lambda c: (kind == "context" and split[c] != "validation", c))
+        part = {c: split[c] if kind == "context" else "test" for c in cells}
+        lines += ["", f"The chosen design ({transfer_method(chosen)}) on the "
+                  f"{TRANSFER_KINDS[kind]}: fresh-rollout medians; Δ: the median paired "
+                  "difference, p: Wilcoxon, Holm over the cells of each split.", "",
+                  "| cell | split | " + " | ".join(LABELS[m] for m in methods)
+                  + " | vs retrieval: Δ, p | vs random: Δ, p |",
+                  "|---|---" + "|---" * (len(methods) + 2) + "|"]
+        for robot, height in cells:
+            med = [median_of(judged_rows, "fresh", robot=robot, height=height, method=m)
+                   for m in methods]
+            vs = [by[(kind, robot, height, b)] for b in ("retrieval", "random")]
+            lines.append(f"| {robot} {height:.3f} m | {part[(robot, height)]} | "
+                         + " | ".join(f"{m:.3f}" for m in med) + " | "
+                         + " | ".join(f"{t['median_difference']:+.3f}, {t['holm_p']:.3f}"
+                                      + _mark(t) for t in vs) + " |")
+        for name in dict.fromkeys(part.values()):
+            mine = [c for c in cells if part[c] == name]
+            against = {b: [by[(kind, r, h, b)] for r, h in mine]
+                       for b in ("retrieval", "random")}
+            diffs = [t["median_difference"] for t in against["retrieval"]]
+            bullets.append(
+                f"- **transfer, {TRANSFER_KINDS[kind].split(' (')[0]}"
+                + (f", {name}" if kind == "context" else "") + f"** ({len(mine)} cells): "
+                f"against retrieval a higher paired median in {sum(d > 0 for d in diffs)}, "
+                f"lower in {sum(d < 0 for d in diffs)}, equal in {sum(d == 0 for d in diffs)}"
+                f" ({_counts(against['retrieval'])}; mean {np.mean(diffs):+.3f}; across the "
+                f"cells, each cell's paired median one pair, Wilcoxon p = "
+                f"{_across_cells(diffs):.3f}); against random higher in "
+                f"{sum(t['median_difference'] > 0 for t in against['random'])} "
+                f"({_counts(against['random'])}).")
+    return lines + ["", "Significant (Holm p < 0.05): * a win, † a loss.", "", *bullets, ""]
+
+
+def _mark(test: dict) -> str:
+    return " *" if test["win"] else " †" if test["loss"] else ""
+
+
+def _counts(tests: list[dict]) -> str:
+    return (f"{sum(t['win'] for t in tests)} significant wins, "
+            f"{sum(t['loss'] for t in tests)} losses")
 
 
 def _across_cells(diffs: list[float]) -> float:
@@ -1176,17 +1265,6 @@ def _across_cells(diffs: list[float]) -> float:
     from scipy.stats import wilcoxon
 
     return 1.0 if not np.any(diffs) else float(wilcoxon(diffs).pvalue)
-
-
-def _transfer_row(rows: list[dict], test: dict, method: str, cell: str) -> str:
-    medians = [median_of(rows, "fresh", robot=test["robot"], height=test["height"], method=m)
-               for m in (method, "retrieval")]
-    return (f"| {cell} | {medians[0]:.3f} | {medians[1]:.3f} | "
-            f"{test['median_difference']:+.3f} | {test['holm_p']:.3f} | {_verdict(test)} |")
-
-
-def _verdict(test: dict) -> str:
-    return "win" if test["win"] else "loss" if test["loss"] else "no significant difference"
 
 
 def _best_median(runs: dict[tuple, dict[int, float]], phase: str, candidates: list[int]) -> int:
