@@ -3,7 +3,8 @@
     python scripts/reproduce.py                      # the paper's protocol, then beyond it
     python scripts/reproduce.py stages=[heights]     # only the heights the library lacks
     python scripts/reproduce.py stages=[beyond]      # only unseen robots and failed joints
-    python scripts/reproduce.py stages=[ceiling]     # what choosing library gaits can reach
+    python scripts/reproduce.py stages=[ceiling]     # what choosing library gaits can reach,
+                                                     # and the transfer ranker
     python scripts/reproduce.py experiment=quick beyond=quick   # a smoke run of all
 
 Writes into the Hydra run directory: ``rollouts.csv`` (every rollout), ``fig5_normal.png`` /
@@ -12,8 +13,9 @@ Writes into the Hydra run directory: ``rollouts.csv`` (every rollout), ``fig5_no
 the same Figs. 5-6 files and a ``report.md`` in ``missing_heights/``; for the ``beyond`` stage
 (:mod:`dcgait.studies.beyond`) ``beyond_rollouts.csv``, ``beyond_efficiency.csv``,
 ``beyond_unseen.png``, ``beyond_damaged.png``, ``beyond_efficiency.png``; for the ``ceiling``
-stage ``ceiling_rollouts.csv``, ``ceiling_tests.csv`` and a ``report.md`` in
-``library_ceiling/``; and
+stage ``ceiling_rollouts.csv``, ``ceiling_tests.csv``, the cross-evaluation
+``transfer_rollouts.csv``, the transfer ranker's ``transfer_held_out_<kind>s.csv`` and
+``transfer_tests.csv``, and a ``report.md`` in ``library_ceiling/``; and
 ``provenance.json`` and ``report.md``, which sets each of the paper's claims beside what was
 measured.
 """

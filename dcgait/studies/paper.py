@@ -32,6 +32,14 @@ since the best-so-far of many candidates on 2 rollouts is mostly their luck.
 **Generalization.** Leave one morphology out: train without any example of one robot, infer
 for it, compare with random sampling under the same protocol (chosen on the protocol's
 rollouts, judged on fresh ones).
+
+**Which library gait transfers.** :meth:`Experiment.library_ceiling` rolls every library gait
+out on each held-out context; :meth:`Experiment.cross_evaluation` every library gait in every
+library context on seeds of their own, from which the transfer ranker
+(:mod:`dcgait.transfer`) predicts a gait's reward in a context it was not learned for. Its
+designs are chosen on the validation contexts from the ceiling's rollouts
+(:func:`choose_transfer`); the chosen one is judged beside every rival on held-out contexts,
+heights and robots (:meth:`Experiment.transfer_cell`).
 """
 
 from __future__ import annotations
