@@ -10,11 +10,11 @@ from dcgait.seeds import SeedPlan
 def test_the_parts_seed_ranges_are_disjoint_and_follow_the_base():
     plan = SeedPlan(1_000_000)
     parts = {"protocol": plan.protocol(64), "screen": plan.screen(64), "fresh": plan.fresh(64),
-             "efficiency": plan.efficiency(64)}
+             "efficiency": plan.efficiency(64), "transfer": plan.transfer(64)}
     every = [s for seeds in parts.values() for s in seeds]
     assert len(set(every)) == len(every)
     assert plan.protocol(2) == [1_000_000, 1_000_001] and plan.fresh(1) == [1_000_200]
-    assert SeedPlan(2_000_000).screen(1) == [2_000_100]
+    assert SeedPlan(2_000_000).screen(1) == [2_000_100] and plan.transfer(1) == [1_000_600]
 
 
 def test_generators_are_seeded_per_part_and_cell():
