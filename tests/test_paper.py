@@ -61,6 +61,18 @@ def test_random_params_are_symmetric_inside_the_given_range():
     assert not torch.equal(free, free.transpose(1, 2))
 
 
+@pytest.mark.parametrize("setting, message", [
+    ({"transfer_height_scales": (0.0,)}, r"experiment.transfer_height_scales=\[0.0\]"),
+    ({"transfer_length_scales": ()}, "experiment.transfer_length_scales=.*positive lengths"),
+    ({"transfer_candidates": (3, 9)}, r"transfer_candidates=\[3, 9\]: .* \(8\)"),
+    ({"transfer_rollouts": 0}, "experiment.transfer_rollouts=0: give a positive count")])
+def test_a_bad_transfer_design_is_one_line_naming_the_key(setting, message):
+    from dcgait.studies.paper import ExperimentConfig
+
+    with pytest.raises(ValueError, match=message):
+        ExperimentConfig(**setting)
+
+
 def test_a_bad_screening_budget_is_one_line_naming_the_key():
     import pytest
 

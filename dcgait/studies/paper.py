@@ -53,6 +53,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from .._checks import is_int
 from ..cpg import NUM_PARAMS, param_bounds
 from ..evaluators import Evaluator
 from ..factor_graph import FactorGraph, context_key, marginal_table, train
@@ -211,6 +212,20 @@ class ExperimentConfig:
 
     def __post_init__(self) -> None:
         check_screen_budget(self.screen, "experiment.screen")
+        for name in ("transfer_height_scales", "transfer_length_scales"):
+            values = getattr(self, name)
+            if not values or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
+                                     and math.isfinite(v) and v > 0 for v in values):
+                raise ValueError(f"experiment.{name}={list(values)!r}: give one or more "
+                                 f"positive lengths in metres")
+        if not self.transfer_candidates or not all(
+                is_int(k) and 0 < k <= self.candidates for k in self.transfer_candidates):
+            raise ValueError(f"experiment.transfer_candidates={list(self.transfer_candidates)!r}"
+                             f": give counts from 1 to experiment.candidates ({self.candidates})")
+        if self.transfer_rollouts is not None and not (is_int(self.transfer_rollouts)
+                                                       and self.transfer_rollouts > 0):
+            raise ValueError(f"experiment.transfer_rollouts={self.transfer_rollouts!r}: give a "
+                             f"positive count, or null for experiment.rollouts")
 
     def methods(self) -> tuple[str, ...]:
         """The paper's four methods, then the screened ones when ``screen`` is set, then the
