@@ -64,7 +64,7 @@ def test_random_params_are_symmetric_inside_the_given_range():
 @pytest.mark.parametrize("setting, message", [
     ({"transfer_height_scales": (0.0,)}, r"experiment.transfer_height_scales=\[0.0\]"),
     ({"transfer_length_scales": ()}, "experiment.transfer_length_scales=.*positive lengths"),
-    ({"transfer_candidates": (3, 9)}, r"transfer_candidates=\[3, 9\]: .* \(8\)"),
+    ({"transfer_candidates": (3, 0)}, r"transfer_candidates=\[3, 0\]: give one or more"),
     ({"transfer_rollouts": 0}, "experiment.transfer_rollouts=0: give a positive count")])
 def test_a_bad_transfer_design_is_one_line_naming_the_key(setting, message):
     from dcgait.studies.paper import ExperimentConfig

@@ -202,7 +202,8 @@ class ExperimentConfig:
     lacking_heights: tuple[float, ...] = (0.015, 0.025, 0.035, 0.045)
     #: the transfer ranker's designs (:mod:`dcgait.transfer`), every combination tried and
     #: one chosen on the validation contexts: the distance's height and length scales
-    #: (metres) and how many of its top gaits the protocol's rollouts choose among
+    #: (metres) and how many of its top gaits the protocol's rollouts choose among (more
+    #: than ``candidates`` spends more rollouts than its rivals)
     transfer_height_scales: tuple[float, ...] = (0.005, 0.01, 0.02)
     transfer_length_scales: tuple[float, ...] = (0.05, 0.2)
     transfer_candidates: tuple[int, ...] = (1, 3, 8)
@@ -219,9 +220,9 @@ class ExperimentConfig:
                 raise ValueError(f"experiment.{name}={list(values)!r}: give one or more "
                                  f"positive lengths in metres")
         if not self.transfer_candidates or not all(
-                is_int(k) and 0 < k <= self.candidates for k in self.transfer_candidates):
+                is_int(k) and k > 0 for k in self.transfer_candidates):
             raise ValueError(f"experiment.transfer_candidates={list(self.transfer_candidates)!r}"
-                             f": give counts from 1 to experiment.candidates ({self.candidates})")
+                             f": give one or more positive counts")
         if self.transfer_rollouts is not None and not (is_int(self.transfer_rollouts)
                                                        and self.transfer_rollouts > 0):
             raise ValueError(f"experiment.transfer_rollouts={self.transfer_rollouts!r}: give a "
