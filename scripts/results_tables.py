@@ -12,7 +12,8 @@ significant losses (Holm)", the beyond run's tests of each model against each of
 and the README's one-table summary (the variant the validation contexts chose, judged on the
 test contexts). ``--held-out`` takes the leave-one-context-out tests from another run (one
 with more model variants), ``--heights`` adds the Figs. 5-6 tests of a run at heights the
-library lacks, ``--ceiling`` the transfer ranker's tests of a ``stages=[ceiling]`` run.
+library lacks, ``--ceiling`` the transfer ranker's tests of a ``stages=[ceiling]`` run (its
+own table and its rows in the summary).
 """
 
 from __future__ import annotations
@@ -110,6 +111,29 @@ def beyond_summary(tests: list[dict]) -> list[str]:
     return lines
 
 
+def transfer_table(tests: list[dict]) -> list[str]:
+    """The transfer ranker on each held-out kind of a ``stages=[ceiling]`` run (test cells):
+    against each rival higher median / significant wins / significant losses, and against
+    retrieval how many are lower, the mean paired median difference and a Wilcoxon across the
+    cells' paired medians."""
+    from dcgait.studies.paper import wilcoxon_p
+
+    lines = ["| held out | vs retrieval | mean paired difference | across cells (Wilcoxon) | "
+             "vs random | vs context-free | vs GA |", "|---" * 7 + "|"]
+    for kind, name in (("context", "contexts, test"), ("height", "heights the library lacks"),
+                       ("robot", "robots the library lacks")):
+        mine = [t for t in tests if t["held_out"] == kind and t["split"] == "test"]
+        diffs = [float(t["median_difference"]) for t in mine if t["baseline"] == "retrieval"]
+        if not diffs:
+            continue
+        lower = sum(d < 0 for d in diffs)
+        others = [cell(mine, "transfer", rival) for rival in ("random", "context_free", "ga")]
+        lines.append(f"| {name} ({len(diffs)} cells) | {cell(mine, 'transfer', 'retrieval')} "
+                     f"({lower or 'none'} lower) | {statistics.mean(diffs):+.3f} | "
+                     f"p = {wilcoxon_p(diffs):.2g} | " + " | ".join(others) + " |")
+    return lines
+
+
 def summary(run: Path, beyond: Path | None = None, held_out: Path | None = None,
             heights: Path | None = None, ceiling: Path | None = None) -> list[str]:
     """The README's table: higher median / significant wins / significant losses per study."""
@@ -200,6 +224,8 @@ def main() -> None:
               f"in {same} of {cells} contexts")
     if args.beyond is not None:
         print("\n" + "\n".join(beyond_summary(read(args.beyond / "beyond_tests.csv"))))
+    if args.ceiling is not None and (args.ceiling / "transfer_tests.csv").is_file():
+        print("\n" + "\n".join(transfer_table(read(args.ceiling / "transfer_tests.csv"))))
     print("\nCells with a higher median / significant wins / significant losses (Holm):\n")
     print("\n".join(summary(run, args.beyond, args.held_out, args.heights, args.ceiling)))
 

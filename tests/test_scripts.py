@@ -340,6 +340,8 @@ def test_the_readme_and_results_tables_are_the_committed_runs():
     results = _tables((REPO / "docs/results.md").read_text())
     # results/paper's two robots come first, then the heights the library lacks
     assert len(medians) == 4 and all(t in results for t in medians[:2])
+    transfer = [t for t in tables if t.startswith("| held out | vs retrieval |")]
+    assert len(transfer) == 1 and transfer[0] in results
 
 
 def test_reproduce_library_ceiling(trained, tmp_path):

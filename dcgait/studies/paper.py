@@ -668,7 +668,6 @@ def paired_tests(rows: list[dict], method: str, baselines: tuple[str, ...],
     each baseline (statsmodels). A cell counts as a win only with ``holm_p < 0.05`` and a
     positive median difference.
     """
-    from scipy.stats import wilcoxon
     from statsmodels.stats.multitest import multipletests
 
     kept: dict[tuple, dict[int, float]] = {}
@@ -684,7 +683,7 @@ def paired_tests(rows: list[dict], method: str, baselines: tuple[str, ...],
             ours, theirs = kept[(robot, height, method)], kept[(robot, height, baseline)]
             seeds = sorted(set(ours) & set(theirs))
             diff = np.array([ours[s] - theirs[s] for s in seeds])
-            p = 1.0 if not np.any(diff) else float(wilcoxon(diff).pvalue)
+            p = wilcoxon_p(diff)
             tests.append({"robot": robot, "height": height, "method": method,
                           "baseline": baseline, "median_difference": float(np.median(diff)),
                           "p": p, "n": len(seeds)})
@@ -1269,7 +1268,7 @@ def transfer_report(rows: list[dict], split: dict[tuple, str], chosen: tuple,
                 f"lower in {sum(d < 0 for d in diffs)}, equal in {sum(d == 0 for d in diffs)}"
                 f" ({_counts(against['retrieval'])}; mean {np.mean(diffs):+.3f}; across the "
                 f"cells, each cell's paired median one pair, Wilcoxon p = "
-                f"{_across_cells(diffs):.3f}); against random higher in "
+                f"{wilcoxon_p(diffs):.3f}); against random higher in "
                 f"{sum(t['median_difference'] > 0 for t in against['random'])} "
                 f"({_counts(against['random'])}).")
     return lines + ["", "Significant (Holm p < 0.05): * a win, † a loss.", "", *bullets, ""]
@@ -1284,8 +1283,9 @@ def _counts(tests: list[dict]) -> str:
             f"{sum(t['loss'] for t in tests)} losses")
 
 
-def _across_cells(diffs: list[float]) -> float:
-    """Two-sided Wilcoxon signed-rank p of the cells' paired medians (1 when all are 0)."""
+def wilcoxon_p(diffs) -> float:
+    """Two-sided Wilcoxon signed-rank p of paired differences (scipy; zeros dropped), 1 when
+    every difference is 0."""
     from scipy.stats import wilcoxon
 
     return 1.0 if not np.any(diffs) else float(wilcoxon(diffs).pvalue)
