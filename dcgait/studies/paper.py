@@ -269,9 +269,10 @@ class Experiment:
         # every reported figure: the kept candidate again, on seeds no selection saw
         self.fresh_seeds = self.plan.fresh(config.fresh_rollouts or config.rollouts)
         self.screen_seeds = self.plan.screen(config.screen.get("screen_rollouts", 0))
-        params = torch.stack([ex.params_tensor() for ex in library])
+        #: every library gait, ``N x 48``, library order
+        self.gaits = torch.stack([ex.params_tensor() for ex in library])
         # "ranges that span the values obtained by the genetic algorithm for each parameter"
-        self.random_low, self.random_high = params.min(0).values, params.max(0).values
+        self.random_low, self.random_high = self.gaits.min(0).values, self.gaits.max(0).values
 
     def world(self, height: float) -> Terrain:
         return Terrain(obstacle_height=height, **self.terrain)
@@ -461,11 +462,10 @@ class Experiment:
         contexts = list(dict.fromkeys((ex.morphology.name, ex.obstacle_height)
                                       for ex in self.library))
         robots = {ex.morphology.name: ex.morphology for ex in self.library}
-        gaits = torch.stack([ex.params_tensor() for ex in self.library])
         seeds = self.plan.transfer(self.config.transfer_rollouts or self.config.rollouts)
         medians, rows = [], []
         for name, height in tqdm(contexts, desc="cross-evaluation", disable=not progress):
-            results, _ = verify(gaits, robots[name], self.world(height), self.evaluator, seeds)
+            results, _ = verify(self.gaits, robots[name], self.world(height), self.evaluator, seeds)
             medians.append([median_reward(rs) for rs in results])
             rows += [{"gait": g, "robot": name, "height": height, "seed": r.seed,
                       "reward": r.reward} for g, rs in enumerate(results) for r in rs]
@@ -563,9 +563,8 @@ class Experiment:
         rest = [ex for ex, out in zip(self.library, left_out) if not out]
         order = self._transfer_order(cross, robot, height, height_scale, length_scale,
                                      left_out)
-        gaits = torch.stack([ex.params_tensor() for ex in self.library])
         levels, _ = beam_search(marginal_table(rest, self.discretization), n)
-        proposals = {"transfer": gaits[order[:top]], "random": random,
+        proposals = {"transfer": self.gaits[order[:top]], "random": random,
                      "retrieval": retrieve(rest, self.spec, robot, height, n),
                      "context_free": self.discretization.to_values(levels).double(),
                      "ga": ga, "ga_snapped": self.discretization.snap(ga[0])[None]}
