@@ -1,4 +1,5 @@
-# scripts/infer.py: infer gaits for a robot and terrain from the trained factor graph.
+# scripts/infer.py: gaits for a robot and terrain from the trained factor graph and the
+# library (conf/search/: default = beams + nearest library gaits, paper = the paper's beams).
 #   python scripts/infer.py robot=tall terrain.obstacle_height=0.03
 #   python scripts/infer.py 'robot.tibia=[0.2,0.2,0.2,0.2,0.2,0.2]' robot.name=mine
 #   python scripts/infer.py 'damage=[LM.femur:locked:0.3]'
@@ -9,6 +10,7 @@ defaults:
   - cpg: default
   - evaluator: pool
   - search: default
+  - library: paper     # library.path: the gaits retrieval proposes (search.retrieved)
   - override hydra/job_logging: dcgait
   - _self_
 # null: the shipped model (dcgait/data/model.pt), or the expanded one with damage features

@@ -14,8 +14,8 @@ from pathlib import Path
 
 #: job -> (script in scripts/, what it does)
 JOBS = {
-    "infer": ("infer.py", "infer 8 gaits for a robot and terrain, roll each out, print the "
-                          "table (beams.json)"),
+    "infer": ("infer.py", "gaits for a robot and terrain: the model's beams and the "
+                          "library's nearest gaits judged by rollouts, the table (beams.json)"),
     "train": ("train.py", "train the factor graph on a library (model.pt, TensorBoard)"),
     "export": ("export.py", "TorchScript and torch.export artifacts for the robot"),
     "build-library": ("build_library.py", "the GA runs of a behavior library (resumable)"),

@@ -650,14 +650,21 @@ def _thresholds(where: str, values) -> list[float]:
 def retrieve(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology, height: float,
              n: int, behavior: str = "walk") -> torch.Tensor:
     """Nearest-neighbour retrieval: the library gaits of the contexts nearest to the query,
-    ``n x 48`` (fewer if the library is smaller), nearest first.
+    ``n x 48`` (fewer if the library is smaller), nearest first (:func:`nearest_examples`)."""
+    return torch.stack([ex.params_tensor()
+                        for ex in nearest_examples(library, spec, robot, height, n, behavior)])
+
+
+def nearest_examples(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology,
+                     height: float, n: int, behavior: str = "walk") -> list[Example]:
+    """The ``n`` library examples of the contexts nearest to the query (fewer if the library
+    is smaller), nearest first.
 
     The distance is the model's own: the number of the spec's boolean context features
     (behavior, height thresholds, leg-geometry thresholds, damage) on which the two contexts
     differ; ties go to the nearer obstacle height, then to the better-rewarded gait.
     """
     query = spec.context_features(robot, height, behavior)
-    scored = sorted(library, key=lambda ex: (
+    return sorted(library, key=lambda ex: (
         int((spec.context_features(ex.morphology, ex.obstacle_height, ex.behavior) != query)
-            .sum()), abs(ex.obstacle_height - height), -ex.reward))
-    return torch.stack([ex.params_tensor() for ex in scored[:n]])
+            .sum()), abs(ex.obstacle_height - height), -ex.reward))[:n]

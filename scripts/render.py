@@ -25,7 +25,8 @@ from dcgait.robot import Morphology
 
 
 def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:
-    """(label, robot, terrain settings, params) from a beams.json file or a library id."""
+    """(label, robot, terrain settings, params) from a beams.json file (its candidate's
+    label, e.g. ``library gait normal_h0.000_s1``) or a library id."""
     source = Path(str(cfg.source))
     if source.suffix == ".json":
         if not source.is_file():
@@ -34,8 +35,9 @@ def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:
         index = doc["chosen"] if cfg.beam is None else int(cfg.beam)
         if not 0 <= index < len(doc["beams"]):
             raise ValueError(f"beam={index}: the file has beams 0..{len(doc['beams']) - 1}")
-        return (f"beam {index}", Morphology(**doc["robot"]), doc["terrain"],
-                torch.tensor(doc["beams"][index]["params"], dtype=torch.float64))
+        candidate = doc["beams"][index]
+        return (candidate.get("label", f"beam {index}"), Morphology(**doc["robot"]),
+                doc["terrain"], torch.tensor(candidate["params"], dtype=torch.float64))
     example = BehaviorLibrary.load(cfg.library.path)[str(cfg.source)]
     return example.id, example.morphology, example.terrain, example.params_tensor()
 

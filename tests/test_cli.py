@@ -49,7 +49,7 @@ def test_every_jobs_help(job, tmp_path):
 def test_job_help_says_what_it_does_with_examples_and_settings(tmp_path):
     out = dcgait("infer", "--help", cwd=tmp_path)
     assert out.returncode == 0, out.stderr
-    assert out.stdout.startswith("dcgait infer: infer 8 gaits")
+    assert out.stdout.startswith("dcgait infer: gaits for a robot and terrain")
     assert "dcgait infer robot=tall" in out.stdout and "python scripts/" not in out.stdout
     assert "Settings (defaults):" in out.stdout and "obstacle_height: 0.0" in out.stdout
     assert not list(tmp_path.iterdir())  # help writes no run folder

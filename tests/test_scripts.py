@@ -39,9 +39,9 @@ def trained(tmp_path_factory):
     return out
 
 
-def test_infer_writes_beams_and_chooses_the_best_median(trained, tmp_path):
-    out = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search.rollouts=3",
-              "render=true", f"hydra.run.dir={tmp_path}", *FAST)
+def test_infer_search_paper_verifies_the_papers_beams(trained, tmp_path):
+    out = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search=paper",
+              "search.rollouts=3", "render=true", f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr
     doc = json.loads((tmp_path / "beams.json").read_text())
     beams = doc["beams"]
@@ -51,11 +51,45 @@ def test_infer_writes_beams_and_chooses_the_best_median(trained, tmp_path):
     assert doc["chosen"] == medians.index(max(medians))
     assert [b["log_likelihood"] for b in beams] == sorted(
         (b["log_likelihood"] for b in beams), reverse=True)
-    assert doc["provenance"]["git_revision"] and "chosen candidate" in out.stdout
+    assert doc["provenance"]["git_revision"] and "library" not in doc["provenance"]
+    assert doc["plan"] == "8 model beams x 3 rollouts: 24 rollouts"
+    assert f"rollout plan: {doc['plan']}" in out.stdout
+    headline = [line for line in out.stdout.splitlines() if line.startswith("chosen: ")]
+    assert len(headline) == 1 and headline[0].startswith(f"chosen: model beam {doc['chosen']} ")
+    assert " m (medians over its 3 rollouts)" in headline[0]
     # the terminal's lines are in the run's log file too, timestamped
-    assert "chosen candidate" in (tmp_path / "infer.log").read_text()
+    assert headline[0] in (tmp_path / "infer.log").read_text()
     assert (tmp_path / "gait.gif").read_bytes()[:6] == b"GIF89a"
-    assert {b["source"] for b in beams} == {"beam"}
+    assert [(b["source"], b["label"], b["provenance"]) for b in beams] == [
+        ("beam", f"model beam {i}", {"beam": i}) for i in range(8)]
+
+
+def test_infer_proposes_beams_and_library_gaits_by_default(trained, tmp_path):
+    out = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search.screen_rollouts=1",
+              "search.keep=2", "search.rollouts=2", f"hydra.run.dir={tmp_path}",
+              *FAST)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads((tmp_path / "beams.json").read_text())
+    candidates = doc["beams"]
+    assert [c["source"] for c in candidates] == ["beam"] * 8 + ["library"] * 8
+    library = [c for c in candidates if c["source"] == "library"]
+    # retrieval's order, nearest first: the shipped library's flat-ground normal gaits lead
+    assert [c["provenance"]["retrieval_rank"] for c in library] == list(range(8))
+    assert {c["provenance"]["id"] for c in library[:2]} == {"normal_h0.000_s0",
+                                                           "normal_h0.000_s1"}
+    assert all(c["label"] == f"library gait {c['provenance']['id']}"
+               and c["log_likelihood"] is None and c["levels"] is None for c in library)
+    assert doc["plan"] == ("16 proposals (8 model beams, 8 library gaits) x 1 rollouts, the 2 "
+                           "best x 2 more: 20 rollouts")
+    assert sorted(len(c["seeds"]) for c in candidates) == [1] * 14 + [3] * 2
+    assert doc["provenance"]["library_sha256"] and doc["provenance"]["model"]
+    assert "faults: none" in out.stdout and "forward y (m)" in out.stdout
+    render = subprocess.run([sys.executable, str(REPO / "scripts" / "render.py"),
+                             f"source={tmp_path / 'beams.json'}", "gif=false",
+                             f"hydra.run.dir={tmp_path / 'render'}", *FAST[1:]], cwd=tmp_path,
+                            capture_output=True, text=True, timeout=600)
+    assert render.returncode == 0, render.stderr[-2000:]
+    assert (tmp_path / "render" / "filmstrip.png").is_file()
 
 
 def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
@@ -94,6 +128,8 @@ def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
     ("terrain.obstacle_height=-0.1", "error: terrain.obstacle_height=-0.1"),
     ("robot.coxa=[0.05,0.05,0.05,0.05,0.05,9]", "error: robot.coxa of leg RB"),
     ("checkpoint=/nonexistent/model.pt", "error: checkpoint /nonexistent/model.pt: no such file"),
+    ("search.retrieved=-1", "error: search.retrieved=-1: need an integer >= 0"),
+    ("library.path=/nonexistent/library.json", "/nonexistent/library.json"),
 ])
 def test_infer_rejects_bad_input_with_one_line(trained, tmp_path, override, message):
     args = [f"checkpoint={trained / 'model.pt'}", f"hydra.run.dir={tmp_path}/run", *FAST]

@@ -3,6 +3,7 @@
 # distributions) on 2 rollouts each, and the 4 best on 8 more; the best median over its 10
 # rollouts is chosen. python scripts/infer.py search=adapt 'damage=[LM.femur:locked:0.3]'
 width: 8
+retrieved: 0           # no library gaits: the draws instead
 candidates: 16
 screen_rollouts: 2
 keep: 4

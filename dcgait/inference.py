@@ -1,0 +1,184 @@
+"""Online inference: proposals from the model and from the library, judged by the same rollouts.
+
+The paper verifies the factor graph's ``width`` beams on 8 rollouts each and keeps the best
+median. A model whose beams fail in a context (a flat table, one broken gait eight times)
+then answers worse than re-using the library, so the default proposal set puts the library's
+nearest gaits (:func:`dcgait.features.nearest_examples`, the retrieval baseline) beside the
+beams; a rollout, not the model, decides between them. Every proposal carries where it came
+from.
+
+A :class:`ProposalPlan` says how many proposals of each source there are and how rollouts
+judge them: with more proposals than beams they are screened in two rounds
+(:func:`dcgait.verify.screen`: ``candidates x screen_rollouts``, the ``keep`` best x
+``rollouts`` more), else every one is rolled out ``rollouts`` times (the paper's
+:func:`dcgait.verify.verify`). Seeds come from the :class:`dcgait.seeds.SeedPlan` of ``seed``,
+so the fresh seeds of a later check (``SeedPlan(seed).fresh``) are apart from the job's.
+
+Example:
+    >>> plan = ProposalPlan.from_mapping({"width": 8, "retrieved": 8, "candidates": 16,
+    ...     "screen_rollouts": 2, "keep": 4, "rollouts": 8, "seed": 1000000})
+    >>> plan.describe()
+    '16 proposals (8 model beams, 8 library gaits) x 2 rollouts, the 4 best x 8 more: 64 rollouts'
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+
+import torch
+from torch import Tensor
+
+from ._checks import is_int
+from .features import nearest_examples
+from .search import infer_candidates
+from .seeds import SeedPlan
+from .verify import SCREEN_KEYS, check_screen_budget, screen, verify
+
+__all__ = ["Proposal", "ProposalPlan", "judge", "propose"]
+
+
+@dataclass(frozen=True)
+class ProposalPlan:
+    """The proposals of one inference and the rollouts that judge them.
+
+    Attributes:
+        width: the model's beams (the paper: 8).
+        retrieved: the library's nearest gaits, after the beams (the paper: 0).
+        candidates: all proposals: the beams, the library gaits, then draws from the model's
+            per-parameter distributions for the rest. More than ``width`` screens them.
+        screen_rollouts: screening: the first round's rollouts of every proposal ...
+        keep: ... and how many of them go on to ``rollouts`` more.
+        rollouts: rollouts per proposal (unscreened) or per finalist (screened).
+        seed: the :class:`~dcgait.seeds.SeedPlan` base of the rollout seeds.
+    """
+
+    width: int
+    retrieved: int
+    candidates: int
+    screen_rollouts: int
+    keep: int
+    rollouts: int
+    seed: int
+
+    @classmethod
+    def from_mapping(cls, cfg: Mapping, where: str = "search") -> ProposalPlan:
+        """Validated plan from a config's ``search`` group; ``ValueError`` naming the key."""
+        names = [f.name for f in fields(cls)]
+        missing = [n for n in names if n not in cfg]
+        if missing or set(cfg) - set(names):
+            raise ValueError(f"{where}: expected keys {', '.join(names)}, got "
+                             f"{', '.join(sorted(cfg))}")
+        for name in names:
+            value, least = cfg[name], 0 if name in ("retrieved", "seed") else 1
+            if not is_int(value) or value < least:
+                raise ValueError(f"{where}.{name}={value!r}: need an integer >= {least}")
+        plan = cls(**{n: int(cfg[n]) for n in names})
+        if plan.candidates < plan.width + plan.retrieved:
+            raise ValueError(f"{where}.candidates={plan.candidates} is less than {where}.width="
+                             f"{plan.width} + {where}.retrieved={plan.retrieved}: the "
+                             f"candidates are the beams, the library gaits, then draws")
+        if plan.screened:
+            check_screen_budget({k: cfg[k] for k in SCREEN_KEYS}, where)
+        return plan
+
+    @property
+    def draws(self) -> int:
+        """Proposals drawn from the model's distributions."""
+        return self.candidates - self.width - self.retrieved
+
+    @property
+    def screened(self) -> bool:
+        """Whether the proposals are judged in two rounds."""
+        return self.candidates > self.width
+
+    @property
+    def total_rollouts(self) -> int:
+        """Rollouts the plan spends, at most (fewer when the library holds fewer gaits)."""
+        if self.screened:
+            return self.candidates * self.screen_rollouts + self.keep * self.rollouts
+        return self.candidates * self.rollouts
+
+    def describe(self) -> str:
+        """The plan in words, e.g. ``16 proposals (8 model beams, 8 library gaits) x 2
+        rollouts, the 4 best x 8 more: 64 rollouts``."""
+        parts = [f"{n} {what}" for n, what in ((self.width, "model beams"),
+                                               (self.retrieved, "library gaits"),
+                                               (self.draws, "model draws")) if n]
+        if not self.screened:
+            return (f"{self.candidates} model beams x {self.rollouts} rollouts: "
+                    f"{self.total_rollouts} rollouts")
+        return (f"{self.candidates} proposals ({', '.join(parts)}) x {self.screen_rollouts} "
+                f"rollouts, the {self.keep} best x {self.rollouts} more: "
+                f"{self.total_rollouts} rollouts")
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """One candidate gait and where it came from.
+
+    Attributes:
+        source: ``"beam"``, ``"library"`` or ``"draw"``.
+        label: for people, e.g. ``model beam 0``, ``library gait normal_h0.000_s0``.
+        params: ``48`` float64 CPG parameters.
+        levels: ``48`` grid levels (the model's proposals), else None.
+        log_likelihood: the model's log-likelihood of ``levels`` (its proposals), else None.
+        provenance: JSON-able: the beam's or draw's index, or the library example's id,
+            context, library reward, GA seed and git revision, and its rank in retrieval.
+    """
+
+    source: str
+    label: str
+    params: Tensor
+    levels: Tensor | None
+    log_likelihood: float | None
+    provenance: dict
+
+
+def propose(model, discretization, library, robot, obstacle_height: float, behavior: str,
+            plan: ProposalPlan) -> list[Proposal]:
+    """The plan's proposals for one context: beams, library gaits, draws, in that order.
+
+    Args:
+        model: the factor graph (its ``spec`` gives the features).
+        discretization: the model's levels.
+        library: the :class:`~dcgait.library.BehaviorLibrary` retrieval proposes from.
+        robot: the :class:`~dcgait.robot.Morphology` (with its faults).
+        obstacle_height: metres.
+
+    Returns:
+        ``width + min(retrieved, len(library)) + draws`` proposals.
+    """
+    model_count = plan.width + plan.draws
+    levels, params, loglik = infer_candidates(
+        model, model.spec, discretization, robot, obstacle_height, behavior, plan.width,
+        model_count, torch.Generator().manual_seed(plan.seed))
+    ours = [Proposal("beam" if i < plan.width else "draw",
+                     f"model beam {i}" if i < plan.width else f"model draw {i - plan.width}",
+                     params[i], levels[i], float(loglik[i]),
+                     {"beam": i} if i < plan.width else {"draw": i - plan.width})
+            for i in range(model_count)]
+    near = nearest_examples(library, model.spec, robot, obstacle_height, plan.retrieved,
+                            behavior)
+    retrieved = [Proposal("library", f"library gait {ex.id}", ex.params_tensor(), None, None,
+                          {"id": ex.id, "robot": ex.morphology.name,
+                           "obstacle_height": ex.obstacle_height, "library_reward": ex.reward,
+                           "ga_seed": ex.seed, "git_revision": ex.provenance.get("git_revision"),
+                           "retrieval_rank": rank})
+                 for rank, ex in enumerate(near)]
+    return [*ours[:plan.width], *retrieved, *ours[plan.width:]]
+
+
+def judge(proposals: list[Proposal], robot, terrain, evaluator, plan: ProposalPlan):
+    """Roll the proposals out as the plan says and keep the best median.
+
+    Returns:
+        ``(results, chosen)``: per proposal its :class:`~dcgait.sim.RolloutResult` list
+        (screening first, then any confirmation) and the kept proposal's index.
+    """
+    seeds = SeedPlan(plan.seed)
+    params = torch.stack([p.params for p in proposals])
+    if plan.screened:
+        return screen(params, robot, terrain, evaluator, seeds.screen(plan.screen_rollouts),
+                      seeds.protocol(plan.rollouts), min(plan.keep, len(proposals)))
+    return verify(params, robot, terrain, evaluator, seeds.protocol(plan.rollouts))

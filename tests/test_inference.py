@@ -1,0 +1,107 @@
+"""The online inference's proposal sets and rollout plans, and the Quickstart's gait walking."""
+
+from __future__ import annotations
+
+import json
+import statistics
+
+import pytest
+import torch
+import yaml
+from conftest import REPO, run, synthetic_library
+
+from dcgait.evaluators import make_evaluator
+from dcgait.factor_graph import FactorGraph
+from dcgait.features import Discretization, FeatureSpec, nearest_examples
+from dcgait.inference import ProposalPlan, judge, propose
+from dcgait.robot import PRESETS, Morphology
+from dcgait.seeds import SeedPlan
+from dcgait.sim import SimConfig, Terrain
+from dcgait.verify import median_reward
+
+SMALL = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/small.yaml").read_text()))
+
+
+def plan(**overrides) -> ProposalPlan:
+    return ProposalPlan.from_mapping({**yaml.safe_load(
+        (REPO / "conf/search/default.yaml").read_text()), **overrides})
+
+
+def test_the_shipped_plans_spend_the_papers_64_rollouts():
+    for name, words in (
+            ("default", "16 proposals (8 model beams, 8 library gaits) x 2 rollouts, the 4 best "
+                        "x 8 more: 64 rollouts"),
+            ("adapt", "16 proposals (8 model beams, 8 model draws) x 2 rollouts, the 4 best x 8 "
+                      "more: 64 rollouts"),
+            ("paper", "8 model beams x 8 rollouts: 64 rollouts")):
+        shipped = ProposalPlan.from_mapping(
+            yaml.safe_load((REPO / f"conf/search/{name}.yaml").read_text()))
+        assert shipped.describe() == words and shipped.total_rollouts == 64
+
+
+@pytest.mark.parametrize("overrides,message", [
+    ({"retrieved": -1}, "search.retrieved=-1: need an integer >= 0"),
+    ({"width": 0}, "search.width=0: need an integer >= 1"),
+    ({"rollouts": 2.5}, "search.rollouts=2.5: need an integer >= 1"),
+    ({"candidates": 12}, "search.candidates=12 is less than search.width=8 + "
+                         "search.retrieved=8"),
+    ({"keep": 17}, "search.keep=17 is more than search.candidates=16"),
+    ({"beams": 8}, "search: expected keys width, retrieved, candidates"),
+])
+def test_a_bad_plan_is_one_line_naming_the_key(overrides, message):
+    with pytest.raises(ValueError, match=message.replace("+", r"\+")):
+        plan(**overrides)
+
+
+def test_proposals_are_beams_then_the_nearest_library_gaits_then_draws():
+    model, discretization = FactorGraph(SMALL), Discretization(SMALL.levels)
+    library = synthetic_library(6, seed=1, robots=(PRESETS["normal"], PRESETS["tall"]))
+    robot = Morphology.preset("tall")
+    proposals = propose(model, discretization, library, robot, 0.02, "walk",
+                        plan(width=2, retrieved=3, candidates=7))
+    assert [p.source for p in proposals] == ["beam"] * 2 + ["library"] * 3 + ["draw"] * 2
+    assert [p.label for p in proposals[:2] + proposals[5:]] == [
+        "model beam 0", "model beam 1", "model draw 0", "model draw 1"]
+    near = nearest_examples(library, SMALL, robot, 0.02, 3)
+    assert [p.provenance["id"] for p in proposals[2:5]] == [ex.id for ex in near]
+    assert all(p.label == f"library gait {p.provenance['id']}" and p.log_likelihood is None
+               and p.params.equal(ex.params_tensor()) for p, ex in zip(proposals[2:5], near))
+    # a library smaller than `retrieved` gives what it has
+    assert len(propose(model, discretization, library.examples[:1], robot, 0.02, "walk",
+                       plan(width=2, retrieved=3, candidates=5))) == 3
+
+
+def test_judge_screens_on_the_seed_plans_seeds():
+    two_rounds = plan(width=1, retrieved=3, candidates=4, keep=2, rollouts=1,
+                      screen_rollouts=1)
+    proposals = propose(FactorGraph(SMALL), Discretization(SMALL.levels),
+                        synthetic_library(3, seed=2, robots=(PRESETS["normal"],)),
+                        PRESETS["normal"], 0.0, "walk", two_rounds)
+    with make_evaluator("serial", SimConfig(duration=0.5, startup=0.1, settle=0.05)) as ev:
+        results, chosen = judge(proposals, PRESETS["normal"], Terrain(), ev, two_rounds)
+    seeds = SeedPlan(1000000)
+    finalists = [i for i, rs in enumerate(results) if len(rs) == 2]
+    assert len(finalists) == 2 and chosen in finalists
+    assert all(rs[0].seed == seeds.screen(1)[0] for rs in results)
+    assert all(results[i][1].seed == seeds.protocol(1)[0] for i in finalists)
+    assert median_reward(results[chosen]) == max(median_reward(results[i]) for i in finalists)
+
+
+def test_the_quickstart_gait_walks_forward_on_fresh_rollouts(tmp_path):
+    """``dcgait infer`` (shipped model and library, normal robot, flat ground) on a smaller
+    screening budget chooses a gait whose fresh median walks at least 0.4 m forward."""
+    out = run("infer.py", "evaluator=serial", "search.screen_rollouts=1", "search.keep=2",
+              "search.rollouts=2", f"hydra.run.dir={tmp_path}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    doc = json.loads((tmp_path / "beams.json").read_text())
+    chosen = doc["beams"][doc["chosen"]]
+    used = {s for b in doc["beams"] for s in b["seeds"]}
+    fresh = SeedPlan(doc["provenance"]["seed"]).fresh(4)
+    assert not used & set(fresh)
+    params = torch.tensor(chosen["params"], dtype=torch.float64).expand(len(fresh), -1)
+    with make_evaluator("serial", SimConfig()) as ev:
+        results = ev.evaluate(Morphology(**doc["robot"]), Terrain(**doc["terrain"]), params,
+                              fresh)
+    forward = statistics.median(r.y_dist for r in results)
+    assert forward >= 0.4, (chosen["label"], [r.y_dist for r in results])
+
