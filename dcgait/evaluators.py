@@ -84,6 +84,21 @@ class Evaluator:
         self._bar = None
         return [r for chunk in results for r in chunk]
 
+    def evaluate_descriptors(self, morphology: Morphology, terrain: Terrain,
+                             params: torch.Tensor, seeds: list[int],
+                             ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Rewards and behavior descriptors of the same rollouts as :meth:`evaluate`.
+
+        Returns:
+            ``rewards`` (``N`` float64, eq. 4) and ``duty_factors`` (``N x 6`` float64, legs
+            LF, LM, LB, RF, RM, RB: :attr:`~dcgait.sim.RolloutResult.duty_factors`), one row
+            per (parameter vector, seed), in input order.
+        """
+        results = self.evaluate(morphology, terrain, params, seeds)
+        rewards = torch.tensor([r.reward for r in results], dtype=torch.float64)
+        duty = torch.tensor([r.duty_factors for r in results], dtype=torch.float64)
+        return rewards, duty.reshape(len(results), 6)
+
     def _evaluate(self, morphology, terrain, params, seeds) -> list[list[RolloutResult]]:
         return self._run(morphology, terrain, self._chunks(morphology, terrain, params, seeds))
 

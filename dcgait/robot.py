@@ -81,27 +81,48 @@ def joint_names() -> list[str]:
     return [f"leg{i}_{link}" for i in range(6) for link in LINKS]
 
 
+#: What a fault breaks: a joint's motor, a link's length, or the whole leg.
+FAULT_KINDS: tuple[str, ...] = ("locked", "torque", "passive", "short", "missing")
+_SPEC_FORMS = ("<leg>.<joint>:locked:<rad>, <leg>.<joint>:torque:<fraction>, "
+               "<leg>.<joint>:passive, <leg>.<link>:short:<factor> or <leg>:missing")
+
+
 @dataclass(frozen=True)
 class JointFault:
-    """A failed actuator of one joint: locked at an angle, or torque-limited.
+    """A fault of one joint, one link or one whole leg, as field tests of damage recovery
+    inflict them.
 
     Args:
         leg: ``LF, LM, LB, RF, RM, RB`` (or its index 0..5).
-        joint: ``coxa``, ``femur`` or ``tibia``.
+        joint: ``coxa``, ``femur`` or ``tibia`` (the joint, or for ``short`` the link of
+            that name); ``None`` for ``missing``.
         locked: radians, within the joint's limits: the joint is seized at this angle
             (absolute, in the leg frame — not relative to the nominal posture).
         torque: fraction in ``(0, 1)`` of :data:`JOINT_EFFORT` the motor still gives.
+        passive: the joint has no motor: it swings freely under zero motor torque.
+        short: the link is this fraction in ``(0, 1)`` of its length (broken off); the
+            controller keeps the intact robot's posture, as a robot that does not know.
+        missing: the leg is gone below the coxa: its femur, tibia and foot are removed
+            from the URDF (no mass, no contact — nothing of them can touch the ground, which
+            a massless stand-in would still do through its collision shapes) and the coxa
+            stump has no motor.
 
-    Exactly one of ``locked`` / ``torque`` describes the fault.
+    Exactly one of ``locked`` / ``torque`` / ``passive`` / ``short`` / ``missing``
+    describes the fault (:attr:`kind`).
 
     >>> JointFault("LM", "femur", locked=0.3).to_dict()
     {'leg': 'LM', 'joint': 'femur', 'locked': 0.3}
+    >>> JointFault.parse("LM:missing").to_dict()
+    {'leg': 'LM', 'missing': True}
     """
 
     leg: str
-    joint: str
+    joint: str | None = None
     locked: float | None = None
     torque: float | None = None
+    passive: bool = False
+    short: float | None = None
+    missing: bool = False
 
     def __post_init__(self) -> None:
         leg = LEG_NAMES[self.leg] if isinstance(self.leg, int) and 0 <= self.leg < 6 \
@@ -109,47 +130,86 @@ class JointFault:
         if leg not in LEG_NAMES:
             raise ValueError(f"damage.leg={self.leg!r}: use one of {list(LEG_NAMES)} (or 0..5)")
         object.__setattr__(self, "leg", leg)
+        for flag in ("passive", "missing"):
+            if not isinstance(getattr(self, flag), bool):
+                raise ValueError(f"damage {leg}: {flag}={getattr(self, flag)!r} must be "
+                                 f"true or false")
+        given = [self.locked is not None, self.torque is not None, self.passive,
+                 self.short is not None, self.missing]
+        if self.missing:
+            if self.joint is not None or sum(given) > 1:
+                raise ValueError(f"damage {leg}.{self.joint}: missing=True is a fault of the "
+                                 f"whole leg; write {leg}:missing alone (no joint)")
+            return
         where = f"damage {leg}.{self.joint}"
         if self.joint not in LINKS:
             raise ValueError(f"damage.joint={self.joint!r} of leg {leg}: use one of "
                              f"{list(LINKS)}")
-        if (self.locked is None) == (self.torque is None):
-            raise ValueError(f"{where}: give either locked=<angle rad> or torque=<fraction>")
+        if sum(given) != 1:
+            raise ValueError(f"{where}: give either locked=<angle rad> or torque=<fraction>, "
+                             f"or one of passive=True, short=<factor in (0, 1)>")
         if self.locked is not None:
             lo, hi = JOINT_LIMITS[self.joint]
             if not _is_real(self.locked) or not lo <= self.locked <= hi:
                 raise ValueError(f"{where}: locked={self.locked!r} is not an angle in the "
                                  f"joint's limits [{lo}, {hi}] rad")
             object.__setattr__(self, "locked", float(self.locked))
-        else:
+        elif self.torque is not None:
             if not _is_real(self.torque) or not 0.0 < self.torque < 1.0:
                 raise ValueError(f"{where}: torque={self.torque!r} is not a fraction in (0, 1) "
                                  f"of the {JOINT_EFFORT} N m effort")
             object.__setattr__(self, "torque", float(self.torque))
+        elif self.short is not None:
+            if not _is_real(self.short) or not 0.0 < self.short < 1.0:
+                raise ValueError(f"{where}: short={self.short!r} is not a fraction in (0, 1) "
+                                 f"of the link's length")
+            object.__setattr__(self, "short", float(self.short))
+
+    @property
+    def kind(self) -> str:
+        """Which of :data:`FAULT_KINDS` this fault is."""
+        return next(k for k in FAULT_KINDS
+                    if getattr(self, k) is not None and getattr(self, k) is not False)
 
     @property
     def index(self) -> tuple[int, int]:
-        """(leg, joint) indices into ``6 x 3`` tables."""
+        """(leg, joint) indices into ``6 x 3`` tables (not for a ``missing`` leg)."""
         return LEG_NAMES.index(self.leg), LINKS.index(self.joint)
 
     def to_dict(self) -> dict:
-        value = {"locked": self.locked} if self.locked is not None else {"torque": self.torque}
-        return {"leg": self.leg, "joint": self.joint, **value}
+        if self.missing:
+            return {"leg": self.leg, "missing": True}
+        return {"leg": self.leg, "joint": self.joint, self.kind: getattr(self, self.kind)}
+
+    def __str__(self) -> str:
+        """The :meth:`parse` form."""
+        if self.missing:
+            return f"{self.leg}:missing"
+        if self.passive:
+            return f"{self.leg}.{self.joint}:passive"
+        return f"{self.leg}.{self.joint}:{self.kind}:{getattr(self, self.kind)!r}"
 
     @classmethod
     def parse(cls, text: str) -> JointFault:
-        """From ``"<leg>.<joint>:locked:<rad>"`` or ``"<leg>.<joint>:torque:<fraction>"``,
+        """From one of ``"<leg>.<joint>:locked:<rad>"``, ``"<leg>.<joint>:torque:<fraction>"``,
+        ``"<leg>.<joint>:passive"``, ``"<leg>.<link>:short:<factor>"`` or ``"<leg>:missing"``,
         e.g. ``"LM.femur:locked:0.3"`` (the command-line form of ``infer.py damage=...``)."""
         parts = str(text).split(":")
-        joint = parts[0].split(".") if parts else []
-        if len(parts) != 3 or len(joint) != 2 or parts[1] not in ("locked", "torque"):
-            raise ValueError(f"damage={text!r}: write <leg>.<joint>:locked:<rad> or "
-                             f"<leg>.<joint>:torque:<fraction>, e.g. LM.femur:locked:0.3")
+        where = parts[0].split(".")
+        kind = parts[1] if len(parts) > 1 else None
+        valued = kind in ("locked", "torque", "short")
+        shape = {"missing": (1, 2), "passive": (2, 2)}.get(kind, (2, 3) if valued else None)
+        if shape is None or (len(where), len(parts)) != shape:
+            raise ValueError(f"damage={text!r}: write {_SPEC_FORMS}, e.g. LM.femur:locked:0.3")
+        if kind == "missing":
+            return cls(where[0], missing=True)
+        if kind == "passive":
+            return cls(where[0], where[1], passive=True)
         try:
             value = float(parts[2])
         except ValueError:
             raise ValueError(f"damage={text!r}: {parts[2]!r} is not a number") from None
-        return cls(joint[0], joint[1], **{parts[1]: value})
+        return cls(where[0], where[1], **{kind: value})
 
     @classmethod
     def coerce(cls, value) -> JointFault:
@@ -158,11 +218,12 @@ class JointFault:
             return value
         if isinstance(value, str):
             return cls.parse(value)
-        if isinstance(value, dict) and {"leg", "joint"} <= set(value) <= {
-                "leg", "joint", "locked", "torque"}:
+        if isinstance(value, dict) and "leg" in value and set(value) <= {
+                "leg", "joint", *FAULT_KINDS}:
             return cls(**value)
-        raise ValueError(f"damage: {value!r} is not a fault; give {{leg, joint, locked}} or "
-                         f"{{leg, joint, torque}} or 'LM.femur:locked:0.3'")
+        raise ValueError(f"damage: {value!r} is not a fault; give {{leg, joint, locked}} "
+                         f"(or torque, passive, short), {{leg, missing: true}} or a string "
+                         f"like 'LM.femur:locked:0.3'")
 
 
 def _is_real(v) -> bool:
@@ -178,8 +239,9 @@ class Morphology:
         coxa: 6 coxa lengths, legs LF, LM, LB, RF, RM, RB (the paper's :math:`L_{x1}`).
         femur: 6 femur lengths (:math:`L_{x2}`).
         tibia: 6 tibia lengths (:math:`L_{x3}`).
-        faults: failed joints (:class:`JointFault`, or their dict / string forms), at most
-            one per joint; empty for an intact robot.
+        faults: failed joints, links and legs (:class:`JointFault`, or their dict / string
+            forms), at most one per joint's motor and one per link; a missing leg has no
+            other fault; empty for an intact robot.
 
     Raises:
         ValueError: naming the link and the leg, when a length is missing, not finite or
@@ -223,11 +285,24 @@ class Morphology:
         if isinstance(self.faults, (str, dict, JointFault)):
             raise ValueError("robot.faults: expected a list of faults, got a single one")
         faults = tuple(JointFault.coerce(f) for f in self.faults)
-        joints = [f.index for f in faults]
-        for f in faults:
-            if joints.count(f.index) > 1:
-                raise ValueError(f"robot.faults: joint {f.leg}.{f.joint} has more than one fault")
-        object.__setattr__(self, "faults", tuple(sorted(faults, key=lambda f: f.index)))
+        # a link's length and its joint's motor fail independently; a missing leg has neither
+        slots = [(f.leg, "leg") if f.missing else (f.leg, f.joint, f.kind == "short")
+                 for f in faults]
+        for f, slot in zip(faults, slots):
+            if slots.count(slot) > 1:
+                what = f"leg {f.leg}" if f.missing else f"joint {f.leg}.{f.joint}"
+                raise ValueError(f"robot.faults: {what} has more than one fault")
+            if not f.missing and (f.leg, "leg") in slots:
+                raise ValueError(f"robot.faults: leg {f.leg} is missing; drop its fault "
+                                 f"{f}")
+            if f.short is not None:
+                length = getattr(self, f.joint)[LEG_NAMES.index(f.leg)] * f.short
+                if length < MIN_LENGTH:
+                    raise ValueError(f"damage {f}: leaves {length:.4g} m of the {f.joint}, "
+                                     f"below {MIN_LENGTH} m; use a larger factor")
+        order = {leg: i for i, leg in enumerate(LEG_NAMES)}
+        object.__setattr__(self, "faults", tuple(sorted(faults, key=lambda f: (
+            order[f.leg], -1 if f.missing else LINKS.index(f.joint), FAULT_KINDS.index(f.kind)))))
 
     @property
     def intact(self) -> Morphology:
@@ -237,6 +312,12 @@ class Morphology:
     def with_faults(self, faults, name: str | None = None) -> Morphology:
         """This robot with ``faults`` (replacing any it had), named ``name``."""
         return Morphology(name or self.name, self.coxa, self.femur, self.tibia, tuple(faults))
+
+    @property
+    def missing_legs(self) -> tuple[bool, ...]:
+        """Per leg (LF, LM, LB, RF, RM, RB): whether it is missing."""
+        gone = {f.leg for f in self.faults if f.missing}
+        return tuple(leg in gone for leg in LEG_NAMES)
 
     def joint_limits(self) -> torch.Tensor:
         """``6 x 3 x 2`` (lower, upper) per joint, radians; a locked joint's are its angle."""
@@ -250,14 +331,18 @@ class Morphology:
     def actuation(self, dtype: torch.dtype = torch.float64) -> torch.Tensor:
         """What each joint's motor can do, ``6 x 3 x 2``: (torque fraction, locked angle).
 
-        The fraction is 1 for an intact joint, the fault's for a weak one and 0 for a locked
-        one, whose angle (radians) is the second column; the second column is 0 elsewhere.
+        The fraction is 1 for an intact joint, the fault's for a weak one and 0 for a locked,
+        a passive one and every joint of a missing leg; a locked joint's angle (radians) is
+        the second column, 0 elsewhere. (Two columns, the exported artifact's input, cannot
+        tell a passive joint from one locked at 0 rad.) A shortened link does not change it.
         """
         table = torch.zeros(6, 3, 2, dtype=dtype)
         table[..., 0] = 1.0
         for f in self.faults:
-            table[f.index] = torch.tensor([0.0, f.locked] if f.locked is not None
-                                          else [f.torque, 0.0], dtype=dtype)
+            if f.missing:
+                table[LEG_NAMES.index(f.leg)] = 0.0
+            elif f.short is None:
+                table[f.index] = torch.tensor([f.torque or 0.0, f.locked or 0.0], dtype=dtype)
         return table
 
     @classmethod
@@ -276,8 +361,20 @@ class Morphology:
         return cls(name, *(tuple(rows[:, j].tolist()) for j in range(3)))
 
     def lengths(self, dtype: torch.dtype = torch.float64) -> torch.Tensor:
-        """Link lengths, ``6 x 3`` (legs x coxa/femur/tibia), metres."""
+        """Link lengths as designed, ``6 x 3`` (legs x coxa/femur/tibia), metres: what the
+        controller's posture is computed from, faults or not."""
         return torch.tensor([self.coxa, self.femur, self.tibia], dtype=dtype).T.contiguous()
+
+    def built_lengths(self, dtype: torch.dtype = torch.float64) -> torch.Tensor:
+        """Link lengths as the damaged robot has them, ``6 x 3``, metres: a shortened link
+        scaled by its factor, a missing leg's femur and tibia 0 (its coxa stump stays)."""
+        lengths = self.lengths(dtype)
+        for f in self.faults:
+            if f.missing:
+                lengths[LEG_NAMES.index(f.leg), 1:] = 0.0
+            elif f.short is not None:
+                lengths[f.index] *= f.short
+        return lengths
 
     def to_dict(self) -> dict:
         """Plain form; ``faults`` appears only for a damaged robot."""
@@ -313,6 +410,68 @@ PRESETS: dict[str, Morphology] = {
 }
 
 
+#: The damage sets of :func:`damage_set`, ``<name>.yaml`` each.
+DAMAGE_SET_DIR = XACRO_TEMPLATE.parent.parent / "conf" / "damage_set"
+
+
+def damage_set(source: str | Path | dict = "field") -> list[tuple[str, Morphology]]:
+    """The damaged robots of a damage set (``conf/damage_set/<name>.yaml``).
+
+    A set is ``{robots: [<preset>, ...], conditions: [{name, faults: [...]}, ...]}``; every
+    condition is inflicted on every robot (faults as :class:`JointFault` accepts them).
+
+    Args:
+        source: a set's name in :data:`DAMAGE_SET_DIR`, a YAML file, or the mapping itself.
+
+    Returns:
+        ``(name, robot)`` per robot and condition, robots outermost, in file order; the name
+        is ``<preset>_<condition>`` and is the robot's; ``robot.intact`` is the preset's
+        lengths, the pre-damage robot.
+
+    Raises:
+        ValueError: one line naming the set and the bad entry.
+    """
+    import yaml
+
+    label = "damage_set"
+    if not isinstance(source, dict):
+        path = Path(source)
+        if path.suffix not in (".yaml", ".yml"):
+            label, path = f"damage_set={source}", DAMAGE_SET_DIR / f"{source}.yaml"
+            if not path.exists():
+                known = sorted(p.stem for p in DAMAGE_SET_DIR.glob("*.yaml"))
+                raise ValueError(f"{label}: no such set; choose one of {known}")
+        else:
+            label = f"damage_set={path}"
+        source = yaml.safe_load(path.read_text())
+    if not isinstance(source, dict) or set(source) != {"robots", "conditions"}:
+        raise ValueError(f"{label}: expected the keys robots and conditions")
+    robots, conditions = source["robots"], source["conditions"]
+    if not isinstance(robots, list) or not robots or not all(r in PRESETS for r in robots):
+        raise ValueError(f"{label}: robots={robots!r} must list presets of {sorted(PRESETS)}")
+    if not isinstance(conditions, list) or not conditions:
+        raise ValueError(f"{label}: conditions must be a non-empty list")
+    out: list[tuple[str, Morphology]] = []
+    for robot in robots:
+        for i, condition in enumerate(conditions):
+            where = f"{label}: conditions[{i}]"
+            if not isinstance(condition, dict) or set(condition) != {"name", "faults"}:
+                raise ValueError(f"{where}: expected {{name, faults: [...]}}, got {condition!r}")
+            where = f"{where} ({condition['name']})"
+            if not isinstance(condition["faults"], list) or not condition["faults"]:
+                raise ValueError(f"{where}: faults must be a non-empty list")
+            name = f"{robot}_{condition['name']}"
+            try:
+                out.append((name, PRESETS[robot].with_faults(condition["faults"], name)))
+            except ValueError as e:
+                raise ValueError(f"{where}: {e}") from None
+    names = [name for name, _ in out]
+    for name in names:
+        if names.count(name) > 1:
+            raise ValueError(f"{label}: condition {name!r} appears more than once")
+    return out
+
+
 def render_urdf(morphology: Morphology) -> str:
     """The URDF of ``morphology``, rendered from :data:`XACRO_TEMPLATE` with xacro.
 
@@ -321,19 +480,24 @@ def render_urdf(morphology: Morphology) -> str:
     import xacro
 
     mappings = {"name": morphology.name}
+    built = morphology.built_lengths()
     for i in range(6):
-        for link in LINKS:
-            mappings[f"{link}{i}"] = repr(getattr(morphology, link)[i])
+        mappings[f"present{i}"] = "false" if morphology.missing_legs[i] else "true"
+        for j, link in enumerate(LINKS):
+            mappings[f"{link}{i}"] = repr(float(built[i, j]))
     for key, value in _template_constants().items():
         mappings[key] = repr(value)
-    limits, actuation = morphology.joint_limits(), morphology.actuation()
+    limits = morphology.joint_limits()
+    # a locked joint is seized, not driven: it keeps the full effort as a brake
+    effort = JOINT_EFFORT * morphology.actuation()[..., 0]
+    for f in morphology.faults:
+        if f.locked is not None:
+            effort[f.index] = JOINT_EFFORT
     for i in range(6):
         for j, link in enumerate(LINKS):
             mappings[f"{link}_lower{i}"] = repr(float(limits[i, j, 0]))
             mappings[f"{link}_upper{i}"] = repr(float(limits[i, j, 1]))
-            # a locked joint is seized, not driven: it keeps the full effort as a brake
-            fraction = float(actuation[i, j, 0]) or 1.0
-            mappings[f"{link}_effort{i}"] = repr(JOINT_EFFORT * fraction)
+            mappings[f"{link}_effort{i}"] = repr(float(effort[i, j]))
     doc = xacro.process_file(str(XACRO_TEMPLATE), mappings=mappings)
     # xacro's banner names the template's absolute path, which would make the bytes depend on
     # where the repository was cloned; replace it with a location-free provenance line.
@@ -363,7 +527,8 @@ def write_urdf(morphology: Morphology, directory: Path | str = URDF_DIR) -> Path
 
 
 def foot_chains(urdf: str, dtype: torch.dtype = torch.float64) -> list:
-    """Six pytorch-kinematics serial chains ``base -> leg{i}_foot`` from a URDF string."""
+    """Six pytorch-kinematics serial chains ``base -> leg{i}_foot`` from a URDF string;
+    ``None`` for a leg without a foot (a missing leg)."""
     import pytorch_kinematics as pk
     import pytorch_kinematics.transforms as tf
     import pytorch_kinematics.urdf as pk_urdf
@@ -389,7 +554,9 @@ def foot_chains(urdf: str, dtype: torch.dtype = torch.float64) -> list:
     finally:
         for name, value in saved.items():
             setattr(pk_urdf, name, value)
-    return [pk.SerialChain(chain, f"leg{i}_foot", "base", dtype=dtype) for i in range(6)]
+    frames = set(chain.get_frame_names(exclude_fixed=False))
+    return [pk.SerialChain(chain, f"leg{i}_foot", "base", dtype=dtype)
+            if f"leg{i}_foot" in frames else None for i in range(6)]
 
 
 def nominal_posture(lengths: torch.Tensor) -> torch.Tensor:
@@ -422,15 +589,23 @@ def leg_features(morphology: Morphology, dtype: torch.dtype = torch.float64) -> 
     - ``extent``: horizontal distance between the foot positions at the coxa's lower and upper
       limits in the nominal posture — the longest stride the leg can sweep.
 
+    The URDF is the robot as built, so a shortened link's columns are its shortened length
+    (in the intact robot's posture, which the controller keeps), and a missing leg has no
+    foot: its row is its coxa stump's length and zeros.
+
     Returns:
         ``6 x 6`` tensor (legs x features), equal to :func:`analytic_leg_features` of the
-        morphology's lengths to ~1e-12 in float64.
+        morphology's lengths to ~1e-12 in float64 for an intact robot.
     """
     chains = foot_chains(render_urdf(morphology), dtype=dtype)
     lo, hi = JOINT_LIMITS["coxa"]
     nominal = nominal_posture(morphology.lengths(dtype))
     rows = []
     for i, chain in enumerate(chains):
+        if chain is None:
+            rows.append(torch.zeros(len(LEG_FEATURE_NAMES), dtype=dtype).index_fill(
+                0, torch.tensor([0]), morphology.coxa[i]))
+            continue
         splay = float(nominal[i, 2])
         q = torch.tensor([[0.0, 0.0, 0.0], [0.0, 0.0, math.pi / 2], [0.0, 0.0, splay],
                           [lo, 0.0, splay], [hi, 0.0, splay]], dtype=dtype)

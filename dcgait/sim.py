@@ -20,6 +20,11 @@ friction coefficient (uniform in ``[friction - friction_band, friction]``).
 
 A rollout in which the body tips by more than 60 degrees, leaves the finite range or produces
 non-finite state is stopped and marked ``fell=True`` with reward :data:`FELL_REWARD`.
+
+The rollout's behavior descriptor is the six legs' *duty factors*: the fraction of the scored
+window's control steps after which the leg's foot touches the ground or an obstacle
+(a PyBullet contact point of the foot link carrying a normal force), in leg order LF, LM, LB,
+RF, RM, RB. A missing leg has no foot, so its duty factor is 0.
 """
 
 from __future__ import annotations
@@ -200,6 +205,9 @@ class RolloutResult:
         fell: the body tipped past 60 degrees or the state went non-finite.
         seed: the rollout's seed.
         time: simulated seconds of gait before the end or the fall.
+        duty_factors: 6 fractions (legs LF, LM, LB, RF, RM, RB) of the scored window's
+            control steps in which the foot touched the ground, until the fall if any (all 0
+            when the robot fell before the window began).
     """
 
     x_dist: float
@@ -208,6 +216,7 @@ class RolloutResult:
     fell: bool
     seed: int
     time: float
+    duty_factors: tuple[float, ...] = (0.0,) * 6
 
 
 def cpg_targets(params: torch.Tensor, seeds: list[int], morphology: Morphology,
@@ -287,12 +296,14 @@ def foot_depth(morphology: Morphology, posture: torch.Tensor) -> float:
     r"""Depth of the lowest foot tip below the coxa joints in ``posture`` (``6 x 3``), metres.
 
     In the leg frame the foot tip's height is :math:`L_2 \sin q_2 - L_3 \cos(q_2 + q_3)`
-    (femur and tibia pitch about :math:`-y`, the tibia hanging down at zero).
+    (femur and tibia pitch about :math:`-y`, the tibia hanging down at zero), with the links
+    as built (:meth:`~dcgait.robot.Morphology.built_lengths`); a missing leg has no foot.
     """
-    lengths = morphology.lengths()
+    lengths = morphology.built_lengths()
     femur, tibia = posture[:, 1], posture[:, 2]
     height = lengths[:, 1] * torch.sin(femur) - lengths[:, 2] * torch.cos(femur + tibia)
-    return float((-height).max())
+    present = ~torch.tensor(morphology.missing_legs)
+    return float((-height[present]).max())
 
 
 class World:
@@ -327,18 +338,25 @@ class World:
                                 flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=c)
         index = {p.getJointInfo(self.robot, j, physicsClientId=c)[1].decode(): j
                  for j in range(p.getNumJoints(self.robot, physicsClientId=c))}
-        self.joints = [index[name] for name in joint_names()]
-        self.feet = [index[f"leg{i}_foot_joint"] for i in range(6)]
+        # a missing leg's femur and tibia joints are not in the URDF: command the rest
+        self.columns = [k for k, name in enumerate(joint_names()) if name in index]
+        self.joints = [index[joint_names()[k]] for k in self.columns]
+        #: foot link per leg (a fixed joint's index is its child link's), None where missing
+        self.feet = [index.get(f"leg{i}_foot_joint") for i in range(6)]
         p.changeDynamics(self.robot, -1, activationState=p.ACTIVATION_STATE_DISABLE_SLEEPING,
                          physicsClientId=c)
-        for j, q in zip(self.joints, posture.reshape(NUM_JOINTS).tolist()):
-            p.resetJointState(self.robot, j, q, physicsClientId=c)
+        for j, k in zip(self.joints, self.columns):
+            p.resetJointState(self.robot, j, float(posture.reshape(NUM_JOINTS)[k]),
+                              physicsClientId=c)
         self.state = p.saveState(physicsClientId=c)
-        # a weak joint's motor gives its fraction of the effort; a locked joint is a brake
-        fraction = morphology.actuation()[..., 0].reshape(NUM_JOINTS)
-        self.forces = torch.where(fraction > 0, JOINT_EFFORT * fraction,
-                                  LOCKED_BRAKE * JOINT_EFFORT).tolist()
-        self.gains = [config.position_gain] * 18
+        # a weak joint's motor gives its fraction of the effort, a passive joint's (and a
+        # missing leg's stump's) none, so it swings freely; a locked joint is a brake
+        forces = JOINT_EFFORT * morphology.actuation()[..., 0]
+        for f in morphology.faults:
+            if f.locked is not None:
+                forces[f.index] = LOCKED_BRAKE * JOINT_EFFORT
+        self.forces = forces.reshape(NUM_JOINTS)[self.columns].tolist()
+        self.gains = [config.position_gain] * len(self.joints)
 
     def _row_position(self, k: int, shift: float) -> list[float]:
         t = self.terrain
@@ -350,6 +368,10 @@ class World:
             self.client = None
 
     def command(self, targets) -> None:
+        """Send the 18 joint targets (radians, :func:`~dcgait.robot.joint_names` order) to the
+        motors of the joints the robot has."""
+        if len(self.columns) < NUM_JOINTS:
+            targets = [targets[k] for k in self.columns]
         self.p.setJointMotorControlArray(self.robot, self.joints, self.p.POSITION_CONTROL,
                                          targetPositions=targets, forces=self.forces,
                                          positionGains=self.gains, physicsClientId=self.client)
@@ -362,6 +384,16 @@ class World:
                                               [0, 0, 0, 1], physicsClientId=c)
         for body in [self.ground, *self.rows]:
             p.changeDynamics(body, -1, lateralFriction=perturb.friction, physicsClientId=c)
+
+    def feet_in_contact(self) -> list[bool]:
+        """Per leg, whether its foot touches anything (the ground or an obstacle) with a
+        normal force, from the contact points of the last simulation step."""
+        links = set()
+        for point in self.p.getContactPoints(bodyA=self.robot, physicsClientId=self.client):
+            # point: (flag, bodyA, bodyB, linkA, linkB, ..., normal force at [9])
+            if point[9] > 0.0:
+                links.add(point[3] if point[1] == self.robot else point[4])
+        return [foot is not None and foot in links for foot in self.feet]
 
     def run(self, targets: np.ndarray, seed: int, on_step=None) -> RolloutResult:
         """Play ``targets`` (``(steps + 1) x 18``) from the initial state under ``seed``;
@@ -378,6 +410,7 @@ class World:
         if on_step is not None:
             on_step(0)
         fell, time = False, 0.0
+        stance, scored = np.zeros(6), 0
         for k in range(1, targets.shape[0]):
             if k - 1 == cfg.startup_steps:
                 start = pos
@@ -386,6 +419,9 @@ class World:
                 p.stepSimulation(physicsClientId=c)
             pos, orn = p.getBasePositionAndOrientation(self.robot, physicsClientId=c)
             time = k / cfg.control_hz
+            if k > cfg.startup_steps:
+                stance += self.feet_in_contact()
+                scored += 1
             if on_step is not None:
                 on_step(k)
             upright = 1.0 - 2.0 * (orn[0] * orn[0] + orn[1] * orn[1])
@@ -397,7 +433,9 @@ class World:
         if not (math.isfinite(x_dist) and math.isfinite(y_dist)):
             x_dist, y_dist, fell = 0.0, 0.0, True
         score = FELL_REWARD if fell else reward(x_dist, y_dist)
-        return RolloutResult(float(x_dist), float(y_dist), float(score), fell, int(seed), time)
+        duty = tuple((stance / max(scored, 1)).tolist())
+        return RolloutResult(float(x_dist), float(y_dist), float(score), fell, int(seed), time,
+                             duty)
 
 
 def _pybullet():

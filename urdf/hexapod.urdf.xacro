@@ -35,6 +35,9 @@
   <xacro:arg name="coxa_lower5" default="-0.8"/> <xacro:arg name="coxa_upper5" default="0.8"/> <xacro:arg name="coxa_effort5" default="3.0"/>
   <xacro:arg name="femur_lower5" default="-1.2"/> <xacro:arg name="femur_upper5" default="1.2"/> <xacro:arg name="femur_effort5" default="3.0"/>
   <xacro:arg name="tibia_lower5" default="-1.6"/> <xacro:arg name="tibia_upper5" default="1.6"/> <xacro:arg name="tibia_effort5" default="3.0"/>
+  <!-- Per leg: a missing leg (dcgait.robot.JointFault missing) keeps only its coxa stump. -->
+  <xacro:arg name="present0" default="true"/> <xacro:arg name="present1" default="true"/> <xacro:arg name="present2" default="true"/>
+  <xacro:arg name="present3" default="true"/> <xacro:arg name="present4" default="true"/> <xacro:arg name="present5" default="true"/>
   <xacro:arg name="coxa0" default="0.05"/> <xacro:arg name="femur0" default="0.0191"/> <xacro:arg name="tibia0" default="0.1206"/>
   <xacro:arg name="coxa1" default="0.05"/> <xacro:arg name="femur1" default="0.0191"/> <xacro:arg name="tibia1" default="0.1206"/>
   <xacro:arg name="coxa2" default="0.05"/> <xacro:arg name="femur2" default="0.0191"/> <xacro:arg name="tibia2" default="0.1206"/>
@@ -102,6 +105,7 @@
     </joint>
     <xacro:x_link name="leg${i}_coxa_link" L="${coxa}"/>
 
+    <xacro:if value="$(arg present${i})">
     <joint name="leg${i}_femur" type="revolute">
       <parent link="leg${i}_coxa_link"/>
       <child link="leg${i}_femur_link"/>
@@ -158,6 +162,7 @@
         <geometry><sphere radius="${rf}"/></geometry>
       </collision>
     </link>
+    </xacro:if>
   </xacro:macro>
 
   <link name="base">
