@@ -105,3 +105,13 @@ def test_pool_recycles_workers():
         second = ev.evaluate(ROBOT, TERRAIN, params, seeds)
         assert ev.recycled == 1 and set(ev.worker_pids()).isdisjoint(pids)
     assert first == second == expected
+
+
+def test_descriptors_come_with_the_rewards_of_the_same_rollouts(serial_results):
+    params, seeds = _batch(6)
+    with ProcessPoolEvaluator(CONFIG, workers=2, chunk_size=2) as ev:
+        rewards, duty = ev.evaluate_descriptors(ROBOT, TERRAIN, params, seeds)
+    assert rewards.tolist() == [r.reward for r in serial_results]
+    assert duty.shape == (6, 6) and duty.dtype == torch.float64
+    assert duty.tolist() == [list(r.duty_factors) for r in serial_results]
+    assert ((duty >= 0) & (duty <= 1)).all() and duty[0].sum() > 0  # the tripod stands

@@ -248,3 +248,119 @@ def test_the_urdf_of_a_damaged_robot_locks_and_weakens_its_joints(tmp_path):
         out = subprocess.run(["check_urdf", str(tmp_path / "hurt.urdf")], capture_output=True,
                              text=True)
         assert out.returncode == 0, out.stderr
+
+
+# -- faults as field tests inflict them: missing legs, shortened links, unpowered joints ---
+
+
+def test_new_fault_kinds_parse_round_trip_and_load_through_the_library(tmp_path):
+    import json
+
+    from dcgait.cpg import tripod_params
+    from dcgait.library import BehaviorLibrary, Example
+
+    robot = NORMAL.with_faults(["RF.tibia:short:0.5", "LM:missing", "LB.femur:passive",
+                                {"leg": "RF", "joint": "tibia", "locked": 0.2}], "field")
+    assert [str(f) for f in robot.faults] == ["LM:missing", "LB.femur:passive",
+                                              "RF.tibia:locked:0.2", "RF.tibia:short:0.5"]
+    assert [f.kind for f in robot.faults] == ["missing", "passive", "locked", "short"]
+    assert robot.faults[0].to_dict() == {"leg": "LM", "missing": True}
+    assert Morphology(**json.loads(json.dumps(robot.to_dict()))) == robot
+    assert robot.missing_legs == (False, True, False, False, False, False)
+    built = robot.built_lengths()
+    assert built[1].tolist() == [0.05, 0.0, 0.0] and float(built[3, 2]) == 0.0603
+    assert torch.equal(robot.lengths(), NORMAL.lengths())  # the controller's posture
+    table = robot.actuation()
+    assert table[1].abs().sum() == 0 and table[2, 1].tolist() == [0.0, 0.0]
+    ex = Example("field_s0", "walk", {"obstacle_height": 0.0}, robot,
+                 tuple(tripod_params().tolist()), 0.1)
+    BehaviorLibrary([ex]).save(tmp_path / "lib.json")
+    assert BehaviorLibrary.load(tmp_path / "lib.json")[0].morphology == robot
+
+
+@pytest.mark.parametrize("fault,message", [
+    ("LM:missing:1", "write <leg>.<joint>:locked:<rad>"),
+    ("LM.femur:missing", "<leg>:missing"),
+    ("LM.femur:passive:1", "<leg>.<joint>:passive"),
+    ("LM.tibia:short", "<leg>.<link>:short:<factor>"),
+    ("LM.tibia:short:1.5", "damage LM.tibia: short=1.5 is not a fraction in (0, 1)"),
+    ("LM.tibia:short:0", "short=0.0 is not a fraction"),
+    ("LM.femur:short:0.1", "damage LM.femur:short:0.1: leaves 0.00191 m of the femur"),
+    ("XX:missing", "damage.leg='XX'"),
+    ("LM.knee:passive", "damage.joint='knee' of leg LM"),
+    ({"leg": "LM", "joint": "femur", "missing": True}, "missing=True is a fault of the whole"),
+    ({"leg": "LM", "joint": "femur", "passive": "yes"}, "passive='yes' must be true or false"),
+    ({"leg": "LM", "joint": "femur", "passive": True, "short": 0.5}, "give either"),
+    ({"leg": "LM", "broken": True}, "is not a fault"),
+])
+def test_a_bad_new_fault_names_the_field_and_the_fix(fault, message):
+    with pytest.raises(ValueError) as err:
+        NORMAL.with_faults([fault])
+    assert message in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("faults,message", [
+    (["LM:missing", "LM.femur:locked:0.1"], "leg LM is missing; drop its fault LM.femur"),
+    (["LM:missing", "LM:missing"], "leg LM has more than one fault"),
+    (["LM.tibia:short:0.5", "LM.tibia:short:0.7"], "LM.tibia has more than one fault"),
+    (["LM.femur:passive", "LM.femur:torque:0.5"], "LM.femur has more than one fault"),
+])
+def test_faults_that_contradict_each_other_are_refused(faults, message):
+    with pytest.raises(ValueError, match=message):
+        NORMAL.with_faults(faults)
+
+
+def test_the_urdf_removes_a_missing_leg_shortens_a_link_and_unpowers_a_joint():
+    import xml.etree.ElementTree as ET
+
+    robot = NORMAL.with_faults(["LM:missing", "RF.tibia:short:0.5", "LB.femur:passive"], "d")
+    root = ET.fromstring(render_urdf(robot))
+    links = {link.get("name") for link in root.iter("link")}
+    assert "leg1_coxa_link" in links and not {n for n in links if n.startswith("leg1_")} - {
+        "leg1_coxa_link"}
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    assert joints["leg3_foot_joint"].find("origin").get("xyz") == "0 0 -0.0603"
+    assert joints["leg2_femur"].find("limit").get("effort") == "0.0"
+    assert joints["leg1_coxa"].find("limit").get("effort") == "0.0"  # the stump's motor
+    chains = foot_chains(render_urdf(robot))
+    assert chains[1] is None and all(c is not None for i, c in enumerate(chains) if i != 1)
+    features = leg_features(robot)
+    assert features[1].tolist() == [0.05, 0.0, 0.0, 0.0, 0.0, 0.0]
+    assert float(features[3, 2]) == pytest.approx(0.0603, abs=1e-12)
+    assert torch.allclose(features[0], leg_features(NORMAL)[0], atol=1e-12)
+
+
+def test_the_field_damage_set_has_every_kind_on_both_robots():
+    from dcgait.robot import damage_set
+
+    robots = damage_set("field")
+    names = [name for name, _ in robots]
+    assert len(set(names)) == len(names)
+    for base in ("normal", "tall"):
+        mine = [r for name, r in robots if name.startswith(base + "_")]
+        assert len(mine) >= 12 and all(r.intact.lengths().equal(PRESETS[base].lengths())
+                                       for r in mine)
+        kinds = [tuple(f.kind for f in r.faults) for r in mine]
+        assert sum(k == ("missing",) for k in kinds) == 6
+        assert sum(k == ("missing", "missing") for k in kinds) == 6
+        assert {("short",), ("passive",), ("locked",)} <= set(kinds)
+
+
+@pytest.mark.parametrize("source,message", [
+    ("nope", "damage_set=nope: no such set; choose one of ['field']"),
+    ({"robots": ["huge"], "conditions": [{"name": "x", "faults": ["LM:missing"]}]},
+     "robots=['huge'] must list presets"),
+    ({"robots": ["normal"], "conditions": [{"name": "x", "faults": ["LM:gone"]}]},
+     "damage_set: conditions[0] (x): damage='LM:gone': write"),
+    ({"robots": ["normal"], "conditions": [{"name": "x", "faults": []}]},
+     "conditions[0] (x): faults must be a non-empty list"),
+    ({"robots": ["normal"], "conditions": [{"name": "x", "faults": ["LM:missing"]}] * 2},
+     "condition 'normal_x' appears more than once"),
+    ({"robots": ["normal"]}, "expected the keys robots and conditions"),
+])
+def test_a_bad_damage_set_is_one_line_naming_the_entry(source, message):
+    from dcgait.robot import damage_set
+
+    with pytest.raises(ValueError) as err:
+        damage_set(source)
+    assert message in str(err.value) and "\n" not in str(err.value)
