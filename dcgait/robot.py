@@ -103,9 +103,9 @@ class JointFault:
         short: the link is this fraction in ``(0, 1)`` of its length (broken off); the
             controller keeps the intact robot's posture, as a robot that does not know.
         missing: the leg is gone below the coxa: its femur, tibia and foot are removed
-            from the URDF (no mass, no contact — nothing of them can touch the ground, which
-            a massless stand-in would still do through its collision shapes) and the coxa
-            stump has no motor.
+            from the URDF, so they have no mass, inertia or contact by construction (a
+            massless stand-in lifted clear would need each switched off, and keep joints the
+            CPG drives); the coxa stump stays, with no motor.
 
     Exactly one of ``locked`` / ``torque`` / ``passive`` / ``short`` / ``missing``
     describes the fault (:attr:`kind`).
