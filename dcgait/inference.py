@@ -4,19 +4,24 @@ The paper verifies the factor graph's ``width`` beams on 8 rollouts each and kee
 median. A model whose beams fail in a context (a flat table, one broken gait eight times)
 then answers worse than re-using the library, so the default proposal set puts the library's
 nearest gaits (:func:`dcgait.features.nearest_examples`, the retrieval baseline) beside the
-beams; a rollout, not the model, decides between them. Every proposal carries where it came
+beams; rollouts, not the model, decide between them. Every proposal carries where it came
 from.
 
 A :class:`ProposalPlan` says how many proposals of each source there are and how rollouts
 judge them: with more proposals than beams they are screened in two rounds
 (:func:`dcgait.verify.screen`: ``candidates x screen_rollouts``, the ``keep`` best x
 ``rollouts`` more), else every one is rolled out ``rollouts`` times (the paper's
-:func:`dcgait.verify.verify`). Seeds come from the :class:`dcgait.seeds.SeedPlan` of ``seed``,
-so the fresh seeds of a later check (``SeedPlan(seed).fresh``) are apart from the job's.
+:func:`dcgait.verify.verify`). With ``incumbent`` the nearest library gait always reaches the
+second round and is replaced only by a finalist with a higher median over the second round's
+rollouts, which did not select it: choosing the best of 16 by rollouts that also selected it
+is optimistic, and measured (``scripts/infer_study.py``) it then chose gaits worse than the
+nearest library gait. Seeds come from the :class:`dcgait.seeds.SeedPlan` of ``seed``, so the
+fresh seeds of a later check (``SeedPlan(seed).fresh``) are apart from the job's.
 
 Example:
     >>> plan = ProposalPlan.from_mapping({"width": 8, "retrieved": 8, "candidates": 16,
-    ...     "screen_rollouts": 2, "keep": 4, "rollouts": 8, "seed": 1000000})
+    ...     "screen_rollouts": 2, "keep": 4, "rollouts": 8, "incumbent": False,
+    ...     "seed": 1000000})
     >>> plan.describe()
     '16 proposals (8 model beams, 8 library gaits) x 2 rollouts, the 4 best x 8 more: 64 rollouts'
 """
@@ -50,6 +55,9 @@ class ProposalPlan:
         screen_rollouts: screening: the first round's rollouts of every proposal ...
         keep: ... and how many of them go on to ``rollouts`` more.
         rollouts: rollouts per proposal (unscreened) or per finalist (screened).
+        incumbent: the nearest library gait is a finalist whatever its screening, and the
+            finalists are compared on the second round's rollouts alone (needs
+            ``retrieved``).
         seed: the :class:`~dcgait.seeds.SeedPlan` base of the rollout seeds.
     """
 
@@ -59,6 +67,7 @@ class ProposalPlan:
     screen_rollouts: int
     keep: int
     rollouts: int
+    incumbent: bool
     seed: int
 
     @classmethod
@@ -69,17 +78,25 @@ class ProposalPlan:
         if missing or set(cfg) - set(names):
             raise ValueError(f"{where}: expected keys {', '.join(names)}, got "
                              f"{', '.join(sorted(cfg))}")
-        for name in names:
+        if not isinstance(cfg["incumbent"], bool):
+            raise ValueError(f"{where}.incumbent={cfg['incumbent']!r}: need true or false")
+        for name in (n for n in names if n != "incumbent"):
             value, least = cfg[name], 0 if name in ("retrieved", "seed") else 1
             if not is_int(value) or value < least:
                 raise ValueError(f"{where}.{name}={value!r}: need an integer >= {least}")
-        plan = cls(**{n: int(cfg[n]) for n in names})
+        plan = cls(**{n: cfg[n] if n == "incumbent" else int(cfg[n]) for n in names})
         if plan.candidates < plan.width + plan.retrieved:
             raise ValueError(f"{where}.candidates={plan.candidates} is less than {where}.width="
                              f"{plan.width} + {where}.retrieved={plan.retrieved}: the "
                              f"candidates are the beams, the library gaits, then draws")
         if plan.screened:
             check_screen_budget({k: cfg[k] for k in SCREEN_KEYS}, where)
+        if plan.incumbent and not plan.retrieved:
+            raise ValueError(f"{where}.incumbent=true needs {where}.retrieved >= 1: the "
+                             f"incumbent is the nearest library gait")
+        if plan.incumbent and plan.keep < 2:
+            raise ValueError(f"{where}.keep={plan.keep}: with {where}.incumbent=true keep >= 2 "
+                             f"(the incumbent and a challenger)")
         return plan
 
     @property
@@ -108,9 +125,11 @@ class ProposalPlan:
         if not self.screened:
             return (f"{self.candidates} model beams x {self.rollouts} rollouts: "
                     f"{self.total_rollouts} rollouts")
+        others = "the best other" if self.keep == 2 else f"the {self.keep - 1} best others"
+        second = (f"the nearest library gait and {others} x {self.rollouts} more, chosen on "
+                  f"those" if self.incumbent else f"the {self.keep} best x {self.rollouts} more")
         return (f"{self.candidates} proposals ({', '.join(parts)}) x {self.screen_rollouts} "
-                f"rollouts, the {self.keep} best x {self.rollouts} more: "
-                f"{self.total_rollouts} rollouts")
+                f"rollouts, {second}: {self.total_rollouts} rollouts")
 
 
 @dataclass(frozen=True)
@@ -170,7 +189,8 @@ def propose(model, discretization, library, robot, obstacle_height: float, behav
 
 
 def judge(proposals: list[Proposal], robot, terrain, evaluator, plan: ProposalPlan):
-    """Roll the proposals out as the plan says and keep the best median.
+    """Roll the proposals out as the plan says and keep the best median (with an incumbent,
+    the best median over the second round, the incumbent among equals).
 
     Returns:
         ``(results, chosen)``: per proposal its :class:`~dcgait.sim.RolloutResult` list
@@ -179,6 +199,8 @@ def judge(proposals: list[Proposal], robot, terrain, evaluator, plan: ProposalPl
     seeds = SeedPlan(plan.seed)
     params = torch.stack([p.params for p in proposals])
     if plan.screened:
+        sources = [p.source for p in proposals]
+        incumbent = sources.index("library") if plan.incumbent else None
         return screen(params, robot, terrain, evaluator, seeds.screen(plan.screen_rollouts),
-                      seeds.protocol(plan.rollouts), min(plan.keep, len(proposals)))
+                      seeds.protocol(plan.rollouts), min(plan.keep, len(proposals)), incumbent)
     return verify(params, robot, terrain, evaluator, seeds.protocol(plan.rollouts))

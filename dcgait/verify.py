@@ -37,7 +37,7 @@ def verify(params: Tensor, morphology, terrain, evaluator, seeds: list[int]):
 
 
 def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[int],
-           confirm_seeds: list[int], keep: int):
+           confirm_seeds: list[int], keep: int, incumbent: int | None = None):
     """Verification in two rounds, for more candidates than one round affords.
 
     Every candidate is rolled out under ``screen_seeds``; the ``keep`` best medians are rolled
@@ -50,6 +50,12 @@ def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[in
         params: ``R x 48`` candidates.
         screen_seeds, confirm_seeds: disjoint seed lists, the same for every candidate.
         keep: how many candidates reach the second round, ``1 <= keep <= R``.
+        incumbent: a candidate that reaches the second round whatever its screening (the
+            gait the robot would run without this search, e.g. the nearest library gait), in
+            place of the last of the ``keep`` best. With one, the kept candidate is the best
+            median over the confirmation rollouts alone, the incumbent among equals: the
+            screening chose the others for their luck on its seeds, so a challenger replaces
+            the incumbent only by beating it on rollouts that did not select it.
 
     Returns:
         ``(results, best)``: per candidate the list of its rollouts (screening, then for the
@@ -64,16 +70,28 @@ def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[in
     if set(screen_seeds) & set(confirm_seeds):
         raise ValueError("screen_seeds and confirm_seeds overlap; confirmation needs rollouts "
                          "the screening did not choose by")
+    if incumbent is not None and (not is_int(incumbent) or not 0 <= incumbent < len(params)):
+        raise ValueError(f"incumbent={incumbent!r}: need a candidate index in [0, "
+                         f"{len(params) - 1}]")
+    if incumbent is not None and not confirm_seeds:
+        raise ValueError("incumbent without confirm_seeds: a challenger would replace it on "
+                         "the rollouts that chose the challenger")
     results, _ = verify(params, morphology, terrain, evaluator, screen_seeds)
     medians = torch.tensor([median_reward(rs) for rs in results])
     # a stable sort: among equal medians the earlier candidate (a beam before a draw) goes on
-    finalists = torch.sort(-medians, stable=True).indices[:keep].tolist()
+    order = torch.sort(-medians, stable=True).indices.tolist()
+    if incumbent is None:
+        finalists = order[:keep]
+    else:
+        finalists = [incumbent, *[i for i in order if i != incumbent][:keep - 1]]
     if confirm_seeds:
         confirmed, _ = verify(params[finalists], morphology, terrain, evaluator,
                               confirm_seeds)
         for index, rs in zip(finalists, confirmed):
             results[index] = [*results[index], *rs]
-    best = max(finalists, key=lambda i: (median_reward(results[i]), -finalists.index(i)))
+    judged = len(screen_seeds) if incumbent is not None else 0
+    best = max(finalists, key=lambda i: (median_reward(results[i][judged:]),
+                                         -finalists.index(i)))
     return results, best
 
 

@@ -10,10 +10,12 @@
     python scripts/infer.py render=true                  # and gait.gif of the chosen gait
 
 By default (``conf/search/default.yaml``) the 8 beams and the 8 library gaits nearest the
-context (``library.path``) are screened on 2 rollouts each and the 4 best rolled out 8 more
-times (dcgait.inference; 64 rollouts, the paper's budget), so the chosen gait is never one the
-library would have beaten on these rollouts. ``search=paper`` is the paper's method: the 8
-beams on 8 rollouts each. ``search=adapt`` screens the beams and 8 draws from the model's
+context (``library.path``) are screened on 2 rollouts each; the nearest library gait and the
+best other go on to 16 more, and the other is chosen only with a higher median over those 16
+(dcgait.inference; 64 rollouts, the paper's budget), so the answer falls back to re-using the
+library unless rollouts that did not select a challenger show it better
+(``scripts/infer_study.py`` measures it). ``search=paper`` is the paper's method: the 8 beams
+on 8 rollouts each. ``search=adapt`` screens the beams and 8 draws from the model's
 distributions: on robots with a failed joint this beats the gait the robot ran before the
 damage far more often than the beams alone (README, "Beyond the paper").
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import statistics
 
@@ -29,8 +30,9 @@ def plan(**overrides) -> ProposalPlan:
 
 def test_the_shipped_plans_spend_the_papers_64_rollouts():
     for name, words in (
-            ("default", "16 proposals (8 model beams, 8 library gaits) x 2 rollouts, the 4 best "
-                        "x 8 more: 64 rollouts"),
+            ("default", "16 proposals (8 model beams, 8 library gaits) x 2 rollouts, the nearest "
+                        "library gait and the best other x 16 more, chosen on those: 64 "
+                        "rollouts"),
             ("adapt", "16 proposals (8 model beams, 8 model draws) x 2 rollouts, the 4 best x 8 "
                       "more: 64 rollouts"),
             ("paper", "8 model beams x 8 rollouts: 64 rollouts")):
@@ -47,6 +49,9 @@ def test_the_shipped_plans_spend_the_papers_64_rollouts():
                          "search.retrieved=8"),
     ({"keep": 17}, "search.keep=17 is more than search.candidates=16"),
     ({"beams": 8}, "search: expected keys width, retrieved, candidates"),
+    ({"incumbent": "yes"}, "search.incumbent='yes': need true or false"),
+    ({"keep": 1}, "search.keep=1: with search.incumbent=true keep >= 2"),
+    ({"retrieved": 0, "candidates": 8}, "search.incumbent=true needs search.retrieved >= 1"),
 ])
 def test_a_bad_plan_is_one_line_naming_the_key(overrides, message):
     with pytest.raises(ValueError, match=message.replace("+", r"\+")):
@@ -71,20 +76,25 @@ def test_proposals_are_beams_then_the_nearest_library_gaits_then_draws():
                        plan(width=2, retrieved=3, candidates=5))) == 3
 
 
-def test_judge_screens_on_the_seed_plans_seeds():
-    two_rounds = plan(width=1, retrieved=3, candidates=4, keep=2, rollouts=1,
-                      screen_rollouts=1)
+@pytest.mark.parametrize("incumbent", [False, True])
+def test_judge_screens_on_the_seed_plans_seeds(incumbent):
+    two_rounds = plan(width=1, retrieved=3, candidates=4, keep=2, rollouts=3,
+                      screen_rollouts=1, incumbent=incumbent)
     proposals = propose(FactorGraph(SMALL), Discretization(SMALL.levels),
                         synthetic_library(3, seed=2, robots=(PRESETS["normal"],)),
                         PRESETS["normal"], 0.0, "walk", two_rounds)
     with make_evaluator("serial", SimConfig(duration=0.5, startup=0.1, settle=0.05)) as ev:
         results, chosen = judge(proposals, PRESETS["normal"], Terrain(), ev, two_rounds)
     seeds = SeedPlan(1000000)
-    finalists = [i for i, rs in enumerate(results) if len(rs) == 2]
+    finalists = [i for i, rs in enumerate(results) if len(rs) == 4]
     assert len(finalists) == 2 and chosen in finalists
     assert all(rs[0].seed == seeds.screen(1)[0] for rs in results)
-    assert all(results[i][1].seed == seeds.protocol(1)[0] for i in finalists)
-    assert median_reward(results[chosen]) == max(median_reward(results[i]) for i in finalists)
+    assert all([r.seed for r in results[i][1:]] == seeds.protocol(3) for i in finalists)
+    # with an incumbent: the nearest library gait goes on, and the second round alone decides
+    judged = 1 if incumbent else 0
+    assert not incumbent or 1 in finalists
+    assert median_reward(results[chosen][judged:]) == max(median_reward(results[i][judged:])
+                                                          for i in finalists)
 
 
 def test_the_quickstart_gait_walks_forward_on_fresh_rollouts(tmp_path):
@@ -105,3 +115,32 @@ def test_the_quickstart_gait_walks_forward_on_fresh_rollouts(tmp_path):
     forward = statistics.median(r.y_dist for r in results)
     assert forward >= 0.4, (chosen["label"], [r.y_dist for r in results])
 
+
+
+def test_the_infer_study_writes_its_cells_and_the_across_cells_effect(tmp_path):
+    out = run("infer_study.py", "evaluator=serial", "sim.duration=0.5", "sim.startup=0.1",
+              "sim.settle=0.05", "presets=[normal,tall]", "obstacle_heights=[0.0]",
+              "fresh_rollouts=2", "search.screen_rollouts=1", "search.keep=2",
+              "search.rollouts=1", "bootstrap_resamples=100", f"out={tmp_path / 'infer'}",
+              f"hydra.run.dir={tmp_path / 'run'}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    with (tmp_path / "infer" / "cells.csv").open() as f:
+        cells = list(csv.DictReader(f))
+    assert [(c["robot"], c["height"]) for c in cells] == [("normal", "0.0"), ("tall", "0.0"),
+                                                         ("across cells", "")]
+    with (tmp_path / "infer" / "rollouts.csv").open() as f:
+        rollouts = list(csv.DictReader(f))
+    fresh = SeedPlan(1000000).fresh(2)
+    assert sorted(int(r["seed"]) for r in rollouts) == sorted(fresh * 4)
+    for cell in cells[:2]:
+        ours = {int(r["seed"]): float(r["reward"]) for r in rollouts
+                if r["robot"] == cell["robot"] and r["method"] == "infer"}
+        theirs = {int(r["seed"]): float(r["reward"]) for r in rollouts
+                  if r["robot"] == cell["robot"] and r["method"] == "nearest_library"}
+        assert float(cell["effect"]) == pytest.approx(
+            statistics.mean(ours[s] - theirs[s] for s in fresh))
+    assert float(cells[2]["effect"]) == pytest.approx(
+        statistics.mean(float(c["effect"]) for c in cells[:2]))
+    record = json.loads((tmp_path / "infer" / "provenance.json").read_text())
+    assert record["git_revision"] and record["seed"] == 1000000 and record["library_sha256"]
+    assert "**Across the 2 cells**" in (tmp_path / "infer" / "report.md").read_text()

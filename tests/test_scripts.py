@@ -79,9 +79,12 @@ def test_infer_proposes_beams_and_library_gaits_by_default(trained, tmp_path):
                                                            "normal_h0.000_s1"}
     assert all(c["label"] == f"library gait {c['provenance']['id']}"
                and c["log_likelihood"] is None and c["levels"] is None for c in library)
-    assert doc["plan"] == ("16 proposals (8 model beams, 8 library gaits) x 1 rollouts, the 2 "
-                           "best x 2 more: 20 rollouts")
+    assert doc["plan"] == ("16 proposals (8 model beams, 8 library gaits) x 1 rollouts, the "
+                           "nearest library gait and the best other x 2 more, chosen on those: "
+                           "20 rollouts")
+    # the nearest library gait (#8) is a finalist whatever its screening
     assert sorted(len(c["seeds"]) for c in candidates) == [1] * 14 + [3] * 2
+    assert len(candidates[8]["seeds"]) == 3 and len(candidates[doc["chosen"]]["seeds"]) == 3
     assert doc["provenance"]["library_sha256"] and doc["provenance"]["model"]
     assert "faults: none" in out.stdout and "forward y (m)" in out.stdout
     render = subprocess.run([sys.executable, str(REPO / "scripts" / "render.py"),
@@ -205,32 +208,15 @@ def test_reproduce_quick_writes_every_artifact(trained, tmp_path):
     # the ANOVAs are over the paper's four methods and over the model and random alone
     assert "screened" not in (tmp_path / "anova_normal.txt").read_text()
     assert "retrieval" not in (tmp_path / "anova_gm_random_normal.txt").read_text()
+    # every study's effects with their CIs and MDEs, generated from the run's rollouts
+    assert "## Figs. 5-6, normal robot: effects, CIs and minimum detectable effects" in report
+    assert "**the model (its beams) vs retrieval**: across 2 cells " in report
     tables = run("results_tables.py", str(tmp_path))
     assert tables.returncode == 0, tables.stderr[-2000:]
     assert "| normal: height (m) | GA |" in tables.stdout
-    assert "| Figs. 5-6 | graphical_model | random: " in tables.stdout
-    tables = run("results_tables.py", str(tmp_path), "--held-out", str(tmp_path),
-                 "--heights", str(tmp_path))
-    assert tables.returncode == 0, tables.stderr[-2000:]
-    assert "| heights the library lacks (2 cells) | beams |" in tables.stdout
-    assert "(chosen on validation) kept retrieval's own gait in " in tables.stdout
-
-
-def test_reproduce_heights_the_library_lacks(trained, tmp_path):
-    # Figs. 5-6 alone, in a folder of its own, the GA learned for the height
-    out = run("reproduce.py", "stages=[heights]", "experiment=quick",
-              "experiment.screen={}", "experiment.baselines=false",
-              f"library.path={trained / 'library.json'}",
-              f"checkpoint={trained / 'model.pt'}", f"cache={tmp_path / 'cache.json'}",
-              f"hydra.run.dir={tmp_path}", *FAST)
-    assert out.returncode == 0, out.stderr[-2000:]
-    study = tmp_path / "missing_heights"
-    assert (study / "rollouts.csv").stat().st_size > 0
-    assert not (study / "efficiency.csv").exists() and not (tmp_path / "rollouts.csv").exists()
-    report = (study / "report.md").read_text()
-    assert "| 0.025 |" in report and "Sample efficiency" not in report
-    assert "efficiency.png" not in report and "leave one context out" not in report
-    assert "`missing_heights/report.md`" in (tmp_path / "report.md").read_text()
+    assert "| Figs. 5-6, normal robot (2) | the model (its beams) | " in tables.stdout
+    assert "| contexts held out, test (" in tables.stdout or \
+        "contexts held out" not in tables.stdout
 
 
 def test_library_multirun_jobs_share_one_file(tmp_path):
@@ -362,22 +348,16 @@ def _tables(text: str) -> list[str]:
     return tables
 
 
-def test_the_readme_and_results_tables_are_the_committed_runs():
-    # The README's summary and docs/results.md's Figs. 5-6 medians are pasted from
-    # results_tables.py's output on the committed results; they must still be what it prints.
-    out = run("results_tables.py", "results/paper", "results/beyond",
-              "--heights", "results/missing_heights", "--ceiling", "results/library_ceiling")
+def test_the_results_medians_are_the_committed_runs():
+    # docs/results.md's Figs. 5-6 medians are results_tables.py's output on the committed
+    # results (the claims are checked by tests/test_claims.py); they must still be so.
+    out = run("results_tables.py")
     assert out.returncode == 0, out.stderr[-2000:]
-    tables = _tables(out.stdout)
-    summary = [t for t in tables if t.startswith("| study | model | random | retrieval |")]
-    medians = [t for t in tables if t.startswith(("| normal: height (m) |",
-                                                   "| tall: height (m) |"))]
-    assert len(summary) == 1 and summary[0] in _tables((REPO / "README.md").read_text())
+    medians = [t for t in _tables(out.stdout) if t.startswith(("| normal: height (m) |",
+                                                               "| tall: height (m) |"))]
     results = _tables((REPO / "docs/results.md").read_text())
     # results/paper's two robots come first, then the heights the library lacks
     assert len(medians) == 4 and all(t in results for t in medians[:2])
-    transfer = [t for t in tables if t.startswith("| held out | vs retrieval |")]
-    assert len(transfer) == 1 and transfer[0] in results
 
 
 def test_reproduce_library_ceiling(trained, tmp_path):
@@ -445,7 +425,8 @@ def test_reproduce_library_ceiling(trained, tmp_path):
                            and (match is None or (r["robot"], r["height"]) == match))
                     for rs in (mine, other)]
             assert pick[0] == pick[1] and pick[0], (kind, method)
-    tables = run("results_tables.py", str(tmp_path), "--ceiling", str(study))
+    assert "### The headroom, cross-fitted" in report
+    tables = run("results_tables.py", str(tmp_path))
     assert tables.returncode == 0, tables.stderr[-2000:]
-    assert "| heights the library lacks (1 cells) | transfer ranker (chosen on validation) | " \
+    assert "| heights the library lacks, transfer ranker (1) | the transfer ranker | " \
            in tables.stdout

@@ -43,6 +43,24 @@ def test_the_kept_candidate_survived_screening_and_is_judged_on_every_rollout(ev
     assert [r.reward for r in again[0]] == [r.reward for r in results[best]]
 
 
+def test_an_incumbent_goes_on_and_is_replaced_only_on_the_confirmation(evaluator, candidates):
+    robot, world = PRESETS["normal"], Terrain()
+    plain, _ = screen(candidates, robot, world, evaluator, SCREEN, CONFIRM, keep=2)
+    worst = min(range(5), key=lambda i: (median_reward(plain[i][:1]), -i))
+    results, best = screen(candidates, robot, world, evaluator, SCREEN, CONFIRM, keep=2,
+                           incumbent=worst)
+    finalists = [i for i, rs in enumerate(results) if len(rs) == 3]
+    screened = [median_reward(rs[:1]) for rs in plain]
+    challenger = max((i for i in range(5) if i != worst), key=lambda i: (screened[i], -i))
+    assert finalists == sorted([worst, challenger]) and best in finalists
+    confirmed = {i: median_reward(results[i][1:]) for i in finalists}
+    assert best == (challenger if confirmed[challenger] > confirmed[worst] else worst)
+    with pytest.raises(ValueError, match="incumbent=5: need a candidate index in"):
+        screen(candidates, robot, world, evaluator, SCREEN, CONFIRM, keep=2, incumbent=5)
+    with pytest.raises(ValueError, match="incumbent without confirm_seeds"):
+        screen(candidates, robot, world, evaluator, SCREEN, [], keep=2, incumbent=0)
+
+
 def test_screening_without_confirmation_is_one_round(evaluator, candidates):
     robot, world = PRESETS["tall"], Terrain(obstacle_height=0.02)
     results, best = screen(candidates, robot, world, evaluator, SCREEN, [], keep=5)

@@ -8,4 +8,5 @@ candidates: 16
 screen_rollouts: 2
 keep: 4
 rollouts: 8
+incumbent: false
 seed: 1000000

@@ -6,4 +6,5 @@ candidates: 8
 screen_rollouts: 2     # unused: candidates = width rolls every beam out `rollouts` times
 keep: 4
 rollouts: 8
+incumbent: false
 seed: 1000000

@@ -1,0 +1,20 @@
+# scripts/infer_study.py: the default `infer` against the nearest library gait, judged on fresh
+# rollouts, over presets x obstacle heights; writes CSV, report.md and provenance.json to `out`.
+defaults:
+  - terrain: flat
+  - sim: default
+  - cpg: default
+  - evaluator: pool
+  - search: default    # the proposals and rollouts of the job being measured
+  - library: paper     # library.path: the gaits retrieval proposes
+  - override hydra/job_logging: dcgait
+  - _self_
+checkpoint: ${data:model.pt}
+behavior: walk
+presets: [normal, tall, tall_short_middle, normal_long_middle, asymmetric]
+obstacle_heights: [0.0, 0.02, 0.05]
+fresh_rollouts: 24         # per gait and cell, on SeedPlan(search.seed).fresh: seeds the job never used
+bootstrap_resamples: 9999  # scipy.stats.bootstrap, percentile CI
+bootstrap_seed: 0
+non_inferiority_margin: 0.05  # "non-inferior": the across-cells CI's lower end above -margin
+out: ${hydra:runtime.cwd}/results/infer
