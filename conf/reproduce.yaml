@@ -1,7 +1,7 @@
 # scripts/reproduce.py: the paper's Figs. 5-6 and beyond, into the Hydra run directory.
 defaults:
+  - beyond: default    # before experiment: experiment=quick overrides it with beyond=quick
   - experiment: paper
-  - beyond: default
   - sim: default
   - cpg: default
   - terrain: flat

@@ -59,8 +59,10 @@ class Example:
         terrain: terrain settings; ``obstacle_height`` (metres) is the one the model sees.
         morphology: the robot.
         params: the 48 CPG parameters (leg by leg ``a_i, b_i, K[i, 0..5]``).
-        reward: median eq.-4 reward of ``params``: over the fresh re-selection rollouts when
-            the GA re-selected (``ga["reselected"]``), else the GA's fitness.
+        reward: median eq.-4 reward of ``params`` on seeds no choice saw when the entry
+            was judged after its GA (``ga["honest"]``, which keeps the figure it replaced),
+            else over the re-selection rollouts that chose it (``ga["reselected"]``,
+            optimistic), else the GA's fitness.
         ga: the GA settings that produced it, its ``training_fitness`` and any re-selection.
         seed: the GA's seed.
         provenance: config, git revision and date of the run.

@@ -10,6 +10,7 @@ helpers keep every GA's rollout seeds apart from each other's and from the studi
 from __future__ import annotations
 
 import functools
+from dataclasses import replace
 from pathlib import Path
 
 import torch
@@ -21,8 +22,8 @@ from .library import BEHAVIORS, BehaviorLibrary, Example, _is_number, example_id
 from .robot import LINKS, PRESETS, SYMMETRIES, JointFault, Morphology, sample_morphology
 from .sim import MAX_OBSTACLE_HEIGHT, Terrain
 
-__all__ = ["adapted_plan", "confirmation_seeds", "ga_rollout_seeds", "learn_example",
-           "resampled_seeds", "sampled_plan"]
+__all__ = ["adapted_plan", "confirmation_seeds", "ga_rollout_seeds", "honest_reward",
+           "honest_seeds", "learn_example", "resampled_seeds", "sampled_plan"]
 
 
 def ga_rollout_seeds(seed: int, rollouts: int) -> list[int]:
@@ -49,11 +50,39 @@ def confirmation_seeds(seed: int, rollouts: int) -> list[int]:
     return [100 * int(seed) + 50 + r for r in range(rollouts)]
 
 
+def honest_seeds(seed: int, rollouts: int) -> list[int]:
+    """Seeds that judge an entry's kept gait after every choice was made:
+    ``40,000,000 + 100 * seed + r``, apart from the GA's, the re-selection's and the
+    confirmation's seeds (which chose the gait) and from the studies' (1,000,000 up)."""
+    if not 1 <= rollouts <= 100:
+        raise ValueError(f"library.honest_rollouts={rollouts}: expected 1..100")
+    return [40_000_000 + 100 * int(seed) + r for r in range(rollouts)]
+
+
+def honest_reward(example: Example, evaluator: Evaluator, terrain: Terrain,
+                  rollouts: int) -> Example:
+    """``example`` with its ``reward`` the median of its gait over ``rollouts`` seeds no
+    choice saw (:func:`honest_seeds`), and the figure it replaces kept in ``ga["honest"]``.
+
+    The GA's re-selection keeps the best of several candidates by their median on the same
+    seeds, so that median overstates the kept gait (by about +0.1 on the paper's library);
+    a user reads ``reward`` as how well the gait walks, so it must come from seeds of its own.
+    """
+    seeds = honest_seeds(example.seed, rollouts)
+    median = float(RolloutFitness(evaluator, example.morphology, terrain, seeds)(
+        example.params_tensor()[None])[0])
+    previous = example.ga.get("honest", {}).get("selection_reward", example.reward)
+    record = {**example.ga, "honest": {"rollouts": int(rollouts), "first_seed": seeds[0],
+                                       "selection_reward": previous}}
+    return replace(example, reward=median, ga=record)
+
+
 def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: int,
                   evaluator: Evaluator, behavior: str = "walk",
                   checkpoint: Path | str | None = None, log_dir: Path | str | None = None,
                   provenance: dict | None = None, progress: bool = True,
-                  warm_start: Example | None = None, confirm_rollouts: int = 0) -> Example:
+                  warm_start: Example | None = None, confirm_rollouts: int = 0,
+                  honest_rollouts: int = 0) -> Example:
     """Run the GA for one (robot, terrain, behavior) and wrap its best gait as an Example.
 
     Resumes from ``checkpoint`` when it exists, so an interrupted entry continues. With
@@ -77,6 +106,9 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
     rollouts, so about half of its small gains over a good gait are luck (measured on the
     adaptation library: median gain on fresh seeds ~0), and a library of lucky mutations
     teaches the model noise. The record's ``confirmed`` holds both medians.
+
+    With ``honest_rollouts``, the kept gait's reward is its median on that many seeds no
+    choice saw (:func:`honest_reward`).
     """
     if behavior not in BEHAVIORS:
         raise ValueError(f"behavior={behavior!r}: choose one of {list(BEHAVIORS)}")
@@ -110,9 +142,11 @@ def learn_example(morphology: Morphology, terrain: Terrain, ga: GAConfig, seed: 
                                "adapted": after, "kept": kept}
         best, score = (best, after) if kept == "adapted" else (warm_start.params_tensor(),
                                                                before)
-    return Example(example_id(morphology.name, terrain.obstacle_height, seed), behavior,
-                   terrain.to_dict(), morphology, tuple(best.tolist()), score,
-                   record, int(seed), provenance or {})
+    example = Example(example_id(morphology.name, terrain.obstacle_height, seed), behavior,
+                      terrain.to_dict(), morphology, tuple(best.tolist()), score,
+                      record, int(seed), provenance or {})
+    return honest_reward(example, evaluator, terrain, honest_rollouts) if honest_rollouts \
+        else example
 
 
 def sampled_plan(config: dict) -> list[tuple[Morphology, float, int]]:

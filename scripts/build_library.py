@@ -20,8 +20,11 @@ Jobs add their entries to the same library file (on a shared file system) under 
 lock.
 
 Resumable: finished entries (by id) are skipped, an interrupted entry resumes from its GA
-checkpoint in ``library.checkpoint_dir``. The library file is rewritten atomically after
-every entry, with the run's provenance inside.
+checkpoint in ``library.checkpoint_dir``. With ``library.honest_rollouts`` (8 by default)
+every entry's ``reward`` is then its gait's median on that many seeds no choice saw; entries
+of an older file are judged so too, so running the job on a finished library relabels it.
+The library file is rewritten atomically after every entry, with the run's provenance
+inside.
 """
 
 from __future__ import annotations
@@ -38,7 +41,7 @@ from tqdm import tqdm
 
 from dcgait.ga import GAConfig
 from dcgait.library import BehaviorLibrary, Example, example_id
-from dcgait.plans import adapted_plan, learn_example, sampled_plan
+from dcgait.plans import adapted_plan, honest_reward, learn_example, sampled_plan
 from dcgait.provenance import provenance
 from dcgait.robot import Morphology
 
@@ -127,6 +130,7 @@ def main(cfg: DictConfig) -> None:
     todo = [e for e in plan if example_id(e[0].name, e[1], e[2]) not in library.ids()]
     log.info(f"library {path}: {len(plan) - len(todo)} of {len(plan)} entries done")
     checkpoints = Path(cfg.library.checkpoint_dir)
+    honest = int(cfg.library.get("honest_rollouts", 0))
     with evaluator(cfg, sim) as ev:
         for robot, height, seed, warm in tqdm(todo, desc="library entries"):
             key = example_id(robot.name, height, seed)
@@ -135,14 +139,38 @@ def main(cfg: DictConfig) -> None:
                 behavior=cfg.library.behavior, checkpoint=checkpoints / f"{key}.pt",
                 log_dir=checkpoints / "tensorboard" / key,
                 provenance=provenance(OmegaConf.to_container(cfg, resolve=True), seed),
-                warm_start=warm, confirm_rollouts=cfg.library.get("confirm_rollouts", 0))
+                warm_start=warm, confirm_rollouts=cfg.library.get("confirm_rollouts", 0),
+                honest_rollouts=honest)
             with locked(path):  # re-read: a parallel job may have added entries meanwhile
                 library = BehaviorLibrary.load(path) if path.exists() else library
                 library.provenance = provenance(OmegaConf.to_container(cfg, resolve=True))
                 library.add(example)
                 library.save(path)
             tqdm.write(f"{key}: reward {example.reward:.3f}")
+        if honest:
+            library = relabel(library, path, cfg, ev, honest)
     log.info(f"library {path}: {len(library)} entries")
+
+
+def relabel(library: BehaviorLibrary, path: Path, cfg: DictConfig, ev, rollouts: int
+            ) -> BehaviorLibrary:
+    """Judge every entry not yet judged on ``rollouts`` seeds of its own
+    (:func:`dcgait.plans.honest_reward`), saving after each one (resumable)."""
+    todo = [ex.id for ex in library if ex.ga.get("honest", {}).get("rollouts") != rollouts]
+    if todo:
+        log.info(f"library {path}: {len(todo)} entries judged on {rollouts} seeds of their own")
+    for key in tqdm(todo, desc="honest rewards"):
+        with locked(path):
+            library = BehaviorLibrary.load(path)
+            ex = next(e for e in library if e.id == key)
+            judged = honest_reward(ex, ev, terrain(cfg, obstacle_height=ex.obstacle_height),
+                                   rollouts)
+            # in place: a study indexes the library's gaits by their order
+            library.examples = [judged if e.id == key else e for e in library.examples]
+            library.provenance = {**library.provenance, "honest_rewards": provenance(
+                OmegaConf.to_container(cfg, resolve=True))}
+            library.save(path)
+    return library
 
 
 if __name__ == "__main__":

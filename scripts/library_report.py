@@ -33,6 +33,7 @@ from dcgait.cpg import tripod_params
 from dcgait.ga import RolloutFitness, random_params
 from dcgait.library import BehaviorLibrary
 from dcgait.provenance import git_revision
+from dcgait.studies.effects import effect
 
 log = logging.getLogger("dcgait.report")
 
@@ -43,6 +44,7 @@ def main(cfg: DictConfig) -> None:
     library = BehaviorLibrary.load(cfg.library.path)
     seeds = [cfg.seed + i for i in range(cfg.rollouts)]
     rows, wins, gaps, label_gaps, coupling_matters = [], 0, [], [], [0, 0]
+    selection_gaps = []
     pairs = {"K = 0": [], "random K": [], "random median": []}  # (GA, rival) per entry
     with evaluator(cfg, sim_config(cfg)) as ev:
         for k, ex in enumerate(tqdm(library, desc="library entries")):
@@ -64,6 +66,7 @@ def main(cfg: DictConfig) -> None:
             trained = float(ex.ga.get("training_fitness", ex.reward))
             gaps.append(trained - ga)
             label_gaps.append(ex.reward - ga)
+            selection_gaps.append(ex.ga.get("honest", {}).get("selection_reward", ex.reward) - ga)
             rand = random_params(cfg.random_candidates, torch.Generator().manual_seed(cfg.seed + k))
             rand_seeds = [cfg.seed + i for i in range(cfg.random_candidates)]
             results = ev.evaluate(ex.morphology, world, rand, rand_seeds)
@@ -98,6 +101,7 @@ def main(cfg: DictConfig) -> None:
                          f"{statistics.median(r.y_dist for r in walks):.3f} m along +Y in the "
                          f"scored window (reward "
                          f"{statistics.median(r.reward for r in walks):.3f}).\n")
+    label = effect(label_gaps)
     lines = ["# Behavior library report\n",
              f"library `{cfg.library.path}` ({len(library)} entries, git "
              f"{library.provenance.get('git_revision', '?')}); report code git "
@@ -105,14 +109,16 @@ def main(cfg: DictConfig) -> None:
              f"GA gait: median of {cfg.rollouts} seeded rollouts (seeds {seeds[0]}..{seeds[-1]}); "
              f"random: {cfg.random_candidates} uniform gaits (symmetric K, zero diagonal), one "
              f"rollout each.\n",
-             "| entry | GA fitness (training) | reward (re-selection median) | GA median | "
+             "| entry | GA fitness (training) | reward (stored) | GA median | "
              "same a, b, K = 0 | same a, b, random K | random median | random best | "
              "GA > random median |",
              "|---|---|---|---|---|---|---|---|---|", *rows,
              f"\nGA beats the random median on {wins} of {len(library)} entries.\n",
              f"Mean GA training fitness minus fresh median: {statistics.mean(gaps):+.3f} "
-             f"(max {max(gaps):+.3f}); the entry's reward (its re-selection median) minus "
-             f"fresh median: {statistics.mean(label_gaps):+.3f}.\n",
+             f"(max {max(gaps):+.3f}); the re-selection median (which chose the gait) minus "
+             f"fresh median: {statistics.mean(selection_gaps):+.3f}; stored reward minus "
+             f"fresh median: {label.mean:+.3f} [{label.low:+.3f}, {label.high:+.3f}] (mean "
+             f"over entries, 95 % bootstrap CI).\n",
              f"Replacing the coupling lowers the fresh median by at least 0.1 in "
              f"{coupling_matters[0]} of {len(library)} entries with K = 0 and in "
              f"{coupling_matters[1]} of {len(library)} with random symmetric K (the median of "

@@ -52,6 +52,7 @@ from dcgait.studies.beyond import (
     plot_cells,
 )
 from dcgait.studies.beyond import report as beyond_report
+from dcgait.studies.claims import refresh
 from dcgait.studies.paper import (
     BASELINES,
     GENERALIZATION_RIVALS,
@@ -61,7 +62,6 @@ from dcgait.studies.paper import (
     ExperimentConfig,
     anova,
     ceiling_choices,
-    ceiling_report,
     ceiling_tests,
     choose_transfer,
     held_out_report,
@@ -79,6 +79,9 @@ from dcgait.studies.paper import (
 from dcgait.studies.paper import report as paper_report
 
 STAGES = ("paper", "heights", "beyond", "ceiling")
+#: where each report's effects section goes: filled from the run's rollouts at the end
+#: (:func:`dcgait.studies.claims.refresh`), as ``scripts/results_tables.py --write`` does
+EFFECTS = ["<!-- claims:effects -->", "<!-- /claims:effects -->", ""]
 log = logging.getLogger("dcgait.reproduce")
 
 
@@ -141,7 +144,7 @@ def main(cfg: DictConfig) -> None:
             (out / "missing_heights").mkdir(exist_ok=True)
             lines = paper_stage(exp, lacking, library, sim, out / "missing_heights")
             atomic_write_text(out / "missing_heights" / "report.md", "\n".join(
-                ["# Heights the library lacks", "", *sections[:2], *lines]) + "\n")
+                ["# Heights the library lacks", "", *sections[:2], *lines, *EFFECTS]) + "\n")
             sections += ["## Heights the library lacks", "",
                          f"Figs. 5-6 at {', '.join(f'{h:g}' for h in lacking.heights)} m, every "
                          "baseline, paired tests: `missing_heights/report.md`.", ""]
@@ -166,8 +169,10 @@ def main(cfg: DictConfig) -> None:
                                      Path(cfg.cache).with_name("beyond_cells.json"), key)
 
     report = "\n".join(["# Reproduction of the paper's experiments, and beyond", "",
-                        *sections]) + "\n"
+                        *sections, *EFFECTS]) + "\n"
     atomic_write_text(out / "report.md", report)
+    refresh(out)
+    report = (out / "report.md").read_text()
     for line in report.splitlines():  # the claims; the tables are in the report
         if line.startswith(("**", "- vs ", "- **unseen", "- **validation", "- **test", "With ")):
             log.info(line)
@@ -205,7 +210,8 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
     kept = ceiling_choices(rows)
     tests = ceiling_tests(kept)
     write_csv(out / "ceiling_tests.csv", tests)
-    lines = ceiling_report(kept, tests, split)
+    # the ceiling's section is generated from ceiling_rollouts.csv (dcgait.studies.claims)
+    lines = ["<!-- claims:ceiling -->", "<!-- /claims:ceiling -->", ""]
 
     designs = exp.transfer_designs()
     rankings = {d: {} for d in designs}
@@ -226,8 +232,9 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
     write_csv(out / "transfer_tests.csv", tests)
     lines += transfer_report(kept, split, chosen, gaps, judged, tests)
     atomic_write_text(out / "report.md", "\n".join(["# The library's ceiling", "", *header,
-                                                   *lines]) + "\n")
-    return lines[:1] + ["", "Cell by cell: `library_ceiling/report.md`.", ""] + [
+                                                   *lines, *EFFECTS]) + "\n")
+    return ["## What choosing among the library's own gaits can reach", "",
+            "Cell by cell, and the headroom cross-fitted: `library_ceiling/report.md`.", ""] + [
         line for line in lines if line.startswith("- **")] + [""]
 
 

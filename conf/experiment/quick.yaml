@@ -1,4 +1,6 @@
-# A smoke run of the whole pipeline in about a minute.
+# A smoke run of every stage of `dcgait reproduce` in a few minutes (beyond=quick with it).
+defaults:
+  - override /beyond@_global_.beyond: quick
 robots: [normal]
 heights: [0.0, 0.05]
 rollouts: 2
@@ -11,7 +13,10 @@ generalization: false
 generalization_heights: [0.0]
 filmstrip_height: 0.05
 bootstrap_resamples: 200
-ga: {population: 4, generations: 1, offspring: 2, tournament: 2, rollouts: 1}
+# the GA for heights the library lacks, over the library's settings: its resampling and
+# re-selection must fit a population of 4
+ga: {population: 4, generations: 1, offspring: 2, tournament: 2, rollouts: 1, reevaluate: 2,
+     reselect: 2, reselect_rollouts: 2}
 screen: {candidates: 3, screen_rollouts: 1, keep: 2}
 split_seed: 0             # which held-out contexts choose the model variant (validation), which judge it (test)
 lacking_heights: [0.025]   # the heights stage: Figs. 5-6 where the library has no example

@@ -13,6 +13,7 @@ library:
   path: ${oc.env:DCGAIT_ADAPTED_LIBRARY,${data:library_adapted.json}}
   checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library_adapted
   behavior: walk
+  honest_rollouts: 8   # then each entry's reward: its median on 8 seeds no choice saw (0: off)
   only_robot: null
   only_height: null
   shards: 1

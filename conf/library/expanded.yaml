@@ -11,6 +11,7 @@ library:
   path: ${oc.env:DCGAIT_EXPANDED_LIBRARY,${data:library_expanded.json}}
   checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library_expanded
   behavior: walk
+  honest_rollouts: 8   # then each entry's reward: its median on 8 seeds no choice saw (0: off)
   only_robot: null
   only_height: null
   shards: 1              # as in conf/library/paper.yaml: one cluster job per shard

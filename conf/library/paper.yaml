@@ -4,6 +4,7 @@
 path: ${oc.env:DCGAIT_LIBRARY,${data:library.json}}
 checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library
 behavior: walk
+honest_rollouts: 8     # then each entry's reward: its median on 8 seeds no choice saw (0: off)
 only_robot: null     # build only this robot's entries (multirun: one job per robot)
 only_height: null    # ... and only this height
 shards: 1            # split the plan into this many parts (cluster jobs) ...

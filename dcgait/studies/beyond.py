@@ -575,34 +575,37 @@ def _optimism(rows: list[dict], case: str, methods: tuple) -> str:
 
 
 def _tests_table(tested: list[dict]) -> list[str]:
-    """Per (model, rival): cells, significant wins and losses, cells with a higher median."""
+    """Per (model, rival): cells, significant wins and losses, cells with a positive effect
+    (mean paired difference) and the mean effect."""
     if not tested:
         return []
-    lines = ["| model | rival | cells | significant wins | significant losses | higher median "
-             "| mean paired difference |", "|---|---|---|---|---|---|---|"]
+    lines = ["| model | rival | cells | significant wins | significant losses | higher effect "
+             "| mean effect |", "|---|---|---|---|---|---|---|"]
     for method, rival in dict.fromkeys((t["method"], t["baseline"]) for t in tested):
         cells = [t for t in tested if (t["method"], t["baseline"]) == (method, rival)]
         lines.append(f"| {LABELS[method]} | {LABELS[rival]} | {len(cells)} | "
                      f"{sum(t['win'] for t in cells)} | {sum(t['loss'] for t in cells)} | "
-                     f"{sum(t['median_difference'] > 0 for t in cells)} | "
-                     f"{np.mean([t['median_difference'] for t in cells]):+.3f} |")
+                     f"{sum(t['effect'] > 0 for t in cells)} | "
+                     f"{np.mean([t['effect'] for t in cells]):+.3f} |")
     return lines + [""]
 
 
 def _by_cell(tested: list[dict], method: str, rivals: tuple) -> list[str]:
-    """Cell by cell, ``method``'s paired median difference from each rival (Holm p)."""
+    """Cell by cell, ``method``'s effect (mean paired difference) against each rival (Holm
+    p)."""
     mine = {(t["robot"], t["height"], t["baseline"]): t for t in tested
             if t["method"] == method}
     rivals = tuple(r for r in rivals if any(k[2] == r for k in mine))
     if not rivals:
         return []
-    lines = [f"{LABELS[method]}, cell by cell: paired median difference on the fresh rollouts "
+    lines = [f"{LABELS[method]}, cell by cell: the effect (mean paired difference) on the fresh "
+             "rollouts "
              "(Holm p).", "",
              "| robot | height (m) | " + " | ".join(f"vs {LABELS[r]}" for r in rivals) + " |",
              "|---" * (len(rivals) + 2) + "|"]
     for robot, height in sorted({(k[0], k[1]) for k in mine}, key=lambda c: c):
         lines.append(f"| {robot} | {height:.3f} | " + " | ".join(
-            f"{mine[(robot, height, r)]['median_difference']:+.3f} "
+            f"{mine[(robot, height, r)]['effect']:+.3f} "
             f"({mine[(robot, height, r)]['holm_p']:.3g})" if (robot, height, r) in mine
             else "–" for r in rivals) + " |")
     return lines + [""]

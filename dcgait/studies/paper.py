@@ -75,6 +75,7 @@ from ..seeds import SeedPlan
 from ..sim import Terrain
 from ..transfer import CrossEvaluation
 from ..verify import check_screen_budget, median_reward, screen, verify
+from .effects import compare, effect
 
 METHODS = ("ga", "ga_flat", "random", "graphical_model")
 SCREENED_METHODS = ("graphical_model_screened", "random_screened")
@@ -273,6 +274,27 @@ class Experiment:
         self.gaits = torch.stack([ex.params_tensor() for ex in library])
         # "ranges that span the values obtained by the genetic algorithm for each parameter"
         self.random_low, self.random_high = self.gaits.min(0).values, self.gaits.max(0).values
+        for ex in library:  # refuse an inconsistent GA now, not hours into a run
+            self._learning_ga(ex.ga)
+
+    def _learning_ga(self, record: dict) -> GAConfig:
+        """The GA that learns a height the library lacks: the library's settings (an
+        example's ``ga`` record) with ``experiment.ga`` over them.
+
+        Raises:
+            ValueError: one line naming the ``experiment.ga`` key and the library setting
+                that disagree.
+        """
+        merged = {**GAConfig.from_record(record).to_dict(), **self.config.ga}
+        try:
+            return GAConfig(**merged)
+        except ValueError as error:
+            key = str(error).split("=")[0].split()[0].removeprefix("ga.")
+            given = {k: merged[k] for k in ("population", "offspring", key) if k in merged}
+            origin = ", ".join(f"{'experiment.ga' if k in self.config.ga else 'the library'}"
+                               f".{k}={v}" for k, v in given.items())
+            raise ValueError(f"experiment.ga: {error} ({origin}); set experiment.ga.{key} "
+                             f"to agree") from None
 
     def world(self, height: float) -> Terrain:
         return Terrain(obstacle_height=height, **self.terrain)
@@ -288,8 +310,7 @@ class Experiment:
         cached = side.select(robot.name, height)
         if cached:
             return cached[0]
-        template = self.library.select(robot.name)[0].ga
-        ga = GAConfig(**{**GAConfig.from_record(template).to_dict(), **self.config.ga})
+        ga = self._learning_ga(self.library.select(robot.name)[0].ga)
         example = learn_example(robot, self.world(height), ga, 0, self.evaluator,
                                 progress=False)
         side.add(example)
@@ -663,9 +684,10 @@ def _in_phase(row: dict, phase: str | None) -> bool:
 def paired_tests(rows: list[dict], method: str, baselines: tuple[str, ...],
                  phase: str | None = "fresh") -> list[dict]:
     """Per (robot, height) cell, ``method``'s kept gait against each baseline's on the same
-    seeds: scipy's Wilcoxon signed-rank test (two-sided), Holm-corrected across the cells of
-    each baseline (statsmodels). A cell counts as a win only with ``holm_p < 0.05`` and a
-    positive median difference.
+    seeds: the effect (mean paired difference, :mod:`dcgait.studies.effects`) with its
+    bootstrap CI and MDE, and scipy's Wilcoxon signed-rank test (two-sided), Holm-corrected
+    across the cells of each baseline (statsmodels). A cell counts as a win only with
+    ``holm_p < 0.05`` and a positive effect.
     """
     from statsmodels.stats.multitest import multipletests
 
@@ -681,17 +703,16 @@ def paired_tests(rows: list[dict], method: str, baselines: tuple[str, ...],
         for robot, height in cells:
             ours, theirs = kept[(robot, height, method)], kept[(robot, height, baseline)]
             seeds = sorted(set(ours) & set(theirs))
-            diff = np.array([ours[s] - theirs[s] for s in seeds])
-            p = wilcoxon_p(diff)
+            e = effect([ours[s] - theirs[s] for s in seeds])
             tests.append({"robot": robot, "height": height, "method": method,
-                          "baseline": baseline, "median_difference": float(np.median(diff)),
-                          "p": p, "n": len(seeds)})
+                          "baseline": baseline, "effect": e.mean, "ci_low": e.low,
+                          "ci_high": e.high, "mde": e.mde, "p": e.p, "n": e.n})
         if tests:
             holm = multipletests([t["p"] for t in tests], method="holm")[1]
             for t, q in zip(tests, holm):
                 t["holm_p"] = float(q)
-                t["win"] = bool(q < 0.05 and t["median_difference"] > 0)
-                t["loss"] = bool(q < 0.05 and t["median_difference"] < 0)
+                t["win"] = bool(q < 0.05 and t["effect"] > 0)
+                t["loss"] = bool(q < 0.05 and t["effect"] < 0)
         out += tests
     return out
 
@@ -941,41 +962,37 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
               "(Wilcoxon signed-rank, two-sided; Holm-corrected across the cells of each "
               "comparison). A win or a loss counts only at Holm p < 0.05.", "",
               "| model | rival | cells | significant wins | significant losses | "
-              "median difference > 0 |", "|---|---|---|---|---|---|"]
+              "effect > 0 |", "|---|---|---|---|---|---|"]
     pairs = list(dict.fromkeys((t["method"], t["baseline"]) for t in tests))
     for method, rival in pairs:
         cells = [t for t in tests if (t["method"], t["baseline"]) == (method, rival)]
         lines.append(f"| {LABELS[method]} | {LABELS[rival]} | {len(cells)} | "
                      f"{sum(t['win'] for t in cells)} | {sum(t['loss'] for t in cells)} | "
-                     f"{sum(t['median_difference'] > 0 for t in cells)} |")
+                     f"{sum(t['effect'] > 0 for t in cells)} |")
     lines += ["", "Every cell's difference and p-values: `paired_tests.csv`.", "",
               resolution(config.fresh_rollouts or config.rollouts,
                          len(config.robots) * len(config.heights)), ""]
 
-    def compare(robot, better, worse):
-        return [h for h in config.heights
-                if median_of(rows, "fresh", robot=robot, height=h, method=better)
-                > median_of(rows, "fresh", robot=robot, height=h, method=worse)]
-
-    lines += ["## The paper's claims beside this run (fresh rollouts)", ""]
+    lines += ["## The paper's claims beside this run (fresh rollouts)", "",
+              "Each claim as the effect across heights (mean of the heights' mean paired "
+              "differences, 95 % bootstrap CI, MDE) and over every fresh rollout pooled; the "
+              "verdict is read from the CI across heights.", ""]
+    high = tuple(h for h in config.heights if h >= 0.03)
+    claims = (("graphical_model", "random", config.heights, "the model beats random (paper: "
+               "only at low heights on the normal robot)"),
+              ("ga", "graphical_model", config.heights, "the GA outperforms the model (paper: "
+               "yes)"),
+              ("ga", "ga_flat", high, "the GA trained with obstacles beats the flat-ground GA "
+               "at heights >= 0.03 m (paper: yes)"))
     for robot in config.robots:
-        significant = {(t["baseline"], t["height"]) for t in tests
-                       if t["robot"] == robot and t["method"] == "graphical_model" and t["win"]}
-        gm_wins = compare(robot, "graphical_model", "random")
-        ga_wins = compare(robot, "ga", "graphical_model")
-        high = [h for h in config.heights if h >= 0.03]
-        flat_wins = [h for h in high if h in compare(robot, "ga", "ga_flat")]
-        lines += [
-            f"- **{robot}: graphical model beats random** (paper: only at low heights on the "
-            f"normal robot). Here: higher median at {len(gm_wins)} of {len(config.heights)} "
-            f"heights, significantly at "
-            f"{sum(1 for b, _ in significant if b == 'random')}.",
-            f"- **{robot}: GA outperforms the graphical model** (paper: yes). Here: at "
-            f"{len(ga_wins)} of {len(config.heights)} heights.",
-            f"- **{robot}: GA trained with obstacles beats the flat-ground GA at higher "
-            f"obstacles** (paper: yes). Here: at {len(flat_wins)} of {len(high)} heights "
-            f">= 0.03 m.",
-        ]
+        for method, rival, heights, claim in claims:
+            found = compare(rows, method, rival, cells=[(robot, h) for h in heights])
+            if found is None:
+                continue
+            a = found.across
+            lines.append(f"- **{robot}: {claim}.** Here {LABELS[method]} {a.verdict()} "
+                         f"{LABELS[rival]}: across {a.n} heights {a.text()}; over all "
+                         f"{found.pooled.n} rollouts {found.pooled.text()}.")
     if config.screen:
         c = config.screen
         lines += ["", f"{LABELS[SCREENED_METHODS[0]]}: {c['candidates']} proposals (the "
@@ -1041,8 +1058,8 @@ def report(config: ExperimentConfig, rows: list[dict], summary: list[dict], test
             mine = [t for t in generalization_tests if t["baseline"] == rival]
             lines.append(f"- **unseen robots, graphical model vs {LABELS[rival]}**: significant "
                          f"wins in {sum(t['win'] for t in mine)} of {len(mine)} cells, losses "
-                         f"in {sum(t['loss'] for t in mine)}, higher median in "
-                         f"{sum(t['median_difference'] > 0 for t in mine)}.")
+                         f"in {sum(t['loss'] for t in mine)}, a positive effect in "
+                         f"{sum(t['effect'] > 0 for t in mine)}.")
     figures = [f"fig{5 + k}_{robot}.png" for k, robot in enumerate(config.robots)]
     figures += ["efficiency.png"] if efficiency_rows else []
     lines += ["", "Figures: " + ", ".join(f"`{f}`" for f in figures + [
@@ -1242,8 +1259,8 @@ def transfer_report(rows: list[dict], split: dict[tuple, str], chosen: tuple,
                        key=lambda c: (kind == "context" and split[c] != "validation", c))
         part = {c: split[c] if kind == "context" else "test" for c in cells}
         lines += ["", f"The chosen design ({transfer_method(chosen)}) on the "
-                  f"{TRANSFER_KINDS[kind]}: fresh-rollout medians; Δ: the median paired "
-                  "difference, p: Wilcoxon, Holm over the cells of each split.", "",
+                  f"{TRANSFER_KINDS[kind]}: fresh-rollout medians; Δ: the effect (mean paired "
+                  "difference), p: Wilcoxon, Holm over the cells of each split.", "",
                   "| cell | split | " + " | ".join(LABELS[m] for m in methods)
                   + " | vs retrieval: Δ, p | vs random: Δ, p |",
                   "|---|---" + "|---" * (len(methods) + 2) + "|"]
@@ -1253,22 +1270,22 @@ def transfer_report(rows: list[dict], split: dict[tuple, str], chosen: tuple,
             vs = [by[(kind, robot, height, b)] for b in ("retrieval", "random")]
             lines.append(f"| {robot} {height:.3f} m | {part[(robot, height)]} | "
                          + " | ".join(f"{m:.3f}" for m in med) + " | "
-                         + " | ".join(f"{t['median_difference']:+.3f}, {t['holm_p']:.3f}"
+                         + " | ".join(f"{t['effect']:+.3f}, {t['holm_p']:.3f}"
                                       + _mark(t) for t in vs) + " |")
         for name in dict.fromkeys(part.values()):
             mine = [c for c in cells if part[c] == name]
             against = {b: [by[(kind, r, h, b)] for r, h in mine]
                        for b in ("retrieval", "random")}
-            diffs = [t["median_difference"] for t in against["retrieval"]]
+            diffs = [t["effect"] for t in against["retrieval"]]
             bullets.append(
                 f"- **transfer, {TRANSFER_KINDS[kind].split(' (')[0]}"
                 + (f", {name}" if kind == "context" else "") + f"** ({len(mine)} cells): "
-                f"against retrieval a higher paired median in {sum(d > 0 for d in diffs)}, "
+                f"against retrieval a positive effect in {sum(d > 0 for d in diffs)}, "
                 f"lower in {sum(d < 0 for d in diffs)}, equal in {sum(d == 0 for d in diffs)}"
                 f" ({_counts(against['retrieval'])}; mean {np.mean(diffs):+.3f}; across the "
-                f"cells, each cell's paired median one pair, Wilcoxon p = "
+                f"cells, each cell's effect one pair, Wilcoxon p = "
                 f"{wilcoxon_p(diffs):.3f}); against random higher in "
-                f"{sum(t['median_difference'] > 0 for t in against['random'])} "
+                f"{sum(t['effect'] > 0 for t in against['random'])} "
                 f"({_counts(against['random'])}).")
     return lines + ["", "Significant (Holm p < 0.05): * a win, † a loss.", "", *bullets, ""]
 
@@ -1356,7 +1373,7 @@ def ceiling_report(rows: list[dict], tests: list[dict], split: dict[tuple, str])
             continue
         wins = {m: sum(tests[(r, h, m)]["win"] for r, h in mine)
                 for m in ("every_gait", "best_gait_fresh")}
-        gap = {m: _mean_gap(rows, mine, m)
+        gap = {m: compare(rows, m, "retrieval", cells=mine).across.mean
                for m in ("best_gait_fresh", "every_gait", "graphical_model_gaits")}
         same = sum(kept[(r, h, "retrieval")] == kept[(r, h, "best_gait_fresh")]
                    for r, h in mine)
@@ -1365,10 +1382,11 @@ def ceiling_report(rows: list[dict], tests: list[dict], split: dict[tuple, str])
             f"- **{part}** ({len(mine)} contexts): the library's best gait is among "
             f"retrieval's candidates in {among['retrieval']} and the model's in "
             f"{among['graphical_model_gaits']}; retrieval keeps it in "
-            f"{same}; the best gait's fresh median is above retrieval's by a mean of "
-            f"{gap['best_gait_fresh']:+.3f} ({wins['best_gait_fresh']} significant, on the "
-            f"rollouts it was chosen on): the most any ranking of the library's gaits could "
-            f"add. Choosing among every gait on the protocol's rollouts: "
+            f"{same}; the gait of best fresh median is above retrieval's by a mean paired "
+            f"difference of "
+            f"{gap['best_gait_fresh']:+.3f} ({wins['best_gait_fresh']} significant), an "
+            f"optimistic bound: it is chosen on the rollouts that judge it (the cross-fitted "
+            f"headroom is below). Choosing among every gait on the protocol's rollouts: "
             f"{gap['every_gait']:+.3f} ({wins['every_gait']} significant wins); the model's "
             f"ranking: {gap['graphical_model_gaits']:+.3f}.")
     return lines + [""]
@@ -1405,14 +1423,14 @@ def held_out_report(rows: list[dict], tests: list[dict]) -> list[str]:
         if not mine:
             return "no cells"
         return (f"significant wins in {sum(t['win'] for t in mine)} of {len(mine)} cells, "
-                f"losses in {sum(t['loss'] for t in mine)}, higher median in "
-                f"{sum(t['median_difference'] > 0 for t in mine)} (mean paired median "
-                f"difference {np.mean([t['median_difference'] for t in mine]):+.3f})")
+                f"losses in {sum(t['loss'] for t in mine)}, a positive effect in "
+                f"{sum(t['effect'] > 0 for t in mine)} (mean effect "
+                f"{np.mean([t['effect'] for t in mine]):+.3f})")
 
     for family, (variants, rivals) in HELD_OUT_FAMILIES.items():
         retrieval = rivals[0]
 
-        on_validation = {v: float(np.mean([t["median_difference"] for t in tests
+        on_validation = {v: float(np.mean([t["effect"] for t in tests
                                            if t["method"] == v and t["baseline"] == retrieval
                                            and t["split"] == "validation"] or [-np.inf]))
                          for v in variants}
