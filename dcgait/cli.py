@@ -21,6 +21,8 @@ JOBS = {
     "build-library": ("build_library.py", "the GA runs of a behavior library (resumable)"),
     "reproduce": ("reproduce.py", "the paper's Figs. 5-6 with baselines, fresh rollouts and "
                                   "paired tests; beyond the paper"),
+    "build-repertoire": ("build_repertoire.py", "a MAP-Elites map of diverse gaits for one "
+                                                "robot (resumable, TensorBoard)"),
     "render": ("render.py", "filmstrip and limit cycles of one gait"),
     "report": ("library_report.py", "every library gait against random gaits, K replaced, "
                                     "its training fitness"),
