@@ -14,6 +14,7 @@ from dcgait.plans import (
     adapted_plan,
     confirmation_seeds,
     ga_rollout_seeds,
+    honest_seeds,
     sampled_plan,
 )
 from dcgait.robot import LINKS, PRESETS, SYMMETRIES, sample_morphology
@@ -130,15 +131,47 @@ def test_build_the_adapted_library_from_the_intact_gaits(tmp_path):
     for example in library:
         confirmed = example.ga["confirmed"]
         assert confirmed["rollouts"] == ADAPTED_CONFIRM
-        assert example.reward == max(confirmed["warm_start"], confirmed["adapted"])
+        chosen_at = example.ga["honest"]["selection_reward"]
+        assert chosen_at == max(confirmed["warm_start"], confirmed["adapted"])
         if confirmed["kept"] == "warm_start":
             assert example.params == warm.params
         fitness = RolloutFitness(SerialEvaluator(sim), example.morphology,
                                  Terrain(obstacle_height=0.0),
                                  confirmation_seeds(example.seed, 2 + ADAPTED_CONFIRM)[2:])
-        assert float(fitness(example.params_tensor()[None])[0]) == example.reward
+        assert float(fitness(example.params_tensor()[None])[0]) == chosen_at
         assert set(fitness.seeds).isdisjoint(ga_rollout_seeds(example.seed, 50))
+        # the stored reward: the kept gait again, on seeds no choice saw
+        judged = RolloutFitness(SerialEvaluator(sim), example.morphology,
+                                Terrain(obstacle_height=0.0), honest_seeds(example.seed, 8))
+        assert float(judged(example.params_tensor()[None])[0]) == example.reward
+        assert example.ga["honest"]["rollouts"] == 8
+        assert set(judged.seeds).isdisjoint(fitness.seeds + ga_rollout_seeds(example.seed, 50))
         # ga=tiny re-selects among its 2 fittest on the 2 seeds before the confirmation's
         assert len(example.ga["reselected"]["fresh"]) == 2
     assert "2 of 2 entries done" in run("build_library.py", *args,
                                         f"hydra.run.dir={tmp_path}/b").stdout
+
+
+def test_an_older_library_is_judged_on_seeds_of_its_own_in_place(tmp_path):
+    lib = tmp_path / "lib.json"
+    args = ["ga=tiny", f"library.path={lib}", f"library.checkpoint_dir={tmp_path}/ck",
+            "library.only_robot=normal", "library.only_height=0.0", *FAST]
+    out = run("build_library.py", *args, "library.honest_rollouts=0",
+              f"hydra.run.dir={tmp_path}/a")
+    assert out.returncode == 0, out.stderr[-2000:]
+    before = BehaviorLibrary.load(lib)
+    assert all("honest" not in ex.ga for ex in before)
+    out = run("build_library.py", *args, "library.honest_rollouts=3",
+              f"hydra.run.dir={tmp_path}/b")
+    assert out.returncode == 0, out.stderr[-2000:]
+    after = BehaviorLibrary.load(lib)
+    assert after.ids() == before.ids()  # in place: studies index gaits by their order
+    sim = SimConfig(duration=0.5, startup=0.1, settle=0.05)  # as FAST
+    for old, new in zip(before, after):
+        assert new.params == old.params and new.ga["honest"]["selection_reward"] == old.reward
+        judged = RolloutFitness(SerialEvaluator(sim), new.morphology,
+                                Terrain(obstacle_height=0.0), honest_seeds(new.seed, 3))
+        assert float(judged(new.params_tensor()[None])[0]) == new.reward
+    assert "honest_rewards" in after.provenance
+    with pytest.raises(ValueError, match="library.honest_rollouts=0: expected 1..100"):
+        honest_seeds(0, 0)
