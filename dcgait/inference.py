@@ -14,8 +14,9 @@ judge them: with more proposals than beams they are screened in two rounds
 :func:`dcgait.verify.verify`). With ``incumbent`` the nearest library gait always reaches the
 second round and is replaced only by a finalist with a higher median over the second round's
 rollouts, which did not select it: choosing the best of 16 by rollouts that also selected it
-is optimistic, and measured (``scripts/infer_study.py``) it then chose gaits worse than the
-nearest library gait. Seeds come from the :class:`dcgait.seeds.SeedPlan` of ``seed``, so the
+is optimistic, and so chose gaits worse than the nearest library gait on fresh rollouts
+(``scripts/infer_study.py``: ``results/infer/without_incumbent`` against ``results/infer``).
+Seeds come from the :class:`dcgait.seeds.SeedPlan` of ``seed``, so the
 fresh seeds of a later check (``SeedPlan(seed).fresh``) are apart from the job's.
 
 Example:

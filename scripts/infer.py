@@ -74,6 +74,11 @@ def main(cfg: DictConfig) -> None:
                          f"{checkpoint} has no damage features, so it would infer the intact "
                          f"robot's gait; leave checkpoint unset for the expanded model")
     library = BehaviorLibrary.load(cfg.library.path) if plan.retrieved else []
+    sources = {"model": str(checkpoint), "model_git_revision":
+               model_provenance.get("git_revision")}
+    if plan.retrieved:  # the file as read: another job may rewrite it
+        sources |= {"library": str(cfg.library.path),
+                    "library_sha256": file_sha256(cfg.library.path)}
     start = time.perf_counter()
     proposals = propose(model, discretization, library, robot, world.obstacle_height,
                         cfg.behavior, plan)
@@ -97,11 +102,6 @@ def main(cfg: DictConfig) -> None:
               "median_reward": median_reward(rs)}
              for i, (p, rs) in enumerate(zip(proposals, results, strict=True))]
     out = Path(HydraConfig.get().runtime.output_dir) / "beams.json"
-    sources = {"model": str(checkpoint), "model_git_revision":
-               model_provenance.get("git_revision")}
-    if plan.retrieved:
-        sources |= {"library": str(cfg.library.path),
-                    "library_sha256": file_sha256(cfg.library.path)}
     doc = {"robot": robot.to_dict(), "terrain": world.to_dict(), "behavior": cfg.behavior,
            "plan": plan.describe(), "chosen": chosen, "query_ms": query_ms, "beams": beams,
            "provenance": provenance(OmegaConf.to_container(cfg, resolve=True), plan.seed,

@@ -93,6 +93,16 @@ def study_cell(cfg: DictConfig, plan: ProposalPlan, model, discretization, libra
     return cell, rows
 
 
+def mde(sd: float, n: int) -> float:
+    """The smallest true mean effect a two-sided one-sample t-test at alpha 0.05 detects with
+    80 % power, for ``n`` observations of standard deviation ``sd`` (statsmodels)."""
+    from statsmodels.stats.power import TTestPower
+
+    if n < 2 or not sd > 0:
+        return float("inf")
+    return sd * float(TTestPower().solve_power(nobs=n, alpha=0.05, power=0.8))
+
+
 def write_csv(path: Path, rows: list[dict]) -> None:
     """``rows`` as CSV; a column for every key of any row, in order of appearance."""
     with path.open("w", newline="") as f:
@@ -137,7 +147,8 @@ def report(cfg: DictConfig, plan: ProposalPlan, cells: list[dict], across: dict,
     flat = [c for c in cells if c["robot"] == "normal" and c["height"] == 0.0]
     lines += ["", f"**Across the {len(cells)} cells**: mean effect {across['effect']:+.3f} "
               f"[{across['effect_low']:+.3f}, {across['effect_high']:+.3f}] (bootstrap 95 % CI "
-              f"over cells), Wilcoxon signed-rank p = {across['p']:.3g}; {across['higher']} "
+              f"over cells), Wilcoxon signed-rank p = {across['p']:.3g}, MDE {across['mde']:.3f} "
+              f"(80 % power); {across['higher']} "
               f"cells above 0, {across['lower']} below: {verdict}.",
               f"The chosen gait came from a model beam in {sources['beam']} cells, from the "
               f"library in {sources['library']}"
@@ -161,7 +172,13 @@ def main(cfg: DictConfig) -> None:
     robots = [Morphology.preset(name) for name in cfg.presets]
     model, discretization, model_provenance = load_checkpoint(cfg.checkpoint)
     library = BehaviorLibrary.load(cfg.library.path)
+    library_sha256 = file_sha256(cfg.library.path)  # as read: another job may rewrite it
     sim = sim_config(cfg)
+    record = provenance(OmegaConf.to_container(cfg, resolve=True), plan.seed,
+                        model=str(cfg.checkpoint),
+                        model_git_revision=model_provenance.get("git_revision"),
+                        library=str(cfg.library.path), library_sha256=library_sha256,
+                        scored_s=sim.duration - sim.startup)  # the code as the run starts
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     cells, rows = [], []
@@ -181,14 +198,9 @@ def main(cfg: DictConfig) -> None:
     mean, low, high = mean_with_ci(effects, cfg.bootstrap_resamples, cfg.bootstrap_seed)
     p = 1.0 if not any(effects) else float(wilcoxon(effects).pvalue)
     across = {"robot": "across cells", "effect": mean, "effect_low": low, "effect_high": high,
-              "p": p, "higher": sum(e > 0 for e in effects),
+              "p": p, "mde": mde(float(np.std(effects, ddof=1)), len(effects)),
+              "higher": sum(e > 0 for e in effects),
               "lower": sum(e < 0 for e in effects), "cells": len(cells)}
-    record = provenance(OmegaConf.to_container(cfg, resolve=True), plan.seed,
-                        model=str(cfg.checkpoint),
-                        model_git_revision=model_provenance.get("git_revision"),
-                        library=str(cfg.library.path),
-                        library_sha256=file_sha256(cfg.library.path),
-                        scored_s=sim.duration - sim.startup)
     write_csv(out / "rollouts.csv", rows)
     write_csv(out / "cells.csv", [*cells, across])
     atomic_write_text(out / "provenance.json", json.dumps(record, indent=1) + "\n")
