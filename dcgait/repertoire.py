@@ -26,7 +26,7 @@ loses on its screen is offered with its screened values, which cannot win. An el
 **Seeds.** Rollout :math:`k` of a build (screens and confirmations alike, counted in the
 order they run) uses seed :math:`50{,}000{,}000 + 10^6 \cdot seed + k`, apart from the GA's,
 the library's and the studies' ranges (:mod:`dcgait.seeds`, :mod:`dcgait.plans`); judging a
-repertoire on rollouts no build saw uses :func:`fresh_seeds` (59,000,000 + i).
+repertoire on rollouts no build saw uses :func:`fresh_seeds` (59,000,000 and up).
 
 **Checkpoints.** Every ``checkpoint_every`` iterations the archive (its elites in pyribs'
 insertion order, which its uniform parent draws index), the random states of the archive and
@@ -64,9 +64,10 @@ FRESH_SEED_BASE = 59_000_000
 DEFAULT_DIR = Path(__file__).resolve().parent / "data"
 
 
-def fresh_seeds(n: int) -> list[int]:
-    """``n`` rollout seeds no repertoire build uses: judging elites after a build."""
-    return [FRESH_SEED_BASE + i for i in range(n)]
+def fresh_seeds(n: int, offset: int = 0) -> list[int]:
+    """``n`` rollout seeds no repertoire build uses, from ``FRESH_SEED_BASE + offset``:
+    choosing and judging elites after a build."""
+    return [FRESH_SEED_BASE + offset + i for i in range(n)]
 
 
 @dataclass(frozen=True)
