@@ -21,7 +21,8 @@ cell               generator ``base + 1000 c + m``  a method's proposals in cell
 
 GA runs and the library's re-selection use their own ranges (:mod:`dcgait.plans`), and
 the studies' base seeds (1,000,000 for the paper's, 2,000,000 for the beyond one) are apart
-from both.
+from both; repertoire builds use 50,000,000 and up, and judging their elites 59,000,000 and
+up (:mod:`dcgait.repertoire`).
 """
 
 from __future__ import annotations
