@@ -33,7 +33,7 @@ from dcgait.library import BehaviorLibrary
 from dcgait.provenance import provenance
 from dcgait.repertoire import Repertoire, fresh_seeds
 from dcgait.robot import Morphology
-from dcgait.studies.effects import effect
+from dcgait.studies.stats import effect
 
 log = logging.getLogger("dcgait.repertoire-report")
 #: where each judging part draws its fresh seeds (offsets of fresh_seeds)
