@@ -16,6 +16,8 @@ from pathlib import Path
 JOBS = {
     "infer": ("infer.py", "gaits for a robot and terrain: the model's beams and the "
                           "library's nearest gaits judged by rollouts, the table (beams.json)"),
+    "adapt": ("adapt.py", "a gait for a robot in a few trials: Bayesian optimization "
+                          "from a prior of offline gaits (adapt.json, adapt.png)"),
     "train": ("train.py", "train the factor graph on a library (model.pt, TensorBoard)"),
     "export": ("export.py", "TorchScript and torch.export artifacts for the robot"),
     "build-library": ("build_library.py", "the GA runs of a behavior library (resumable)"),

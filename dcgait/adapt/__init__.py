@@ -1,0 +1,28 @@
+"""Few-trial adaptation: a prior from offline data, Bayesian optimization on the robot.
+
+An ask/tell loop (:class:`Adaptation`) proposes the next gait to try on one robot and
+terrain, is told each trial's reward, and recommends the gait with the highest posterior
+mean; a trial may be a PyBullet rollout or a run of a user's own robot. The priors
+(:mod:`dcgait.adapt.priors`) say what each candidate is expected to earn before any trial.
+"""
+
+from __future__ import annotations
+
+from .loop import ACQUISITIONS, Adaptation, Gait, Trial
+from .maps import GaitMap, load_map, map_from_gaits, save_map
+from .priors import (
+    Candidates,
+    ITEPrior,
+    KernelRewardModel,
+    LearnedPrior,
+    Prior,
+    RetrievalPrior,
+    RewardModel,
+    context_vector,
+    library_observations,
+)
+
+__all__ = ["ACQUISITIONS", "Adaptation", "Candidates", "Gait", "GaitMap", "ITEPrior",
+           "KernelRewardModel", "LearnedPrior", "Prior", "RetrievalPrior", "RewardModel",
+           "Trial", "context_vector", "library_observations", "load_map", "map_from_gaits",
+           "save_map"]
