@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -221,3 +222,22 @@ def test_the_job_builds_a_repertoire_at_the_given_path(tmp_path):
         capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
         "error: repertoire.cells=1: expected in [2, samples]"]
+
+
+def test_the_report_draws_the_figure_and_judges_on_fresh_seeds(built, tmp_path):
+    tmp, rep, _ = built
+    run = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "repertoire_report.py"),
+         f"path={tmp / 'repertoire.npz'}", f"out={tmp_path}", "evaluator=serial",
+         "choose_from=2", "choice_rollouts=1", "fresh_rollouts=2", "walk_candidates=2",
+         "walk_rollouts=1", f"hydra.run.dir={tmp_path / 'run'}"], cwd=tmp_path,
+        capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert (tmp_path / "repertoire_normal.png").stat().st_size > 10_000
+    report = json.loads((tmp_path / "report_normal.json").read_text())
+    assert report["build"] == rep.provenance["build"]
+    judged = report["judged"]
+    assert judged["best_elite"]["index"] in rep.best(2).tolist()
+    assert judged["library_gait"]["id"].startswith("normal_h0.000")
+    assert judged["fresh_seeds"] == [FRESH_SEED_BASE, 2] and judged["walkers"]["candidates"] == 2
+    assert "coverage" in (tmp_path / "report_normal.md").read_text()
