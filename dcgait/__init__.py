@@ -26,7 +26,8 @@ __all__ = [
     "pack_params", "render_urdf", "tripod_params", "unpack_params", "validate_params",
     "Terrain", "rollout", "RolloutResult", "make_evaluator", "SteadyStateGA", "GAConfig",
     "BehaviorLibrary", "Example", "FeatureSpec", "Discretization", "FactorGraph",
-    "load_checkpoint", "beam_search", "sample", "infer_beams",
+    "load_checkpoint", "beam_search", "sample", "infer_beams", "Repertoire", "MapElites",
+    "RepertoireConfig",
 ]
 
 _LAZY = {
@@ -35,7 +36,8 @@ _LAZY = {
     "BehaviorLibrary": "library", "Example": "library", "FeatureSpec": "features",
     "Discretization": "features", "FactorGraph": "factor_graph",
     "load_checkpoint": "factor_graph", "beam_search": "search", "sample": "search",
-    "infer_beams": "search",
+    "infer_beams": "search", "Repertoire": "repertoire", "MapElites": "repertoire",
+    "RepertoireConfig": "repertoire",
 }
 
 

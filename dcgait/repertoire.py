@@ -61,7 +61,8 @@ NUM_LEGS = 6
 ROLLOUT_SEED_BASE = 50_000_000
 SEEDS_PER_BUILD = 1_000_000
 FRESH_SEED_BASE = 59_000_000
-DEFAULT_DIR = Path(__file__).resolve().parent / "data"
+#: the shipped repertoires, ``repertoire_<robot>.npz`` (:meth:`Repertoire.shipped`)
+DATA_DIR = Path(__file__).resolve().parent / "data"
 
 
 def fresh_seeds(n: int, offset: int = 0) -> list[int]:
@@ -215,6 +216,15 @@ class Repertoire:
         """Write a compressed ``.npz`` atomically (temporary file, then rename)."""
         arrays = self.arrays()
         return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
+
+    @classmethod
+    def shipped(cls, robot: str = "normal") -> Repertoire:
+        """The repertoire shipped for a preset robot (``dcgait/data/repertoire_<robot>.npz``).
+
+        Raises:
+            RepertoireError: none is shipped for ``robot``, or it does not validate.
+        """
+        return cls.load(DATA_DIR / f"repertoire_{robot}.npz")
 
     @classmethod
     def load(cls, path: Path | str) -> Repertoire:
