@@ -109,9 +109,11 @@ def gait_map(s: dict, robot: Morphology, world, sim, ev, libraries, seed: int):
         return load_map(found[0]), f"map: the repertoire {found[0]}"
     params = torch.stack([ex.params_tensor() for ex in libraries])
     seeds = [seed + MAP_SEEDS + j for j in range(s["map_rollouts"])]
+    # keyed by the gaits themselves: a library file rewritten with the same gaits (new
+    # rewards, provenance) keeps its map
+    gaits = hashlib.sha256(params.numpy().tobytes()).hexdigest()
     key = json.dumps({"robot": robot.intact.to_dict(), "terrain": world.to_dict(),
-                      "sim": repr(sim), "libraries": [file_sha256(p) for p in s["libraries"]],
-                      "seeds": seeds}, sort_keys=True)
+                      "sim": repr(sim), "gaits": gaits, "seeds": seeds}, sort_keys=True)
     digest = hashlib.sha256(key.encode()).hexdigest()[:16]
     cache = Path(s["map_cache"]) / f"map_{name}_{digest}.json"
     note = (f"map: no repertoire of the {name} robot (dcgait build-repertoire); the "
@@ -254,7 +256,8 @@ def main(cfg: DictConfig) -> None:
            # "beams": the trials, in the shape of infer's beams.json, so dcgait render reads it
            "beams": trials,
            "provenance": provenance(OmegaConf.to_container(cfg, resolve=True), cfg.seed,
-                                    libraries=[str(p) for p in s["libraries"]])}
+                                    libraries={str(p): file_sha256(p)
+                                               for p in s["libraries"]})}
     path = out / "adapt.json"
     atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
     picture = plot(trials, judged, out / "adapt.png")

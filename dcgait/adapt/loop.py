@@ -85,20 +85,31 @@ class Trial:
 
 class GaitTable:
     """Every gait the loop knows, one row each: ``[m, u, f (d), z (48)]`` (prediction,
-    uncertainty, features, unit-cube parameters), ``M x (2 + d + 48)``; it only grows."""
+    uncertainty, features, unit-cube parameters), ``M x (2 + d + 48)``; it only grows (into
+    a buffer that doubles, so an ask's perturbations do not copy the whole table)."""
 
     def __init__(self, rows: Tensor) -> None:
-        self.rows = rows
+        self._buffer, self._size = rows, len(rows)
+
+    @property
+    def rows(self) -> Tensor:
+        return self._buffer[:self._size]
 
     def lookup(self, index: Tensor) -> Tensor:
         """The rows of ``index`` (``... x 1`` floats holding row numbers), ``... x D``."""
-        return self.rows[index[..., 0].long()]
+        return self._buffer[index[..., 0].long()]
 
     def append(self, rows: Tensor) -> Tensor:
         """Add rows; returns their indices, ``n x 1``."""
-        start = len(self.rows)
-        self.rows = torch.cat([self.rows, rows])
-        return torch.arange(start, len(self.rows), dtype=rows.dtype).unsqueeze(1)
+        start, end = self._size, self._size + len(rows)
+        if end > len(self._buffer):
+            grown = self._buffer.new_empty(max(end, 2 * len(self._buffer)),
+                                           self._buffer.shape[1])
+            grown[:start] = self.rows
+            self._buffer = grown
+        self._buffer[start:end] = rows
+        self._size = end
+        return torch.arange(start, end, dtype=rows.dtype).unsqueeze(1)
 
 
 class PriorMean(Mean):
@@ -140,7 +151,10 @@ class ResidualKernel(Kernel):
         self.local_weight, self.local_lengthscale = float(local_weight), float(local_lengthscale)
 
     def forward(self, x1: Tensor, x2: Tensor, diag: bool = False, **params) -> Tensor:
-        r1, r2 = self.table.lookup(x1), self.table.lookup(x2)
+        return self.between(self.table.lookup(x1), self.table.lookup(x2), diag)
+
+    def between(self, r1: Tensor, r2: Tensor, diag: bool = False) -> Tensor:
+        """The covariance of gaits given by their rows (``... x n x D``, ``... x m x D``)."""
         u1, u2 = r1[..., 1], r2[..., 1]
         if diag:  # both correlations are 1 at zero distance
             return u1 * u2 * (1 + self.local_weight)
@@ -175,17 +189,19 @@ class ResidualGP(SingleTaskGP):
     def marginal(self, x: Tensor) -> tuple[Tensor, Tensor]:
         """Posterior mean and variance of the expected reward at each input (``n x 1``),
         each ``n``."""
-        train = self.train_inputs[0]
+        kernel, table = self.covar_module, self.covar_module.table
         if not hasattr(self, "_factor"):
-            covar = self.covar_module.forward(train, train) \
-                + torch.diag_embed(self.likelihood.noise.reshape(-1).expand(len(train)))
-            self._factor = torch.linalg.cholesky(covar)
-            residual = (self.train_targets - self.mean_module(train)).unsqueeze(-1)
+            train = self._train_rows = table.lookup(self.train_inputs[0])
+            noise = self.likelihood.noise.reshape(-1).expand(len(train))
+            self._factor = torch.linalg.cholesky(kernel.between(train, train)
+                                                 + torch.diag_embed(noise))
+            residual = (self.train_targets - train[:, 0]).unsqueeze(-1)
             self._alpha = torch.cholesky_solve(residual, self._factor)
-        cross = self.covar_module.forward(x, train)
-        mean = self.mean_module(x) + (cross @ self._alpha).squeeze(-1)
+        rows = table.lookup(x)
+        cross = kernel.between(rows, self._train_rows)
+        mean = rows[:, 0] + (cross @ self._alpha).squeeze(-1)
         v = torch.linalg.solve_triangular(self._factor, cross.T, upper=False)
-        variance = self.covar_module.forward(x, x, diag=True) - v.square().sum(0)
+        variance = kernel.between(rows, rows, diag=True) - v.square().sum(0)
         return mean, variance.clamp_min(1e-12)
 
 
@@ -277,8 +293,10 @@ class Adaptation:
             return self._gaits[int((rows[:, 0] + self.kappa * spread).argmax())]
         try:
             with torch.no_grad():
+                # UCB's marginal posteriors of every candidate fit in one batch
+                batch = len(choices) if self.acquisition == "ucb" else 2048
                 x, _ = optimize_acqf_discrete(self._acquisition(), q=1, choices=choices,
-                                              X_avoid=self._train_x())
+                                              max_batch_size=batch, X_avoid=self._train_x())
         except InputDataError:
             raise ValueError(f"every one of the {len(choices)} candidates has been tried; "
                              f"give a larger prior or set refine > 0") from None
