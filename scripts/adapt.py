@@ -9,9 +9,10 @@ Each trial rolls out the gait the loop asks for (dcgait.adapt.Adaptation) on
 ``adapt.rollouts`` seeds of its own and tells it the mean reward and duty factors; it stops
 after ``adapt.trials`` trials or once IT&E's rule holds (``adapt.stop_ratio``). The prior:
 ``ite`` is a map of gaits with their rewards on the intact robot (a repertoire file, or the
-library's gaits rolled out once on the intact robot when there is none); ``retrieval`` the
-library gaits of the nearest contexts; ``learned`` a GP reward model of (gait, context)
-fitted on every library gait and the map, predicting each map gait's reward on this robot.
+library's gaits rolled out ``adapt.map_rollouts`` times on the intact robot when there is
+none, cached); ``retrieval`` the library gaits of the nearest contexts; ``learned`` a GP
+reward model of (gait, context) fitted on every library gait and the map, predicting each map
+gait's reward on this robot.
 The chosen gait (the tried one with the highest posterior mean) is then judged on
 ``adapt.fresh_rollouts`` rollouts no trial used.
 
