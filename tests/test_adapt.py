@@ -151,6 +151,9 @@ def test_a_told_gait_the_loop_never_proposed_is_placed_by_the_prior():
     assert torch.equal(trial.gait.features, torch.full((6,), 0.25, dtype=torch.float64))
     with pytest.raises(ValueError, match="reward=nan"):
         loop.tell(tripod_params(), math.nan)
+    with pytest.raises(ValueError, match="reward='fast'"):
+        loop.tell(tripod_params(), "fast")
+    assert loop.tell(tripod_params(), torch.tensor(0.5)).reward == 0.5
     with pytest.raises(ValueError, match=r"params\[0\] \(a0\)"):
         loop.tell(tripod_params() + 10, 0.0)
 

@@ -51,9 +51,10 @@ __all__ = ["ACQUISITIONS", "Adaptation", "Gait", "GaitTable", "PriorMean", "Resi
 ACQUISITIONS = ("ucb", "qlognei")
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Gait:
-    """A gait the loop proposes or was told about.
+    """A gait the loop proposes or was told about (compared by identity: the loop hands out
+    one object per gait).
 
     Attributes:
         params: ``48`` CPG parameters.
@@ -73,7 +74,7 @@ class Gait:
     prior_sd: float
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Trial:
     """One trial: the gait, its reward (eq. 4; a mean over the trial's rollouts) and,
     when measured, its duty factors (``6``)."""
@@ -311,8 +312,11 @@ class Adaptation:
         if params.shape != (NUM_PARAMS,):
             raise ValueError(f"gait: expected 48 parameters, got shape {tuple(params.shape)}")
         validate_params(params)
-        if isinstance(reward, bool) or not isinstance(reward, (int, float)) \
-                or not math.isfinite(reward):
+        try:  # a Python, NumPy or 0-d torch number
+            value = float(reward) if not isinstance(reward, (bool, str)) else math.nan
+        except (TypeError, ValueError):
+            value = math.nan
+        if not math.isfinite(value):
             raise ValueError(f"reward={reward!r}: need a finite number")
         if descriptor is not None:
             descriptor = torch.as_tensor(descriptor, dtype=torch.float64)
@@ -325,7 +329,7 @@ class Adaptation:
             self._add([Gait(params, "user", f"user gait {len(self.trials) + 1}",
                             features.to(torch.float64), mean, sd)])
             row = len(self._gaits) - 1
-        trial = Trial(self._gaits[row], float(reward), descriptor)
+        trial = Trial(self._gaits[row], value, descriptor)
         self.trials.append(trial)
         self._trial_rows.append(row)
         self._model, self._perturbations = None, None
