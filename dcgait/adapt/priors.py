@@ -37,7 +37,7 @@ from ..sim import MAX_OBSTACLE_HEIGHT
 
 __all__ = ["Candidates", "ITEPrior", "KernelRewardModel", "LearnedPrior", "Prior",
            "RetrievalPrior", "RewardModel", "context_vector", "library_observations",
-           "normalize_params", "denormalize_params"]
+           "normalize_params"]
 
 #: The smallest uncertainty a prior may state: a zero would make a candidate's reward
 #: certain, and no trial could then move it.
@@ -48,12 +48,6 @@ def normalize_params(params: Tensor) -> Tensor:
     """Parameters (``... x 48``) mapped to the unit cube of :func:`dcgait.cpg.param_bounds`."""
     lo, hi = param_bounds(params.dtype)
     return (params - lo) / (hi - lo)
-
-
-def denormalize_params(z: Tensor) -> Tensor:
-    """The inverse of :func:`normalize_params` (``... x 48``)."""
-    lo, hi = param_bounds(z.dtype)
-    return lo + z * (hi - lo)
 
 
 @dataclass(frozen=True)
