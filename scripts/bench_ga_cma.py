@@ -16,7 +16,7 @@ from dcgait.ga import RolloutFitness
 from dcgait.library import BehaviorLibrary
 from dcgait.plans import ga_rollout_seeds
 from dcgait.sim import SimConfig, Terrain
-from dcgait.studies.paper import cma_trace, ga_trace
+from dcgait.studies.efficiency import cma_trace, ga_trace
 
 
 def main() -> None:

@@ -33,7 +33,7 @@ from dcgait.cpg import tripod_params
 from dcgait.ga import RolloutFitness, random_params
 from dcgait.library import BehaviorLibrary
 from dcgait.provenance import git_revision
-from dcgait.studies.effects import effect
+from dcgait.studies.stats import effect
 
 log = logging.getLogger("dcgait.report")
 

@@ -43,40 +43,32 @@ from dcgait.pictures import filmstrip, plot_limit_cycles
 from dcgait.provenance import file_sha256, provenance
 from dcgait.registry import EXPANDED_MODEL, expanded_model
 from dcgait.robot import Morphology
-from dcgait.studies.beyond import (
-    ADAPT_METHODS,
-    ADAPT_REFERENCES,
-    Beyond,
-    BeyondConfig,
-    comparisons,
-    plot_cells,
+from dcgait.studies.beyond import ADAPT_METHODS, ADAPT_REFERENCES, Beyond, BeyondConfig, comparisons
+from dcgait.studies.beyond_report import report as beyond_report
+from dcgait.studies.ceiling import (
+    TRANSFER_KINDS,
+    LibraryCeiling,
+    ceiling_choices,
+    ceiling_tests,
+    choose_transfer,
+    transfer_choices,
+    transfer_tests,
 )
-from dcgait.studies.beyond import report as beyond_report
 from dcgait.studies.claims import refresh
+from dcgait.studies.efficiency import rollouts_to_reach
+from dcgait.studies.held_out import held_out_tests
 from dcgait.studies.paper import (
     BASELINES,
     GENERALIZATION_RIVALS,
     LABELS,
-    TRANSFER_KINDS,
+    METHODS,
     Experiment,
     ExperimentConfig,
-    anova,
-    ceiling_choices,
-    ceiling_tests,
-    choose_transfer,
-    held_out_report,
-    held_out_tests,
-    median_of,
-    paired_tests,
-    plot_efficiency,
-    plot_figure,
-    rollouts_to_reach,
-    summarize,
-    transfer_choices,
-    transfer_report,
-    transfer_tests,
 )
-from dcgait.studies.paper import report as paper_report
+from dcgait.studies.plots import plot_cells, plot_efficiency, plot_figure
+from dcgait.studies.reports import held_out_report, transfer_report
+from dcgait.studies.reports import report as paper_report
+from dcgait.studies.stats import anova, median_of, paired_tests, summarize
 
 STAGES = ("paper", "heights", "beyond", "ceiling")
 #: where each report's effects section goes: filled from the run's rollouts at the end
@@ -199,11 +191,12 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
     if not keys:
         return []
     out.mkdir(exist_ok=True)
-    cross, cross_rows = exp.cross_evaluation()
+    study = LibraryCeiling(exp)
+    cross, cross_rows = study.cross_evaluation()
     write_csv(out / "transfer_rollouts.csv", cross_rows)
     rows = []
     for key in tqdm(keys, desc="library ceiling"):
-        rows += exp.library_ceiling(key)
+        rows += study.library_ceiling(key)
     split = context_splits(library, config)
     write_csv(out / "ceiling_rollouts.csv", [r | {"split": split[(r["robot"], r["height"])]}
                                             for r in rows])
@@ -213,11 +206,11 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
     # the ceiling's section is generated from ceiling_rollouts.csv (dcgait.studies.claims)
     lines = ["<!-- claims:ceiling -->", "<!-- /claims:ceiling -->", ""]
 
-    designs = exp.transfer_designs()
+    designs = study.transfer_designs()
     rankings = {d: {} for d in designs}
     for key in keys:
         held = next(ex for ex in library if context_key(ex) == key)
-        orders = {(h, s): exp.transfer_ranking(cross, key, h, s) for h, s, _ in designs}
+        orders = {(h, s): study.transfer_ranking(cross, key, h, s) for h, s, _ in designs}
         for h, s, k in designs:
             rankings[(h, s, k)][(held.morphology.name, held.obstacle_height)] = orders[(h, s)]
     kept += transfer_choices(rows, rankings)
@@ -225,8 +218,8 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
     judged = {}
     for kind in TRANSFER_KINDS:
         judged[kind] = []
-        for cell in tqdm(exp.transfer_cells(kind), desc=f"transfer, held-out {kind}s"):
-            judged[kind] += exp.transfer_cell(cross, chosen, *cell)
+        for cell in tqdm(study.transfer_cells(kind), desc=f"transfer, held-out {kind}s"):
+            judged[kind] += study.transfer_cell(cross, chosen, *cell)
         write_csv(out / f"transfer_held_out_{kind}s.csv", judged[kind])
     tests = transfer_tests(judged, split)
     write_csv(out / "transfer_tests.csv", tests)
@@ -252,7 +245,7 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
         plot_figure(summary, robot, out / f"fig{5 + k}_{robot}.png")
         if len(config.heights) > 1:
             atomic_write_text(out / f"anova_{robot}.txt",
-                              anova(rows, robot, phase="fresh").to_string() + "\n")
+                              anova(rows, robot, METHODS, phase="fresh").to_string() + "\n")
             atomic_write_text(out / f"anova_gm_random_{robot}.txt", anova(
                 rows, robot, ("graphical_model", "random"), phase="fresh").to_string() + "\n")
     rivals = tuple(m for m in ("random", *BASELINES, "ga") if m in config.methods())

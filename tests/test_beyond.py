@@ -14,8 +14,9 @@ from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.library import BehaviorLibrary, Example
 from dcgait.plans import sampled_plan
 from dcgait.robot import PRESETS
-from dcgait.studies.beyond import Beyond, BeyondConfig, comparisons, report
-from dcgait.studies.paper import summarize
+from dcgait.studies.beyond import Beyond, BeyondConfig, comparisons
+from dcgait.studies.beyond_report import report
+from dcgait.studies.stats import summarize
 
 TINY_PLAN = {**SAMPLED, "robots": 2, "heights_per_robot": 1, "damaged": 2,
              "heights": [0.0, 0.02]}

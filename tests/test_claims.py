@@ -22,7 +22,7 @@ from dcgait.studies.claims import (
     marked,
     studies,
 )
-from dcgait.studies.effects import compare, effect, mde
+from dcgait.studies.stats import compare, effect, mde
 
 
 def _rows(method: str, robot: str, height: float, rewards, first_seed: int = 0) -> list[dict]:

@@ -7,7 +7,9 @@ import pytest
 import torch
 
 from dcgait.ga import random_params
-from dcgait.studies.paper import BASELINES, METHODS, anova, rollouts_to_reach, summarize
+from dcgait.studies.efficiency import rollouts_to_reach
+from dcgait.studies.paper import BASELINES, METHODS
+from dcgait.studies.stats import anova, summarize
 
 
 def _rows(effect: float, seed: int = 0) -> list[dict]:
@@ -35,10 +37,10 @@ def test_summary_uses_only_the_kept_candidate_and_brackets_the_median():
 
 
 def test_anova_finds_a_real_effect_and_not_a_null_one():
-    strong = anova(_rows(1.0), "normal")
+    strong = anova(_rows(1.0), "normal", METHODS)
     assert strong.loc["C(method)", "PR(>F)"] < 0.01
     assert strong.loc["C(method):C(height)", "PR(>F)"] < 0.01
-    null = anova(_rows(0.0, seed=1), "normal")
+    null = anova(_rows(0.0, seed=1), "normal", METHODS)
     assert null.loc["C(method)", "PR(>F)"] > 0.01
 
 
@@ -101,7 +103,8 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
     from dcgait.features import Discretization, FeatureSpec, LabelledSet
     from dcgait.robot import PRESETS
     from dcgait.sim import SimConfig
-    from dcgait.studies.paper import EFFICIENCY_METHODS, Experiment, ExperimentConfig
+    from dcgait.studies.efficiency import EFFICIENCY_METHODS
+    from dcgait.studies.paper import Experiment, ExperimentConfig
 
     small = yaml.safe_load((Path(__file__).parents[1] / "conf" / "features" / "small.yaml")
                            .read_text())
@@ -133,7 +136,7 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
 
 
 def test_level_spread_counts_the_levels_candidates_differ_in():
-    from dcgait.studies.paper import level_spread
+    from dcgait.studies.held_out import level_spread
 
     levels = torch.zeros(3, 48, dtype=torch.long)
     levels[1, :4] = 1   # differs from row 0 in 4 levels

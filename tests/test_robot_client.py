@@ -1,6 +1,7 @@
 """The C++ robot client (examples/robot_client): built with CMake against the libtorch
-inside the torch wheel, it answers a query from the exported artifacts bit for bit as
-Python does, and prints the module's one-line refusal of a bad input."""
+inside the torch wheel by the README's commands as pasted, it answers a query from the
+exported artifacts bit for bit as Python does, and prints the module's one-line refusal of
+a bad input."""
 
 from __future__ import annotations
 
@@ -12,7 +13,6 @@ from pathlib import Path
 import pytest
 import torch
 
-from dcgait.export import export_torchscript
 from dcgait.robot import PRESETS
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -20,19 +20,25 @@ pytestmark = pytest.mark.skipif(shutil.which("cmake") is None or shutil.which("c
                                 reason="the C++ client needs cmake and a C++ compiler")
 
 
+def _readme_commands() -> str:
+    """The README's C++ example, as a user pastes it."""
+    text = (ROOT / "README.md").read_text()
+    start = text.index("```bash\ndcgait export hydra.run.dir=build/export")
+    return text[start + len("```bash\n"):text.index("```", start + 8)]
+
+
 @pytest.fixture(scope="module")
 def client(tmp_path_factory) -> tuple[Path, Path]:
-    """The built client and a folder with the shipped model's artifacts."""
+    """The README's commands run as pasted (in a folder holding the examples): the built
+    client and the folder with the shipped model's artifacts."""
     work = tmp_path_factory.mktemp("robot_client")
-    export_torchscript(ROOT / "dcgait" / "data" / "model.pt", work / "robot_inference.pt")
-    build = work / "build"
-    prefix = torch.utils.cmake_prefix_path
-    for command in (["cmake", "-S", str(ROOT / "examples" / "robot_client"), "-B", str(build),
-                     f"-DCMAKE_PREFIX_PATH={prefix}", "-DCMAKE_BUILD_TYPE=Release"],
-                    ["cmake", "--build", str(build), "-j2"]):
-        done = subprocess.run(command, capture_output=True, text=True, timeout=600)
-        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return build / "robot_client", work
+    shutil.copytree(ROOT / "examples" / "robot_client", work / "examples" / "robot_client")
+    done = subprocess.run(["bash", "-euo", "pipefail", "-c", _readme_commands()], cwd=work,
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    printed = {line.split()[0] for line in done.stdout.splitlines() if line.strip()}
+    assert {"log_likelihood", "params", "targets"} <= printed
+    return work / "build" / "robot_client" / "robot_client", work / "build" / "export"
 
 
 def run_client(client, lengths, height=0.02, behavior=0, *extra):

@@ -374,7 +374,7 @@ def test_reproduce_library_ceiling(trained, tmp_path):
     gaits = {r["candidate"] for r in rows} - {"-1"}
     assert len(gaits) == 24  # the 26 examples but the held-out context's two
     assert len(rows) == len(gaits) * (2 + 2) + 2  # protocol and fresh each, the GA fresh
-    from dcgait.studies.paper import ceiling_choices
+    from dcgait.studies.ceiling import ceiling_choices
 
     for r in rows:
         r.update({k: int(r[k]) for k in ("candidate", "seed", "retrieval",

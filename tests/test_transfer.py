@@ -4,7 +4,7 @@ import pytest
 import torch
 
 from dcgait.robot import PRESETS
-from dcgait.studies.paper import choose_transfer, transfer_choices, transfer_method
+from dcgait.studies.ceiling import choose_transfer, transfer_choices, transfer_method
 from dcgait.transfer import CrossEvaluation, context_vector
 
 NORMAL, TALL = PRESETS["normal"], PRESETS["tall"]

@@ -1,6 +1,6 @@
 """Every claim the README and ``docs/results.md`` make, generated from the committed runs.
 
-Each study's claim is one :func:`~dcgait.studies.effects.compare` of its model against each
+Each study's claim is one :func:`~dcgait.studies.stats.compare` of its model against each
 rival across the study's cells (the mean of the cells' paired effects, its bootstrap CI, the
 Wilcoxon p across cells and the MDE), and its sentence takes its direction from the CI. The
 variant of a held-out study that is *the* model is the one with the highest effect against
@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .effects import Comparison, compare, effect, effects_section
+from .stats import Comparison, compare, effect, effects_section
 
 #: the rivals every study's model is judged against, as the tables name them
 RIVALS = {"random": "random", "retrieval": "retrieval", "context_free": "context-free",
@@ -182,7 +182,7 @@ def anova_sentences(path: Path) -> list[str]:
     """The ANOVA over the model and random per robot of a Figs. 5-6 ``rollouts.csv``, with
     the direction and size beside it (an ANOVA says that methods differ, never which is
     better)."""
-    from .paper import anova
+    from .stats import anova
 
     rows = read_rows(path)
     for r in rows:
@@ -245,10 +245,11 @@ def crossfit_ceiling(rows: list[dict], retrieval_kept: dict[tuple, int], half: i
 
 def ceiling_lines(path: Path) -> list[str]:
     """The library-ceiling section of a ``ceiling_rollouts.csv``: every library gait on each
-    held-out context (:func:`~dcgait.studies.paper.ceiling_report`), then the headroom of
+    held-out context (:func:`~dcgait.studies.reports.ceiling_report`), then the headroom of
     the library over retrieval per split, cross-fitted (:func:`crossfit_ceiling`), with its
     CI across contexts."""
-    from .paper import ceiling_choices, ceiling_report, ceiling_tests
+    from .ceiling import ceiling_choices, ceiling_tests
+    from .reports import ceiling_report
 
     raw = read_rows(path)
     for r in raw:

@@ -1,4 +1,5 @@
-"""The one effect statistic every claim is made with, its uncertainty and its power.
+"""The studies' statistics: the one effect statistic every claim is made with, its
+uncertainty and power, and the per-cell tests, summaries and ANOVA built on the same rows.
 
 For a method and a rival judged on the same fresh seeds of one cell (a robot and an obstacle
 height), the per-seed differences ``d_s = r_method(s) - r_rival(s)`` give the cell's
@@ -13,12 +14,20 @@ one-sample t-test on the cells' effects. A verdict says what the CI shows: *beat
 above 0), *loses to* (below 0), else *no detectable difference* with the MDE that bounds what
 the data could have shown.
 
+Per cell, :func:`paired_tests` adds a Wilcoxon signed-rank test by seed, Holm-corrected over
+the cells of one comparison, whose wins and losses are counted by the effect's sign;
+:func:`summarize` gives each kept gait's median with a bootstrap CI, :func:`anova` the
+two-way ANOVA of reward on method x height (statsmodels), which says that methods differ,
+never which is better.
+
 Rows are the studies' rollout rows (``method``, ``robot``, ``height``, ``phase``, ``chosen``,
-``seed``, ``reward``), as written to their CSVs; strings as read back are accepted.
+``seed``, ``reward``), as written to their CSVs; strings as read back are accepted by the
+effect functions.
 """
 
 from __future__ import annotations
 
+import statistics
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -38,7 +47,8 @@ class Effect:
             fewer than two observations or no spread).
         n: seeds (per cell) or cells (across cells).
         sd: standard deviation of what was averaged.
-        p: Wilcoxon signed-rank p (two-sided; 1 when every difference is 0).
+        p: Wilcoxon signed-rank p (two-sided; 1 when every difference is 0; nan when not
+            tested).
         higher, lower: observations above and below 0 (seeds or cells).
     """
 
@@ -97,8 +107,9 @@ def wilcoxon_p(values) -> float:
     return 1.0 if not np.any(values) else float(wilcoxon(values).pvalue)
 
 
-def effect(values, resamples: int = 2000, seed: int = 0) -> Effect:
-    """The mean of ``values`` (``n`` differences) with its bootstrap CI, MDE and Wilcoxon p."""
+def effect(values, resamples: int = 2000, seed: int = 0, test: bool = True) -> Effect:
+    """The mean of ``values`` (``n`` differences) with its bootstrap CI, MDE and, with
+    ``test``, its Wilcoxon p (else nan: scipy's exact test is the slow part of a report)."""
     from scipy.stats import bootstrap
 
     values = np.asarray(values, dtype=float)
@@ -115,7 +126,8 @@ def effect(values, resamples: int = 2000, seed: int = 0) -> Effect:
         low = high = mean
     sd = float(values.std(ddof=1)) if values.size > 1 else 0.0
     return Effect(mean, low, high, mde(sd, values.size), int(values.size), sd,
-                  wilcoxon_p(values), int((values > 0).sum()), int((values < 0).sum()))
+                  wilcoxon_p(values) if test else float("nan"), int((values > 0).sum()),
+                  int((values < 0).sum()))
 
 
 def kept_rewards(rows: list[dict], phase: str = "fresh") -> dict[tuple, dict[int, float]]:
@@ -173,7 +185,8 @@ def compare(rows: list[dict], method: str, rival: str, phase: str = "fresh",
     diffs = paired_differences(rows, method, rival, phase, cells)
     if not diffs:
         return None
-    per_cell = {c: effect(d, resamples, seed) for c, d in diffs.items()}
+    # the per-cell claims are read from their CIs; the test is across cells
+    per_cell = {c: effect(d, resamples, seed, test=False) for c, d in diffs.items()}
     across = effect([e.mean for e in per_cell.values()], resamples, seed)
     pooled = effect(np.concatenate(list(diffs.values())), resamples, seed)
     return Comparison(method, rival, per_cell, across, pooled)
@@ -216,3 +229,102 @@ def effects_section(title: str, comparisons: list[Comparison], labels: dict[str,
 def _mde(e: Effect) -> str:
     # no spread: every paired difference equal (the same gait on both sides), no test possible
     return f"{e.mde:.3f}" if np.isfinite(e.mde) else "–"
+
+
+def _in_phase(row: dict, phase: str | None) -> bool:
+    return phase is None or row.get("phase") == phase
+
+
+def paired_tests(rows: list[dict], method: str, baselines: tuple[str, ...],
+                 phase: str | None = "fresh") -> list[dict]:
+    """Per (robot, height) cell, ``method``'s kept gait against each baseline's on the same
+    seeds: the effect (mean paired difference, :func:`effect`) with its
+    bootstrap CI and MDE, and scipy's Wilcoxon signed-rank test (two-sided), Holm-corrected
+    across the cells of each baseline (statsmodels). A cell counts as a win only with
+    ``holm_p < 0.05`` and a positive effect.
+    """
+    from statsmodels.stats.multitest import multipletests
+
+    kept: dict[tuple, dict[int, float]] = {}
+    for r in rows:
+        if r["chosen"] and _in_phase(r, phase):
+            kept.setdefault((r["robot"], r["height"], r["method"]), {})[r["seed"]] = r["reward"]
+    out = []
+    for baseline in baselines:
+        cells = sorted({(robot, h) for robot, h, m in kept if m == method
+                        and (robot, h, baseline) in kept})
+        tests = []
+        for robot, height in cells:
+            ours, theirs = kept[(robot, height, method)], kept[(robot, height, baseline)]
+            seeds = sorted(set(ours) & set(theirs))
+            e = effect([ours[s] - theirs[s] for s in seeds])
+            tests.append({"robot": robot, "height": height, "method": method,
+                          "baseline": baseline, "effect": e.mean, "ci_low": e.low,
+                          "ci_high": e.high, "mde": e.mde, "p": e.p, "n": e.n})
+        if tests:
+            holm = multipletests([t["p"] for t in tests], method="holm")[1]
+            for t, q in zip(tests, holm):
+                t["holm_p"] = float(q)
+                t["win"] = bool(q < 0.05 and t["effect"] > 0)
+                t["loss"] = bool(q < 0.05 and t["effect"] < 0)
+        out += tests
+    return out
+
+
+def resolution(rollouts: int, cells: int) -> str:
+    """What the paired tests can resolve: the smallest two-sided Wilcoxon p of ``rollouts``
+    pairs against the first Holm threshold over ``cells``."""
+    smallest, needed = 2.0 / 2 ** rollouts, 0.05 / cells
+    verdict = "can" if smallest < needed else "cannot"
+    return (f"With {rollouts} paired rollouts the smallest two-sided Wilcoxon p is "
+            f"{smallest:.4f}; Holm over {cells} cells needs p < {needed:.4f} for a first win, so "
+            f"this protocol {verdict} declare a significant win in any cell.")
+
+
+def summarize(rows: list[dict], resamples: int = 2000, seed: int = 0,
+              phase: str | None = None) -> list[dict]:
+    """Median and 95 % bootstrap CI (scipy) of the kept candidate's rewards per cell, on the
+    ``phase`` rollouts only when given (``fresh``: seeds no selection saw; ``protocol``: the
+    choosing ones)."""
+    from scipy.stats import bootstrap
+
+    cells: dict[tuple, list[float]] = {}
+    for r in rows:
+        if r["chosen"] and _in_phase(r, phase):
+            cells.setdefault((r["robot"], r["method"], r["height"]), []).append(r["reward"])
+    out = []
+    for (robot, method, height), rewards in sorted(cells.items()):
+        values = np.asarray(rewards)
+        if np.ptp(values) > 0:
+            ci = bootstrap((values,), np.median, confidence_level=0.95, n_resamples=resamples,
+                           method="percentile", random_state=seed).confidence_interval
+            low, high = float(ci.low), float(ci.high)
+        else:
+            low = high = float(values[0])
+        out.append({"robot": robot, "method": method, "height": height,
+                    "median": float(np.median(values)), "ci_low": low, "ci_high": high,
+                    "n": len(values)})
+    return out
+
+
+def anova(rows: list[dict], robot: str, methods: tuple[str, ...],
+          phase: str | None = None):
+    """Two-way ANOVA (type II) of reward on method x height with interaction (statsmodels),
+    over ``methods``, on the kept gaits' ``phase`` rollouts."""
+    import pandas as pd
+    import statsmodels.api as sm
+    from statsmodels.formula.api import ols
+
+    frame = pd.DataFrame([r for r in rows if r["chosen"] and r["robot"] == robot
+                          and r["method"] in methods
+                          and _in_phase(r, phase)])
+    fit = ols("reward ~ C(method) * C(height)", data=frame).fit()
+    return sm.stats.anova_lm(fit, typ=2)
+
+
+def median_of(rows: list[dict], phase: str | None = None, **match) -> float:
+    """Median reward of the kept gait's rollouts (of ``phase`` only, when given) in the rows
+    matching ``match``."""
+    values = [r["reward"] for r in rows if r["chosen"] and _in_phase(r, phase)
+              and all(r[k] == v for k, v in match.items())]
+    return float(statistics.median(values)) if values else float("nan")

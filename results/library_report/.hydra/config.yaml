@@ -35,6 +35,7 @@ library:
   path: ${oc.env:DCGAIT_LIBRARY,${data:library.json}}
   checkpoint_dir: ${hydra:runtime.cwd}/checkpoints/library
   behavior: walk
+  honest_rollouts: 8
   only_robot: null
   only_height: null
   shards: 1

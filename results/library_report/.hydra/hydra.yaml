@@ -1,6 +1,6 @@
 hydra:
   run:
-    dir: /tmp/lr
+    dir: results/library_report
   sweep:
     dir: multirun/${now:%Y-%m-%d}/${now:%H-%M-%S}
     subdir: ${hydra.job.num}
@@ -112,7 +112,7 @@ hydra:
   output_subdir: .hydra
   overrides:
     hydra:
-    - hydra.run.dir=/tmp/lr
+    - hydra.run.dir=results/library_report
     - hydra.mode=RUN
     task: []
   job:
@@ -143,7 +143,7 @@ hydra:
     - path: ''
       schema: structured
       provider: schema
-    output_dir: /tmp/lr
+    output_dir: /work/main/results/library_report
     choices:
       library: paper
       evaluator: pool
