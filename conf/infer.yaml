@@ -14,7 +14,7 @@ defaults:
   - override hydra/job_logging: dcgait
   - _self_
 # null: the shipped model (dcgait/data/model.pt), or the expanded one with damage features
-# (dcgait/data/model_expanded.pt, trained from the shipped libraries on first use) when
+# (~/.dcgait/model_expanded.pt, $DCGAIT_HOME, trained from the shipped libraries on first use) when
 # `damage` is given.
 checkpoint: null
 # Failed joints: "<leg>.<joint>:locked:<rad>" or "<leg>.<joint>:torque:<fraction>", legs

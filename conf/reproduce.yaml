@@ -24,5 +24,5 @@ stages: [paper, heights, beyond, ceiling]
 expanded_library_files:
   - ${data:library_expanded.json}
   - ${data:library_adapted.json}
-# null: dcgait/data/model_expanded.pt, trained from the shipped libraries on first use
+# null: ~/.dcgait/model_expanded.pt ($DCGAIT_HOME), trained from the shipped libraries on first use
 expanded_checkpoint: null

@@ -2,7 +2,8 @@
 
 The paper's model (``dcgait/data/model.pt``) is shipped. The expanded model is not (25 MB of
 weights the shipped libraries reproduce bit for bit in ~20 s): :func:`expanded_model` trains
-it on first use and again whenever a library it learned from has changed (:func:`stale`).
+it on first use and again whenever a library it learned from has changed (:func:`stale`),
+into the user's dcgait folder (:func:`user_home`), never into the installed package.
 """
 
 from __future__ import annotations
@@ -25,12 +26,18 @@ from .library import (
 )
 from .provenance import file_sha256
 
-__all__ = ["DEFAULT_MODEL", "EXPANDED_MODEL", "expanded_model", "stale"]
+__all__ = ["DEFAULT_MODEL", "EXPANDED_MODEL", "expanded_model", "stale", "user_home"]
+
+def user_home() -> Path:
+    """Where dcgait keeps what it trains or builds on first use: ``$DCGAIT_HOME``, else
+    ``~/.dcgait``."""
+    return Path(os.environ.get("DCGAIT_HOME") or Path.home() / ".dcgait")
+
 
 #: The models: the shipped one (the paper's library and features) and the expanded one (the
 #: paper's and the expanded library, damage features; conf/train_expanded.yaml).
 DEFAULT_MODEL = Path(__file__).resolve().parent / "data" / "model.pt"
-EXPANDED_MODEL = Path(__file__).resolve().parent / "data" / "model_expanded.pt"
+EXPANDED_MODEL = user_home() / "model_expanded.pt"
 
 
 def expanded_model(path, *overrides: str):
