@@ -4,6 +4,10 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 import yaml
@@ -318,3 +322,15 @@ def test_screened_methods_run_only_with_a_screening_budget():
         "damaged")
     assert methods[-4:] == ("adapt_gm_expanded", "adapt_gm_expanded_blind", "adapt_gm_paper",
                             "adapt_random")
+
+
+def test_the_expanded_model_lives_in_the_users_folder_never_in_the_package(tmp_path):
+    import dcgait
+
+    code = "from dcgait.registry import EXPANDED_MODEL; print(EXPANDED_MODEL)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ, "DCGAIT_HOME": str(tmp_path)}, check=True)
+    assert done.stdout.strip() == str(tmp_path / "model_expanded.pt")
+    from dcgait.registry import EXPANDED_MODEL
+
+    assert Path(dcgait.__file__).parent not in EXPANDED_MODEL.parents
