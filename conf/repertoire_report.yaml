@@ -1,14 +1,14 @@
 # scripts/repertoire_report.py: a built repertoire's figure, its build's numbers, and (judge:
 # true) its gaits judged on fresh rollouts beside the library's best flat-ground gait.
 defaults:
+  - robot: normal
   - terrain: flat
   - sim: default
   - cpg: default
   - evaluator: pool
   - override hydra/job_logging: dcgait
   - _self_
-robot: normal
-path: ${data:repertoire_${robot}.npz}
+path: ${data:repertoire_${robot.name}.npz}
 library: ${data:library.json}
 out: ${hydra:runtime.cwd}/results/repertoire
 judge: true

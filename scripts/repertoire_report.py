@@ -78,7 +78,10 @@ def library_gait(library: BehaviorLibrary, robot: str):
 
 def judge(rep: Repertoire, cfg: DictConfig, ev) -> dict:
     """The best elite against the library's gait, and the count of walkers (fresh seeds)."""
-    robot, world = Morphology.preset(rep.robot), terrain(cfg)
+    robot, world = Morphology(**OmegaConf.to_container(cfg.robot, resolve=True)), terrain(cfg)
+    if robot.name != rep.robot:
+        raise ValueError(f"robot={robot.name}: the repertoire {cfg.path} is the "
+                         f"{rep.robot} robot's")
     top = rep.best(cfg.choose_from)
     seeds = fresh_seeds(cfg.choice_rollouts, CHOICE)
     n = len(seeds)

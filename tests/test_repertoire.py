@@ -241,3 +241,13 @@ def test_the_report_draws_the_figure_and_judges_on_fresh_seeds(built, tmp_path):
     assert judged["library_gait"]["id"].startswith("normal_h0.000")
     assert judged["fresh_seeds"] == [FRESH_SEED_BASE, 2] and judged["walkers"]["candidates"] == 2
     assert "coverage" in (tmp_path / "report_normal.md").read_text()
+
+
+@pytest.mark.parametrize("robot", ["normal", "tall"])
+def test_the_shipped_repertoires_load(robot):
+    import dcgait
+
+    rep = dcgait.Repertoire.shipped(robot)
+    assert rep.robot == robot and len(rep) >= 100 and (rep.rollouts >= 3).all()
+    assert rep.provenance["build"]["rollouts_spent"] >= 4000
+    assert rep.provenance["config"]["repertoire"] == rep.provenance["repertoire"]
