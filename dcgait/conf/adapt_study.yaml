@@ -1,0 +1,51 @@
+# dcgait/jobs/adapt_study.py: the adaptation study (dcgait.studies.adapt) over the damage set;
+# writes checkpoint.json (resumable), rollouts.csv, report.md, adapt.png, provenance.json to `out`.
+#   python -m dcgait.jobs.adapt_study                                  # the committed run
+#   python -m dcgait.jobs.adapt_study 'study.robots=[normal,tall]' out=results/adapt_both
+defaults:
+  - sim: default
+  - cpg: default
+  - evaluator: serial  # one core: other jobs share the machine
+  - library: paper
+  - features: expanded # retrieval's context distance (with damage features)
+  - override hydra/job_logging: dcgait
+  - _self_
+behavior: walk
+libraries: ["${library.path}", "${data:library_expanded.json}", "${data:library_adapted.json}"]
+# The intact robots' MAP-Elites maps (the IT&E prior and the learned prior's candidates).
+repertoires:
+  normal: ${data:repertoire_normal.npz}
+  tall: ${data:repertoire_tall.npz}
+out: ${hydra:runtime.cwd}/results/adapt
+report_only: false     # rewrite the report from the checkpoint, no rollouts
+study:
+  damage_set: field
+  robots: [normal]
+  conditions: []       # only these conditions (empty: every one of the set)
+  # Cells that choose dcgait's design (one single leg, two legs apart, a short tibia);
+  # the rest are test cells, judged once.
+  validation: [LM_missing, LF_LB_missing, RM_tibia_short]
+  arms: [dcgait, ite, retrieval, random, cma, pre_damage]
+  # dcgait's candidates, run on the validation cells: a prior, rollouts per trial, and
+  # optionally its own noise_sd (a larger one trusts a trial less), kappa, local_weight
+  # (0: no refinement around the recommended gait)
+  designs:
+    learned: {prior: learned, rollouts: 1}
+    learned_x2: {prior: learned, rollouts: 2}
+    learned_no_refine: {prior: learned, rollouts: 1, local_weight: 0.0}
+    learned_cautious: {prior: learned, rollouts: 1, noise_sd: 0.6}
+    ite_refine: {prior: ite, rollouts: 1}
+  trials: 16           # rollouts on the damaged robot per run
+  checkpoints: [1, 2, 4, 8, 16]
+  runs: 2              # independent runs of each arm per cell
+  fresh_rollouts: 8    # judging each recommended gait, seeds seed + 9,000,000 + i
+  reference_rollouts: 8  # choosing the intact reference, seeds seed + 8,000,000 + i
+  seed: 91000000       # trials: seed + 100,000 cell + 10,000 arm + 1,000 run + j
+  noise_sd: 0.3
+  kappa: 0.05
+  local_weight: 0.25
+  refine: 256
+  refine_sd: 0.05
+  ite_stop_ratio: 0.9
+  retrieved: 8
+  cma_sigma: 0.2

@@ -1,0 +1,57 @@
+"""The adaptation study: every arm adapts a gait to each damaged robot within the same trial
+budget; judged on fresh rollouts (:mod:`dcgait.studies.adapt`).
+
+    python -m dcgait.jobs.adapt_study                                   # conf/adapt_study.yaml
+    python -m dcgait.jobs.adapt_study study.runs=1 'study.conditions=[LM_missing]' out=/tmp/a
+    python -m dcgait.jobs.adapt_study report_only=true                  # rewrite the report
+
+Resumable: the same command continues from ``out/checkpoint.json``.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from dcgait.adapt import load_map
+from dcgait.features import FeatureSpec
+from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config
+from dcgait.library import load_libraries
+from dcgait.provenance import file_sha256, provenance
+from dcgait.studies.adapt import AdaptStudy, AdaptStudyConfig
+
+log = logging.getLogger("dcgait.adapt_study")
+
+
+@hydra.main(config_path="../conf", config_name="adapt_study", version_base=None)
+@exit_on_user_error
+def main(cfg: DictConfig) -> None:
+    config = AdaptStudyConfig.from_dict(OmegaConf.to_container(cfg.study, resolve=True))
+    repertoires = {r: Path(cfg.repertoires[r]) for r in config.robots
+                   if r in cfg.repertoires}
+    missing = [r for r in config.robots if r not in repertoires or not repertoires[r].is_file()]
+    if missing:
+        raise FileNotFoundError(f"repertoires.{missing[0]}: no repertoire file "
+                                f"({cfg.repertoires.get(missing[0])}); dcgait build-repertoire")
+    libraries = load_libraries(list(cfg.libraries))
+    sim = sim_config(cfg)
+    record = provenance(OmegaConf.to_container(cfg, resolve=True), config.seed,
+                        libraries={str(p): file_sha256(p) for p in cfg.libraries},
+                        repertoires={r: file_sha256(p) for r, p in repertoires.items()})
+    out = Path(cfg.out)
+    out.mkdir(parents=True, exist_ok=True)
+    with evaluator(cfg, sim) as ev:
+        study = AdaptStudy(config, ev, libraries, {r: load_map(p) for r, p in repertoires.items()},
+                           FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True)),
+                           out, record, log.info, cfg.behavior)
+        if not cfg.report_only:
+            study.run(after_cell=study.write)
+        study.write()
+    log.info(f"wrote {out}/report.md, rollouts.csv, adapt.png, provenance.json")
+
+
+if __name__ == "__main__":
+    main()

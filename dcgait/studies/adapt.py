@@ -1,0 +1,584 @@
+"""The adaptation study: a damaged robot's gait recovered in a few trials, arm against arm.
+
+Cells are the conditions of a damage set (:func:`dcgait.robot.damage_set`) on flat ground.
+In each, every arm adapts a gait ``runs`` independent times (its own rollout seeds) within one
+budget of ``trials`` rollouts on the damaged robot; its recommended gait after each of
+``checkpoints`` trials is judged on ``fresh_rollouts`` rollouts on seeds no arm used, the same
+seeds for every arm and cell (the judgement is cached per cell and gait: recommendations
+repeat). The arms:
+
+========== =================================================================================
+dcgait      the Bayesian optimization of :class:`dcgait.adapt.Adaptation` with the design
+            (prior, rollouts per trial) that the validation cells choose among ``designs``
+ite         Intelligent Trial and Error: :class:`~dcgait.adapt.ITEPrior` over the repertoire,
+            no refinement (``local_weight=0``, ``refine=0``), kappa 0.05, its stop at 0.9
+retrieval   :class:`~dcgait.adapt.RetrievalPrior` (nearest library contexts) + dcgait's BO
+random      uniform gaits (:func:`dcgait.ga.random_params`); the best trial is recommended
+cma         CMA-ES (``cma``) from the pre-damage gait in the unit cube of the parameters
+pre_damage  the intact robot's best gait, unchanged (no trial changes it)
+========== =================================================================================
+
+The reference of a robot is its intact best gait: the best (by median on ``reference_rollouts``
+selection seeds) of the library's flat-ground gaits of that robot and the repertoire's best
+elite, judged on the fresh seeds on the intact robot. A cell's *recovered fraction* is an
+arm's fresh median on the damaged robot over that reference's fresh median.
+
+The effect of dcgait against a rival in one cell is the mean over runs of dcgait's fresh
+median minus the mean over runs of the rival's (runs are independent, not paired); across the
+test cells it is :func:`dcgait.studies.stats.effect` of those per-cell effects (bootstrap CI
+over cells, Wilcoxon across cells, MDE).
+
+Resumable: every (cell, arm, run) record, with the judgements of its recommendations, is
+written atomically to ``checkpoint.json`` as it completes; a stopped run repeats nothing done.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import json
+import math
+import statistics
+import time
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import torch
+
+from .._io import atomic_write_text
+from ..adapt import (
+    Adaptation,
+    ITEPrior,
+    KernelRewardModel,
+    LearnedPrior,
+    RetrievalPrior,
+    context_vector,
+    library_observations,
+)
+from ..cpg import param_bounds
+from ..ga import random_params
+from ..robot import Morphology, damage_set
+from ..sim import Terrain
+from .stats import effect
+
+__all__ = ["ARMS", "AdaptStudy", "AdaptStudyConfig", "condition_kind"]
+
+ARMS = ("dcgait", "ite", "retrieval", "random", "cma", "pre_damage")
+PRIORS = ("learned", "ite", "retrieval")
+#: Seed offsets from the study's base seed (trials: base + 100,000 cell + 10,000 arm +
+#: 1,000 run + j, so cells, arms and runs never share a seed).
+REFERENCE_SEEDS, FRESH_SEEDS = 8_000_000, 9_000_000
+#: The BO settings a design may set for itself (else the study's).
+DESIGN_OVERRIDES = ("noise_sd", "kappa", "local_weight")
+#: The trial counts the across-cells claims are made at.
+CLAIM_TRIALS = (4, 8, 16)
+
+
+@dataclass
+class AdaptStudyConfig:
+    """What the study runs (``conf/adapt_study.yaml``); :meth:`from_dict` checks it.
+
+    Attributes:
+        damage_set: a set's name or file (:func:`dcgait.robot.damage_set`).
+        robots: the presets whose conditions are cells, in order.
+        conditions: only these conditions (empty: all).
+        validation: the conditions whose cells choose dcgait's design (per robot).
+        arms: the arms run, a subset of :data:`ARMS`.
+        designs: dcgait's candidate designs, ``name -> {prior, rollouts}``; the first is
+            taken when there are no validation cells.
+        trials: the budget, rollouts on the damaged robot.
+        checkpoints: the trial counts whose recommendation is judged (ascending, <= trials).
+        runs: independent runs of each arm per cell.
+        fresh_rollouts: rollouts judging each recommended gait.
+        reference_rollouts: selection rollouts of each reference candidate.
+        seed: the base seed.
+        noise_sd, kappa, local_weight, refine, refine_sd: the BO's settings (dcgait and
+            retrieval; IT&E keeps kappa and noise_sd, with no refinement).
+        ite_stop_ratio: IT&E's stopping rule.
+        retrieved: the nearest library contexts retrieval takes the gaits of.
+        cma_sigma: CMA-ES's initial step in the unit cube.
+    """
+
+    damage_set: str = "field"
+    robots: list = field(default_factory=lambda: ["normal"])
+    conditions: list = field(default_factory=list)
+    validation: list = field(default_factory=list)
+    arms: list = field(default_factory=lambda: list(ARMS))
+    designs: dict = field(default_factory=lambda: {"learned": {"prior": "learned",
+                                                               "rollouts": 1}})
+    trials: int = 16
+    checkpoints: list = field(default_factory=lambda: [1, 2, 4, 8, 16])
+    runs: int = 2
+    fresh_rollouts: int = 8
+    reference_rollouts: int = 8
+    seed: int = 91_000_000
+    noise_sd: float = 0.3
+    kappa: float = 0.05
+    local_weight: float = 0.25
+    refine: int = 256
+    refine_sd: float = 0.05
+    ite_stop_ratio: float = 0.9
+    retrieved: int = 8
+    cma_sigma: float = 0.2
+
+    @classmethod
+    def from_dict(cls, d: dict) -> AdaptStudyConfig:
+        """Checked; a bad value raises one line naming its key."""
+        known = {f.name for f in fields(cls)}
+        extra = sorted(set(d) - known)
+        if extra:
+            raise ValueError(f"adapt_study.{extra[0]}: unknown key; known: {sorted(known)}")
+        c = cls(**d)
+
+        def need(key: str, ok: bool, what: str) -> None:
+            if not ok:
+                raise ValueError(f"adapt_study.{key}={getattr(c, key)!r}: {what}")
+
+        def integer(v, low: int) -> bool:
+            return isinstance(v, int) and not isinstance(v, bool) and v >= low
+
+        def number(v, positive: bool) -> bool:
+            return isinstance(v, (int, float)) and not isinstance(v, bool) \
+                and math.isfinite(v) and (v > 0 if positive else v >= 0)
+
+        for key, low in (("trials", 1), ("runs", 1), ("fresh_rollouts", 2),
+                         ("reference_rollouts", 1), ("seed", 0), ("refine", 0),
+                         ("retrieved", 1)):
+            need(key, integer(getattr(c, key), low), f"need an integer >= {low}")
+        for key, positive in (("noise_sd", True), ("kappa", False), ("local_weight", False),
+                              ("refine_sd", True), ("cma_sigma", True)):
+            need(key, number(getattr(c, key), positive),
+                 "need a finite number " + ("> 0" if positive else ">= 0"))
+        need("ite_stop_ratio", number(c.ite_stop_ratio, True) and c.ite_stop_ratio <= 1,
+             "need a number in (0, 1]")
+        need("robots", isinstance(c.robots, list) and bool(c.robots), "need a list of presets")
+        need("arms", isinstance(c.arms, list) and bool(c.arms) and set(c.arms) <= set(ARMS)
+             and len(set(c.arms)) == len(c.arms), f"need distinct arms of {list(ARMS)}")
+        need("checkpoints", isinstance(c.checkpoints, list) and bool(c.checkpoints)
+             and all(integer(t, 1) and t <= c.trials for t in c.checkpoints)
+             and c.checkpoints == sorted(set(c.checkpoints)),
+             f"need ascending distinct trial counts in 1..trials={c.trials}")
+        need("designs", isinstance(c.designs, dict) and bool(c.designs) and all(
+            isinstance(v, dict) and {"prior", "rollouts"} <= set(v) <= {
+                "prior", "rollouts", *DESIGN_OVERRIDES} and v["prior"] in PRIORS
+            and integer(v["rollouts"], 1) and all(number(v[k], k == "noise_sd") for k in v
+                                                  if k in DESIGN_OVERRIDES)
+            for v in c.designs.values()),
+             f"need name -> {{prior: one of {list(PRIORS)}, rollouts: integer >= 1, and "
+             f"optionally {', '.join(DESIGN_OVERRIDES)}}}")
+        need("conditions", isinstance(c.conditions, list), "need a list of condition names")
+        need("validation", isinstance(c.validation, list), "need a list of condition names")
+        return c
+
+
+def condition_kind(robot: Morphology) -> str:
+    """``single leg`` / ``two legs`` (missing) or ``other`` (a short, unpowered or locked
+    link)."""
+    missing = sum(1 for f in robot.faults if str(f).endswith(":missing"))
+    return {1: "single leg", 2: "two legs"}.get(missing, "other") \
+        if missing == len(robot.faults) else "other"
+
+
+def gait_key(params: torch.Tensor) -> str:
+    return hashlib.sha256(params.to(torch.float64).numpy().tobytes()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Cell:
+    index: int
+    name: str  # <preset>_<condition>
+    preset: str
+    condition: str
+    robot: Morphology
+    split: str  # validation | test
+    kind: str
+
+
+class AdaptStudy:
+    """The study (see the module's docstring).
+
+    Args:
+        config: an :class:`AdaptStudyConfig`.
+        evaluator: a :class:`dcgait.evaluators.Evaluator` (one core: ``serial``).
+        libraries: the library gaits (retrieval, the learned prior's data, the reference).
+        maps: preset -> :class:`dcgait.adapt.GaitMap`, the intact robot's repertoire.
+        spec: the :class:`dcgait.features.FeatureSpec` of retrieval's context distance.
+        out: the output folder (checkpoint, rows, report, figure).
+        provenance: recorded in ``provenance.json``.
+        log: a ``print``-like callable.
+    """
+
+    def __init__(self, config: AdaptStudyConfig, evaluator, libraries, maps: dict, spec,
+                 out: Path | str, provenance: dict | None = None,
+                 log: Callable[[str], None] = print, behavior: str = "walk") -> None:
+        self.c, self.ev, self.libraries, self.maps, self.spec = config, evaluator, libraries, \
+            maps, spec
+        self.out, self.log, self.behavior = Path(out), log, behavior
+        self.provenance = provenance or {}
+        self.world = Terrain()
+        self.cells = self._cells()
+        self.path = self.out / "checkpoint.json"
+        self.state = self._load()
+        self._models: dict[str, KernelRewardModel] = {}
+        self.rollouts = 0  # done by this process
+
+    # -- set-up -----------------------------------------------------------------------
+
+    def _cells(self) -> list[Cell]:
+        known = damage_set(self.c.damage_set)
+        names = {name: robot for name, robot in known}
+        for key in ("conditions", "validation"):
+            bad = [x for x in getattr(self.c, key) if not any(
+                n.endswith("_" + x) for n in names)]
+            if bad:
+                raise ValueError(f"adapt_study.{key}: no condition {bad[0]!r} in damage set "
+                                 f"{self.c.damage_set}")
+        cells = []
+        for preset in self.c.robots:
+            for name, robot in known:
+                if not name.startswith(preset + "_"):
+                    continue
+                condition = name[len(preset) + 1:]
+                if self.c.conditions and condition not in self.c.conditions:
+                    continue
+                split = "validation" if condition in self.c.validation else "test"
+                cells.append(Cell(len(cells), name, preset, condition, robot, split,
+                                  condition_kind(robot)))
+        if not cells:
+            raise ValueError(f"adapt_study.robots={self.c.robots}: no cell of damage set "
+                             f"{self.c.damage_set}")
+        return cells
+
+    def _load(self) -> dict:
+        config = asdict(self.c)
+        if self.path.is_file():
+            state = json.loads(self.path.read_text())
+            if state.get("config") != config:
+                changed = sorted(k for k in config if state.get("config", {}).get(k)
+                                 != config[k])
+                raise ValueError(f"{self.path}: written by another configuration (differs in "
+                                 f"{', '.join(changed)}); use another out or delete it")
+            return state
+        return {"config": config, "references": {}, "choice": None, "gaits": {},
+                "judged": {}, "records": {}, "seconds": 0.0}
+
+    def _save(self) -> None:
+        atomic_write_text(self.path, json.dumps(self.state) + "\n")
+
+    # -- rollouts -----------------------------------------------------------------------
+
+    def fresh_seeds(self) -> list[int]:
+        return [self.c.seed + FRESH_SEEDS + i for i in range(self.c.fresh_rollouts)]
+
+    def _evaluate(self, robot: Morphology, params: torch.Tensor, seeds: list[int]):
+        self.rollouts += len(seeds)
+        return self.ev.evaluate(robot, self.world, params, seeds)
+
+    def judge(self, where: str, robot: Morphology, params: torch.Tensor) -> str:
+        """Judge ``params`` on the fresh seeds in ``where`` (a cell's name), cached; its
+        key."""
+        key = gait_key(params)
+        self.state["gaits"].setdefault(key, params.tolist())
+        slot = f"{where}|{key}"
+        if slot not in self.state["judged"]:
+            seeds = self.fresh_seeds()
+            results = self._evaluate(robot, params.expand(len(seeds), -1), seeds)
+            self.state["judged"][slot] = {"reward": [r.reward for r in results],
+                                          "y_dist": [r.y_dist for r in results]}
+        return key
+
+    def reference(self, preset: str) -> dict:
+        """The intact robot's best gait: chosen on selection seeds, judged on fresh ones."""
+        if preset in self.state["references"]:
+            return self.state["references"][preset]
+        started = time.monotonic()
+        intact = next(c.robot.intact for c in self.cells if c.preset == preset)
+        candidates = [(ex.id, ex.params_tensor().to(torch.float64)) for ex in self.libraries
+                      if ex.morphology.name == preset and ex.obstacle_height == 0
+                      and not ex.morphology.faults and ex.behavior == self.behavior]
+        gait_map = self.maps[preset]
+        best = int(gait_map.rewards.argmax())
+        candidates.append((f"repertoire elite {best}", gait_map.params[best].to(torch.float64)))
+        seeds = [self.c.seed + REFERENCE_SEEDS + i for i in range(self.c.reference_rollouts)]
+        medians = {}
+        for label, params in candidates:
+            results = self._evaluate(intact, params.expand(len(seeds), -1), seeds)
+            medians[label] = statistics.median(r.reward for r in results)
+        label = max(medians, key=medians.get)
+        params = dict(candidates)[label]
+        key = self.judge(f"{preset}_intact", intact, params)
+        fresh = self.state["judged"][f"{preset}_intact|{key}"]["reward"]
+        ref = {"label": label, "gait": key, "selection_medians": medians,
+               "fresh_median": statistics.median(fresh)}
+        self.state["references"][preset] = ref
+        self.state["seconds"] += time.monotonic() - started
+        self._save()
+        self.log(f"{preset}: intact reference {label} (selection medians "
+                 + ", ".join(f"{k} {v:.3f}" for k, v in medians.items())
+                 + f"), fresh median {ref['fresh_median']:.3f}")
+        return ref
+
+    # -- arms ---------------------------------------------------------------------------
+
+    def _learned_model(self, preset: str) -> KernelRewardModel:
+        if preset not in self._models:
+            gait_map = self.maps[preset]
+            params, contexts, rewards = library_observations(self.libraries)
+            intact = next(c.robot.intact for c in self.cells if c.preset == preset)
+            ctx = context_vector(intact, 0.0).expand(len(gait_map), -1)
+            self._models[preset] = KernelRewardModel.fit(
+                torch.cat([params, gait_map.params]), torch.cat([contexts, ctx]),
+                torch.cat([rewards, gait_map.rewards]), seed=self.c.seed)
+        return self._models[preset]
+
+    def _prior(self, name: str, cell: Cell):
+        gait_map = self.maps[cell.preset]
+        if name == "ite":
+            return ITEPrior(gait_map.params, gait_map.descriptors, gait_map.rewards)
+        if name == "retrieval":
+            return RetrievalPrior.from_library(self.libraries, self.spec, cell.robot, 0.0,
+                                               self.c.retrieved, self.behavior)
+        return LearnedPrior(gait_map.params, gait_map.descriptors,
+                            self._learned_model(cell.preset),
+                            context_vector(cell.robot, 0.0), list(gait_map.labels))
+
+    def arm_spec(self, arm: str) -> dict:
+        """What an arm (or a design ``design:<name>``) runs."""
+        if arm.startswith("design:"):
+            d = self.c.designs[arm.split(":", 1)[1]]
+            return {"kind": "bo", "prior": d["prior"], "rollouts": d["rollouts"],
+                    "stop": None, **{k: d.get(k, getattr(self.c, k)) for k in DESIGN_OVERRIDES}}
+        if arm == "dcgait":
+            return self.arm_spec(f"design:{self.state['choice']['design']}")
+        if arm == "retrieval":
+            return {**self.arm_spec("dcgait"), "prior": "retrieval"}
+        if arm == "ite":
+            return {"kind": "bo", "prior": "ite", "rollouts": 1, "stop": self.c.ite_stop_ratio,
+                    "noise_sd": self.c.noise_sd, "kappa": self.c.kappa, "local_weight": 0.0}
+        return {"kind": arm, "rollouts": 1}
+
+    def _arm_index(self, arm: str) -> int:
+        names = list(ARMS) + [f"design:{d}" for d in self.c.designs]
+        return names.index(arm)
+
+    def trial_seeds(self, cell: Cell, arm: str, run: int, n: int) -> list[int]:
+        base = self.c.seed + 100_000 * cell.index + 10_000 * self._arm_index(arm) + 1_000 * run
+        return [base + j for j in range(n)]
+
+    def run_arm(self, cell: Cell, arm: str, run: int) -> dict:
+        """One run of ``arm`` in ``cell``: its trials and, per checkpoint, the recommended
+        gait's key (judged) and the trials it had used."""
+        spec, seeds = self.arm_spec(arm), self.trial_seeds(cell, arm, run, self.c.trials)
+        pre = torch.tensor(self.state["gaits"][self.state["references"][cell.preset]["gait"]],
+                           dtype=torch.float64)
+        trials: list[dict] = []
+        recommended: dict[str, dict] = {}
+
+        def mark(params: torch.Tensor, label: str) -> None:
+            used = sum(t["rollouts"] for t in trials)
+            for t in self.c.checkpoints:
+                # a checkpoint's recommendation: after the trials that fit its budget
+                if str(t) not in recommended and used <= t and (
+                        used + spec["rollouts"] > t or used >= self.c.trials or stopped):
+                    recommended[str(t)] = {"params": params, "label": label, "used": used}
+
+        stopped = False
+        if spec["kind"] == "pre_damage":
+            for t in self.c.checkpoints:
+                recommended[str(t)] = {"params": pre, "label": "pre-damage gait", "used": 0}
+        elif spec["kind"] == "bo":
+            r = spec["rollouts"]
+            loop = Adaptation(self._prior(spec["prior"], cell),
+                              noise_sd=spec["noise_sd"] / math.sqrt(r), kappa=spec["kappa"],
+                              local_weight=spec["local_weight"],
+                              refine=self.c.refine if spec["local_weight"] > 0 else 0,
+                              refine_sd=self.c.refine_sd, stop_ratio=spec["stop"],
+                              max_trials=self.c.trials // r,
+                              seed=seeds[0])
+            mark(loop.best().params, loop.best().label)
+            while sum(t["rollouts"] for t in trials) + r <= self.c.trials and not loop.done:
+                gait = loop.ask()
+                at = sum(t["rollouts"] for t in trials)
+                rs = self.ev.evaluate_descriptors(cell.robot, self.world,
+                                                  gait.params.expand(r, -1), seeds[at:at + r])
+                self.rollouts += r
+                reward = float(rs[0].mean())
+                loop.tell(gait, reward, rs[1].mean(0))
+                trials.append({"reward": reward, "source": gait.source, "label": gait.label,
+                               "rollouts": r})
+                stopped = loop.done
+                best = loop.best()
+                mark(best.params, best.label)
+        else:  # random search or CMA-ES: one rollout per trial, the best trial recommended
+            lo, hi = param_bounds(torch.float64)
+            if spec["kind"] == "random":
+                g = torch.Generator().manual_seed(seeds[0])
+                proposals = iter(random_params(self.c.trials, g))
+                ask = lambda: next(proposals)  # noqa: E731
+                tell = lambda x, y: None  # noqa: E731
+            else:
+                import cma
+
+                x0 = ((pre - lo) / (hi - lo)).clamp(0, 1).numpy()
+                es = cma.CMAEvolutionStrategy(x0, self.c.cma_sigma, {
+                    "bounds": [0, 1], "seed": seeds[0] % 2**31 + 1, "verbose": -9})
+                pending: list = []
+                told: list = []
+
+                def ask():
+                    if not pending:
+                        pending.extend(es.ask())
+                        told.clear()
+                    x = pending.pop(0)
+                    told.append([x, None])
+                    return lo + torch.as_tensor(np.clip(x, 0, 1)) * (hi - lo)
+
+                def tell(_, y):
+                    told[-1][1] = -y  # cma minimizes
+                    if not pending:
+                        es.tell([x for x, _ in told], [v for _, v in told])
+            best = (-math.inf, None, "")
+            for j in range(self.c.trials):
+                params = ask().to(torch.float64)
+                result = self._evaluate(cell.robot, params.unsqueeze(0), [seeds[j]])[0]
+                tell(params, result.reward)
+                trials.append({"reward": result.reward, "source": spec["kind"],
+                               "label": f"{spec['kind']} {j + 1}", "rollouts": 1})
+                if result.reward > best[0]:
+                    best = (result.reward, params, f"{spec['kind']} trial {j + 1}")
+                mark(best[1], best[2])
+        out = {}
+        for t, rec in recommended.items():
+            key = self.judge(cell.name, cell.robot, rec["params"])
+            out[t] = {"gait": key, "label": rec["label"], "used": rec["used"]}
+        return {"trials": trials, "recommended": out}
+
+    # -- the study ----------------------------------------------------------------------
+
+    def _record(self, cell: Cell, arm: str, run: int) -> dict:
+        slot = f"{cell.name}|{arm}|{run}"
+        if slot not in self.state["records"]:
+            started = time.monotonic()
+            before = self.rollouts
+            record = self.run_arm(cell, arm, run)
+            record["seconds"] = time.monotonic() - started
+            record["rollouts"] = self.rollouts - before
+            self.state["records"][slot] = record
+            self.state["seconds"] += record["seconds"]
+            self._save()
+            med = {t: statistics.median(self.state["judged"][f"{cell.name}|{v['gait']}"]
+                                        ["reward"]) for t, v in record["recommended"].items()}
+            self.log(f"{cell.name} {arm} run {run}: fresh median by trials "
+                     + " ".join(f"{t}:{m:.3f}" for t, m in med.items())
+                     + f" ({record['rollouts']} rollouts, {record['seconds']:.0f} s)")
+        return self.state["records"][slot]
+
+    def choose_design(self) -> dict:
+        """dcgait's design: the highest mean fresh median over validation cells, runs and the
+        claim trial counts (the first design without validation cells)."""
+        if self.state["choice"] is not None:
+            return self.state["choice"]
+        validation = [c for c in self.cells if c.split == "validation"]
+        scores = {}
+        at = [t for t in CLAIM_TRIALS if t in self.c.checkpoints] or self.c.checkpoints[-1:]
+        for design in self.c.designs:
+            values = []
+            for cell in validation:
+                for run in range(self.c.runs):
+                    rec = self._record(cell, f"design:{design}", run)
+                    values += [self.median(cell.name, rec["recommended"][str(t)]["gait"])
+                               for t in at]
+            scores[design] = float(np.mean(values)) if values else math.nan
+        design = max(scores, key=lambda d: scores[d]) if validation else next(iter(
+            self.c.designs))
+        self.state["choice"] = {"design": design, "scores": scores, "at": at,
+                                "cells": [c.name for c in validation]}
+        self._save()
+        self.log(f"dcgait's design: {design} (validation scores "
+                 + ", ".join(f"{k} {v:.3f}" for k, v in scores.items()) + ")")
+        return self.state["choice"]
+
+    def median(self, where: str, key: str) -> float:
+        return statistics.median(self.state["judged"][f"{where}|{key}"]["reward"])
+
+    def records(self, cell: Cell, arm: str) -> list[dict]:
+        """The runs of ``arm`` in ``cell`` (dcgait: its chosen design's records)."""
+        arm = self.record_arm(arm)
+        return [self.state["records"][f"{cell.name}|{arm}|{r}"] for r in range(self.c.runs)
+                if f"{cell.name}|{arm}|{r}" in self.state["records"]]
+
+    def record_arm(self, arm: str) -> str:
+        """The name an arm's records are kept under (dcgait: its chosen design's)."""
+        if arm == "dcgait" and self.state["choice"]:
+            return f"design:{self.state['choice']['design']}"
+        return arm
+
+    def run(self, after_cell: Callable[[], None] | None = None) -> dict:
+        """Run what is not yet done (references, validation, every arm in every cell, in
+        cell order); ``after_cell`` is called after each cell (e.g. to rewrite the report)."""
+        for preset in dict.fromkeys(c.preset for c in self.cells):
+            self.reference(preset)
+        if "dcgait" in self.c.arms or "retrieval" in self.c.arms:
+            self.choose_design()
+        for cell in self.cells:
+            for arm in self.c.arms:
+                for run in range(self.c.runs):
+                    self._record(cell, self.record_arm(arm), run)
+            if after_cell:
+                after_cell()
+        return self.state
+
+    # -- rows ---------------------------------------------------------------------------
+
+    def rows(self) -> list[dict]:
+        """Every fresh rollout of every judged recommendation, in the studies' row shape
+        (``method, robot, height, phase, chosen, seed, reward``) with the run and trials."""
+        seeds = self.fresh_seeds()
+        rows = []
+        for preset, ref in self.state["references"].items():
+            j = self.state["judged"][f"{preset}_intact|{ref['gait']}"]
+            for s, r, y in zip(seeds, j["reward"], j["y_dist"]):
+                rows.append({"method": "intact_reference", "robot": f"{preset}_intact",
+                             "preset": preset, "condition": "intact", "kind": "intact",
+                             "split": "", "height": 0.0, "phase": "fresh", "chosen": True,
+                             "run": 0, "trials": 0, "used": 0, "gait": ref["gait"],
+                             "label": ref["label"], "seed": s, "reward": r, "y_dist": y})
+        for cell in self.cells:
+            arms = list(self.c.arms) + ([f"design:{d}" for d in self.c.designs]
+                                        if cell.split == "validation" else [])
+            for arm in arms:
+                for run, record in enumerate(self.records(cell, arm)):
+                    for t, rec in record["recommended"].items():
+                        j = self.state["judged"][f"{cell.name}|{rec['gait']}"]
+                        for s, r, y in zip(seeds, j["reward"], j["y_dist"]):
+                            rows.append({"method": arm, "robot": cell.name,
+                                         "preset": cell.preset, "condition": cell.condition,
+                                         "kind": cell.kind, "split": cell.split,
+                                         "height": 0.0, "phase": "fresh", "chosen": True,
+                                         "run": run, "trials": int(t), "used": rec["used"],
+                                         "gait": rec["gait"], "label": rec["label"],
+                                         "seed": s, "reward": r, "y_dist": y})
+        return rows
+
+    def write(self) -> dict:
+        """Rows CSV, report.md, adapt.png and provenance.json in ``out``; the summary."""
+        from .adapt_report import write_report
+
+        rows = self.rows()
+        path = self.out / "rollouts.csv"
+        if rows:
+            import io
+
+            buffer = io.StringIO()
+            writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
+            writer.writeheader()
+            writer.writerows(rows)
+            atomic_write_text(path, buffer.getvalue())
+        summary = write_report(self, rows)
+        atomic_write_text(self.out / "provenance.json", json.dumps(
+            {**self.provenance, "study_seconds": self.state["seconds"],
+             "records": len(self.state["records"]),
+             "judged_gaits": len(self.state["judged"])}, indent=1) + "\n")
+        return summary

@@ -1,0 +1,121 @@
+"""The adaptation study end to end on real PyBullet rollouts (tiny), its resume and its
+config's one-line errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+import torch
+
+from dcgait.adapt import GaitMap
+from dcgait.evaluators import make_evaluator
+from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary
+from dcgait.sim import SimConfig
+from dcgait.studies.adapt import AdaptStudy, AdaptStudyConfig
+
+TINY = {"conditions": ["LM_missing"], "validation": [], "arms": ["ite", "random"],
+        "runs": 1, "trials": 2, "checkpoints": [1, 2], "fresh_rollouts": 2,
+        "reference_rollouts": 1}
+
+
+class Counting:
+    """A serial evaluator that counts its rollouts."""
+
+    def __init__(self) -> None:
+        self.inner = make_evaluator("serial", SimConfig(duration=0.5, startup=0.1, settle=0.05))
+        self.rollouts = 0
+
+    def evaluate(self, robot, terrain, params, seeds):
+        self.rollouts += len(seeds)
+        return self.inner.evaluate(robot, terrain, params, seeds)
+
+    def evaluate_descriptors(self, robot, terrain, params, seeds):
+        self.rollouts += len(seeds)
+        return self.inner.evaluate_descriptors(robot, terrain, params, seeds)
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    library = BehaviorLibrary.load(DEFAULT_LIBRARY)
+    params = torch.stack([ex.params_tensor() for ex in library][:6]).to(torch.float64)
+    g = torch.Generator().manual_seed(0)
+    gait_map = GaitMap(params, torch.rand(6, 6, generator=g, dtype=torch.float64),
+                       torch.linspace(0.1, 0.6, 6, dtype=torch.float64))
+    return library, {"normal": gait_map}
+
+
+def study(tmp_path, inputs, ev, **changes):
+    library, maps = inputs
+    return AdaptStudy(AdaptStudyConfig.from_dict({**TINY, **changes}), ev, library, maps,
+                      None, tmp_path, {"test": True}, log=lambda line: None)
+
+
+def test_a_tiny_study_runs_writes_its_report_and_resumes(tmp_path, inputs):
+    ev = Counting()
+    first = study(tmp_path, inputs, ev)
+    first.run()
+    first.write()
+    assert ev.rollouts > 0
+    records = json.loads((tmp_path / "checkpoint.json").read_text())["records"]
+    assert set(records) == {"normal_LM_missing|ite|0", "normal_LM_missing|random|0"}
+    rows = list(csv.DictReader((tmp_path / "rollouts.csv").open()))
+    # 2 arms x 2 checkpoints x 2 fresh rollouts, and the intact reference's 2
+    assert len(rows) == 2 * 2 * 2 + 2
+    assert {r["method"] for r in rows} == {"ite", "random", "intact_reference"}
+    fresh = {r["seed"] for r in rows}
+    assert len(fresh) == 2  # every gait judged on the same fresh seeds
+    report = (tmp_path / "report.md").read_text()
+    assert "| cell | split | kind | ite | random |" in report
+    assert "| normal_LM_missing | test | single leg |" in report
+    assert (tmp_path / "adapt.png").is_file()
+
+    # resumed: nothing is redone
+    again = Counting()
+    study(tmp_path, inputs, again).run()
+    assert again.rollouts == 0
+
+    # a lost record is redone, alone, and the same (its seeds are its own); the judgement of
+    # a gait already judged in the cell is not
+    state = json.loads((tmp_path / "checkpoint.json").read_text())
+    lost = state["records"].pop("normal_LM_missing|random|0")
+    (tmp_path / "checkpoint.json").write_text(json.dumps(state))
+    redo = Counting()
+    study(tmp_path, inputs, redo).run()
+    redone = json.loads((tmp_path / "checkpoint.json").read_text())["records"][
+        "normal_LM_missing|random|0"]
+    assert redo.rollouts == 2  # its two trials
+    assert [t["reward"] for t in redone["trials"]] == [t["reward"] for t in lost["trials"]]
+    assert redone["recommended"] == lost["recommended"]
+
+
+def test_a_checkpoint_of_another_configuration_is_refused(tmp_path, inputs):
+    ev = Counting()
+    study(tmp_path, inputs, ev, arms=["pre_damage"]).run()
+    with pytest.raises(ValueError, match="another configuration .*fresh_rollouts"):
+        study(tmp_path, inputs, ev, arms=["pre_damage"], fresh_rollouts=3)
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"runs": 0}, "adapt_study.runs=0"),
+    ({"arms": ["ite", "bandit"]}, "adapt_study.arms="),
+    ({"checkpoints": [1, 32]}, "adapt_study.checkpoints="),
+    ({"designs": {"x": {"prior": "oracle", "rollouts": 1}}}, "adapt_study.designs="),
+    ({"trails": 16}, "adapt_study.trails: unknown key"),
+])
+def test_a_bad_config_is_one_line_naming_its_key(change, key):
+    with pytest.raises(ValueError) as e:
+        AdaptStudyConfig.from_dict({**TINY, **change})
+    assert str(e.value).startswith(key) and "\n" not in str(e.value)
+
+
+def test_the_job_refuses_a_bad_config_in_one_line(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "dcgait.jobs.adapt_study", "study.runs=0",
+                           f"out={tmp_path}"], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [
+        "error: adapt_study.runs=0: need an integer >= 1"]
