@@ -103,12 +103,13 @@ def test_resumed_after_an_interruption_equals_an_uninterrupted_build(built, tmp_
     assert_same(resumed, uninterrupted)
     assert resumed.provenance["build"]["rollouts_spent"] == \
         uninterrupted.provenance["build"]["rollouts_spent"]
-    # a finished build's budget raised: it goes on from where it stopped
-    more = build(tmp_path, SeedRecorder(), RepertoireConfig(**{**TINY.to_dict(),
-                                                                "rollouts": 60}))
-    extended = more.run(progress=False)
+    # a finished build's budget raised: it goes on from where it stopped, to the map a
+    # build of that budget in one go makes
+    larger = RepertoireConfig(**{**TINY.to_dict(), "rollouts": 60})
+    extended = build(tmp_path, SeedRecorder(), larger).run(progress=False)
     assert extended.provenance["build"]["rollouts_spent"] >= 60 and \
         len(extended) >= len(uninterrupted)
+    assert_same(extended, build(tmp_path / "one_go", SeedRecorder(), larger).run(progress=False))
 
 
 def test_a_checkpoint_of_other_settings_is_refused_in_one_line(built, tmp_path):
