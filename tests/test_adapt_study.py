@@ -119,3 +119,14 @@ def test_the_job_refuses_a_bad_config_in_one_line(tmp_path):
     assert done.returncode == 2
     assert done.stderr.strip().splitlines() == [
         "error: adapt_study.runs=0: need an integer >= 1"]
+
+
+def test_a_study_grows_by_runs_without_redoing_any(tmp_path, inputs):
+    ev = Counting()
+    study(tmp_path, inputs, ev, arms=["random"]).run()
+    more = Counting()
+    grown = study(tmp_path, inputs, more, arms=["random"], runs=2)
+    grown.run()
+    assert set(grown.state["records"]) == {"normal_LM_missing|random|0",
+                                           "normal_LM_missing|random|1"}
+    assert 2 <= more.rollouts <= 2 + 2 * 2  # its trials and at most two new judgements

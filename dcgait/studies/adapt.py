@@ -255,14 +255,24 @@ class AdaptStudy:
         config = asdict(self.c)
         if self.path.is_file():
             state = json.loads(self.path.read_text())
-            if state.get("config") != config:
-                changed = sorted(k for k in config if state.get("config", {}).get(k)
-                                 != config[k])
+            old = state.get("config", {})
+            changed = sorted(k for k in config if old.get(k) != config[k]
+                             and not self._grows(k, old.get(k), config[k]))
+            if changed:
                 raise ValueError(f"{self.path}: written by another configuration (differs in "
                                  f"{', '.join(changed)}); use another out or delete it")
+            state["config"] = config  # more robots or runs: the done records still hold
             return state
         return {"config": config, "references": {}, "choice": None, "gaits": {},
                 "judged": {}, "records": {}, "seconds": 0.0}
+
+    @staticmethod
+    def _grows(key: str, old, new) -> bool:
+        """A study may be extended: robots appended (their cells come after the done ones,
+        so no cell's seeds move) or more runs. dcgait's design stays the one chosen."""
+        if key == "robots":
+            return isinstance(old, list) and new[:len(old)] == old
+        return key == "runs" and isinstance(old, int) and new >= old
 
     def _save(self) -> None:
         atomic_write_text(self.path, json.dumps(self.state) + "\n")

@@ -69,6 +69,9 @@ def write_report(study, rows: list[dict]) -> dict:
         return float(np.mean(v)) / ref if v and ref else math.nan
 
     test = [n for n in cells if cells[n]["split"] == "test"]
+    presets_seen = list(dict.fromkeys(cells[n]["preset"] for n in cells))
+    groups = [("test", test)] + ([(f"{p} test", [n for n in test if cells[n]["preset"] == p])
+                                  for p in presets_seen] if len(presets_seen) > 1 else [])
     validation = [n for n in cells if cells[n]["split"] == "validation"]
     kinds = ("single leg", "two legs", "other")
     lines = ["# Adaptation to damage: recovered fractions and effects",
@@ -132,28 +135,31 @@ def write_report(study, rows: list[dict]) -> dict:
         for n in cells:
             lines.append(f"| {n} | {cells[n]['split']} | {cells[n]['kind']} | " + " | ".join(
                 _fmt(recovered(n, a, t)) for a in arms) + " |")
-        for kind in kinds:
-            members = [n for n in test if cells[n]["kind"] == kind]
-            if not members:
-                continue
-            row = []
-            for a in arms:
-                v = [recovered(n, a, t) for n in members]
-                v = [x for x in v if not math.isnan(x)]
-                kind_medians[(a, t, kind)] = _median(v)
-                row.append(_fmt(kind_medians[(a, t, kind)]))
-            lines.append(f"| **median, test {kind} ({len(members)})** | | | "
-                         + " | ".join(row) + " |")
+        for group, group_cells in groups:
+            for kind in kinds:
+                members = [n for n in group_cells if cells[n]["kind"] == kind]
+                if not members:
+                    continue
+                row = []
+                for a in arms:
+                    v = [recovered(n, a, t) for n in members]
+                    v = [x for x in v if not math.isnan(x)]
+                    kind_medians[(a, t, kind, group)] = _median(v)
+                    row.append(_fmt(kind_medians[(a, t, kind, group)]))
+                lines.append(f"| **median, {group} {kind} ({len(members)})** | | | "
+                             + " | ".join(row) + " |")
         lines.append("")
     # -- summary by arm and trials ------------------------------------------------------
     lines += ["## Median recovered fraction over the test cells, by arm and trials", "",
-              "| arm | kind | " + " | ".join(f"{t} trials" for t in ts) + " |",
-              "|---|---|" + "---|" * len(ts)]
-    for a in arms:
-        for kind in ("single leg", "two legs"):
-            if (a, ts[-1], kind) in kind_medians:
-                lines.append(f"| {a} | {kind} | " + " | ".join(
-                    _fmt(kind_medians.get((a, t, kind), math.nan)) for t in ts) + " |")
+              "| arm | cells | kind | " + " | ".join(f"{t} trials" for t in ts) + " |",
+              "|---|---|---|" + "---|" * len(ts)]
+    for group, _ in groups:
+        for a in arms:
+            for kind in kinds:
+                if (a, ts[-1], kind, group) in kind_medians:
+                    lines.append(f"| {a} | {group} | {kind} | " + " | ".join(
+                        _fmt(kind_medians.get((a, t, kind, group), math.nan)) for t in ts)
+                        + " |")
     lines.append("")
     # -- trials to 90 % of its own final result -----------------------------------------
     lines += ["## Trials to reach 90 % of its own final result", "",
@@ -183,27 +189,29 @@ def write_report(study, rows: list[dict]) -> dict:
                   "judged on the same fresh seeds). Across cells: the mean of the cells' "
                   "effects, its percentile-bootstrap 95 % CI over cells, the MDE (80 % power) "
                   "and a Wilcoxon signed-rank p across cells; the verdict is read from the CI.",
-                  "", "| rival | trials | effect [95 % CI], MDE | cells dcgait higher / lower "
-                  "| Wilcoxon p | verdict |", "|---|---|---|---|---|---|"]
-        for rival in arms:
-            if rival == "dcgait":
-                continue
-            for t in at:
-                diffs = [float(np.mean(runs(n, "dcgait", t)) - np.mean(runs(n, rival, t)))
-                         for n in test if runs(n, "dcgait", t) and runs(n, rival, t)]
-                if not diffs:
+                  "", "| cells | rival | trials | effect [95 % CI], MDE | cells dcgait higher "
+                  "/ lower | Wilcoxon p | verdict |", "|---|---|---|---|---|---|---|"]
+        for group, group_cells in groups:
+            for rival in arms:
+                if rival == "dcgait":
                     continue
-                e = effect(diffs, RESAMPLES)
-                effects[(rival, t)] = e
-                lines.append(f"| {rival} | {t} | {e.text()} | {e.higher} / {e.lower} | "
-                             f"{e.p:.3f} | dcgait {e.verdict()} {rival} |")
+                for t in at:
+                    diffs = [float(np.mean(runs(n, "dcgait", t)) - np.mean(runs(n, rival, t)))
+                             for n in group_cells if runs(n, "dcgait", t) and runs(n, rival, t)]
+                    if not diffs:
+                        continue
+                    e = effect(diffs, RESAMPLES)
+                    effects[(rival, t, group)] = e
+                    lines.append(f"| {group} ({len(diffs)}) | {rival} | {t} | {e.text()} | "
+                                 f"{e.higher} / {e.lower} | {e.p:.3f} | dcgait {e.verdict()} "
+                                 f"{rival} |")
         lines.append("")
     # -- goals --------------------------------------------------------------------------
     lines += ["## The issue's goals", ""]
     goals = []
     final = ts[-1]
     for kind, goal in GOALS.items():
-        value = kind_medians.get(("dcgait", final, kind))
+        value = kind_medians.get(("dcgait", final, kind, "test"))
         if value is None or math.isnan(value):
             continue
         members = [n for n in test if cells[n]["kind"] == kind]
@@ -224,7 +232,7 @@ def write_report(study, rows: list[dict]) -> dict:
         if rival == "dcgait":
             continue
         for t in at:
-            e = effects.get((rival, t))
+            e = effects.get((rival, t, "test"))
             if e is None:
                 continue
             if rival == "ite":
@@ -255,8 +263,8 @@ def write_report(study, rows: list[dict]) -> dict:
     if figure:
         lines += [f"![fresh median against trials]({figure.name})", ""]
     atomic_write_text(study.out / "report.md", "\n".join(lines) + "\n")
-    return {"kind_medians": {f"{a}|{t}|{k}": v for (a, t, k), v in kind_medians.items()},
-            "effects": {f"{r}|{t}": e.to_dict() for (r, t), e in effects.items()},
+    return {"kind_medians": {"|".join(map(str, k)): v for k, v in kind_medians.items()},
+            "effects": {"|".join(map(str, k)): e.to_dict() for k, e in effects.items()},
             "to90": to90, "goals_met": goals}
 
 
@@ -290,29 +298,33 @@ def _figure(study, s, test, arms, ts):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4))
-    for i, a in enumerate(arms):
-        pts = []
-        for t in ts:
-            v = [float(np.mean(s["medians"][(n, a, t)])) for n in test
-                 if (n, a, t) in s["medians"]]
-            if v:
-                e = effect(v, 1000, test=False)
-                lo, hi = (e.mean, e.mean) if math.isnan(e.low) else (e.low, e.high)
-                pts.append((t, e.mean, lo, hi))
-        if pts:
-            t, m, lo, hi = map(list, zip(*pts))
-            ax.plot(t, m, marker="o", label=a, color=f"C{i}")
-            ax.fill_between(t, lo, hi, alpha=0.15, color=f"C{i}")
-    for p, ref in s["refs"].items():
-        ax.axhline(ref, ls="--", color="k", label=f"intact reference ({p})")
-    ax.set_xscale("log", base=2)
-    ax.set_xticks(ts)
-    ax.set_xticklabels([str(t) for t in ts])
-    ax.set_xlabel("trials on the damaged robot")
-    ax.set_ylabel("fresh median reward (eq. 4)")
-    ax.set_title(f"mean over {len(test)} test cells, 95 % CI over cells")
-    ax.legend(fontsize=7)
+    presets = list(dict.fromkeys(s["cells"][n]["preset"] for n in test))
+    fig, axes = plt.subplots(1, len(presets), figsize=(6.4 * len(presets), 4), squeeze=False)
+    for ax, preset in zip(axes[0], presets):
+        members = [n for n in test if s["cells"][n]["preset"] == preset]
+        for i, a in enumerate(arms):
+            pts = []
+            for t in ts:
+                v = [float(np.mean(s["medians"][(n, a, t)])) for n in members
+                     if (n, a, t) in s["medians"]]
+                if v:
+                    e = effect(v, 1000, test=False)
+                    lo, hi = (e.mean, e.mean) if math.isnan(e.low) else (e.low, e.high)
+                    pts.append((t, e.mean, lo, hi))
+            if pts:
+                t, m, lo, hi = map(list, zip(*pts))
+                ax.plot(t, m, marker="o", label=a, color=f"C{i}")
+                ax.fill_between(t, lo, hi, alpha=0.15, color=f"C{i}")
+        if preset in s["refs"]:
+            ax.axhline(s["refs"][preset], ls="--", color="k", label="intact reference")
+        ax.set_xscale("log", base=2)
+        ax.set_xticks(ts)
+        ax.set_xticklabels([str(t) for t in ts])
+        ax.set_xlabel("trials on the damaged robot")
+        ax.set_ylabel("fresh median reward (eq. 4)")
+        ax.set_title(f"{preset}: mean over {len(members)} test cells, 95 % CI over cells",
+                     fontsize=9)
+        ax.legend(fontsize=7)
     fig.tight_layout()
     path = study.out / "adapt.png"
     fig.savefig(path, dpi=120)
