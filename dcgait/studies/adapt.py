@@ -40,9 +40,9 @@ import json
 import math
 import statistics
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 import torch
@@ -61,7 +61,6 @@ from ..cpg import param_bounds
 from ..ga import random_params
 from ..robot import Morphology, damage_set
 from ..sim import Terrain
-from .stats import effect
 
 __all__ = ["ARMS", "AdaptStudy", "AdaptStudyConfig", "condition_kind"]
 

@@ -219,10 +219,20 @@ def write_report(study, rows: list[dict]) -> dict:
                  if recovered(n, "dcgait", final) < goal]
         met = value >= goal
         goals.append(met)
+        # what any arm's recommendation reached there (picked on the judging rollouts, so
+        # optimistic): whether a gait that good was found at all within the budget
+        reach = {n: max((recovered(n, a, t) for a in arms for t in ts
+                         if not math.isnan(recovered(n, a, t))), default=math.nan)
+                 for n in members}
+        reach_median = _median([v for v in reach.values() if not math.isnan(v)])
         lines.append(f"- dcgait's median recovered fraction over the {len(members)} test "
                      f"{kind} cells after {final} trials: {value:.2f} (goal ≥ {goal}) — "
                      + ("**met**" if met else f"**not met**, short by {goal - value:.2f}")
-                     + (f"; below the goal: {', '.join(short)}" if short else "") + ".")
+                     + (f"; below the goal: {', '.join(short)}" if short else "")
+                     + f". The best any arm's recommendation reached in these cells at any "
+                     f"trial count (optimistic: picked on the judging rollouts) has median "
+                     f"{_fmt(reach_median)}, reaching the goal in "
+                     f"{sum(v >= goal for v in reach.values())} of {len(members)} cells.")
     if "dcgait" in arms and math.isfinite(to90.get("dcgait", math.nan)):
         met = to90["dcgait"] <= 8
         lines.append(f"- dcgait's median trials to 90 % of its own {final}-trial result: "
@@ -258,14 +268,42 @@ def write_report(study, rows: list[dict]) -> dict:
               f"{len(state['judged'])} distinct (cell, gait) pairs (the judgement is cached); "
               f"{state['seconds'] / 60:.1f} minutes of study time on one core "
               "(the reference's selection included).",
-              f"- Planned: {_plan(c, len(cells))}.", ""]
+              f"- Planned: {_plan(c, len(study.cells))}.", ""]
     figure = _figure(study, s, test, arms, ts)
     if figure:
         lines += [f"![fresh median against trials]({figure.name})", ""]
     atomic_write_text(study.out / "report.md", "\n".join(lines) + "\n")
+    _readme(study, kind_medians, effects, test, arms, ts, at)
     return {"kind_medians": {"|".join(map(str, k)): v for k, v in kind_medians.items()},
             "effects": {"|".join(map(str, k)): e.to_dict() for k, e in effects.items()},
             "to90": to90, "goals_met": goals}
+
+
+def _readme(study, kind_medians, effects, test, arms, ts, at) -> None:
+    """``readme.md``: the README's paragraph and table, generated like the report."""
+    c, choice = study.c, study.state.get("choice") or {}
+    shown = [t for t in ts if t in (1, 4, 8, 16)] or ts
+    lines = ["| arm | " + " | ".join(f"{k}, {t} trials" for k in ("single leg", "two legs")
+                                     for t in shown) + " |",
+             "|---|" + "---|" * (2 * len(shown))]
+    for a in arms:
+        lines.append(f"| {a} | " + " | ".join(
+            _fmt(kind_medians.get((a, t, k, "test"), math.nan))
+            for k in ("single leg", "two legs") for t in shown) + " |")
+    sentences = []
+    for rival in ("ite", "retrieval", "random", "pre_damage"):
+        e = effects.get((rival, at[-1], "test"))
+        if e is not None:
+            sentences.append(f"{e.verdict()} {rival} ({e.text()})")
+    paragraph = (f"**Adaptation to damage** (`results/adapt/`, `python -m "
+                 f"dcgait.jobs.adapt_study`): {len(test)} test cells of the field damage set "
+                 f"({', '.join(c.robots)}), {c.runs} runs per arm, every recommendation judged on "
+                 f"{c.fresh_rollouts} fresh rollouts; the median recovered fraction (fresh median "
+                 f"on the damaged robot / the intact robot's best gait on the intact robot) over "
+                 f"the single-leg and two-leg test cells. dcgait (design "
+                 f"`{choice.get('design', '?')}`, chosen on validation cells) after "
+                 f"{at[-1]} trials, across the test cells: " + "; ".join(sentences) + ".")
+    atomic_write_text(study.out / "readme.md", paragraph + "\n\n" + "\n".join(lines) + "\n")
 
 
 def _design_text(c, design) -> str:
