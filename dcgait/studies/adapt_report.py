@@ -166,7 +166,14 @@ def write_report(study, rows: list[dict]) -> dict:
               f"Per test cell and run: the fewest judged trial counts ({', '.join(map(str, ts))}) "
               f"whose fresh median reaches 0.9 × the run's {ts[-1]}-trial fresh median "
               "(runs whose final median is not positive are left out); the median over them.",
-              "", "| arm | median trials | runs counted |", "|---|---|---|"]
+              "The last column: the trials a run had spent when it made its final "
+              "recommendation (IT&E stops by its rule; the others spend the budget).",
+              "", "| arm | median trials | runs counted | trials spent, median |",
+              "|---|---|---|---|"]
+    spent = defaultdict(list)
+    for r in rows:
+        if r["method"] in arms and int(r["trials"]) == ts[-1] and r["split"] == "test":
+            spent[r["method"]].append((r["robot"], r["run"], int(r["used"])))
     to90 = {}
     for a in arms:
         counts = []
@@ -177,7 +184,8 @@ def write_report(study, rows: list[dict]) -> dict:
                     continue
                 counts.append(next(t for t in ts if runs(n, a, t)[run] >= 0.9 * f))
         to90[a] = _median(counts)
-        lines.append(f"| {a} | {_fmt(to90[a], 1)} | {len(counts)} |")
+        used = [u for _, _, u in set(spent[a])]
+        lines.append(f"| {a} | {_fmt(to90[a], 1)} | {len(counts)} | {_fmt(_median(used), 1)} |")
     lines.append("")
     # -- effects ------------------------------------------------------------------------
     effects = {}
