@@ -18,6 +18,7 @@ repertoires:
   tall: ${data:repertoire_tall.npz}
 out: ${hydra:runtime.cwd}/results/adapt
 report_only: false     # rewrite the report from the checkpoint, no rollouts
+note: ""               # recorded in provenance.json (e.g. which copy of the code ran the rollouts)
 study:
   damage_set: field
   robots: [normal]
