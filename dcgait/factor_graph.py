@@ -796,7 +796,7 @@ def load_checkpoint(path: str | Path, spec: FeatureSpec | None = None,
             its features or weights do not match this code or ``spec``.
     """
     path = Path(path)
-    retrain = "retrain with scripts/train.py"
+    retrain = "retrain with dcgait train"
     if not path.is_file():
         raise CheckpointError(f"checkpoint {path}: no such file ({retrain})")
     try:

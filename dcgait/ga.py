@@ -241,7 +241,11 @@ class SteadyStateGA:
             first_line = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
             raise ValueError(f"GA checkpoint {self.checkpoint}: unreadable ({first_line[:80]}); "
                              f"delete it to start over") from None
-        self.load_state_dict(state)
+        try:
+            self.load_state_dict(state)
+        except ValueError as error:  # name the file: a user deletes files, not messages
+            raise ValueError(str(error).replace("GA checkpoint:", f"GA checkpoint "
+                                                f"{self.checkpoint}:", 1)) from None
         return True
 
     # -- operators -----------------------------------------------------------------------

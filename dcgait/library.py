@@ -223,7 +223,7 @@ class BehaviorLibrary:
         path = Path(path)
         if not path.is_file():
             raise LibraryError(f"library {path}: no such file (build one with "
-                               f"scripts/build_library.py)")
+                               f"dcgait build-library)")
         try:
             doc = json.loads(path.read_text())
         except (json.JSONDecodeError, UnicodeDecodeError) as e:

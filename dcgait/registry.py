@@ -16,7 +16,6 @@ from pathlib import Path
 
 import torch
 
-from .cli import SCRIPTS
 from .library import (
     ADAPTED_LIBRARY,
     DEFAULT_LIBRARY,
@@ -44,7 +43,7 @@ def expanded_model(path, *overrides: str):
     """The expanded model's checkpoint at ``path``, trained first if it is missing or stale.
 
     The expanded model is not shipped (25 MB of weights the shipped libraries reproduce
-    bit for bit in ~10 s): the first job that needs it runs ``scripts/train.py --config-name
+    bit for bit in ~10 s): the first job that needs it runs ``dcgait train --config-name
     train_expanded`` (with ``overrides``) and moves its ``model.pt`` to ``path`` atomically.
     A checkpoint is stale when a library file it recorded (``library_sha256``) has changed
     or, without ``overrides``, when it did not learn from every shipped library — so an old
@@ -54,7 +53,7 @@ def expanded_model(path, *overrides: str):
         reason = cpg_mismatch(BehaviorLibrary.load(library)) if library.is_file() else None
         if reason:
             print(f"warning: {library.name}: {reason}; the expanded model learns gaits of "
-                  f"another CPG until it is rebuilt (scripts/build_library.py "
+                  f"another CPG until it is rebuilt (dcgait build-library "
                   f"library={'expanded' if library == EXPANDED_LIBRARY else 'adapted'})",
                   file=sys.stderr)
     path = Path(path)
@@ -69,10 +68,9 @@ def expanded_model(path, *overrides: str):
               file=sys.stderr)
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=path.parent) as run:
-        train = [sys.executable, str(SCRIPTS / "train.py"), "--config-name",
-                 "train_expanded", f"hydra.run.dir={run}", *overrides]
-        done = subprocess.run(train, capture_output=True, text=True,
-                              cwd=SCRIPTS.parent)
+        train = [sys.executable, "-m", "dcgait.jobs.train", "--config-name", "train_expanded",
+                 f"hydra.run.dir={run}", *overrides]
+        done = subprocess.run(train, capture_output=True, text=True)
         if done.returncode != 0:
             raise ValueError(f"training the expanded model failed: "
                              f"{done.stderr.strip().splitlines()[-1:]}")

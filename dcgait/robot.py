@@ -69,7 +69,7 @@ HIP_MOUNTS: tuple[tuple[float, float, float], ...] = (
     (0.07, -0.11, math.radians(-30.0)),
 )
 
-XACRO_TEMPLATE = Path(__file__).resolve().parent.parent / "urdf" / "hexapod.urdf.xacro"
+XACRO_TEMPLATE = Path(__file__).resolve().parent / "urdf" / "hexapod.urdf.xacro"
 URDF_DIR = XACRO_TEMPLATE.parent
 
 #: Columns of :func:`leg_features` (per leg).

@@ -28,13 +28,13 @@ from pathlib import Path
 import hydra
 import numpy as np
 import torch
-from _cli import evaluator, exit_on_user_error, sim_config, terrain
 from omegaconf import DictConfig, OmegaConf
 from scipy.stats import bootstrap, wilcoxon
 
 from dcgait._io import atomic_write_text
 from dcgait.factor_graph import load_checkpoint
 from dcgait.inference import ProposalPlan, judge, propose
+from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
 from dcgait.library import BehaviorLibrary
 from dcgait.provenance import file_sha256, provenance
 from dcgait.robot import Morphology
@@ -161,7 +161,7 @@ def report(cfg: DictConfig, plan: ProposalPlan, cells: list[dict], across: dict,
     return "\n".join(lines) + "\n"
 
 
-@hydra.main(config_path="../conf", config_name="infer_study", version_base=None)
+@hydra.main(config_path="../dcgait/conf", config_name="infer_study", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
     plan = ProposalPlan.from_mapping(OmegaConf.to_container(cfg.search, resolve=True))

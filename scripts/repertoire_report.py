@@ -24,11 +24,11 @@ from pathlib import Path
 import hydra
 import numpy as np
 import torch
-from _cli import evaluator, exit_on_user_error, sim_config, terrain
 from omegaconf import DictConfig, OmegaConf
 
 from dcgait._io import atomic_write, atomic_write_text
 from dcgait.cpg import TRIPODS
+from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
 from dcgait.library import BehaviorLibrary
 from dcgait.provenance import provenance
 from dcgait.repertoire import Repertoire, fresh_seeds
@@ -142,7 +142,7 @@ def markdown(report: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-@hydra.main(config_path="../conf", config_name="repertoire_report", version_base=None)
+@hydra.main(config_path="../dcgait/conf", config_name="repertoire_report", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
     rep = Repertoire.load(cfg.path)

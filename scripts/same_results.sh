@@ -19,10 +19,10 @@ expanded=$(cd "$repo" && python -c "from dcgait.registry import EXPANDED_MODEL, 
 print(expanded_model(EXPANDED_MODEL))")
 data="checkpoint=$repo/dcgait/data/model.pt library.path=$repo/dcgait/data/library.json"
 run() {  # run <tree> <out>
-    (cd "$1" && PYTHONPATH="$1" python scripts/reproduce.py stages=[paper] experiment=quick \
+    (cd "$1" && PYTHONPATH="$1" python -m dcgait reproduce stages=[paper] experiment=quick \
         experiment.fresh_rollouts=3 train.epochs=5 $data cache="$2/cache/ga.json" \
         hydra.run.dir="$2/paper" $fast > "$2.paper.log" 2>&1 \
-     && PYTHONPATH="$1" python scripts/reproduce.py stages=[beyond] beyond=quick $data \
+     && PYTHONPATH="$1" python -m dcgait reproduce stages=[beyond] beyond=quick $data \
         expanded_checkpoint="$expanded" cache="$2/cache/ga.json" hydra.run.dir="$2/beyond" $fast > "$2.beyond.log" 2>&1) \
         || { echo "the run in $1 failed; its log: $2.*.log" >&2; tail -3 "$2".*.log >&2; exit 1; }
 }

@@ -28,7 +28,10 @@ FAST = ["evaluator=serial", "sim.duration=0.5", "sim.startup=0.1", "sim.settle=0
 
 
 def run(script: str, *args: str, cwd: Path = REPO) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, f"scripts/{script}", *args], cwd=cwd,
+    job = Path(script).stem
+    command = ["-m", f"dcgait.jobs.{job}"] if (REPO / "dcgait" / "jobs" / script).is_file() \
+        else [f"scripts/{script}"]
+    return subprocess.run([sys.executable, *command, *args], cwd=cwd,
                           capture_output=True, text=True, timeout=600)
 
 
@@ -53,10 +56,10 @@ CONFIG = GAConfig(population=20, generations=8, offspring=5, rollouts=1)
 
 # -- library plans and damage -------------------------------------------------------------
 
-EXPANDED = yaml.safe_load((REPO / "conf/library/expanded.yaml").read_text())["library"]
+EXPANDED = yaml.safe_load((REPO / "dcgait/conf/library/expanded.yaml").read_text())["library"]
 SAMPLED = EXPANDED["sampled"]
 NORMAL = PRESETS["normal"]
-SMALL = yaml.safe_load((ROOT / "conf/features/small.yaml").read_text())
+SMALL = yaml.safe_load((ROOT / "dcgait/conf/features/small.yaml").read_text())
 DAMAGE = {"torque": [0.0, 0.03], "locked_angle": [0.0, 0.5]}
 SMALL_DAMAGE = {**SMALL, "context": {**SMALL["context"], "damage": DAMAGE}}
 

@@ -179,7 +179,7 @@ def test_qlognei_proposes_an_untried_gait():
 def test_retrieval_and_learned_priors():
     library = BehaviorLibrary.load(DEFAULT_LIBRARY)
     spec = FeatureSpec.from_dict(__import__("yaml").safe_load(
-        (REPO / "conf/features/expanded.yaml").read_text()))
+        (REPO / "dcgait/conf/features/expanded.yaml").read_text()))
     robot = Morphology.preset("tall").with_faults(["LM:missing"])
     retrieval = RetrievalPrior.from_library(library, spec, robot, 0.0, n=4)
     c = retrieval.candidates()
@@ -253,9 +253,9 @@ def test_the_job_writes_trials_render_reads(real_map, tmp_path):
     chosen = doc["beams"][doc["chosen"]]
     assert len(chosen["params"]) == 48 and len(doc["judged"]["rewards"]) == 2
     assert (tmp_path / "adapt.png").stat().st_size > 0
-    sys.path.insert(0, str(REPO / "scripts"))
     from omegaconf import OmegaConf
-    from render import load_gait
+
+    from dcgait.jobs.render import load_gait
 
     label, robot, _, params = load_gait(OmegaConf.create(
         {"source": str(tmp_path / "adapt.json"), "beam": None}))

@@ -66,7 +66,9 @@ def test_the_expanded_library_selects_the_expanded_ga():
     out = run("build_library.py", "library=expanded", "--cfg", "job")
     cfg = yaml.safe_load(out.stdout)
     assert cfg["ga"]["population"] == 20 and cfg["ga"]["generations"] == 6
-    assert cfg["library"]["path"].endswith("${data:library_expanded.json}}")
+    # a build writes beside the user, under the library's own name
+    assert cfg["library"]["file"] == "library_expanded.json"
+    assert cfg["library"]["path"] == "${hydra:runtime.cwd}/${library.file}"
 
 
 # -- the expanded model: several library files, damage features, infer.py damage=... --------

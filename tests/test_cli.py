@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 from conftest import random_robots, synthetic_library
 
-from dcgait.cli import JOBS, SCRIPTS
+from dcgait.cli import CONF, JOBS, PACKAGE
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -22,8 +22,9 @@ def dcgait(*args, cwd=None, timeout=300):
                           text=True, env=env, cwd=cwd, timeout=timeout)
 
 
-def test_every_job_has_its_script_and_the_console_script_is_declared():
-    assert all((SCRIPTS / script).is_file() for script, _ in JOBS.values())
+def test_every_job_has_its_module_and_config_in_the_package():
+    assert all((PACKAGE / "jobs" / f"{module}.py").is_file() and (CONF / f"{config}.yaml")
+               .is_file() for module, config, _ in JOBS.values())
     scripts = importlib.metadata.entry_points(group="console_scripts")
     assert scripts["dcgait"].value == "dcgait.cli:main"
 
@@ -42,8 +43,12 @@ def test_usage_lists_the_jobs_and_bad_jobs_fail_in_one_line(tmp_path):
 def test_every_jobs_help(job, tmp_path):
     out = dcgait(job, "--help", cwd=tmp_path)
     assert out.returncode == 0, out.stderr[-2000:]
-    assert out.stdout.startswith(f"dcgait {job}: ") and "Settings (defaults):" in out.stdout
-    assert f"dcgait {job}" in out.stdout.split("Settings (defaults):")[0].split("\n", 1)[1]
+    assert out.stdout.startswith(f"dcgait {job}: ")
+    head, settings = out.stdout.split("Settings (defaults), with their comments:")
+    assert f"dcgait {job}" in head.split("\n", 1)[1]
+    # how long the default run takes, and each setting with its config comment
+    assert any(word in head.split("\n")[0] for word in ("second", "minute", "hour", "min"))
+    assert f"# --- {JOBS[job][1]}.yaml" in settings and "\n# " in settings
 
 
 def test_job_help_says_what_it_does_with_examples_and_settings(tmp_path):
@@ -51,7 +56,7 @@ def test_job_help_says_what_it_does_with_examples_and_settings(tmp_path):
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("dcgait infer: gaits for a robot and terrain")
     assert "dcgait infer robot=tall" in out.stdout and "python scripts/" not in out.stdout
-    assert "Settings (defaults):" in out.stdout and "obstacle_height: 0.0" in out.stdout
+    assert "# --- terrain/flat.yaml" in out.stdout and "obstacle_height: 0.0" in out.stdout
     assert not list(tmp_path.iterdir())  # help writes no run folder
 
 
@@ -66,3 +71,15 @@ def test_a_job_runs_through_the_command_with_hydra_overrides(tmp_path):
     bad = dcgait("train", f"library.path={tmp_path / 'none.json'}",
                  f"hydra.run.dir={tmp_path / 'bad'}", cwd=tmp_path)
     assert bad.returncode == 2 and bad.stderr.startswith("error: library")
+
+
+@pytest.mark.parametrize("override,message", [
+    ("terain.obstacle_height=0.03", "error: dcgait infer: terain.obstacle_height=0.03: no "
+     "setting 'terain.obstacle_height'; did you mean terrain.obstacle_height?"),
+    ("robot=tal", "error: dcgait infer: In 'infer': Could not find 'robot/tal' (options: "
+     "asymmetric, normal, normal_long_middle, tall, tall_short_middle)"),
+])
+def test_a_mistyped_setting_is_one_line_naming_the_nearest(override, message, tmp_path):
+    out = dcgait("infer", override, f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)
+    assert out.returncode == 2 and out.stderr == message + "\n" and out.stdout == ""
+    assert not list(tmp_path.iterdir())  # nothing ran, no run folder

@@ -390,7 +390,7 @@ def test_cpg_rejects_bad_constants(kwargs, match):
 
 
 def test_default_config_matches_the_constructor():
-    path = Path(__file__).resolve().parent.parent / "conf" / "cpg" / "default.yaml"
+    path = Path(__file__).resolve().parent.parent / "dcgait" / "conf" / "cpg" / "default.yaml"
     cfg = OmegaConf.to_container(OmegaConf.load(path))
     defaults = {
         name: p.default for name, p in inspect.signature(CPG).parameters.items()

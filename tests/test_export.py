@@ -38,8 +38,8 @@ from dcgait.features import Discretization, FeatureSpec, LabelledSet
 from dcgait.robot import PRESETS
 from dcgait.search import BeamSearch, beam_search
 
-PAPER = yaml.safe_load((ROOT / "conf" / "features" / "paper.yaml").read_text())
-SMALL = yaml.safe_load((ROOT / "conf" / "features" / "small.yaml").read_text())
+PAPER = yaml.safe_load((ROOT / "dcgait" / "conf" / "features" / "paper.yaml").read_text())
+SMALL = yaml.safe_load((ROOT / "dcgait" / "conf" / "features" / "small.yaml").read_text())
 DTYPES = [torch.float32, torch.float64]
 CONTEXTS = [(robot, height) for robot in ("normal", "tall", "asymmetric")
             for height in (0.0, 0.02, 0.05)]
@@ -401,7 +401,7 @@ def test_a_failed_save_keeps_the_previous_artifact(small_checkpoint, tmp_path, m
 
 def test_export_script_writes_artifacts_and_fails_in_one_line(small_checkpoint, tmp_path):
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    script = [sys.executable, str(ROOT / "scripts" / "export.py"), "features=small"]
+    script = [sys.executable, "-m", "dcgait.jobs.export", "features=small"]
     ok = subprocess.run(script + [f"checkpoint={small_checkpoint}",
                                   f"hydra.run.dir={tmp_path / 'run'}"],
                         capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)

@@ -42,7 +42,7 @@ TINY = {
                 "leg": {"tibia": [0.18]}},
 }
 #: Quick to train: 2 x 63 x 48 x 24 weights (conf/features/small.yaml).
-SMALL = yaml.safe_load((ROOT / "conf" / "features" / "small.yaml").read_text())
+SMALL = yaml.safe_load((ROOT / "dcgait" / "conf" / "features" / "small.yaml").read_text())
 FAST = {"epochs": 30, "lr": 0.05, "log_every": 5, "histogram_every": 10}
 
 
@@ -58,7 +58,8 @@ def one_thread():
 
 @pytest.fixture(scope="module")
 def paper() -> FeatureSpec:
-    return FeatureSpec.from_dict(yaml.safe_load((ROOT / "conf/features/paper.yaml").read_text()))
+    paper = ROOT / "dcgait/conf/features/paper.yaml"
+    return FeatureSpec.from_dict(yaml.safe_load(paper.read_text()))
 
 
 @pytest.fixture(scope="module")
@@ -271,7 +272,7 @@ def test_checkpoint_errors(small_data, paper, tmp_path):
     (tmp_path / "text.pt").write_text("hello")
     torch.save({"weights": torch.zeros(3)}, tmp_path / "other.pt")
     for name, message in [
-        ("missing.pt", r"no such file \(retrain with scripts/train.py\)"),
+        ("missing.pt", r"no such file \(retrain with dcgait train\)"),
         ("text.pt", "not a readable torch checkpoint"),
         ("other.pt", "not a dcgait factor-graph checkpoint"),
     ]:
@@ -350,7 +351,7 @@ def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
     library = tmp_path / "library.json"
     synthetic_library(3, seed=0, robots=tuple(random_robots(3))).save(library)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    script = [sys.executable, str(ROOT / "scripts" / "train.py"), "features=small",
+    script = [sys.executable, "-m", "dcgait.jobs.train", "features=small",
               "train.epochs=3", f"hydra.run.dir={tmp_path / 'run'}"]
     ok = subprocess.run(script + [f"library.path={library}"], capture_output=True, text=True,
                         env=env, cwd=tmp_path, timeout=120)

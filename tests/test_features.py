@@ -20,7 +20,7 @@ from dcgait.features import (
 from dcgait.library import Example
 from dcgait.robot import PRESETS, analytic_leg_features
 
-CONF = Path(__file__).resolve().parent.parent / "conf" / "features"
+CONF = Path(__file__).resolve().parent.parent / "dcgait" / "conf" / "features"
 
 
 def load_spec(name: str) -> FeatureSpec:
@@ -308,7 +308,7 @@ def test_damage_specs_round_trip_and_the_paper_spec_has_no_damage_key():
     spec = FeatureSpec(SMALL_DAMAGE)
     assert FeatureSpec.from_dict(spec.to_dict()) == spec
     assert "damage" not in FeatureSpec(SMALL).to_dict()["context"]
-    expanded = yaml.safe_load((ROOT / "conf/features/expanded.yaml").read_text())
+    expanded = yaml.safe_load((ROOT / "dcgait/conf/features/expanded.yaml").read_text())
     assert FeatureSpec(expanded).counts == (2, 180, 48, 366)
     with pytest.raises(ValueError, match="features.context.damage: expected a mapping"):
         FeatureSpec({**SMALL, "context": {**SMALL["context"], "damage": {"angle": [0.1]}}})

@@ -20,12 +20,13 @@ from dcgait.seeds import SeedPlan
 from dcgait.sim import SimConfig, Terrain
 from dcgait.verify import median_reward
 
-SMALL = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/small.yaml").read_text()))
+SMALL = FeatureSpec.from_dict(
+    yaml.safe_load((REPO / "dcgait/conf/features/small.yaml").read_text()))
 
 
 def plan(**overrides) -> ProposalPlan:
     return ProposalPlan.from_mapping({**yaml.safe_load(
-        (REPO / "conf/search/default.yaml").read_text()), **overrides})
+        (REPO / "dcgait/conf/search/default.yaml").read_text()), **overrides})
 
 
 def test_the_shipped_plans_spend_the_papers_64_rollouts():
@@ -37,7 +38,7 @@ def test_the_shipped_plans_spend_the_papers_64_rollouts():
                       "more: 64 rollouts"),
             ("paper", "8 model beams x 8 rollouts: 64 rollouts")):
         shipped = ProposalPlan.from_mapping(
-            yaml.safe_load((REPO / f"conf/search/{name}.yaml").read_text()))
+            yaml.safe_load((REPO / f"dcgait/conf/search/{name}.yaml").read_text()))
         assert shipped.describe() == words and shipped.total_rollouts == 64
 
 

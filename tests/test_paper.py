@@ -106,8 +106,8 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
     from dcgait.studies.efficiency import EFFICIENCY_METHODS
     from dcgait.studies.paper import Experiment, ExperimentConfig
 
-    small = yaml.safe_load((Path(__file__).parents[1] / "conf" / "features" / "small.yaml")
-                           .read_text())
+    small = yaml.safe_load((Path(__file__).parents[1] / "dcgait" / "conf" / "features"
+                            / "small.yaml").read_text())
     library = synthetic_library(6, robots=(PRESETS["normal"], PRESETS["tall"]))
     spec, grid = FeatureSpec(small), Discretization()
     model, _ = train(FactorGraph(spec), LabelledSet.from_library(library, spec, grid),

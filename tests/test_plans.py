@@ -20,7 +20,7 @@ from dcgait.plans import (
 from dcgait.robot import LINKS, PRESETS, SYMMETRIES, sample_morphology
 from dcgait.sim import SimConfig, Terrain
 
-LIBRARY = yaml.safe_load((REPO / "conf/library/adapted.yaml").read_text())["library"]
+LIBRARY = yaml.safe_load((REPO / "dcgait/conf/library/adapted.yaml").read_text())["library"]
 ADAPTED, ADAPTED_CONFIRM = LIBRARY["adapted"], LIBRARY["confirm_rollouts"]
 PAPER = BehaviorLibrary.load(DEFAULT_LIBRARY)
 
@@ -175,3 +175,21 @@ def test_an_older_library_is_judged_on_seeds_of_its_own_in_place(tmp_path):
     assert "honest_rewards" in after.provenance
     with pytest.raises(ValueError, match="library.honest_rollouts=0: expected 1..100"):
         honest_seeds(0, 0)
+
+
+def test_builds_write_beside_the_user_and_never_collide_or_touch_the_package(tmp_path):
+    data = REPO / "dcgait" / "data"
+    before = {p.name: p.stat().st_mtime_ns for p in data.iterdir()}
+    args = ["ga=tiny", "library.only_robot=normal", "library.only_height=0.0",
+            "library.honest_rollouts=1", *FAST]
+    first = run("build_library.py", *args, f"hydra.run.dir={tmp_path}/a", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr[-2000:]
+    assert BehaviorLibrary.load(tmp_path / "library.json").ids() == [
+        "normal_h0.000_s0", "normal_h0.000_s1"]
+    # other GA settings into another file, from the same folder: its own GA checkpoints
+    other = run("build_library.py", *args, "ga.mutation_rate=0.3", "library.path=other.json",
+                f"hydra.run.dir={tmp_path}/b", cwd=tmp_path)
+    assert other.returncode == 0, other.stderr[-2000:]
+    assert len(BehaviorLibrary.load(tmp_path / "other.json")) == 2
+    assert len(list((tmp_path / "checkpoints" / "library").glob("normal_h0.000_s0_*.pt"))) == 2
+    assert {p.name: p.stat().st_mtime_ns for p in data.iterdir()} == before

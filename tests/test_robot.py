@@ -140,7 +140,7 @@ def test_write_urdf_is_atomic_and_named(tmp_path):
 
 
 def _run_script(*args, cwd=REPO):
-    return subprocess.run([sys.executable, "scripts/generate_urdf.py", *args], cwd=cwd,
+    return subprocess.run([sys.executable, "-m", "dcgait.jobs.generate_urdf", *args], cwd=cwd,
                           capture_output=True, text=True, timeout=120)
 
 

@@ -31,7 +31,8 @@ def trained(tmp_path_factory):
                                                              "offspring": 2, "tournament": 2,
                                                              "rollouts": 1}, 0))
     library.save(out / "library.json")
-    spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/small.yaml").read_text()))
+    small = REPO / "dcgait/conf/features/small.yaml"
+    spec = FeatureSpec.from_dict(yaml.safe_load(small.read_text()))
     discretization = Discretization(spec.levels)
     model, _ = train(FactorGraph(spec), LabelledSet.from_library(library, spec, discretization),
                      {"epochs": 30}, seed=0)
@@ -87,7 +88,7 @@ def test_infer_proposes_beams_and_library_gaits_by_default(trained, tmp_path):
     assert len(candidates[8]["seeds"]) == 3 and len(candidates[doc["chosen"]]["seeds"]) == 3
     assert doc["provenance"]["library_sha256"] and doc["provenance"]["model"]
     assert "faults: none" in out.stdout and "forward y (m)" in out.stdout
-    render = subprocess.run([sys.executable, str(REPO / "scripts" / "render.py"),
+    render = subprocess.run([sys.executable, "-m", "dcgait.jobs.render",
                              f"source={tmp_path / 'beams.json'}", "gif=false",
                              f"hydra.run.dir={tmp_path / 'render'}", *FAST[1:]], cwd=tmp_path,
                             capture_output=True, text=True, timeout=600)
@@ -281,7 +282,7 @@ def test_render_writes_a_gif_of_the_rollout_from_anywhere(trained, tmp_path):
     from dcgait.library import BehaviorLibrary
 
     entry = BehaviorLibrary.load(trained / "library.json").ids()[0]
-    out = subprocess.run([sys.executable, str(REPO / "scripts" / "render.py"), f"source={entry}",
+    out = subprocess.run([sys.executable, "-m", "dcgait.jobs.render", f"source={entry}",
                           f"library.path={trained / 'library.json'}", "fps=20",
                           f"hydra.run.dir={tmp_path / 'run'}", *FAST[1:]], cwd=tmp_path,
                          capture_output=True, text=True, timeout=600)
@@ -289,7 +290,7 @@ def test_render_writes_a_gif_of_the_rollout_from_anywhere(trained, tmp_path):
     gif = Image.open(tmp_path / "run" / "gait.gif")
     assert gif.n_frames == 0.5 * 20 + 1 and gif.size == (384, 256)
     assert Image.open(tmp_path / "run" / "filmstrip.png").size[1] >= 240
-    bad = subprocess.run([sys.executable, str(REPO / "scripts" / "render.py"), "source=nope",
+    bad = subprocess.run([sys.executable, "-m", "dcgait.jobs.render", "source=nope",
                           f"library.path={trained / 'library.json'}",
                           f"hydra.run.dir={tmp_path / 'bad'}"], cwd=tmp_path,
                          capture_output=True, text=True, timeout=120)
@@ -310,7 +311,7 @@ def test_ctrl_c_stops_a_library_build_cleanly_and_it_resumes_to_the_same_result(
         # in the background (`cmd &`) inherits SIGINT ignored, and so would every child.
         kw.setdefault("preexec_fn", lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         return subprocess.Popen(
-            [sys.executable, "scripts/build_library.py", "ga=tiny", "ga.generations=8",
+            [sys.executable, "-m", "dcgait.jobs.build_library", "ga=tiny", "ga.generations=8",
              "evaluator=pool", "evaluator.workers=2", f"library.path={tmp_path / name}.json",
              f"library.checkpoint_dir={tmp_path / name}", "library.only_robot=normal",
              "library.only_height=0.0", f"hydra.run.dir={tmp_path / name}_run", *FAST[1:]],

@@ -415,7 +415,8 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
     from dcgait.search import infer_beams, infer_candidates
 
     root = __import__("pathlib").Path(__file__).resolve().parent.parent
-    spec = FeatureSpec.from_dict(yaml.safe_load((root / "conf/features/paper.yaml").read_text()))
+    paper = root / "dcgait/conf/features/paper.yaml"
+    spec = FeatureSpec.from_dict(yaml.safe_load(paper.read_text()))
     discretization = Discretization(spec.levels)
     library = synthetic_library(12, seed=5)
     threads = torch.get_num_threads()

@@ -1,0 +1,47 @@
+# dcgait adapt: few-trial adaptation of a gait on one robot and terrain (dcgait.adapt).
+#   dcgait adapt robot=normal 'damage=[LM:missing]' adapt.trials=16
+#   dcgait adapt robot=tall 'damage=[RM.tibia:short:0.5]' adapt.prior=retrieval
+#   dcgait adapt 'damage=[LF:missing,LM:missing]' adapt.map=~/.dcgait/repertoire_normal.npz
+defaults:
+  - robot: normal
+  - terrain: flat
+  - sim: default
+  - cpg: default
+  - evaluator: pool
+  - library: paper     # library.path: the first of adapt.libraries
+  - features: expanded # the context distance of the retrieval prior (with damage features)
+  - override hydra/job_logging: dcgait
+  - _self_
+# Faults, as for infer: <leg>:missing, <leg>.<link>:short:<factor>, <leg>.<joint>:passive,
+# <leg>.<joint>:locked:<rad>, <leg>.<joint>:torque:<fraction>; e.g. 'damage=[LM:missing]'.
+damage: []
+behavior: walk
+# Rollout seeds: trial t's rollouts seed + rollouts * t + j; the fallback map's seed + 500000 + j;
+# the chosen gait's judgement on fresh rollouts seed + 900000 + i (apart from the GA's, the
+# studies' and the repertoire's ranges).
+seed: 90000000
+adapt:
+  prior: ite           # ite (a map of gaits, IT&E) | retrieval (nearest library gaits) | learned
+  trials: 16           # the trial budget
+  rollouts: 1          # per trial, each on its own seed; the trial's reward is their mean
+  # The IT&E map: a file with params, descriptors and rewards (a repertoire .npz, or a
+  # map.json from map_cache). null: the first of `repertoires` that exists, else the
+  # library gaits of `libraries` rolled out map_rollouts times each on the intact robot
+  # (cached in map_cache; the run says which in one line).
+  map: null
+  repertoires:
+    - ${oc.env:DCGAIT_HOME,${oc.env:HOME}/.dcgait}/repertoire_${robot.name}.npz  # dcgait build-repertoire
+    - ${data:repertoire_${robot.name}.npz}                                       # shipped
+  map_rollouts: 2
+  map_cache: ${oc.env:DCGAIT_HOME,${oc.env:HOME}/.dcgait}/adapt_maps
+  libraries: ["${library.path}", "${data:library_expanded.json}", "${data:library_adapted.json}"]
+  retrieved: 8         # retrieval: the gaits of this many nearest contexts
+  acquisition: ucb     # ucb (IT&E's) | qlognei (qLogNoisyExpectedImprovement, ~30x slower)
+  kappa: 0.05          # UCB's weight on the posterior SD (IT&E: 0.05)
+  noise_sd: 0.3        # SD of one rollout's reward (the loop's noise: noise_sd / sqrt(rollouts))
+  local_weight: 0.25   # share of a gait's residual its parameters explain (0: IT&E, no refinement)
+  local_lengthscale: 0.5
+  refine: 256          # perturbations of the recommended gait added to the candidates per trial
+  refine_sd: 0.05      # their SD per parameter, a fraction of its range
+  stop_ratio: 0.9      # stop once the recommended gait's posterior mean is 0.9 x the highest; null: never
+  fresh_rollouts: 8    # the chosen gait judged on this many rollouts no trial used (0: off)

@@ -1,0 +1,17 @@
+# dcgait render: a filmstrip and the limit cycles of one gait, headless (TinyRenderer).
+#   dcgait render source=outputs/.../beams.json          # its chosen beam
+#   dcgait render source=outputs/.../beams.json beam=3
+#   dcgait render source=normal_h0.050_s0                # a library entry
+defaults:
+  - sim: default
+  - cpg: default
+  - terrain: flat
+  - library: paper     # library.path: the library file (as for train and build-library)
+  - override hydra/job_logging: dcgait
+  - _self_
+source: normal_h0.050_s0
+beam: null             # beams.json: which beam (null: the chosen one)
+seed: 1000000
+frames: 6              # filmstrip frames
+gif: true              # also gait.gif, the whole rollout
+fps: 15                # its frames per second of simulated time

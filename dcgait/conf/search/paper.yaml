@@ -1,0 +1,10 @@
+# The paper's verification: the factor graph's 8 beams, 8 rollouts each (64), the best median
+# chosen. dcgait infer search=paper
+width: 8
+retrieved: 0
+candidates: 8
+screen_rollouts: 2     # unused: candidates = width rolls every beam out `rollouts` times
+keep: 4
+rollouts: 8
+incumbent: false
+seed: 1000000

@@ -1,0 +1,275 @@
+"""Adapt a gait in a few trials: Bayesian optimization on the robot, a prior from offline data.
+
+    dcgait adapt robot=normal 'damage=[LM:missing]' adapt.trials=16
+    dcgait adapt 'damage=[LM:missing]' adapt.prior=retrieval
+    dcgait adapt 'damage=[LM:missing]' adapt.prior=learned adapt.rollouts=2
+    dcgait adapt 'damage=[RF.femur:passive]' adapt.map=path/to/repertoire.npz
+
+Each trial rolls out the gait the loop asks for (dcgait.adapt.Adaptation) on
+``adapt.rollouts`` seeds of its own and tells it the mean reward and duty factors; it stops
+after ``adapt.trials`` trials or once IT&E's rule holds (``adapt.stop_ratio``). The prior:
+``ite`` is a map of gaits with their rewards on the intact robot (a repertoire file, or the
+library's gaits rolled out ``adapt.map_rollouts`` times on the intact robot when there is
+none, cached); ``retrieval`` the library gaits of the nearest contexts; ``learned`` a GP
+reward model of (gait, context) fitted on every library gait and the map, predicting each map
+gait's reward on this robot.
+The chosen gait (the tried one with the highest posterior mean) is then judged on
+``adapt.fresh_rollouts`` rollouts no trial used.
+
+Writes ``adapt.json`` (every trial: source, label, parameters, seeds, rewards, distances,
+duty factors, predictions; the chosen one; the judgement; provenance), which ``dcgait render
+source=.../adapt.json`` reads like infer's beams.json, and ``adapt.png`` (reward against
+trials) into the Hydra run directory.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import math
+import statistics
+from pathlib import Path
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+
+from dcgait._io import atomic_write_text
+from dcgait.adapt import (
+    Adaptation,
+    ITEPrior,
+    KernelRewardModel,
+    LearnedPrior,
+    RetrievalPrior,
+    context_vector,
+    library_observations,
+    load_map,
+    map_from_gaits,
+    save_map,
+)
+from dcgait.adapt.loop import ACQUISITIONS
+from dcgait.features import FeatureSpec
+from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
+from dcgait.library import load_libraries
+from dcgait.provenance import file_sha256, provenance
+from dcgait.robot import JointFault, Morphology
+
+log = logging.getLogger("dcgait.adapt")
+
+PRIORS = ("ite", "retrieval", "learned")
+MAP_SEEDS, FRESH_SEEDS = 500_000, 900_000
+
+
+def settings(cfg: DictConfig) -> dict:
+    """``cfg.adapt`` checked; a bad value raises one line naming its key."""
+    s = OmegaConf.to_container(cfg.adapt, resolve=True)
+
+    def need(key: str, ok: bool, what: str) -> None:
+        if not ok:
+            raise ValueError(f"adapt.{key}={s[key]!r}: {what}")
+
+    def integer(v, low: int) -> bool:
+        return isinstance(v, int) and not isinstance(v, bool) and v >= low
+
+    def number(v, positive: bool) -> bool:
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) \
+            and (v > 0 if positive else v >= 0)
+
+    need("prior", s["prior"] in PRIORS, f"choose one of {', '.join(PRIORS)}")
+    need("acquisition", s["acquisition"] in ACQUISITIONS,
+         f"choose one of {', '.join(ACQUISITIONS)}")
+    for key, low in (("trials", 1), ("rollouts", 1), ("map_rollouts", 1), ("retrieved", 1),
+                     ("refine", 0), ("fresh_rollouts", 0)):
+        need(key, integer(s[key], low), f"need an integer >= {low}")
+    for key, positive in (("kappa", False), ("noise_sd", True), ("local_weight", False),
+                          ("local_lengthscale", True), ("refine_sd", True)):
+        need(key, number(s[key], positive), "need a finite number " + (
+            "> 0" if positive else ">= 0"))
+    need("stop_ratio", s["stop_ratio"] is None or (number(s["stop_ratio"], True)
+                                                   and s["stop_ratio"] <= 1),
+         "need a number in (0, 1], or null (only the trial budget stops)")
+    need("libraries", isinstance(s["libraries"], list) and bool(s["libraries"]),
+         "need a non-empty list of library files")
+    need("repertoires", isinstance(s["repertoires"], list), "need a list of files")
+    if s["map"] and not Path(s["map"]).expanduser().is_file():
+        raise FileNotFoundError(f"map {s['map']}: no such file (adapt.map: a repertoire "
+                                f".npz or a map .json with params, descriptors, rewards)")
+    return s
+
+
+def gait_map(s: dict, robot: Morphology, world, sim, ev, libraries, seed: int):
+    """The IT&E map: ``adapt.map``, the robot's repertoire, or the library's gaits measured on
+    the intact robot (cached); with the line that says which."""
+    if s["map"]:
+        return load_map(Path(s["map"]).expanduser()), f"map {s['map']}"
+    name = robot.name
+    found = [Path(p).expanduser() for p in s["repertoires"] if Path(p).expanduser().is_file()]
+    if found:
+        return load_map(found[0]), f"map: the repertoire {found[0]}"
+    params = torch.stack([ex.params_tensor() for ex in libraries])
+    seeds = [seed + MAP_SEEDS + j for j in range(s["map_rollouts"])]
+    # keyed by the gaits themselves: a library file rewritten with the same gaits (new
+    # rewards, provenance) keeps its map
+    gaits = hashlib.sha256(params.numpy().tobytes()).hexdigest()
+    key = json.dumps({"robot": robot.intact.to_dict(), "terrain": world.to_dict(),
+                      "sim": repr(sim), "gaits": gaits, "seeds": seeds}, sort_keys=True)
+    digest = hashlib.sha256(key.encode()).hexdigest()[:16]
+    cache = Path(s["map_cache"]) / f"map_{name}_{digest}.json"
+    note = (f"map: no repertoire of the {name} robot (dcgait build-repertoire); the "
+            f"{len(params)} library gaits rolled out {len(seeds)} times each on the intact "
+            f"robot")
+    if cache.is_file():
+        return load_map(cache), f"{note}, cached in {cache}"
+    ev.progress = "map rollouts"
+    built = map_from_gaits(ev, robot.intact, world, params, seeds,
+                           [f"library {ex.id}" for ex in libraries], {"key": json.loads(key)})
+    save_map(built, cache)
+    return built, f"{note} (now cached in {cache})"
+
+
+def make_prior(s: dict, cfg: DictConfig, robot: Morphology, world, sim, ev):
+    """The prior ``adapt.prior`` names, and a line saying what it rests on."""
+    libraries = load_libraries(s["libraries"])
+    if s["prior"] == "retrieval":
+        spec = FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True))
+        prior = RetrievalPrior.from_library(libraries, spec, robot, world.obstacle_height,
+                                            s["retrieved"], cfg.behavior)
+        return prior, (f"retrieval: the {len(prior.candidates())} library gaits of the "
+                       f"nearest contexts ({len(libraries)} in {len(s['libraries'])} files)")
+    elites, where = gait_map(s, robot, world, sim, ev, libraries, cfg.seed)
+    if s["prior"] == "ite":
+        return ITEPrior(elites.params, elites.descriptors, elites.rewards), \
+            f"ite: {where}; {len(elites)} gaits"
+    params, contexts, rewards = library_observations(libraries)
+    intact = context_vector(robot.intact, world.obstacle_height).expand(len(elites), -1)
+    model = KernelRewardModel.fit(torch.cat([params, elites.params]),
+                                  torch.cat([contexts, intact]),
+                                  torch.cat([rewards, elites.rewards]), seed=cfg.seed)
+    prior = LearnedPrior(elites.params, elites.descriptors, model,
+                         context_vector(robot, world.obstacle_height), list(elites.labels))
+    return prior, (f"learned: a GP reward model of (gait, context) on {len(libraries)} "
+                   f"library gaits and {len(elites)} map gaits, over the {where}")
+
+
+def trial_of(loop: Adaptation, gait) -> int:
+    """The index of the first trial of ``gait`` (the loop's own object)."""
+    return next(i for i, t in enumerate(loop.trials) if t.gait is gait)
+
+
+def plot(trials: list[dict], judged: dict | None, path: Path) -> Path:
+    """Reward against trials: each trial, the best trial so far and the recommended gait's
+    posterior mean; the chosen gait's fresh median."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = [d["trial"] for d in trials]
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for source in sorted({d["source"] for d in trials}):
+        pts = [(d["trial"], d["reward"]) for d in trials if d["source"] == source]
+        ax.scatter(*zip(*pts), label=f"trial ({source})", s=22)
+    ax.step(t, [d["best_trial"] for d in trials], where="post", label="best trial so far",
+            color="0.5")
+    ax.plot(t, [d["recommended_mean"] for d in trials], label="recommended: posterior mean",
+            color="C3")
+    if judged:
+        ax.axhline(judged["median_reward"], ls="--", color="k",
+                   label=f"chosen, fresh median ({len(judged['rewards'])} rollouts)")
+    ax.set_xlabel("trial")
+    ax.set_ylabel("reward (eq. 4)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
+@hydra.main(config_path="../conf", config_name="adapt", version_base=None)
+@exit_on_user_error
+def main(cfg: DictConfig) -> None:
+    s = settings(cfg)
+    damage = cfg.damage if OmegaConf.is_list(cfg.damage) else [cfg.damage] if cfg.damage else []
+    robot = Morphology(**OmegaConf.to_container(cfg.robot, resolve=True),
+                       faults=[JointFault.coerce(OmegaConf.to_object(f) if OmegaConf.is_config(f)
+                                                 else f) for f in damage])
+    world, sim = terrain(cfg), sim_config(cfg)
+    out = Path(HydraConfig.get().runtime.output_dir)
+    log.info(f"{robot.name} robot, faults: {', '.join(map(str, robot.faults)) or 'none'}; "
+             f"obstacles {world.obstacle_height:.3f} m; {s['trials']} trials of "
+             f"{s['rollouts']} rollout(s)")
+    with evaluator(cfg, sim) as ev:
+        prior, what = make_prior(s, cfg, robot, world, sim, ev)
+        log.info(f"prior {what}")
+        loop = Adaptation(prior, noise_sd=s["noise_sd"] / math.sqrt(s["rollouts"]),
+                          acquisition=s["acquisition"], kappa=s["kappa"],
+                          local_weight=s["local_weight"],
+                          local_lengthscale=s["local_lengthscale"], refine=s["refine"],
+                          refine_sd=s["refine_sd"], stop_ratio=s["stop_ratio"],
+                          max_trials=s["trials"], seed=cfg.seed)
+        ev.progress = None
+        trials: list[dict] = []
+        log.info("trial  source   reward  forward y (m)  best trial  recommended (posterior "
+                 "mean)  highest prediction  gait")
+        while not loop.done:
+            gait = loop.ask()
+            r = s["rollouts"]
+            seeds = [cfg.seed + r * len(trials) + j for j in range(r)]
+            results = ev.evaluate(robot, world, gait.params.expand(r, -1), seeds)
+            reward = statistics.fmean(x.reward for x in results)
+            duty = torch.tensor([x.duty_factors for x in results]).mean(0)
+            loop.tell(gait, reward, duty)
+            best = loop.best()
+            best_mean = float(loop.predict([best])[0])
+            highest = loop.highest_prediction()
+            recommended = 1 + trial_of(loop, best)
+            trials.append({
+                "rank": len(trials), "trial": len(trials) + 1, "source": gait.source,
+                "label": gait.label, "params": gait.params.tolist(), "seeds": seeds,
+                "rewards": [x.reward for x in results], "x_dist": [x.x_dist for x in results],
+                "y_dist": [x.y_dist for x in results], "fell": [x.fell for x in results],
+                "duty_factors": duty.tolist(), "reward": reward,
+                "median_reward": statistics.median(x.reward for x in results),
+                "prior_mean": gait.prior_mean, "prior_sd": gait.prior_sd,
+                "best_trial": max([reward] + [t["reward"] for t in trials]),
+                "recommended": recommended, "recommended_mean": best_mean,
+                "highest_prediction": highest})
+            d = trials[-1]
+            log.info(f"{d['trial']:5d}  {gait.source:7s}  {reward:6.3f}  "
+                     f"{statistics.median(d['y_dist']):13.3f}  {d['best_trial']:10.3f}  "
+                     f"#{recommended:<3d} {best_mean:22.3f}  {highest:18.3f}  {gait.label}")
+        chosen = trials[trial_of(loop, loop.best())]
+        judged = None
+        if s["fresh_rollouts"]:
+            fresh = [cfg.seed + FRESH_SEEDS + i for i in range(s["fresh_rollouts"])]
+            results = ev.evaluate(robot, world, torch.tensor(chosen["params"]).expand(
+                len(fresh), -1), fresh)
+            judged = {"seeds": fresh, "rewards": [x.reward for x in results],
+                      "y_dist": [x.y_dist for x in results],
+                      "x_dist": [x.x_dist for x in results],
+                      "median_reward": statistics.median(x.reward for x in results),
+                      "median_forward": statistics.median(x.y_dist for x in results)}
+    doc = {"robot": robot.to_dict(), "terrain": world.to_dict(), "behavior": cfg.behavior,
+           "prior": what, "stop_reason": loop.stop_reason, "chosen": chosen["rank"],
+           "judged": judged,
+           # "beams": the trials, in the shape of infer's beams.json, so dcgait render reads it
+           "beams": trials,
+           "provenance": provenance(OmegaConf.to_container(cfg, resolve=True), cfg.seed,
+                                    libraries={str(p): file_sha256(p)
+                                               for p in s["libraries"]})}
+    path = out / "adapt.json"
+    atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
+    picture = plot(trials, judged, out / "adapt.png")
+    log.info(f"stopped after {len(trials)} trials ({loop.stop_reason}); chosen: trial "
+             f"#{chosen['trial']} ({chosen['label']}), posterior mean "
+             f"{trials[-1]['recommended_mean']:.3f}"
+             + (f"; on {len(judged['rewards'])} fresh rollouts: median reward "
+                f"{judged['median_reward']:.3f}, forward {judged['median_forward']:.2f} m"
+                if judged else ""))
+    log.info(f"wrote {path} and {picture}; dcgait render source={path} draws the chosen gait")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,42 @@
+"""Export a trained factor graph for the robot (TorchScript and torch.export artifacts).
+
+    dcgait export                                   # the shipped dcgait/data/model.pt
+    dcgait export checkpoint=outputs/.../model.pt out_dir=robot/
+    dcgait export features=small checkpoint=...    # a model of other features
+
+Writes ``robot_inference.pt``, ``cpg.pt`` and ``scoring_program.pt2`` into ``out_dir`` (by
+default the Hydra run directory); see their ``context.md`` and ``joint_targets.md`` extra files.
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from dcgait.export import export_program, export_torchscript
+from dcgait.features import FeatureSpec
+from dcgait.jobs._cli import exit_on_user_error
+from dcgait.provenance import provenance
+
+log = logging.getLogger("dcgait.export")
+
+
+@hydra.main(config_path="../conf", config_name="export", version_base=None)
+@exit_on_user_error
+def main(cfg: DictConfig) -> None:
+    config = OmegaConf.to_container(cfg, resolve=True)
+    spec = FeatureSpec.from_dict(config["features"])
+    out_dir = Path(cfg.out_dir)
+    record = provenance(config)
+    inference, cpg = export_torchscript(cfg.checkpoint, out_dir / "robot_inference.pt", spec,
+                                        cfg.beam_width, record)
+    program = export_program(cfg.checkpoint, out_dir / "scoring_program.pt2", spec, record)
+    for path in (inference, cpg, program):
+        log.info(f"wrote {path}")
+
+
+if __name__ == "__main__":
+    main()
