@@ -86,7 +86,7 @@ def test_unreadable_and_missing_files(tmp_path):
     bad.write_text('{"format": "dcgait.behavior_library", "exam')
     with pytest.raises(LibraryError, match="not valid JSON"):
         BehaviorLibrary.load(bad)
-    with pytest.raises(LibraryError, match="no such file.*build_library"):
+    with pytest.raises(LibraryError, match="no such file.*dcgait build-library"):
         BehaviorLibrary.load(tmp_path / "nope.json")
 
 
