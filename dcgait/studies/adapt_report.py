@@ -264,8 +264,11 @@ def write_report(study, rows: list[dict]) -> dict:
                 worse = [n for n in test if runs(n, "dcgait", t) and runs(n, rival, t)
                          and np.mean(runs(n, "dcgait", t)) < np.mean(runs(n, rival, t))]
                 where = f"; cells where dcgait is lower: {', '.join(worse) or 'none'}"
-            lines.append(f"- {want} at {t} trials: {e.text()} — "
-                         + ("**met**" if ok else "**not met**") + where + ".")
+            if ok and rival == "ite" and not e.low > 0:
+                status = "**met in direction only** (the CI includes 0: not shown higher)"
+            else:
+                status = "**met**" if ok else "**not met**"
+            lines.append(f"- {want} at {t} trials: {e.text()} — {status}{where}.")
     lines.append("")
     # -- cost ---------------------------------------------------------------------------
     rollouts = sum(r.get("rollouts", 0) for r in state["records"].values())
