@@ -258,7 +258,8 @@ def test_library_report_checks_gaits_coupling_and_labels(trained, tmp_path):
     report = (tmp_path / "r" / "library_report.md").read_text()
     rows = [line for line in report.splitlines() if line.startswith("| normal_")]
     assert len(rows) == 2 and all(len(r.split("|")) == 11 for r in rows)
-    assert "reward (its re-selection median) minus fresh median" in report
+    assert "the re-selection median (which chose the gait) minus fresh median" in report
+    assert "stored reward minus fresh median: " in report
     assert "Across entries (Wilcoxon signed-rank" in report and "paired by seed p = " in report
     assert "Replacing the coupling lowers the fresh median" in report
     assert "The tripod gait" in report and "Fig. 5 claim" in report
@@ -318,9 +319,11 @@ def test_ctrl_c_stops_a_library_build_cleanly_and_it_resumes_to_the_same_result(
             cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
     job = build("interrupted")
-    checkpoint = tmp_path / "interrupted" / "normal_h0.000_s0.pt"
+    def checkpointed():  # the entry's GA checkpoint, named by the build's settings
+        return list((tmp_path / "interrupted").glob("normal_h0.000_s0_*.pt"))
+
     deadline = time.time() + 300
-    while not checkpoint.exists() and time.time() < deadline and job.poll() is None:
+    while not checkpointed() and time.time() < deadline and job.poll() is None:
         time.sleep(0.2)
     assert job.poll() is None, "the build ended before it could be interrupted"
     job.send_signal(signal.SIGINT)
