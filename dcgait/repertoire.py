@@ -488,6 +488,7 @@ class MapElites:
                                              ranges=[(0.0, 1.0)] * NUM_LEGS,
                                              samples=cfg.samples, seed=cfg.seed)
             self._build(centroids)
+        start = self.iteration
         writer = None
         if self.log_dir is not None:
             from torch.utils.tensorboard import SummaryWriter
@@ -510,7 +511,8 @@ class MapElites:
             bar.close()
             if writer is not None:
                 writer.close()
-        self._save()
+        if self.iteration > start:  # a build already past a smaller budget keeps its files
+            self._save()
         return self.repertoire()
 
     def _rollouts(self, units: np.ndarray, repeats: int) -> tuple[np.ndarray, np.ndarray]:
