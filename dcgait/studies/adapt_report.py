@@ -109,6 +109,8 @@ def write_report(study, rows: list[dict]) -> dict:
               f"in the unit cube, default population), the best trial recommended; "
               f"pre_damage = the reference gait, unchanged.", ""]
     if choice.get("scores"):
+        unused = [n for n in validation if n not in choice["cells"]]
+        validation = [n for n in validation if n in choice["cells"]]
         lines += ["### Validation: dcgait's design", "",
                   f"Chosen on the validation cells ({', '.join(choice['cells'])}) by the "
                   f"mean fresh median over their runs at {', '.join(map(str, choice['at']))} "
@@ -123,8 +125,11 @@ def write_report(study, rows: list[dict]) -> dict:
             mark = " (chosen)" if d == choice["design"] else ""
             lines.append(f"| {d}{mark} | {_design_text(c, d)} | {spec['rollouts']} | "
                          f"{score:.3f} | " + " | ".join(per) + " |")
-        lines += ["", f"Validation scores rest on {len(validation)} cells × {c.runs} runs: "
-                  "differences below ~0.1–0.2 are within their noise.", ""]
+        lines += ["", f"Validation scores rest on {len(validation)} cells × "
+                  f"{c.runs} runs: differences below ~0.1–0.2 are within their noise."
+                  + (f" The validation conditions of robots added after the choice "
+                     f"({', '.join(unused)}) neither chose the design nor enter the claims."
+                     if unused else ""), ""]
     # -- recovered fractions ------------------------------------------------------------
     lines += ["## Recovered fraction per condition", ""]
     kind_medians: dict = {}
