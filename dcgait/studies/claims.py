@@ -300,7 +300,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     """The generated blocks under ``root`` (:func:`layout`), by marker name: ``summary``
     (the README's table and claim sentences), ``ceiling`` (the library-ceiling section with
     the cross-fitted headroom) and ``headroom`` (its table alone), ``shrunk`` (the table of
-    ``paper_shrunk/``, the shrunk model's run) and, per study folder, ``effects:<folder>``
+    ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps' reports)
+    and, per study folder, ``effects:<folder>``
     (its report's section of effects per cell and across cells, with MDEs)."""
     root, paths = Path(root), layout(root)
     found = studies(root)
@@ -321,6 +322,11 @@ def claims(root: Path) -> dict[str, list[str]]:
         # the cross-fitted table alone, for the documents that quote it
         start = blocks["ceiling"].index("### The headroom, cross-fitted")
         blocks["headroom"] = blocks["ceiling"][start + 2:]
+    maps = sorted((root / "repertoire").glob("report_*.md"))
+    if maps:  # the repertoires' own reports (scripts/repertoire_report.py), quoted whole
+        blocks["repertoire"] = [f"**{line[2:]}**" if line.startswith("# ") else line
+                                for path in maps
+                                for line in path.read_text().strip().splitlines() + [""]]
     shrunk = root / "paper_shrunk"
     if shrunk.is_dir():  # the same study with the shrunk model, beside the paper's
         blocks["shrunk"] = summary_table(studies(shrunk)) + [""]
