@@ -72,6 +72,8 @@ def test_a_tiny_study_runs_writes_its_report_and_resumes(tmp_path, inputs):
     assert "| cell | split | kind | ite | random |" in report
     assert "| normal_LM_missing | test | single leg |" in report
     assert (tmp_path / "adapt.png").is_file()
+    invocations = json.loads((tmp_path / "provenance.json").read_text())["invocations"]
+    assert invocations == [{"test": True, "records_before": 0}]
 
     # resumed: nothing is redone
     again = Counting()

@@ -527,6 +527,12 @@ class AdaptStudy:
     def run(self, after_cell: Callable[[], None] | None = None) -> dict:
         """Run what is not yet done (references, validation, every arm in every cell, in
         cell order); ``after_cell`` is called after each cell (e.g. to rewrite the report)."""
+        # what this invocation ran with (data files' digests, code): report_only rewrites
+        # provenance.json later, and the files may change by then
+        self.state.setdefault("invocations", []).append(
+            {k: v for k, v in self.provenance.items() if k != "config"}
+            | {"records_before": len(self.state["records"])})
+        self._save()
         for preset in dict.fromkeys(c.preset for c in self.cells):
             self.reference(preset)
         if "dcgait" in self.c.arms or "retrieval" in self.c.arms:
@@ -589,5 +595,6 @@ class AdaptStudy:
         atomic_write_text(self.out / "provenance.json", json.dumps(
             {**self.provenance, "study_seconds": self.state["seconds"],
              "records": len(self.state["records"]),
+             "invocations": self.state.get("invocations", []),
              "judged_gaits": len(self.state["judged"])}, indent=1) + "\n")
         return summary

@@ -95,6 +95,11 @@ def write_report(study, rows: list[dict]) -> dict:
                   + ", ".join(f"{k} {v:.3f}" for k, v in
                               state['references'][p]['selection_medians'].items())
                   + f"), fresh median on the intact robot {refs[p]:.3f}" for p in presets) + ".",
+              "- Maps (IT&E's prior, the learned prior's candidates): " + "; ".join(
+                  f"{p}: {len(m)} elites, best simulated reward {float(m.rewards.max()):.3f}"
+                  + (f", sha256 {study.provenance['repertoires'][p][:12]}"
+                     if p in study.provenance.get("repertoires", {}) else "")
+                  for p, m in study.maps.items()) + ".",
               "- Recovered fraction: an arm's fresh median on the damaged robot (mean over "
               "runs) / the reference's fresh median on the intact robot.",
               f"- Arms: dcgait = `Adaptation` with design `{choice.get('design', '?')}` "
