@@ -22,6 +22,9 @@ JOBS = {
                                 "(beams.json); about a minute"),
     "adapt": ("adapt", "adapt", "adapt a gait to a robot in a few trials (ask/tell Bayesian "
                                 "optimization over a prior): adapt.json, adapt.png; minutes"),
+    "adapt-study": ("adapt_study", "adapt_study", "every adaptation arm on the damage set, "
+                                                  "judged on fresh rollouts (resumable); "
+                                                  "about an hour"),
     "train": ("train", "train", "train the factor graph on a library (model.pt, TensorBoard); "
                                 "seconds"),
     "export": ("export", "export", "TorchScript and torch.export artifacts for the robot; "

@@ -36,6 +36,7 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
+from dcgait._checks import is_count, is_number
 from dcgait._io import atomic_write_text
 from dcgait.adapt import (
     Adaptation,
@@ -70,24 +71,17 @@ def settings(cfg: DictConfig) -> dict:
         if not ok:
             raise ValueError(f"adapt.{key}={s[key]!r}: {what}")
 
-    def integer(v, low: int) -> bool:
-        return isinstance(v, int) and not isinstance(v, bool) and v >= low
-
-    def number(v, positive: bool) -> bool:
-        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) \
-            and (v > 0 if positive else v >= 0)
-
     need("prior", s["prior"] in PRIORS, f"choose one of {', '.join(PRIORS)}")
     need("acquisition", s["acquisition"] in ACQUISITIONS,
          f"choose one of {', '.join(ACQUISITIONS)}")
     for key, low in (("trials", 1), ("rollouts", 1), ("map_rollouts", 1), ("retrieved", 1),
                      ("refine", 0), ("fresh_rollouts", 0)):
-        need(key, integer(s[key], low), f"need an integer >= {low}")
+        need(key, is_count(s[key], low), f"need an integer >= {low}")
     for key, positive in (("kappa", False), ("noise_sd", True), ("local_weight", False),
                           ("local_lengthscale", True), ("refine_sd", True)):
-        need(key, number(s[key], positive), "need a finite number " + (
+        need(key, is_number(s[key], positive), "need a finite number " + (
             "> 0" if positive else ">= 0"))
-    need("stop_ratio", s["stop_ratio"] is None or (number(s["stop_ratio"], True)
+    need("stop_ratio", s["stop_ratio"] is None or (is_number(s["stop_ratio"], True)
                                                    and s["stop_ratio"] <= 1),
          "need a number in (0, 1], or null (only the trial budget stops)")
     need("libraries", isinstance(s["libraries"], list) and bool(s["libraries"]),

@@ -1,9 +1,9 @@
 """The adaptation study: every arm adapts a gait to each damaged robot within the same trial
 budget; judged on fresh rollouts (:mod:`dcgait.studies.adapt`).
 
-    python -m dcgait.jobs.adapt_study                                   # conf/adapt_study.yaml
-    python -m dcgait.jobs.adapt_study study.runs=1 'study.conditions=[LM_missing]' out=/tmp/a
-    python -m dcgait.jobs.adapt_study report_only=true                  # rewrite the report
+    dcgait adapt-study                                   # dcgait/conf/adapt_study.yaml
+    dcgait adapt-study study.runs=1 'study.conditions=[LM_missing]' out=/tmp/a
+    dcgait adapt-study report_only=true                  # rewrite the report
 
 Resumable: the same command continues from ``out/checkpoint.json``.
 """

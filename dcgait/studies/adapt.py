@@ -47,6 +47,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from .._checks import is_count, is_number
 from .._io import atomic_write_text
 from ..adapt import (
     Adaptation,
@@ -135,34 +136,27 @@ class AdaptStudyConfig:
             if not ok:
                 raise ValueError(f"adapt_study.{key}={getattr(c, key)!r}: {what}")
 
-        def integer(v, low: int) -> bool:
-            return isinstance(v, int) and not isinstance(v, bool) and v >= low
-
-        def number(v, positive: bool) -> bool:
-            return isinstance(v, (int, float)) and not isinstance(v, bool) \
-                and math.isfinite(v) and (v > 0 if positive else v >= 0)
-
         for key, low in (("trials", 1), ("runs", 1), ("fresh_rollouts", 2),
                          ("reference_rollouts", 1), ("seed", 0), ("refine", 0),
                          ("retrieved", 1)):
-            need(key, integer(getattr(c, key), low), f"need an integer >= {low}")
+            need(key, is_count(getattr(c, key), low), f"need an integer >= {low}")
         for key, positive in (("noise_sd", True), ("kappa", False), ("local_weight", False),
                               ("refine_sd", True), ("cma_sigma", True)):
-            need(key, number(getattr(c, key), positive),
+            need(key, is_number(getattr(c, key), positive),
                  "need a finite number " + ("> 0" if positive else ">= 0"))
-        need("ite_stop_ratio", number(c.ite_stop_ratio, True) and c.ite_stop_ratio <= 1,
+        need("ite_stop_ratio", is_number(c.ite_stop_ratio, True) and c.ite_stop_ratio <= 1,
              "need a number in (0, 1]")
         need("robots", isinstance(c.robots, list) and bool(c.robots), "need a list of presets")
         need("arms", isinstance(c.arms, list) and bool(c.arms) and set(c.arms) <= set(ARMS)
              and len(set(c.arms)) == len(c.arms), f"need distinct arms of {list(ARMS)}")
         need("checkpoints", isinstance(c.checkpoints, list) and bool(c.checkpoints)
-             and all(integer(t, 1) and t <= c.trials for t in c.checkpoints)
+             and all(is_count(t, 1) and t <= c.trials for t in c.checkpoints)
              and c.checkpoints == sorted(set(c.checkpoints)),
              f"need ascending distinct trial counts in 1..trials={c.trials}")
         need("designs", isinstance(c.designs, dict) and bool(c.designs) and all(
             isinstance(v, dict) and {"prior", "rollouts"} <= set(v) <= {
                 "prior", "rollouts", *DESIGN_OVERRIDES} and v["prior"] in PRIORS
-            and integer(v["rollouts"], 1) and all(number(v[k], k == "noise_sd") for k in v
+            and is_count(v["rollouts"], 1) and all(is_number(v[k], k == "noise_sd") for k in v
                                                   if k in DESIGN_OVERRIDES)
             for v in c.designs.values()),
              f"need name -> {{prior: one of {list(PRIORS)}, rollouts: integer >= 1, and "

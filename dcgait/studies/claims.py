@@ -300,8 +300,9 @@ def claims(root: Path) -> dict[str, list[str]]:
     """The generated blocks under ``root`` (:func:`layout`), by marker name: ``summary``
     (the README's table and claim sentences), ``ceiling`` (the library-ceiling section with
     the cross-fitted headroom) and ``headroom`` (its table alone), ``shrunk`` (the table of
-    ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps' reports)
-    and, per study folder, ``effects:<folder>``
+    ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps'
+    reports), ``adapt`` (the adaptation study's summary) and, per study folder,
+    ``effects:<folder>``
     (its report's section of effects per cell and across cells, with MDEs)."""
     root, paths = Path(root), layout(root)
     found = studies(root)
@@ -327,6 +328,9 @@ def claims(root: Path) -> dict[str, list[str]]:
         blocks["repertoire"] = [f"**{line[2:]}**" if line.startswith("# ") else line
                                 for path in maps
                                 for line in path.read_text().strip().splitlines() + [""]]
+    adapted = root / "adapt" / "readme.md"
+    if adapted.is_file():  # the adaptation study's own summary (dcgait.studies.adapt_report)
+        blocks["adapt"] = adapted.read_text().strip().splitlines() + [""]
     shrunk = root / "paper_shrunk"
     if shrunk.is_dir():  # the same study with the shrunk model, beside the paper's
         blocks["shrunk"] = summary_table(studies(shrunk)) + [""]
