@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .held_out import HELD_OUT_VARIANTS
 from .stats import Comparison, compare, effect, effects_section
 
 #: the rivals every study's model is judged against, as the tables name them
@@ -37,9 +38,6 @@ NAMES = {"graphical_model": "the model (its beams)",
          "intact": "the intact robot's gait", "every_gait": "every library gait, chosen on "
          "the protocol's rollouts", "best_gait_fresh": "the best library gait on the judging "
          "rollouts"}
-#: the leave-one-context-out variants that choose among 8 candidates (validation chooses)
-HELD_OUT_VARIANTS = ("graphical_model", "graphical_model_modes", "graphical_model_gaits",
-                     "graphical_model_refined")
 
 
 def read_rows(path: Path) -> list[dict]:
