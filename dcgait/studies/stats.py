@@ -192,15 +192,6 @@ def compare(rows: list[dict], method: str, rival: str, phase: str = "fresh",
     return Comparison(method, rival, per_cell, across, pooled)
 
 
-def comparison_rows(comparison: Comparison, **extra) -> list[dict]:
-    """One CSV row per cell and one ``across`` row (``robot`` "all")."""
-    rows = [{**extra, "method": comparison.method, "rival": comparison.rival, "robot": robot,
-             "height": height, **e.to_dict()} for (robot, height), e in comparison.cells.items()]
-    rows.append({**extra, "method": comparison.method, "rival": comparison.rival,
-                 "robot": "across cells", "height": "", **comparison.across.to_dict()})
-    return rows
-
-
 def effects_section(title: str, comparisons: list[Comparison], labels: dict[str, str],
                     note: str = "") -> list[str]:
     """A report section (markdown lines): per cell and across cells, effect [CI], MDE."""
