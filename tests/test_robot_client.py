@@ -1,5 +1,5 @@
 """The C++ robot client (examples/robot_client): built with CMake against the libtorch
-inside the torch wheel by the README's commands as pasted, it answers a query from the
+inside the torch wheel by docs/robot.md's commands as pasted, it answers a query from the
 exported artifacts bit for bit as Python does, and prints the module's one-line refusal of
 a bad input."""
 
@@ -21,15 +21,15 @@ pytestmark = pytest.mark.skipif(shutil.which("cmake") is None or shutil.which("c
 
 
 def _readme_commands() -> str:
-    """The README's C++ example, as a user pastes it."""
-    text = (ROOT / "README.md").read_text()
+    """docs/robot.md's C++ example, as a user pastes it."""
+    text = (ROOT / "docs" / "robot.md").read_text()
     start = text.index("```bash\ndcgait export hydra.run.dir=build/export")
     return text[start + len("```bash\n"):text.index("```", start + 8)]
 
 
 @pytest.fixture(scope="module")
 def client(tmp_path_factory) -> tuple[Path, Path]:
-    """The README's commands run as pasted (in a folder holding the examples): the built
+    """The commands of docs/robot.md run as pasted (in a folder holding the examples): the built
     client and the folder with the shipped model's artifacts."""
     work = tmp_path_factory.mktemp("robot_client")
     shutil.copytree(ROOT / "examples" / "robot_client", work / "examples" / "robot_client")

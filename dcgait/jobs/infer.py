@@ -17,7 +17,7 @@ library unless rollouts that did not select a challenger show it better
 (``scripts/infer_study.py`` measures it). ``search=paper`` is the paper's method: the 8 beams
 on 8 rollouts each. ``search=adapt`` screens the beams and 8 draws from the model's
 distributions: on robots with a failed joint this beats the gait the robot ran before the
-damage far more often than the beams alone (README, "Beyond the paper").
+damage far more often than the beams alone (`docs/results.md`, "Unseen robots and failed joints").
 
 Writes ``beams.json`` (every candidate's source, label and provenance, parameters, the model's
 log-likelihood for its own proposals, rollout rewards and distances, the chosen one, the

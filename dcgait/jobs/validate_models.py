@@ -18,7 +18,7 @@ by hand), two per preset at 0.01 and 0.04 m. Per cell, the variant's best damage
 on the damaged robot against the gait it ran before the damage (its best beam for the
 intact robot, chosen on the intact robot) on the damaged robot — the "beyond" protocol on
 2 rollouts; the script prints the wins and the mean gain. The shipped expanded model is the
-``expanded_adapted_l2x10`` variant (README, "Beyond the paper").
+``expanded_adapted_l2x10`` variant (`docs/results.md`, "Unseen robots and failed joints").
 
     dcgait validate protocols=true     # ~4 minutes
 

@@ -105,7 +105,7 @@ def layout(root: Path) -> dict[str, Path]:
 
 
 def studies(root: Path) -> list[Study]:
-    """Every held-out kind found under ``root`` (:func:`layout`), in the README's order."""
+    """Every held-out kind found under ``root`` (:func:`layout`), in the claims' order."""
     paths = layout(root)
 
     def source(key: str, name: str = "") -> str:
@@ -157,7 +157,7 @@ def _fmt(e) -> str:
 
 
 def summary_table(found: list[Study]) -> list[str]:
-    """The README's table: per study, the model's effect against each rival across cells."""
+    """The summary table: per study, the model's effect against each rival across cells."""
     lines = ["| held out (cells) | model | " + " | ".join(f"vs {v}" for v in RIVALS.values())
              + " |", "|---" * (2 + len(RIVALS)) + "|"]
     for s in found:
@@ -296,8 +296,9 @@ def library_lines(report: Path) -> list[str]:
 
 def claims(root: Path) -> dict[str, list[str]]:
     """The generated blocks under ``root`` (:func:`layout`), by marker name: ``summary``
-    (the README's table and claim sentences), ``ceiling`` (the library-ceiling section with
-    the cross-fitted headroom) and ``headroom`` (its table alone), ``shrunk`` (the table of
+    (the summary table and claim sentences of docs/results.md), ``ceiling`` (the ceiling
+    section with the cross-fitted headroom) and ``headroom`` (its table alone), ``shrunk``
+    (the table of
     ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps'
     reports), ``adapt`` (the adaptation study's summary) and, per study folder,
     ``effects:<folder>``

@@ -14,7 +14,7 @@ value:
 # tall robot's. Without them the normal robot is below every threshold, so its gait is the
 # bias weights that all examples share and L2 pulls towards their average; with them, on the
 # validation cells of dcgait validate, the intact mean rose from 0.320 to 0.370
-# and the damaged cells' mean gain from +0.087 to +0.148 (README, "Beyond the paper").
+# and the damaged cells' mean gain from +0.087 to +0.148 (`docs/results.md`, "Unseen robots and failed joints").
 # Reach = coxa + femur + tibia, depth = tibia, extent = 2 (coxa + femur) sin(0.8)
 # (dcgait.robot.analytic_leg_features), metres.
 context:
