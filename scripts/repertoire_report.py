@@ -32,7 +32,8 @@ from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
 from dcgait.library import BehaviorLibrary
 from dcgait.provenance import provenance
 from dcgait.repertoire import Repertoire, fresh_seeds
-from dcgait.robot import Morphology
+from dcgait.robot import Morphology, damage_set
+from dcgait.studies.damage_ceiling import CeilingConfig, ceiling_markdown, damage_ceiling
 from dcgait.studies.stats import effect
 
 log = logging.getLogger("dcgait.repertoire-report")
@@ -87,8 +88,12 @@ def judge(rep: Repertoire, cfg: DictConfig, ev) -> dict:
     n = len(seeds)
     choice, _ = ev.evaluate_descriptors(robot, world, rep.params[top].repeat_interleave(n, 0),
                                         seeds * len(top))
-    chosen = int(top[int(choice.reshape(-1, n).median(dim=1).values.argmax())])
+    medians = choice.reshape(-1, n).median(dim=1).values
+    chosen = int(top[int(medians.argmax())])
     example = library_gait(BehaviorLibrary.load(cfg.library), rep.robot)
+    library_choice, _ = ev.evaluate_descriptors(
+        robot, world, torch.tensor([example.params], dtype=torch.float64).repeat(n, 1), seeds)
+    elite_is_reference = bool(medians.max() >= library_choice.median())
     seeds = fresh_seeds(cfg.fresh_rollouts, JUDGE)
     pair = torch.stack([rep.params[chosen], torch.tensor(example.params, dtype=torch.float64)])
     fresh, _ = ev.evaluate_descriptors(robot, world, pair.repeat_interleave(len(seeds), 0),
@@ -102,15 +107,44 @@ def judge(rep: Repertoire, cfg: DictConfig, ev) -> dict:
                         axis=1)
     return {"best_elite": {"index": chosen, "build_reward": float(rep.rewards[chosen]),
                            "build_rollouts": int(rep.rollouts[chosen]),
+                           "choice_median": float(medians.max()),
                            "fresh_median": float(np.median(fresh[0])),
                            "descriptor": rep.descriptors[chosen].tolist()},
             "library_gait": {"id": example.id, "library_reward": float(example.reward),
+                             "choice_median": float(library_choice.median()),
                              "fresh_median": float(np.median(fresh[1]))},
+            # the pre-damage gait of the damage ceiling: the better of the two on the choice
+            # seeds (the fresh ones judge, they do not choose)
+            "reference": {"label": f"repertoire elite {chosen}" if elite_is_reference
+                          else example.id, "params": pair[0 if elite_is_reference else 1].tolist(),
+                          "fresh_median": float(np.median(fresh[0 if elite_is_reference else 1]))},
             "elite_minus_library": effect(fresh[0] - fresh[1]).to_dict(),
             "fresh_seeds": [fresh_seeds(cfg.fresh_rollouts, JUDGE)[0], cfg.fresh_rollouts],
             "walkers": {"candidates": len(walkers), "rollouts": cfg.walk_rollouts,
                         "distance": cfg.walk_distance,
                         "count": int((forward >= cfg.walk_distance).sum())}}
+
+
+def damage(rep: Repertoire, cfg: DictConfig, ev, report: dict) -> str:
+    """The damage ceiling of :mod:`dcgait.studies.damage_ceiling` on the damage set's
+    conditions of this robot; its records go into ``report["damage"]``, its section is
+    returned."""
+    settings = {k: v for k, v in OmegaConf.to_container(cfg.damage, resolve=True).items()
+                if k not in ("set", "checkpoint")}
+    ceiling = CeilingConfig(**settings)
+    preset = Morphology.preset(rep.robot)
+    conditions = [(name, robot) for name, robot in damage_set(cfg.damage.set)
+                  if (robot.coxa, robot.femur, robot.tibia)
+                  == (preset.coxa, preset.femur, preset.tibia)]
+    if not conditions:
+        raise ValueError(f"damage.set={cfg.damage.set}: no condition on the {rep.robot} robot")
+    ref = report["judged"]["reference"]
+    records = damage_ceiling(rep, torch.tensor(ref["params"], dtype=torch.float64),
+                             ref["fresh_median"], conditions, ev, terrain(cfg), ceiling,
+                             Path(cfg.damage.checkpoint))
+    report["damage"] = {"set": cfg.damage.set, "config": settings, "reference": ref["label"],
+                        "conditions": records}
+    return ceiling_markdown(records, ref["fresh_median"], ref["label"], ceiling)
 
 
 def markdown(report: dict) -> str:
@@ -154,12 +188,16 @@ def main(cfg: DictConfig) -> None:
                                         for k in ("git_revision", "date", "seed")},
               **{k: cfg[k] for k in ("choose_from", "choice_rollouts", "fresh_rollouts")},
               "provenance": provenance(OmegaConf.to_container(cfg, resolve=True))}
+    text = None
     if cfg.judge:
         with evaluator(cfg, sim_config(cfg)) as ev:
             report["judged"] = judge(rep, cfg, ev)
+            text = markdown(report)
+            if cfg.damage.set:
+                text += "\n" + damage(rep, cfg, ev, report)
     atomic_write_text(out / f"report_{rep.robot}.json", json.dumps(report, indent=1) + "\n")
-    atomic_write_text(out / f"report_{rep.robot}.md", markdown(report))
-    log.info(markdown(report))
+    atomic_write_text(out / f"report_{rep.robot}.md", text or markdown(report))
+    log.info(text or markdown(report))
 
 
 if __name__ == "__main__":

@@ -18,3 +18,16 @@ fresh_rollouts: 12    # then it and the library's gait on the same 12 fresh seed
 walk_candidates: 300  # elites of the highest build reward rolled out to count walkers ...
 walk_rollouts: 3      # ... on 3 fresh seeds each; a walker's median y_dist >= walk_distance
 walk_distance: 0.2
+# The damage ceiling (dcgait.studies.damage_ceiling): per condition of the damage set on this
+# robot, the best of `candidates` elites for the damaged robot (by build reward and, where legs
+# are missing, `unloaded_share` of them by the least load on those legs), screened, chosen on
+# choice seeds, judged beside the pre-damage gait on fresh seeds. set: null skips it.
+damage:
+  set: field
+  candidates: 200
+  unloaded_share: 0.5
+  screen_rollouts: 2
+  choose_from: 8
+  choice_rollouts: 8
+  fresh_rollouts: 12
+  checkpoint: ${out}/damage_${robot.name}.checkpoint.json
