@@ -67,6 +67,7 @@ def filmstrip(morphology: Morphology, terrain: Terrain, gaits: dict[str, torch.T
                              squeeze=False)
     shots = set(np.linspace(0, config.steps, frames).astype(int).tolist())
     for row, (name, params) in enumerate(gaits.items()):
+        col = -1
         for col, (k, image) in enumerate(camera_frames(morphology, terrain, params, shots,
                                                        config, seed, size)):
             ax = axes[row, col]
@@ -75,6 +76,9 @@ def filmstrip(morphology: Morphology, terrain: Terrain, gaits: dict[str, torch.T
             ax.set_title(f"{k / config.control_hz:.1f} s", fontsize=8)
             if col == 0:
                 ax.set_ylabel(name, fontsize=9)
+        for ax in axes[row, col + 1:]:  # the rollout ended early: the robot fell
+            ax.axis("off")
+            ax.text(0.5, 0.5, "fell", ha="center", va="center", fontsize=11)
     fig.suptitle(f"{morphology.name}, {terrain.obstacle_height:.3f} m obstacles", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

@@ -2,6 +2,11 @@
 
     dcgait render source=outputs/2026-12-13/10-00-00/beams.json [beam=3]
     dcgait render source=normal_h0.050_s0          # a library entry by id
+    dcgait render source=repertoire:normal:12 'damage=[RB:missing]'   # elite 12, a leg lost
+
+``source=repertoire:<robot>[:<elite>]`` takes a shipped repertoire's elite (its best without
+an index) on that robot on flat ground; ``damage`` (faults as for ``dcgait adapt``) is
+inflicted on whichever robot the source names.
 
 Writes ``gait.gif`` (the rollout from a camera that follows the robot, real time),
 ``filmstrip.png`` and ``limit_cycles.png`` into the Hydra run directory.
@@ -21,7 +26,8 @@ from omegaconf import DictConfig
 from dcgait.jobs._cli import exit_on_user_error, sim_config, terrain
 from dcgait.library import BehaviorLibrary
 from dcgait.pictures import animate, filmstrip, plot_limit_cycles
-from dcgait.robot import Morphology
+from dcgait.repertoire import Repertoire
+from dcgait.robot import PRESETS, Morphology
 
 
 def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:
@@ -38,8 +44,24 @@ def load_gait(cfg: DictConfig) -> tuple[str, Morphology, dict, torch.Tensor]:
         candidate = doc["beams"][index]
         return (candidate.get("label", f"beam {index}"), Morphology(**doc["robot"]),
                 doc["terrain"], torch.tensor(candidate["params"], dtype=torch.float64))
+    if str(cfg.source).startswith("repertoire:"):
+        return repertoire_gait(str(cfg.source))
     example = BehaviorLibrary.load(cfg.library.path)[str(cfg.source)]
     return example.id, example.morphology, example.terrain, example.params_tensor()
+
+
+def repertoire_gait(source: str) -> tuple[str, Morphology, dict, torch.Tensor]:
+    """``repertoire:<robot>[:<elite>]``: that shipped repertoire's elite (else its best)."""
+    _, robot, *index = source.split(":")
+    if robot not in PRESETS or len(index) > 1 or (index and not index[0].isdigit()):
+        raise ValueError(f"source={source}: expected repertoire:<robot>[:<elite index>] with "
+                         f"a robot of {sorted(PRESETS)}")
+    rep = Repertoire.shipped(robot)
+    elite = int(index[0]) if index else int(rep.best(1))
+    if elite >= len(rep):
+        raise ValueError(f"source={source}: the {robot} repertoire has elites 0..{len(rep) - 1}")
+    return (f"repertoire elite {elite}", Morphology.preset(robot),
+            {"obstacle_height": rep.obstacle_height}, rep.params[elite])
 
 
 log = logging.getLogger("dcgait.render")
@@ -49,6 +71,9 @@ log = logging.getLogger("dcgait.render")
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
     label, robot, world, params = load_gait(cfg)
+    if cfg.damage:
+        robot = robot.with_faults([str(f) for f in cfg.damage])
+        label = f"{label}, {', '.join(map(str, cfg.damage))}"
     sim = sim_config(cfg)
     out = Path(HydraConfig.get().runtime.output_dir)
     strip = filmstrip(robot, terrain(cfg, **world), {label: params}, out / "filmstrip.png", sim,

@@ -5,11 +5,12 @@ For each condition of a damage set (:func:`dcgait.robot.damage_set`) on one robo
 ``candidates`` elites are rolled out ``screen_rollouts`` times on the damaged robot: those of
 the highest build reward and, where legs are missing, an ``unloaded_share`` of them the elites
 that lean least on those legs (the lowest mean duty factor of the missing legs: the gaits a
-map of diverse behaviors holds for exactly this loss); the ``choose_from`` best by screened median are re-rolled on
-``choice_rollouts`` choice seeds, and the best by that median is the condition's gait. It and
-the pre-damage gait (the intact robot's best) are then judged on the same ``fresh_rollouts``
-fresh seeds on the damaged robot (paired). The *recovered fraction* of a gait is its fresh
-median on the damaged robot over the pre-damage gait's fresh median on the intact robot.
+map of diverse behaviors holds for exactly this loss). The ``choose_from`` best by screened
+median are re-rolled on ``choice_rollouts`` choice seeds, and the best by that median is the
+condition's gait. It and the pre-damage gait (the intact robot's best) are then judged on the
+same ``fresh_rollouts`` fresh seeds on the damaged robot (paired). The *recovered fraction*
+of a gait is its fresh median on the damaged robot over the pre-damage gait's fresh median on
+the intact robot.
 
 This is what a few-trial adaptation over the same map can at best reach with that many
 rollouts: it is a ceiling for :mod:`dcgait.studies.adapt`, not a rival in it. Every seed is
@@ -179,7 +180,8 @@ def ceiling_markdown(records: list[dict], intact_median: float, reference: str,
     condition below ``goal`` what the repertoire held for it."""
     lines = ["## Damage ceiling: the best repertoire gait for the damaged robot", "",
              f"For each condition, {cfg.candidates} elites (by build reward and, where legs "
-             f"are missing, {cfg.unloaded_share:.0%} by the least load on them) rolled out {cfg.screen_rollouts}× on the damaged robot, the best "
+             f"are missing, {cfg.unloaded_share:.0%} by the least load on them) rolled out "
+             f"{cfg.screen_rollouts}× on the damaged robot, the best "
              f"{cfg.choose_from} re-rolled on {cfg.choice_rollouts} choice seeds, the best of "
              f"them and the pre-damage gait ({reference}) judged on the same "
              f"{cfg.fresh_rollouts} fresh seeds on the damaged robot. Recovered fraction = "
