@@ -73,7 +73,10 @@ def test_a_tiny_study_runs_writes_its_report_and_resumes(tmp_path, inputs):
     assert "| normal_LM_missing | test | single leg |" in report
     assert (tmp_path / "adapt.png").is_file()
     invocations = json.loads((tmp_path / "provenance.json").read_text())["invocations"]
-    assert invocations == [{"test": True, "records_before": 0}]
+    maps = {p: {"elites": len(m), "best": float(m.rewards.max())} for p, m in inputs[1].items()}
+    assert invocations == [{"test": True, "records_before": 0, "maps": maps}]
+    # the report names the maps the trials ran with, as recorded
+    assert f"normal: {maps['normal']['elites']} elites" in report
 
     # resumed: nothing is redone
     again = Counting()

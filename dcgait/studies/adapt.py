@@ -525,7 +525,9 @@ class AdaptStudy:
         # provenance.json later, and the files may change by then
         self.state.setdefault("invocations", []).append(
             {k: v for k, v in self.provenance.items() if k != "config"}
-            | {"records_before": len(self.state["records"])})
+            | {"records_before": len(self.state["records"]),
+               "maps": {p: {"elites": len(m), "best": float(m.rewards.max())}
+                        for p, m in self.maps.items()}})
         self._save()
         for preset in dict.fromkeys(c.preset for c in self.cells):
             self.reference(preset)
