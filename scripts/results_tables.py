@@ -20,7 +20,7 @@ import sys
 from collections import defaultdict
 from pathlib import Path
 
-from dcgait.studies.claims import claims, layout, read_rows, refresh
+from dcgait.studies.claims import DOCUMENTS, claims, layout, read_rows, refresh
 
 REPO = Path(__file__).resolve().parent.parent
 METHODS = {"ga": "GA", "random": "random", "graphical_model": "**model**",
@@ -61,7 +61,7 @@ def main() -> int:
         if paths[key].is_file():
             print("\n".join(medians(read_rows(paths[key]))))
     committed = args.root.resolve() == (REPO / "results").resolve()
-    documents = (REPO / "README.md", REPO / "docs/results.md") if committed else ()
+    documents = tuple(REPO / d for d in DOCUMENTS) if committed else ()
     blocks = refresh(args.root, documents) if args.write else claims(args.root)
     for name, lines in blocks.items():
         print(f"<!-- claims:{name} -->\n" + "\n".join(lines) + f"\n<!-- /claims:{name} -->\n")

@@ -19,6 +19,7 @@ from dcgait.adapt import (
     KernelRewardModel,
     LearnedPrior,
     RetrievalPrior,
+    UnloadedPrior,
     context_vector,
     load_map,
     map_from_gaits,
@@ -193,6 +194,29 @@ def test_retrieval_and_learned_priors():
     c = learned.candidates()
     assert c.mean.shape == (5,) and bool((c.sd > 0).all())
     assert Adaptation(learned).ask().source == "learned"
+
+
+def test_the_unloaded_prior_lowers_the_gaits_that_stood_on_a_lost_leg():
+    descriptors = torch.tensor([[0.5, 0.6, 0.5, 0.5, 0.5, 0.5],   # stood on LM
+                                [0.5, 0.0, 0.5, 0.5, 0.5, 0.5],   # held LM up
+                                [0.5, 0.3, 0.5, 0.5, 0.5, 0.5]], dtype=torch.float64)
+    base = ITEPrior(random_gaits(3), descriptors,
+                    torch.tensor([0.5, 0.4, 0.45], dtype=torch.float64), sd=0.2)
+    lost = Morphology.preset("normal").with_faults(["LM:missing"]).missing_legs
+    prior = UnloadedPrior(base, descriptors, lost, weight=1.0)
+    # m - w * max(m) * duty of LM: 0.5 - 0.5 * 0.6, 0.4 - 0, 0.45 - 0.5 * 0.3
+    assert prior.candidates().mean.tolist() == pytest.approx([0.2, 0.4, 0.3])
+    assert Adaptation(prior).ask().label == "map 1"
+    assert Adaptation(base).ask().label == "map 0"
+    same = UnloadedPrior(base, descriptors, lost, weight=0.0).candidates()
+    assert torch.equal(same.mean, base.candidates().mean)
+    assert prior.source == "map" and prior.lengthscale == base.lengthscale
+    for kwargs, message in [({"missing": (False,) * 6}, "at least one missing"),
+                            ({"weight": -1.0}, "weight=-1.0"),
+                            ({"descriptors": descriptors[:2]}, "descriptors must be 3 x 6")]:
+        with pytest.raises(ValueError, match=message):
+            UnloadedPrior(**{"base": base, "descriptors": descriptors, "missing": lost,
+                             "weight": 1.0, **kwargs})
 
 
 def test_maps_round_trip_and_bad_files_are_one_line(tmp_path):

@@ -126,6 +126,28 @@ def test_the_job_refuses_a_bad_config_in_one_line(tmp_path):
         "error: adapt_study.runs=0: need an integer >= 1"]
 
 
+def test_a_design_may_start_from_the_pre_damage_gait_and_unload_the_lost_leg(tmp_path,
+                                                                             inputs):
+    designs = {"pre": {"prior": "ite", "rollouts": 1, "unload": 1.0, "first": "pre_damage"}}
+    s = study(tmp_path, inputs, Counting(), arms=["dcgait"], designs=designs)
+    s.run()
+    ref = s.state["references"]["normal"]["gait"]
+    record = s.state["records"]["normal_LM_missing|design:pre|0"]
+    # the first trial is the gait the robot walked with (the prior's own map gait when the
+    # map holds it, else a gait the prior places)
+    pre = torch.tensor(s.state["gaits"][ref], dtype=torch.float64)
+    held = [i for i, p in enumerate(inputs[1]["normal"].params) if torch.equal(p, pre)]
+    assert record["trials"][0]["label"] == (f"map {held[0]}" if held else "user gait 1")
+    assert len(record["trials"]) == 2 and record["trials"][1]["label"] != \
+        record["trials"][0]["label"]
+    assert s.arm_spec("dcgait")["unload"] == 1.0
+    assert s.arm_spec("ite")["unload"] == 0.0 and s.arm_spec("ite")["first"] == "prior"
+    assert ref in s.state["gaits"]
+    with pytest.raises(ValueError, match="adapt_study.designs="):
+        AdaptStudyConfig.from_dict({**TINY, "designs": {"x": {"prior": "ite", "rollouts": 1,
+                                                              "first": "oracle"}}})
+
+
 def test_a_study_grows_by_runs_without_redoing_any(tmp_path, inputs):
     ev = Counting()
     study(tmp_path, inputs, ev, arms=["random"]).run()

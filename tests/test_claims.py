@@ -15,6 +15,7 @@ import pytest
 from conftest import FAST, REPO, run
 
 from dcgait.studies.claims import (
+    DOCUMENTS,
     choose_variant,
     claims,
     crossfit_ceiling,
@@ -109,7 +110,7 @@ def test_every_claim_of_the_readme_docs_and_reports_is_the_committed_runs(commit
     # The README's and docs/results.md's claims, and each study report's effects, are
     # generated from results/ (python scripts/results_tables.py --write); they must still be
     # what the rollouts say.
-    documents = [REPO / "README.md", REPO / "docs/results.md",
+    documents = [*(REPO / d for d in DOCUMENTS),
                  *sorted((REPO / "results").glob("**/report.md"))]
     seen = set()
     for path in documents:

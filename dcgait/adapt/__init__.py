@@ -18,11 +18,12 @@ from .priors import (
     Prior,
     RetrievalPrior,
     RewardModel,
+    UnloadedPrior,
     context_vector,
     library_observations,
 )
 
 __all__ = ["ACQUISITIONS", "Adaptation", "Candidates", "Gait", "GaitMap", "ITEPrior",
            "KernelRewardModel", "LearnedPrior", "Prior", "RetrievalPrior", "RewardModel",
-           "Trial", "context_vector", "library_observations", "load_map", "map_from_gaits",
-           "save_map"]
+           "Trial", "UnloadedPrior", "context_vector", "library_observations", "load_map",
+           "map_from_gaits", "save_map"]

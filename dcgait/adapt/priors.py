@@ -36,8 +36,8 @@ from ..robot import Morphology
 from ..sim import MAX_OBSTACLE_HEIGHT
 
 __all__ = ["Candidates", "ITEPrior", "KernelRewardModel", "LearnedPrior", "Prior",
-           "RetrievalPrior", "RewardModel", "context_vector", "library_observations",
-           "normalize_params"]
+           "RetrievalPrior", "RewardModel", "UnloadedPrior", "context_vector",
+           "library_observations", "normalize_params"]
 
 #: The smallest uncertainty a prior may state: a zero would make a candidate's reward
 #: certain, and no trial could then move it.
@@ -176,6 +176,52 @@ class ITEPrior(Prior):
         descriptor = torch.as_tensor(descriptor, dtype=c.features.dtype)
         i = int((c.features - descriptor).norm(dim=1).argmin())
         return descriptor, float(c.mean[i]), float(c.sd[i])
+
+
+class UnloadedPrior(Prior):
+    """A map prior told which legs are gone: each gait's prediction is lowered by how much
+    it leaned on them on the intact robot,
+
+    .. math::  m'(x) = m(x) - w \\, \\max_x m(x) \\, \\overline{d}_{\\text{lost}}(x),
+
+    :math:`\\overline{d}_{\\text{lost}}` the mean duty factor (map descriptor) of the missing
+    legs. A gait that kept a lost leg on the ground half the time stood on it; one that held
+    it up walks without it, which is what a map of diverse gaits holds for this loss. The
+    features, uncertainties and kernel are the base prior's; ``w = 0`` is the base prior.
+
+    Args:
+        base: a prior whose candidates are a map's gaits (:class:`ITEPrior`,
+            :class:`LearnedPrior` over a map).
+        descriptors: ``C x 6`` those gaits' duty factors on the intact robot.
+        missing: per leg (LF..RB), whether it is missing
+            (:attr:`dcgait.robot.Morphology.missing_legs`).
+        weight: :math:`w` (>= 0).
+    """
+
+    def __init__(self, base: Prior, descriptors: Tensor, missing: tuple[bool, ...],
+                 weight: float) -> None:
+        c = base.candidates()
+        descriptors = torch.as_tensor(descriptors, dtype=torch.float64)
+        if descriptors.shape != (len(c), 6):
+            raise ValueError(f"unloaded prior: descriptors must be {len(c)} x 6, got shape "
+                             f"{tuple(descriptors.shape)}")
+        if len(missing) != 6 or not any(missing):
+            raise ValueError("unloaded prior: missing must flag 6 legs, at least one missing")
+        if isinstance(weight, bool) or not weight >= 0:
+            raise ValueError(f"unloaded prior: weight={weight!r}: need a number >= 0")
+        self.base, self.source, self.lengthscale = base, base.source, base.lengthscale
+        load = descriptors[:, torch.tensor(missing)].mean(dim=1)
+        self._candidates = Candidates(
+            c.params, c.features, c.mean - float(weight) * float(c.mean.max()) * load, c.sd,
+            c.labels)
+
+    def candidates(self) -> Candidates:
+        return self._candidates
+
+    def describe(self, params, descriptor=None):
+        """The base prior's: a gait it did not propose was measured on the damaged robot,
+        where a lost leg's duty factor is 0 whatever the gait leaned on before."""
+        return self.base.describe(params, descriptor)
 
 
 class RetrievalPrior(Prior):

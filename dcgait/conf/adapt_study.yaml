@@ -1,7 +1,7 @@
 # dcgait/jobs/adapt_study.py: the adaptation study (dcgait.studies.adapt) over the damage set;
 # writes checkpoint.json (resumable), rollouts.csv, report.md, adapt.png, provenance.json to `out`.
 #   python -m dcgait.jobs.adapt_study                                  # the committed run
-#   python -m dcgait.jobs.adapt_study 'study.robots=[normal,tall]' out=results/adapt_both
+#   python -m dcgait.jobs.adapt_study 'study.robots=[normal]' out=results/adapt_normal
 defaults:
   - sim: default
   - cpg: default
@@ -21,7 +21,7 @@ report_only: false     # rewrite the report from the checkpoint, no rollouts
 note: ""               # recorded in provenance.json (e.g. which copy of the code ran the rollouts)
 study:
   damage_set: field
-  robots: [normal]
+  robots: [normal, tall]
   conditions: []       # only these conditions (empty: every one of the set)
   # Cells that choose dcgait's design (one single leg, two legs apart, a short tibia);
   # the rest are test cells, judged once.
@@ -29,17 +29,19 @@ study:
   arms: [dcgait, ite, retrieval, random, cma, pre_damage]
   # dcgait's candidates, run on the validation cells: a prior, rollouts per trial, and
   # optionally its own noise_sd (a larger one trusts a trial less), kappa, local_weight
-  # (0: no refinement around the recommended gait)
+  # (0: no refinement around the recommended gait), unload (the weight of UnloadedPrior: a
+  # map gait's prediction lowered by how much it stood on the lost legs; 0: none) and first
+  # (pre_damage: the first trial is the gait the robot walked with; prior: the prior's pick)
   designs:
-    learned: {prior: learned, rollouts: 1}
     learned_x2: {prior: learned, rollouts: 2}
-    learned_no_refine: {prior: learned, rollouts: 1, local_weight: 0.0}
-    learned_cautious: {prior: learned, rollouts: 1, noise_sd: 0.6}
-    ite_refine: {prior: ite, rollouts: 1}
+    learned_x2_unload: {prior: learned, rollouts: 2, unload: 1.0}
+    learned_x2_pre: {prior: learned, rollouts: 2, first: pre_damage}
+    learned_x2_unload_pre: {prior: learned, rollouts: 2, unload: 1.0, first: pre_damage}
+    ite_x2_unload_pre: {prior: ite, rollouts: 2, unload: 1.0, first: pre_damage}
   trials: 16           # rollouts on the damaged robot per run
   checkpoints: [1, 2, 4, 8, 16]
   runs: 2              # independent runs of each arm per cell
-  fresh_rollouts: 8    # judging each recommended gait, seeds seed + 9,000,000 + i
+  fresh_rollouts: 12   # judging each recommended gait, seeds seed + 9,000,000 + i
   reference_rollouts: 8  # choosing the intact reference, seeds seed + 8,000,000 + i
   seed: 91000000       # trials: seed + 100,000 cell + 10,000 arm + 1,000 run + j
   noise_sd: 0.3

@@ -9,7 +9,8 @@ repeat). The arms:
 
 ========== =================================================================================
 dcgait      the Bayesian optimization of :class:`dcgait.adapt.Adaptation` with the design
-            (prior, rollouts per trial) that the validation cells choose among ``designs``
+            (prior, rollouts per trial, the weight of :class:`~dcgait.adapt.UnloadedPrior`,
+            the first trial) that the validation cells choose among ``designs``
 ite         Intelligent Trial and Error: :class:`~dcgait.adapt.ITEPrior` over the repertoire,
             no refinement (``local_weight=0``, ``refine=0``), kappa 0.05, its stop at 0.9
 retrieval   :class:`~dcgait.adapt.RetrievalPrior` (nearest library contexts) + dcgait's BO
@@ -55,6 +56,7 @@ from ..adapt import (
     KernelRewardModel,
     LearnedPrior,
     RetrievalPrior,
+    UnloadedPrior,
     context_vector,
     library_observations,
 )
@@ -72,6 +74,11 @@ PRIORS = ("learned", "ite", "retrieval")
 REFERENCE_SEEDS, FRESH_SEEDS = 8_000_000, 9_000_000
 #: The BO settings a design may set for itself (else the study's).
 DESIGN_OVERRIDES = ("noise_sd", "kappa", "local_weight")
+#: What else a design may set: ``unload``, the weight of :class:`~dcgait.adapt.UnloadedPrior`
+#: over a map prior where legs are missing (default 0: none); ``first``, the first trial
+#: (``prior``: the prior's pick, default; ``pre_damage``: the gait the robot walked with).
+DESIGN_OPTIONS = {"unload": 0.0, "first": "prior"}
+FIRSTS = ("prior", "pre_damage")
 #: The trial counts the across-cells claims are made at.
 CLAIM_TRIALS = (4, 8, 16)
 
@@ -155,12 +162,14 @@ class AdaptStudyConfig:
              f"need ascending distinct trial counts in 1..trials={c.trials}")
         need("designs", isinstance(c.designs, dict) and bool(c.designs) and all(
             isinstance(v, dict) and {"prior", "rollouts"} <= set(v) <= {
-                "prior", "rollouts", *DESIGN_OVERRIDES} and v["prior"] in PRIORS
+                "prior", "rollouts", *DESIGN_OVERRIDES, *DESIGN_OPTIONS} and v["prior"] in PRIORS
             and is_count(v["rollouts"], 1) and all(is_number(v[k], k == "noise_sd") for k in v
-                                                  if k in DESIGN_OVERRIDES)
+                                                  if k in (*DESIGN_OVERRIDES, "unload"))
+            and v.get("first", "prior") in FIRSTS
             for v in c.designs.values()),
              f"need name -> {{prior: one of {list(PRIORS)}, rollouts: integer >= 1, and "
-             f"optionally {', '.join(DESIGN_OVERRIDES)}}}")
+             f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0) and first (one of "
+             f"{list(FIRSTS)})}}")
         need("conditions", isinstance(c.conditions, list), "need a list of condition names")
         need("validation", isinstance(c.validation, list), "need a list of condition names")
         return c
@@ -336,30 +345,36 @@ class AdaptStudy:
                 torch.cat([rewards, gait_map.rewards]), seed=self.c.seed)
         return self._models[preset]
 
-    def _prior(self, name: str, cell: Cell):
+    def _prior(self, name: str, cell: Cell, unload: float = 0.0):
         gait_map = self.maps[cell.preset]
-        if name == "ite":
-            return ITEPrior(gait_map.params, gait_map.descriptors, gait_map.rewards)
         if name == "retrieval":
             return RetrievalPrior.from_library(self.libraries, self.spec, cell.robot, 0.0,
                                                self.c.retrieved, self.behavior)
-        return LearnedPrior(gait_map.params, gait_map.descriptors,
-                            self._learned_model(cell.preset),
-                            context_vector(cell.robot, 0.0), list(gait_map.labels))
+        if name == "ite":
+            prior = ITEPrior(gait_map.params, gait_map.descriptors, gait_map.rewards)
+        else:
+            prior = LearnedPrior(gait_map.params, gait_map.descriptors,
+                                 self._learned_model(cell.preset),
+                                 context_vector(cell.robot, 0.0), list(gait_map.labels))
+        if unload and any(cell.robot.missing_legs):
+            prior = UnloadedPrior(prior, gait_map.descriptors, cell.robot.missing_legs, unload)
+        return prior
 
     def arm_spec(self, arm: str) -> dict:
         """What an arm (or a design ``design:<name>``) runs."""
         if arm.startswith("design:"):
             d = self.c.designs[arm.split(":", 1)[1]]
             return {"kind": "bo", "prior": d["prior"], "rollouts": d["rollouts"],
-                    "stop": None, **{k: d.get(k, getattr(self.c, k)) for k in DESIGN_OVERRIDES}}
+                    "stop": None, **{k: d.get(k, getattr(self.c, k)) for k in DESIGN_OVERRIDES},
+                    **{k: d.get(k, default) for k, default in DESIGN_OPTIONS.items()}}
         if arm == "dcgait":
             return self.arm_spec(f"design:{self.state['choice']['design']}")
         if arm == "retrieval":
             return {**self.arm_spec("dcgait"), "prior": "retrieval"}
         if arm == "ite":
             return {"kind": "bo", "prior": "ite", "rollouts": 1, "stop": self.c.ite_stop_ratio,
-                    "noise_sd": self.c.noise_sd, "kappa": self.c.kappa, "local_weight": 0.0}
+                    "noise_sd": self.c.noise_sd, "kappa": self.c.kappa, "local_weight": 0.0,
+                    **DESIGN_OPTIONS}
         return {"kind": arm, "rollouts": 1}
 
     def _arm_index(self, arm: str) -> int:
@@ -393,7 +408,7 @@ class AdaptStudy:
                 recommended[str(t)] = {"params": pre, "label": "pre-damage gait", "used": 0}
         elif spec["kind"] == "bo":
             r = spec["rollouts"]
-            loop = Adaptation(self._prior(spec["prior"], cell),
+            loop = Adaptation(self._prior(spec["prior"], cell, spec.get("unload", 0.0)),
                               noise_sd=spec["noise_sd"] / math.sqrt(r), kappa=spec["kappa"],
                               local_weight=spec["local_weight"],
                               refine=self.c.refine if spec["local_weight"] > 0 else 0,
@@ -401,15 +416,17 @@ class AdaptStudy:
                               max_trials=self.c.trials // r,
                               seed=seeds[0])
             mark(loop.best().params, loop.best().label)
+            first = spec.get("first", "prior") == "pre_damage"
             while sum(t["rollouts"] for t in trials) + r <= self.c.trials and not loop.done:
-                gait = loop.ask()
+                gait = pre if first and not trials else loop.ask()
+                params = gait if isinstance(gait, torch.Tensor) else gait.params
                 at = sum(t["rollouts"] for t in trials)
                 rs = self.ev.evaluate_descriptors(cell.robot, self.world,
-                                                  gait.params.expand(r, -1), seeds[at:at + r])
+                                                  params.expand(r, -1), seeds[at:at + r])
                 self.rollouts += r
                 reward = float(rs[0].mean())
-                loop.tell(gait, reward, rs[1].mean(0))
-                trials.append({"reward": reward, "source": gait.source, "label": gait.label,
+                told = loop.tell(gait, reward, rs[1].mean(0)).gait
+                trials.append({"reward": reward, "source": told.source, "label": told.label,
                                "rollouts": r})
                 stopped = loop.done
                 best = loop.best()

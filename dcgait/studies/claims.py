@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import csv
 import itertools
+import json
 import re
+import statistics
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -327,6 +329,11 @@ def claims(root: Path) -> dict[str, list[str]]:
         blocks["repertoire"] = [f"**{line[2:]}**" if line.startswith("# ") else line
                                 for path in maps
                                 for line in path.read_text().strip().splitlines() + [""]]
+    damaged = [json.loads(path.read_text()) for path in
+               sorted((root / "repertoire").glob("report_*.json"))]
+    damaged = [d for d in damaged if "damage" in d]
+    if damaged:  # the damage ceilings of the same reports, one row per robot and kind
+        blocks["damage"] = damage_lines(damaged)
     adapted = root / "adapt" / "readme.md"
     if adapted.is_file():  # the adaptation study's own summary (dcgait.studies.adapt_report)
         blocks["adapt"] = adapted.read_text().strip().splitlines() + [""]
@@ -338,6 +345,27 @@ def claims(root: Path) -> dict[str, list[str]]:
         blocks.setdefault(f"effects:{folder}", []).extend(effects_section(
             f"{s.name}: effects, CIs and minimum detectable effects", s.comparisons, NAMES))
     return blocks
+
+
+def damage_lines(reports: list[dict], goal: float = 0.8) -> list[str]:
+    """Per robot and kind of condition: the median recovered fraction of the best repertoire
+    gait for the damaged robot and of the pre-damage gait, and how many conditions reach
+    ``goal`` (``report_<robot>.json``'s ``damage`` records, :mod:`.damage_ceiling`)."""
+    lines = ["| robot | conditions | best repertoire gait, median recovered | pre-damage gait "
+             f"| at least {goal} | range |", "|---|---|---|---|---|---|"]
+    for report in reports:
+        robot, records = report["build"]["morphology"], report["damage"]["conditions"]
+        for kind in dict.fromkeys(r["kind"] for r in records):
+            fr = [r["recovered"] for r in records if r["kind"] == kind]
+            pre = [r["pre_damage_recovered"] for r in records if r["kind"] == kind]
+            lines.append(f"| {robot} | {kind} ({len(fr)}) | **{statistics.median(fr):.2f}** | "
+                         f"{statistics.median(pre):.2f} | {sum(f >= goal for f in fr)} of "
+                         f"{len(fr)} | {min(fr):.2f}–{max(fr):.2f} |")
+    return lines + [""]
+
+
+#: The repository's documents (relative to its root) whose marked blocks quote ``results/``.
+DOCUMENTS = ("README.md", "docs/results.md", "docs/repertoire.md", "docs/adapt.md")
 
 
 MARKER = re.compile(r"(<!-- claims:(?P<name>[\w:]+) -->\n)(?P<body>.*?)"
