@@ -110,6 +110,26 @@ def test_the_fast_posterior_equals_single_task_gps():
     torch.testing.assert_close(fast.variance, slow.variance, rtol=0, atol=1e-9)
 
 
+def test_the_lcb_rule_recommends_the_gait_tried_more_over_one_lucky_trial():
+    descriptors = torch.tensor([[0.0] * 6, [1.0] * 6], dtype=torch.float64)  # uncorrelated
+    prior = ITEPrior(random_gaits(2), descriptors, torch.zeros(2, dtype=torch.float64),
+                     sd=0.3)
+    loops = {rule: Adaptation(prior, noise_sd=0.3, local_weight=0.0, recommend=rule)
+             for rule in ("mean", "lcb")}
+    for loop in loops.values():
+        lucky = loop.ask()
+        loop.tell(lucky, 1.2)
+        steady = loop.ask()
+        for _ in range(4):
+            loop.tell(steady, 0.7)
+    assert lucky.label != steady.label
+    # posterior means 0.6 and 0.56; minus their SDs 0.39 and 0.43
+    assert loops["mean"].best().label == lucky.label
+    assert loops["lcb"].best().label == steady.label
+    with pytest.raises(ValueError, match="recommend='max'"):
+        Adaptation(prior, recommend="max")
+
+
 def test_the_stopping_rule():
     params = random_gaits(3)
     prior = ITEPrior(params, torch.tensor([[0.1] * 6, [0.5] * 6, [0.9] * 6],

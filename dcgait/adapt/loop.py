@@ -49,6 +49,7 @@ __all__ = ["ACQUISITIONS", "Adaptation", "Gait", "GaitTable", "PriorMean", "Resi
            "ResidualKernel", "Trial", "matern52"]
 
 ACQUISITIONS = ("ucb", "qlognei")
+RECOMMENDATIONS = ("mean", "lcb")
 
 
 @dataclass(frozen=True, eq=False)
@@ -231,6 +232,9 @@ class Adaptation:
             of the highest posterior mean of any candidate (IT&E's rule with 0.9, on
             posterior means since one noisy trial says little); ``None``: only the budget.
         max_trials: the trial budget.
+        recommend: ``mean`` (the tried gait of the highest posterior mean) or ``lcb`` (of
+            the highest mean minus one posterior SD: a gait one lucky trial put on top has
+            a wide posterior, one tried more, or near other good trials, a narrow one).
         seed: seeds the perturbations and qLogNEI's samples (the loop is repeatable).
         dtype: of the GP's tensors.
     """
@@ -238,10 +242,13 @@ class Adaptation:
     def __init__(self, prior: Prior, noise_sd: float = 0.3, acquisition: str = "ucb",
                  kappa: float = 0.05, local_weight: float = 0.25,
                  local_lengthscale: float = 0.5, refine: int = 256, refine_sd: float = 0.05,
-                 stop_ratio: float | None = 0.9, max_trials: int = 20, seed: int = 0,
+                 stop_ratio: float | None = 0.9, max_trials: int = 20,
+                 recommend: str = "mean", seed: int = 0,
                  dtype: torch.dtype = torch.float64) -> None:
         if acquisition not in ACQUISITIONS:
             raise ValueError(f"acquisition={acquisition!r}: choose one of {list(ACQUISITIONS)}")
+        if recommend not in RECOMMENDATIONS:
+            raise ValueError(f"recommend={recommend!r}: choose one of {list(RECOMMENDATIONS)}")
         for name, value, positive in (("noise_sd", noise_sd, True), ("kappa", kappa, False),
                                       ("local_weight", local_weight, False),
                                       ("local_lengthscale", local_lengthscale, True),
@@ -262,7 +269,7 @@ class Adaptation:
         self.local_weight, self.local_lengthscale = float(local_weight), float(local_lengthscale)
         self.refine = refine if local_weight > 0 else 0
         self.refine_sd, self.stop_ratio, self.max_trials = refine_sd, stop_ratio, max_trials
-        self.seed, self.dtype = int(seed), dtype
+        self.seed, self.dtype, self.recommend = int(seed), dtype, recommend
         self.trials: list[Trial] = []
         c = prior.candidates()
         self._gaits: list[Gait] = []  # row -> gait
@@ -336,12 +343,14 @@ class Adaptation:
         return trial
 
     def best(self) -> Gait:
-        """The recommended gait: the tried gait with the highest posterior mean (not the
-        luckiest trial); before any trial, the candidate with the highest prediction."""
+        """The recommended gait: the tried gait with the highest posterior mean (``lcb``:
+        mean minus SD), not the luckiest trial; before any trial, the candidate with the
+        highest prediction."""
         if not self.trials:
             return self._gaits[int(self.table.rows[:self._num_prior, 0].argmax())]
-        mean, _ = self._posterior(self._train_x())
-        return self._gaits[self._trial_rows[int(mean.argmax())]]
+        mean, sd = self._posterior(self._train_x())
+        score = mean - sd if self.recommend == "lcb" else mean
+        return self._gaits[self._trial_rows[int(score.argmax())]]
 
     def predict(self, gaits: list[Gait]) -> tuple[Tensor, Tensor]:
         """Posterior mean and standard deviation of each gait's expected reward (each

@@ -30,14 +30,17 @@ study:
   # dcgait's candidates, run on the validation cells: a prior, rollouts per trial, and
   # optionally its own noise_sd (a larger one trusts a trial less), kappa, local_weight
   # (0: no refinement around the recommended gait), unload (the weight of UnloadedPrior: a
-  # map gait's prediction lowered by how much it stood on the lost legs; 0: none) and first
+  # map gait's prediction lowered by how much it stood on the lost legs; 0: none), first
   # (pre_damage: the first trial is the gait the robot walked with; prior: the prior's pick)
+  # and recommend (mean: the tried gait of the highest posterior mean; lcb: mean - SD)
   designs:
     learned_x2: {prior: learned, rollouts: 2}
-    learned_x2_unload: {prior: learned, rollouts: 2, unload: 1.0}
-    learned_x2_pre: {prior: learned, rollouts: 2, first: pre_damage}
+    learned_x2_pre_lcb: {prior: learned, rollouts: 2, first: pre_damage, recommend: lcb}
     learned_x2_unload_pre: {prior: learned, rollouts: 2, unload: 1.0, first: pre_damage}
-    ite_x2_unload_pre: {prior: ite, rollouts: 2, unload: 1.0, first: pre_damage}
+    learned_x2_unload_pre_lcb: {prior: learned, rollouts: 2, unload: 1.0, first: pre_damage,
+                                recommend: lcb}
+    ite_x2_unload_pre_lcb: {prior: ite, rollouts: 2, unload: 1.0, first: pre_damage,
+                            recommend: lcb}
   trials: 16           # rollouts on the damaged robot per run
   checkpoints: [1, 2, 4, 8, 16]
   runs: 2              # independent runs of each arm per cell

@@ -60,6 +60,7 @@ from ..adapt import (
     context_vector,
     library_observations,
 )
+from ..adapt.loop import RECOMMENDATIONS
 from ..cpg import param_bounds
 from ..ga import random_params
 from ..robot import Morphology, damage_set
@@ -77,7 +78,8 @@ DESIGN_OVERRIDES = ("noise_sd", "kappa", "local_weight")
 #: What else a design may set: ``unload``, the weight of :class:`~dcgait.adapt.UnloadedPrior`
 #: over a map prior where legs are missing (default 0: none); ``first``, the first trial
 #: (``prior``: the prior's pick, default; ``pre_damage``: the gait the robot walked with).
-DESIGN_OPTIONS = {"unload": 0.0, "first": "prior"}
+#: ``recommend``: :class:`~dcgait.adapt.Adaptation`'s rule (``mean`` or ``lcb``).
+DESIGN_OPTIONS = {"unload": 0.0, "first": "prior", "recommend": "mean"}
 FIRSTS = ("prior", "pre_damage")
 #: The trial counts the across-cells claims are made at.
 CLAIM_TRIALS = (4, 8, 16)
@@ -166,10 +168,11 @@ class AdaptStudyConfig:
             and is_count(v["rollouts"], 1) and all(is_number(v[k], k == "noise_sd") for k in v
                                                   if k in (*DESIGN_OVERRIDES, "unload"))
             and v.get("first", "prior") in FIRSTS
+            and v.get("recommend", "mean") in RECOMMENDATIONS
             for v in c.designs.values()),
              f"need name -> {{prior: one of {list(PRIORS)}, rollouts: integer >= 1, and "
-             f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0) and first (one of "
-             f"{list(FIRSTS)})}}")
+             f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0), first (one of "
+             f"{list(FIRSTS)}) and recommend (one of {list(RECOMMENDATIONS)})}}")
         need("conditions", isinstance(c.conditions, list), "need a list of condition names")
         need("validation", isinstance(c.validation, list), "need a list of condition names")
         return c
@@ -414,7 +417,7 @@ class AdaptStudy:
                               refine=self.c.refine if spec["local_weight"] > 0 else 0,
                               refine_sd=self.c.refine_sd, stop_ratio=spec["stop"],
                               max_trials=self.c.trials // r,
-                              seed=seeds[0])
+                              recommend=spec.get("recommend", "mean"), seed=seeds[0])
             mark(loop.best().params, loop.best().label)
             first = spec.get("first", "prior") == "pre_damage"
             while sum(t["rollouts"] for t in trials) + r <= self.c.trials and not loop.done:
