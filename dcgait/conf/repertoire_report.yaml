@@ -30,4 +30,4 @@ damage:
   choose_from: 8
   choice_rollouts: 8
   fresh_rollouts: 12
-  checkpoint: ${out}/damage_${robot.name}.checkpoint.json
+  checkpoint: ${hydra:runtime.cwd}/checkpoints/repertoire/damage_${robot.name}.json
