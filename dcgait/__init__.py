@@ -11,14 +11,8 @@ torch.Size([6, 3])
 from __future__ import annotations
 
 from .cpg import CPG, PARAM_RANGES, pack_params, tripod_params, unpack_params, validate_params
-from .robot import (
-    PRESETS,
-    JointFault,
-    Morphology,
-    analytic_leg_features,
-    leg_features,
-    render_urdf,
-)
+from .kinematics import analytic_leg_features, leg_features
+from .robot import PRESETS, JointFault, Morphology, render_urdf
 
 __all__ = [
     "CPG", "PARAM_RANGES", "PRESETS", "JointFault", "Morphology", "analytic_leg_features",
@@ -26,7 +20,7 @@ __all__ = [
     "pack_params", "render_urdf", "tripod_params", "unpack_params", "validate_params",
     "Terrain", "rollout", "RolloutResult", "make_evaluator", "SteadyStateGA", "GAConfig",
     "BehaviorLibrary", "Example", "FeatureSpec", "Discretization", "FactorGraph",
-    "load_checkpoint", "beam_search", "sample", "infer_beams", "Repertoire", "MapElites",
+    "load_checkpoint", "beam_search", "sample", "Repertoire", "MapElites",
     "RepertoireConfig",
 ]
 
@@ -36,7 +30,7 @@ _LAZY = {
     "BehaviorLibrary": "library", "Example": "library", "FeatureSpec": "features",
     "Discretization": "features", "FactorGraph": "factor_graph",
     "load_checkpoint": "factor_graph", "beam_search": "search", "sample": "search",
-    "infer_beams": "search", "Repertoire": "repertoire", "MapElites": "repertoire",
+    "Repertoire": "repertoire", "MapElites": "repertoire",
     "RepertoireConfig": "repertoire",
 }
 

@@ -71,7 +71,7 @@ half-cycle, which is the lifted (swing) half, so positive :math:`x` means foot b
   lift (the femur of the paper's robots is short, ~0.02 m, so lifting it alone barely raises
   the foot). In stance both are 0, and with a vertical coxa axis the stance foot stays on the
   ground line for any coxa angle. The simulator adds the robot's nominal posture
-  (:func:`dcgait.robot.nominal_posture`) to these targets.
+  (:func:`dcgait.kinematics.nominal_posture`) to these targets.
 
 The scales are fixed so that, on the limit cycle, the whole paper ranges fit inside the joint
 limits (:math:`4.5\cdot0.15 = 0.675 < 0.8`, :math:`2.5\cdot0.4 = 1.0 < 1.2`); transients beyond

@@ -1,4 +1,4 @@
-r"""The factor graph over CPG parameters: log-linear factors, training and checkpoints.
+r"""The factor graph over CPG parameters: log-linear factors, queries and checkpoints.
 
 Under DCG's conditional independence (eq. 7) every parameter :math:`p` at level :math:`l`
 has its own factor over the correspondence :math:`\phi`, a log-linear model of the features
@@ -24,24 +24,17 @@ active features, computed by contracting the groups one at a time, never by form
 
 which :class:`Scorer` evaluates with one ``48·21 x C`` matrix product.
 
-Training maximizes the labelled correspondences' likelihood with an L2 penalty, as h2sl,
-divided by the total row weight :math:`N` so that the learning rate does not depend on the
-size of the library (h2sl's :math:`\lambda` on its summed objective is :math:`\lambda N`
-here); :math:`w_r` counts merged duplicate examples and :math:`\omega_y` weights the classes:
-
-.. math::
-
-    \mathcal{L}(W) = \frac{1}{N} \sum_r w_r\, \omega_{y_r}\, (-\log p(\phi = y_r \mid p_r,
-    l_r, x_r)) + \frac{\lambda}{2} \lVert W \rVert^2 .
+For one context, :meth:`FactorGraph.context_table` is that log-probability of every level of
+every parameter (``48 x levels``), and the model answers the questions asked of it from it:
+its exact beams (:meth:`~FactorGraph.beams`), beams and draws (:meth:`~FactorGraph.candidates`),
+whole gaits ranked (:meth:`~FactorGraph.rank`) and refined (:meth:`~FactorGraph.refine`).
+Training is :mod:`dcgait.training`; a checkpoint holds the weights, the features and the
+levels (:func:`save_checkpoint`, :func:`load_checkpoint`).
 """
 
 from __future__ import annotations
 
 import json
-import math
-import time
-from collections.abc import Mapping
-from dataclasses import asdict, dataclass, fields, replace
 from pathlib import Path
 
 import torch
@@ -50,9 +43,10 @@ from torch import Tensor
 
 from ._io import atomic_write
 from .cpg import NUM_PARAMS, param_kinds
-from .features import KINDS, Discretization, FeatureSpec, LabelledSet, retrieve
-from .library import BehaviorLibrary, Example
-from .search import infer_beams
+from .features import KINDS, Discretization, FeatureSpec
+from .search import beam_search, rank_gaits, refine_gaits, table_candidates
+
+__all__ = ["CheckpointError", "FactorGraph", "Scorer", "load_checkpoint", "save_checkpoint"]
 
 CHECKPOINT_FORMAT = "dcgait.factor_graph"
 CHECKPOINT_VERSION = 1
@@ -137,21 +131,65 @@ class FactorGraph(torch.nn.Module):
         paper's ranges (all a checkpoint's discretization records)."""
         return Discretization(self.spec.levels)
 
-    def beams(self, morphology, obstacle_height: float, behavior: str = "walk",
-              width: int = 8) -> tuple[Tensor, Tensor, Tensor]:
-        """The ``width`` most likely CPG parameter sets for one context, exactly, best first.
+    def context_table(self, morphology, obstacle_height: float,
+                      behavior: str = "walk") -> Tensor:
+        r""":math:`\log p(\phi = \text{true} \mid p, l, x)` of one validated context, the
+        table every query below searches.
 
         Args:
-            morphology: a :class:`~dcgait.robot.Morphology` (or its ``6 x 3`` lengths).
+            morphology: a :class:`~dcgait.robot.Morphology` (its faults are the damage
+                features) or its ``6 x 3`` lengths.
             obstacle_height: metres.
             behavior: one of the spec's behaviors.
 
         Returns:
-            ``(levels, params, log_likelihood)``: ``width x 48`` long, ``width x 48`` float64
-            values, ``width`` (:func:`dcgait.search.infer_beams`).
+            ``48 x levels`` float64.
         """
-        return infer_beams(self, self.spec, self.discretization, morphology, obstacle_height,
-                           behavior, width)
+        context = self.spec.context_features(morphology, obstacle_height, behavior)
+        with torch.no_grad():
+            return self.log_p_true(context.to(self.W.dtype).unsqueeze(0))[0].double()
+
+    def beams(self, morphology, obstacle_height: float, behavior: str = "walk",
+              width: int = 8) -> tuple[Tensor, Tensor, Tensor]:
+        """The ``width`` most likely CPG parameter sets for one context, exactly, best first
+        (:func:`dcgait.search.beam_search` of :meth:`context_table`).
+
+        Returns:
+            ``(levels, params, log_likelihood)``: ``width x 48`` long, ``width x 48`` float64
+            parameter values (the levels' values), ``width`` (eq. 7, log domain).
+        """
+        levels, log_likelihood = beam_search(
+            self.context_table(morphology, obstacle_height, behavior), width)
+        return levels, self.discretization.to_values(levels).double(), log_likelihood
+
+    def candidates(self, morphology, obstacle_height: float, behavior: str = "walk",
+                   width: int = 8, n: int = 8, generator: torch.Generator | None = None,
+                   ) -> tuple[Tensor, Tensor, Tensor]:
+        """:meth:`beams`' ``width`` beams, then ``n - width`` draws from the same
+        per-parameter distributions (:func:`dcgait.search.sample`): more varied candidates
+        for :func:`dcgait.verify.screen` to judge than the beams, which differ in a few levels.
+
+        Returns:
+            ``(levels, params, log_likelihood)`` as :meth:`beams`, ``n`` rows (or the
+            ``width`` beams when ``n <= width``), beams first.
+        """
+        levels, log_likelihood = table_candidates(
+            self.context_table(morphology, obstacle_height, behavior), width, n, generator)
+        return levels, self.discretization.to_values(levels).double(), log_likelihood
+
+    def rank(self, gaits: Tensor, morphology, obstacle_height: float, behavior: str = "walk",
+             n: int = 8, snap: bool = True) -> tuple[Tensor, Tensor]:
+        """Whole gaits (``G x 48``, e.g. a library's) ranked for one context: the ``min(n, G')``
+        best of the ``G'`` distinct ones and their scores (:func:`dcgait.search.rank_gaits`)."""
+        return rank_gaits(self.context_table(morphology, obstacle_height, behavior),
+                          self.discretization, gaits, n, snap)
+
+    def refine(self, gaits: Tensor, morphology, obstacle_height: float, behavior: str = "walk",
+               n: int = 8, reach: int = 1) -> tuple[Tensor, Tensor]:
+        """The ``n`` best of :meth:`rank` (as given), each parameter moved to the level within
+        ``reach`` the model prefers for the context (:func:`dcgait.search.refine_gaits`)."""
+        return refine_gaits(self.context_table(morphology, obstacle_height, behavior),
+                            self.discretization, gaits, n, reach)
 
     def log_p_true(self, context: Tensor) -> Tensor:
         r""":math:`\log p(\phi = \text{true} \mid p, l, x)`, what beam search maximizes.
@@ -257,509 +295,7 @@ class Scorer(torch.nn.Module):
         return F.logsigmoid(logit).reshape(context.shape[0], p, levels)
 
 
-@dataclass(frozen=True)
-class TrainConfig:
-    """Settings of :func:`train` (``conf/train/default.yaml``).
-
-    Attributes:
-        optimizer: ``newton`` (Newton's method in the span of the data, to the optimum of
-            the convex objective; libraries of up to :data:`NEWTON_MAX_ROWS` contexts x levels),
-            ``lbfgs`` (full batch, strong-Wolfe line search: the optimum too, slower), ``adam``
-            or ``sgd`` (with Nesterov momentum ``momentum``).
-        lr: learning rate (``lbfgs``: the initial step, 1 for a quasi-Newton step).
-        momentum: SGD momentum (ignored by Adam).
-        batch_size: rows per minibatch; 0 = all rows. Rows stay grouped by context (contexts
-            are shuffled, not rows), so a minibatch scores only the few contexts it holds.
-        epochs: maximum passes over the rows.
-        l2: :math:`\\lambda` of the penalty :math:`\\frac{\\lambda}{2}\\lVert W\\rVert^2` on
-            the mean objective (module docstring).
-        context_l2: the penalty of the weights on context features other than the behavior's
-            (what makes a factor depend on robot and terrain) in place of ``l2``; ``None``:
-            ``l2``. Above ``l2`` it shrinks the model toward one that ignores the context —
-            per behavior, a fit of the library's level frequencies — so that a context is
-            trusted only as far as the examples support it.
-        true_class_weight: :math:`\\omega_1`, the weight of the rare true rows (1 of 21) relative
-            to false rows.
-        tol: ``adam``/``sgd``: converged when the epoch loss changes by less than ``tol``
-            relative to the previous epoch's, ``patience`` epochs in a row (Adam's early
-            overshoot can make one flat epoch on the way).
-        patience: see ``tol``.
-        grad_tol: ``newton``, ``lbfgs``: converged when the objective's gradient has an L2
-            norm below this; the objective is strongly convex, so its value is then within
-            ``grad_tol**2 / l2`` of the optimum (``metrics["gap_bound"]``).
-        dtype: ``float32`` or ``float64`` of the weights while training.
-        log_every: epochs between TensorBoard scalars (and the accuracy evaluation).
-        histogram_every: epochs between weight histograms.
-    """
-
-    optimizer: str = "adam"
-    lr: float = 0.005
-    momentum: float = 0.9
-    batch_size: int = 0
-    epochs: int = 1000
-    l2: float = 1e-4
-    context_l2: float | None = None
-    true_class_weight: float = 1.0
-    tol: float = 1e-4
-    patience: int = 3
-    grad_tol: float = 1e-6
-    dtype: str = "float32"
-    log_every: int = 10
-    histogram_every: int = 25
-
-    def __post_init__(self) -> None:
-        checks = {
-            "optimizer": self.optimizer in ("newton", "lbfgs", "adam", "sgd"),
-            "lr": self.lr > 0, "momentum": 0 <= self.momentum < 1,
-            "batch_size": isinstance(self.batch_size, int) and self.batch_size >= 0,
-            "epochs": isinstance(self.epochs, int) and self.epochs >= 1,
-            "l2": self.l2 >= 0, "true_class_weight": self.true_class_weight > 0,
-            "context_l2": self.context_l2 is None or self.context_l2 > 0,
-            "tol": self.tol >= 0, "grad_tol": self.grad_tol > 0,
-            "patience": isinstance(self.patience, int) and self.patience >= 1,
-            "dtype": self.dtype in ("float32", "float64"),
-            "log_every": self.log_every >= 1, "histogram_every": self.histogram_every >= 1,
-        }
-        for key, ok in checks.items():
-            if not ok:
-                raise ValueError(f"train.{key}={getattr(self, key)!r} is not valid "
-                                 f"(see dcgait.factor_graph.TrainConfig)")
-
-    @classmethod
-    def from_mapping(cls, cfg: TrainConfig | Mapping | None) -> TrainConfig:
-        """From a dict or ``DictConfig``; unknown keys are an error."""
-        if cfg is None or isinstance(cfg, TrainConfig):
-            return cfg or cls()
-        known = {f.name for f in fields(cls)}
-        unknown = set(cfg) - known
-        if unknown:
-            raise ValueError(f"train: unknown setting(s) {sorted(unknown)}; known: "
-                             f"{sorted(known)}")
-        return cls(**{k: cfg[k] for k in cfg})
-
-
-def train(model: FactorGraph, labelled_set: LabelledSet,
-          cfg: TrainConfig | Mapping | None = None, log_dir: str | Path | None = None,
-          seed: int = 0) -> tuple[FactorGraph, dict]:
-    """Fit the factor weights to a labelled set by minibatch gradient descent.
-
-    Stops at ``cfg.epochs`` or once converged (``cfg.tol``, ``cfg.patience``). Deterministic on
-    CPU for a given seed and thread count (minibatch order comes from a seeded generator).
-    The work is many small ops: on a busy machine ``torch.set_num_threads(1)`` can be several
-    times faster than more threads (``scripts/bench_train.py --threads``).
-
-    Args:
-        model: the factor graph to train in place (cast to ``cfg.dtype``).
-        labelled_set: encoded with the same feature spec as ``model``.
-        cfg: :class:`TrainConfig` or a mapping of its fields.
-        log_dir: TensorBoard directory; scalars ``train/loss``,
-            ``train/nearest_level_accuracy``, ``weights/norm_<group>``, histograms
-            ``factor/<kind>`` and the hparams. ``None`` writes nothing.
-        seed: of the minibatch order.
-
-    Returns:
-        ``(model, metrics)`` with metrics ``loss`` (last epoch's objective),
-        ``nearest_level_accuracy``, ``epochs``, ``converged`` and ``seconds``.
-    """
-    cfg = TrainConfig.from_mapping(cfg)
-    if model.spec != labelled_set.spec:
-        raise ValueError(f"train: the labelled set was encoded with {labelled_set.spec}, the "
-                         f"model has {model.spec}")
-    if cfg.context_l2 is not None and cfg.context_l2 != cfg.l2:
-        if cfg.l2 <= 0:
-            raise ValueError("train.context_l2 needs train.l2 > 0 (it scales the context "
-                             "features by sqrt(l2 / context_l2))")
-        # A penalty l2 on weights of features scaled by s is a penalty l2 / s^2 on the
-        # weights of the features themselves: train on scaled contexts, then fold s back.
-        scale = torch.full((labelled_set.contexts.shape[1],), math.sqrt(cfg.l2 / cfg.context_l2),
-                           dtype=torch.float64)
-        scale[model.spec.context_groups()["behavior"]] = 1.0
-        model, metrics = _fit(model, replace(labelled_set,
-                                             contexts=labelled_set.contexts * scale),
-                              cfg, log_dir, seed)
-        with torch.no_grad():
-            model.W.mul_(scale.to(model.W.dtype))
-        return model, metrics
-    return _fit(model, labelled_set, cfg, log_dir, seed)
-
-
-def _fit(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig,
-         log_dir: str | Path | None, seed: int) -> tuple[FactorGraph, dict]:
-    """:func:`train` on contexts as given (``cfg.context_l2`` already folded into them)."""
-    dtype = getattr(torch, cfg.dtype)
-    model.to(dtype)
-    data = _TrainingData(labelled_set, cfg.true_class_weight, dtype)
-    generator = torch.Generator().manual_seed(seed)
-    # Only W's active third (FactorGraph) ever gets a gradient; the rest is zero from
-    # initialisation and L2 keeps it there. Optimizing that third alone spares each step a
-    # gather, a fresh full-size gradient (page faults on 9 MB) and 2/3 of the optimizer's work.
-    active = torch.nn.Parameter(model._active_weights().detach().clone())
-    writer = _writer(log_dir)
-    if cfg.optimizer == "lbfgs":
-        return _train_lbfgs(model, labelled_set, cfg, data, active, writer, seed)
-    if cfg.optimizer == "newton":
-        return _train_newton(model, labelled_set, cfg, data, writer, seed)
-    # weight_decay adds l2 * W to the gradient: the penalty's gradient, without autograd.
-    if cfg.optimizer == "adam":
-        optimizer = torch.optim.Adam([active], lr=cfg.lr, weight_decay=cfg.l2, fused=True)
-    else:
-        optimizer = torch.optim.SGD([active], lr=cfg.lr, momentum=cfg.momentum,
-                                    nesterov=cfg.momentum > 0, weight_decay=cfg.l2)
-    start = time.perf_counter()
-    previous, flat, converged = math.inf, 0, False
-    for epoch in range(1, cfg.epochs + 1):
-        nll = 0.0
-        for rows in data.minibatches(cfg.batch_size, generator):
-            optimizer.zero_grad(set_to_none=True)
-            batch_nll, batch_weight = data.nll(model, active, rows)
-            batch_nll.backward()
-            optimizer.step()
-            nll += batch_nll.item() * batch_weight / data.total_weight
-        w = active.detach().flatten()
-        loss = nll + 0.5 * cfg.l2 * torch.dot(w, w).item()
-        flat = flat + 1 if abs(previous - loss) <= cfg.tol * previous < math.inf else 0
-        converged = flat >= cfg.patience
-        last = converged or epoch == cfg.epochs
-        if last or writer is not None and (epoch % cfg.log_every == 0
-                                           or epoch % cfg.histogram_every == 0):
-            model._set_active_weights(active)
-        if writer is not None and (epoch % cfg.log_every == 0 or last):
-            _log_scalars(writer, model, epoch, loss, nll,
-                         nearest_level_accuracy(model, labelled_set))
-        if writer is not None and (epoch % cfg.histogram_every == 0 or last):
-            for kind, w in model.factor_weights().items():
-                writer.add_histogram(f"factor/{kind}", w, epoch)
-        previous = loss
-        if converged:
-            break
-    seconds = time.perf_counter() - start
-    metrics = {"loss": loss, "nearest_level_accuracy": nearest_level_accuracy(model,
-               labelled_set), "epochs": epoch, "converged": converged, "seconds": seconds}
-    _close(writer, cfg, seed, metrics)
-    return model, metrics
-
-
-def _train_lbfgs(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig,
-                 data: _TrainingData, active: torch.nn.Parameter, writer, seed: int,
-                 ) -> tuple[FactorGraph, dict]:
-    """Full-batch L-BFGS on the whole objective (mean NLL + L2), ``log_every`` iterations per
-    call so that TensorBoard sees the descent; stops at ``epochs`` iterations or when the
-    gradient's norm is below ``grad_tol`` (the gradient test).
-
-    The likelihood sees only ``d = W[true] - W[false]``, and for a given ``d`` the penalty is
-    least at ``W = (-d/2, d/2)``, so the optimum is found over ``d`` alone (half the
-    variables) with the penalty ``(l2/4) ||d||^2``; it is ``l2/2``-strongly convex, which
-    bounds the gap to the optimum by ``||grad||^2 / l2``.
-    """
-    rows = torch.arange(len(data.label))
-    half = torch.nn.Parameter((active[:, :, 1:] - active[:, :, :1]).detach().clone())
-    optimizer = torch.optim.LBFGS([half], lr=cfg.lr, max_iter=cfg.log_every, history_size=10,
-                                  tolerance_grad=0.0, tolerance_change=0.0,
-                                  line_search_fn="strong_wolfe")
-
-    def weights(d: Tensor) -> Tensor:
-        return torch.cat([-0.5 * d, 0.5 * d], dim=2)
-
-    def objective() -> Tensor:
-        optimizer.zero_grad(set_to_none=True)
-        nll, _ = data.nll(model, weights(half), rows)
-        d = half.flatten()
-        loss = nll + 0.25 * cfg.l2 * torch.dot(d, d)
-        loss.backward()
-        return loss
-
-    start = time.perf_counter()
-    iterations, converged, loss, grad_norm = 0, False, math.inf, math.inf
-    while iterations < cfg.epochs:
-        before = optimizer.state[half].get("n_iter", 0)
-        optimizer.step(objective)
-        after = optimizer.state[half].get("n_iter", 0)
-        iterations += max(1, after - before)
-        loss = float(objective().detach())
-        grad_norm = float(half.grad.norm())
-        converged = grad_norm <= cfg.grad_tol
-        stalled = after == before  # the line search found no decrease: at float precision
-        if writer is not None:
-            model._set_active_weights(weights(half.detach()))
-            nll = loss - 0.25 * cfg.l2 * float(half.detach().square().sum())
-            _log_scalars(writer, model, iterations, loss, nll,
-                         nearest_level_accuracy(model, labelled_set))
-            writer.add_scalar("train/gradient_norm", grad_norm, iterations)
-        if converged or stalled:
-            break
-    model._set_active_weights(weights(half.detach()))
-    return _at_optimum(model, labelled_set, cfg, writer, seed, loss, iterations, converged,
-                       grad_norm, time.perf_counter() - start)
-
-
-def _at_optimum(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig, writer,
-                seed: int, loss: float, iterations: int, converged: bool, grad_norm: float,
-                seconds: float) -> tuple[FactorGraph, dict]:
-    """The closing histograms, hparams and metrics of the gradient-tested trainers."""
-    if writer is not None:
-        for kind, w in model.factor_weights().items():
-            writer.add_histogram(f"factor/{kind}", w, iterations)
-    metrics = {"loss": loss, "nearest_level_accuracy": nearest_level_accuracy(model,
-               labelled_set), "epochs": iterations, "converged": converged,
-               "seconds": seconds, "gradient_norm": grad_norm,
-               "gap_bound": grad_norm ** 2 / cfg.l2 if cfg.l2 > 0 else math.inf}
-    _close(writer, cfg, seed, metrics)
-    return model, metrics
-
-
-#: the most (distinct context x level) rows per parameter ``newton`` solves for: it holds
-#: 48 such square systems in float64 (48 x 1,500^2 x 8 B = 860 MB)
-NEWTON_MAX_ROWS = 1500
-
-
-def _train_newton(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig,
-                  data: _TrainingData, writer, seed: int) -> tuple[FactorGraph, dict]:
-    """Newton's method on the objective over ``d = W[true] - W[false]`` (see
-    :func:`_train_lbfgs`), in float64, all 48 parameters at once.
-
-    Per parameter the margins are linear in ``d[p]`` (``V' x C``) through the product
-    features ``g[p, l] (x) x_i`` of a row's level and context, and the penalty is
-    ``(l2/4) ||d||^2``, so the optimum lies in the span of the rows' features (the
-    representer theorem): ``d[p] = sum_{i,l} alpha[p, i, l] g[p, l] (x) x_i`` with one
-    ``alpha`` per distinct (context, level) — 19 x 21 = 399 numbers per parameter for the
-    paper's library instead of 60 x 132. The Gram matrix of the product features is the
-    elementwise product of the level and context Gram matrices, and the Newton system
-    ``(D K + l2/2 I) delta = r`` is ``n x n``; a backtracking (Armijo) step per parameter keeps
-    every step a descent. Converged when the gradient's L2 norm (``sqrt(r' K r)``) is below
-    ``grad_tol``, which bounds the gap to the optimum by ``grad_tol**2 / l2``.
-    """
-    if cfg.l2 <= 0:
-        raise ValueError("train.optimizer=newton needs train.l2 > 0 (the objective is then "
-                         "strongly convex); use lbfgs or adam for l2 = 0")
-    f64 = torch.float64
-    x = data.contexts.to(f64)  # E x C
-    g = model._active_values.to(f64)  # 48 x L x V'
-    contexts, levels = x.shape[0], g.shape[1]
-    n = contexts * levels
-    if n > NEWTON_MAX_ROWS:
-        raise ValueError(f"train.optimizer=newton: {contexts} contexts x {levels} levels = "
-                         f"{n} rows per parameter, more than the {NEWTON_MAX_ROWS} it solves "
-                         f"for; use train.optimizer=lbfgs for a library this large")
-    # true and false weight of every (parameter, context, level), over the objective's total
-    index = (data.parameter * contexts + data.context) * levels + data.level
-    weight = data.row_weight.to(f64) / data.total_weight
-    zeros = torch.zeros(NUM_PARAMS * n, dtype=f64)
-    w_true = zeros.index_add(0, index, weight * (data.label == 1)).reshape(NUM_PARAMS, n)
-    w_false = zeros.index_add(0, index, weight * (data.label == 0)).reshape(NUM_PARAMS, n)
-    gram = (torch.bmm(g, g.transpose(1, 2))[:, None, :, None, :]
-            * (x @ x.T)[None, :, None, :, None]).reshape(NUM_PARAMS, n, n)
-    mu = 0.5 * cfg.l2
-
-    def objective(alpha: Tensor, margin: Tensor) -> Tensor:
-        """Per parameter: weighted NLL + (l2/4) ||d[p]||^2, ``48``."""
-        return ((w_true * F.softplus(-margin) + w_false * F.softplus(margin)).sum(1)
-                + 0.5 * mu * (alpha * margin).sum(1))
-
-    start = time.perf_counter()
-    alpha = torch.zeros(NUM_PARAMS, n, dtype=f64)
-    margin = torch.zeros(NUM_PARAMS, n, dtype=f64)
-    value = objective(alpha, margin)
-    iterations, converged, grad_norm = 0, False, math.inf
-    while True:
-        p_true = torch.sigmoid(margin)
-        r = w_false * p_true - w_true * (1 - p_true) + mu * alpha
-        kr = torch.bmm(gram, r[:, :, None])[:, :, 0]
-        grad_norm = float((r * kr).sum().clamp_min(0).sqrt())
-        if writer is not None:
-            _log_newton(writer, model, labelled_set, alpha, g, x, float(value.sum()), mu,
-                        iterations, grad_norm)
-        converged = grad_norm <= cfg.grad_tol
-        if converged or iterations >= cfg.epochs:
-            break
-        system = gram * ((w_true + w_false) * p_true * (1 - p_true))[:, :, None]
-        system.diagonal(dim1=1, dim2=2).add_(mu)
-        delta = torch.linalg.solve(system, r)
-        step_margin = torch.bmm(gram, delta[:, :, None])[:, :, 0]
-        slope = (r * step_margin).sum(1)  # -(directional derivative) along -delta
-        t = torch.ones(NUM_PARAMS, dtype=f64)
-        for _ in range(40):
-            trial = objective(alpha - t[:, None] * delta, margin - t[:, None] * step_margin)
-            ok = (trial <= value - 1e-4 * t * slope) | (slope <= 0)
-            if bool(ok.all()):
-                break
-            t = torch.where(ok, t, 0.5 * t)
-        alpha = alpha - t[:, None] * delta
-        margin = margin - t[:, None] * step_margin
-        value = objective(alpha, margin)
-        iterations += 1
-    _set_from_span(model, alpha, g, x)
-    return _at_optimum(model, labelled_set, cfg, writer, seed, float(value.sum()), iterations,
-                       converged, grad_norm, time.perf_counter() - start)
-
-
-def _set_from_span(model: FactorGraph, alpha: Tensor, g: Tensor, x: Tensor) -> Tensor:
-    """Set the model's weights from span coefficients ``alpha`` (``48 x E*L``) of the value
-    features ``g`` (``48 x L x V'``) and contexts ``x`` (``E x C``); returns ``d``."""
-    d = torch.einsum("pil,plv,ic->pvc", alpha.reshape(NUM_PARAMS, x.shape[0], g.shape[1]), g, x)
-    model._set_active_weights(torch.stack([-0.5 * d, 0.5 * d], dim=2).to(model.W.dtype))
-    return d
-
-
-def _log_newton(writer, model: FactorGraph, labelled_set: LabelledSet, alpha: Tensor,
-                g: Tensor, x: Tensor, loss: float, mu: float, iteration: int,
-                grad_norm: float) -> None:
-    """TensorBoard scalars of one Newton iteration (the weights set from ``alpha``)."""
-    d = _set_from_span(model, alpha, g, x)
-    nll = loss - 0.5 * mu * float(d.square().sum())
-    _log_scalars(writer, model, iteration, loss, nll,
-                 nearest_level_accuracy(model, labelled_set))
-    writer.add_scalar("train/gradient_norm", grad_norm, iteration)
-
-
-def _close(writer, cfg: TrainConfig, seed: int, metrics: dict) -> None:
-    if writer is None:
-        return
-    hparams = {k: v for k, v in asdict(cfg).items() if v is not None} | {"seed": seed}
-    writer.add_hparams(hparams, {"hparam/loss": metrics["loss"], "hparam/nearest_level_accuracy":
-                                 metrics["nearest_level_accuracy"]}, run_name=".")
-    writer.close()
-
-
-class _TrainingData:
-    """The labelled rows as tensors of the training dtype, with per-context row ranges."""
-
-    def __init__(self, labelled_set: LabelledSet, true_class_weight: float,
-                 dtype: torch.dtype) -> None:
-        self.contexts = labelled_set.contexts.to(dtype)
-        self.context, self.parameter = labelled_set.context, labelled_set.parameter
-        self.level, self.label = labelled_set.level, labelled_set.label
-        # -log p(phi = y) = softplus(sign * (s_true - s_false)), sign = -1 for y = true.
-        self.sign = (1 - 2 * self.label).to(dtype)
-        class_weight = torch.where(self.label == 1, true_class_weight, 1.0)
-        self.row_weight = (labelled_set.weight * class_weight).to(dtype)
-        self.total_weight = self.row_weight.sum().item()
-        # Rows are sorted by context (LabelledSet), so each context owns one slice.
-        counts = torch.bincount(self.context, minlength=len(self.contexts))
-        self.bounds = torch.cat([torch.zeros(1, dtype=torch.long), counts.cumsum(0)])
-
-    def minibatches(self, batch_size: int, generator: torch.Generator):
-        """Row-index tensors, contexts in a random order, ``batch_size`` rows each."""
-        order = torch.randperm(len(self.contexts), generator=generator)
-        rows = torch.cat([torch.arange(self.bounds[c], self.bounds[c + 1]) for c in order])
-        yield from rows.split(batch_size or len(rows))
-
-    def nll(self, model: FactorGraph, active: Tensor, rows: Tensor) -> tuple[Tensor, float]:
-        """Weighted mean negative log-likelihood of some rows under the active weights, and
-        the rows' total weight."""
-        # Minibatches hold runs of rows per context (minibatches()), so no sort is needed.
-        present, where = torch.unique_consecutive(self.context[rows], return_inverse=True)
-        margin = model._log_odds(active, self.contexts[present])
-        if margin.requires_grad:
-            margin.register_hook(_flush_subnormal)
-        nll = F.softplus(self.sign[rows] * margin[where, self.parameter[rows], self.level[rows]])
-        weight = self.row_weight[rows]
-        total = weight.sum()
-        return (weight * nll).sum() / total, total.item()
-
-
-def _flush_subnormal(grad: Tensor) -> Tensor:
-    """Zero the gradients of rows the model is already sure of (|grad| ~ e^-90, subnormal):
-    subnormal operands make the backward matrix products several times slower on CPU."""
-    return grad.masked_fill(grad.abs() < torch.finfo(grad.dtype).tiny, 0.0)
-
-
-@torch.no_grad()
-def nearest_level_accuracy(model: FactorGraph, labelled_set: LabelledSet) -> float:
-    """Fraction of (example, parameter) whose most likely level is the labelled one,
-    weighted by how many library examples each merged example stands for."""
-    log_p = model.log_p_true(labelled_set.contexts.to(model.W.dtype))
-    best = log_p[labelled_set.example_context].argmax(dim=-1)
-    hits = (best == labelled_set.example_levels).to(torch.float64).mean(dim=1)
-    weight = labelled_set.example_weight
-    return float((hits * weight).sum() / weight.sum())
-
-
-def marginal_table(library: BehaviorLibrary | list[Example],
-                   discretization: Discretization) -> Tensor:
-    """The context-free model: each parameter's level frequencies in the library (add-one
-    smoothed), as a ``48 x L`` log-probability table for :func:`dcgait.search.beam_search`;
-    its argmax (ties: the lowest level) is every parameter's most common level."""
-    levels = discretization.to_levels(torch.stack([ex.params_tensor() for ex in library]))
-    counts = torch.stack([torch.bincount(levels[:, j], minlength=discretization.levels)
-                          for j in range(levels.shape[1])]).double() + 1.0
-    return (counts / counts.sum(dim=1, keepdim=True)).log()
-
-
-def context_key(example: Example) -> tuple:
-    """What the model sees of an example: behavior, robot (lengths and faults) and height."""
-    robot = {k: v for k, v in example.morphology.to_dict().items() if k != "name"}
-    return example.behavior, json.dumps(robot, sort_keys=True), round(example.obstacle_height, 9)
-
-
-def split_contexts(library: BehaviorLibrary | list[Example], seed: int = 0,
-                   ) -> tuple[list[tuple], list[tuple]]:
-    """The library's contexts (:func:`context_key`) in two seeded halves: *validation*
-    contexts, on which every design is chosen (the regularization, the proposer), and *test*
-    contexts, looked at once with the chosen design. Validation gets the larger half; each
-    half keeps library order."""
-    keys = list(dict.fromkeys(context_key(e) for e in library))
-    order = torch.randperm(len(keys), generator=torch.Generator().manual_seed(seed)).tolist()
-    chosen = set(order[:(len(keys) + 1) // 2])
-    return ([k for i, k in enumerate(keys) if i in chosen],
-            [k for i, k in enumerate(keys) if i not in chosen])
-
-
-def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
-                  discretization: Discretization, cfg: TrainConfig | Mapping | None = None,
-                  seed: int = 0, by: str = "example", contexts: list[tuple] | None = None,
-                  ) -> dict:
-    """Hold out each example (or each context with all its examples), train on the rest and
-    score the held-out gaits' nearest levels — beside the context-free predictor that
-    answers every parameter's most common level among the training examples (ties: the
-    lowest level), which a model must beat to have learned anything from the context, and
-    retrieval, which answers the nearest training context's gait
-    (:func:`dcgait.features.retrieve`).
-
-    Args:
-        by: ``"example"`` (one GA run out at a time) or ``"context"`` (every example of
-            the same behavior, robot and height out at once, :func:`context_key`).
-        contexts: hold out only the examples of these contexts (e.g. one half of
-            :func:`split_contexts`); the rest of the library always trains.
-
-    Returns:
-        ``accuracy``, ``context_free`` and ``retrieval`` (mean held-out nearest-level
-        accuracies) and ``per_example`` (``{id: (model, context-free, retrieval)}``).
-    """
-    if by not in ("example", "context"):
-        raise ValueError(f"leave_one_out: by={by!r}, choose 'example' or 'context'")
-    examples = list(library.examples if isinstance(library, BehaviorLibrary) else library)
-    key = (lambda e: e.id) if by == "example" else context_key
-    groups = list(dict.fromkeys(key(e) for e in examples if contexts is None
-                                or context_key(e) in contexts))
-    if len(dict.fromkeys(key(e) for e in examples)) < 2:
-        raise ValueError(f"leave_one_out: needs at least two {by}s")
-    if not groups:
-        raise ValueError("leave_one_out: none of the given contexts is in the library")
-    per_example = {}
-    for group in groups:
-        held_out = [e for e in examples if key(e) == group]
-        rest = [e for e in examples if key(e) != group]
-        model, _ = train(FactorGraph(spec), LabelledSet.from_library(rest, spec, discretization),
-                         cfg, seed=seed)
-        common = marginal_table(rest, discretization).argmax(dim=1)
-        first = held_out[0]
-        nearest = discretization.to_levels(retrieve(rest, spec, first.morphology,
-                                                    first.obstacle_height, 1, first.behavior)[0])
-        for example in held_out:
-            test = LabelledSet.from_library([example], spec, discretization)
-            truth = discretization.to_levels(example.params_tensor())
-            per_example[example.id] = (nearest_level_accuracy(model, test),
-                                       float((truth == common).double().mean()),
-                                       float((truth == nearest).double().mean()))
-    n = len(per_example)
-    return {"accuracy": sum(m for m, _, _ in per_example.values()) / n,
-            "context_free": sum(c for _, c, _ in per_example.values()) / n,
-            "retrieval": sum(r for _, _, r in per_example.values()) / n,
-            "per_example": per_example}
-
-
-def save_checkpoint(path: str | Path, model: FactorGraph, discretization: Discretization,
-                    provenance: dict) -> Path:
+def save_checkpoint(path: str | Path, model: FactorGraph, provenance: dict) -> Path:
     """Write ``{state_dict, spec, discretization, provenance}`` atomically (temp + rename).
 
     Args:
@@ -775,12 +311,12 @@ def save_checkpoint(path: str | Path, model: FactorGraph, discretization: Discre
     path.parent.mkdir(parents=True, exist_ok=True)
     payload = {"format": CHECKPOINT_FORMAT, "version": CHECKPOINT_VERSION,
                "state_dict": model.state_dict(), "spec": model.spec.to_dict(),
-               "discretization": discretization.to_dict(), "provenance": provenance}
+               "discretization": model.discretization.to_dict(), "provenance": provenance}
     return atomic_write(path, lambda f: torch.save(payload, f))
 
 
 def load_checkpoint(path: str | Path, spec: FeatureSpec | None = None,
-                    ) -> tuple[FactorGraph, Discretization, dict]:
+                    ) -> tuple[FactorGraph, dict]:
     """Read a :func:`save_checkpoint` file (``torch.load(weights_only=True)``).
 
     Args:
@@ -789,7 +325,8 @@ def load_checkpoint(path: str | Path, spec: FeatureSpec | None = None,
             other features is an error.
 
     Returns:
-        ``(model, discretization, provenance)``; the model in the stored dtype.
+        ``(model, provenance)``; the model in the stored dtype, its levels
+        :attr:`FactorGraph.discretization`.
 
     Raises:
         CheckpointError: one line, when the file is missing or not a dcgait checkpoint, or
@@ -834,22 +371,4 @@ def load_checkpoint(path: str | Path, spec: FeatureSpec | None = None,
         raise CheckpointError(f"checkpoint {path}: its value-feature table differs from what "
                               f"this code computes for its features; {retrain}")
     model.load_state_dict(state)
-    provenance = payload.get("provenance", {})
-    return model, discretization, provenance
-
-
-def _writer(log_dir: str | Path | None):
-    if log_dir is None:
-        return None
-    from torch.utils.tensorboard import SummaryWriter
-
-    return SummaryWriter(log_dir=str(log_dir))
-
-
-def _log_scalars(writer, model: FactorGraph, epoch: int, loss: float, nll: float,
-                 accuracy: float) -> None:
-    writer.add_scalar("train/loss", loss, epoch)
-    writer.add_scalar("train/nll", nll, epoch)
-    writer.add_scalar("train/nearest_level_accuracy", accuracy, epoch)
-    for name, norm in model.weight_norms().items():
-        writer.add_scalar(f"weights/norm_{name}", norm, epoch)
+    return model, payload.get("provenance", {})

@@ -1,4 +1,4 @@
-r"""Discretization, the four feature groups of the factor graph, and the labelled dataset.
+r"""Discretization and the four feature groups of the factor graph.
 
 Each factor of the graph (eqs. 7–8) scores one correspondence :math:`\phi_i` between a CPG
 parameter :math:`p_i` at one of its 21 discrete levels and the context — behavior
@@ -19,14 +19,13 @@ so the weight space has :math:`2 \cdot V \cdot P \cdot C` entries — 2 x 180 x 
 2,280,960 for the paper's features (``conf/features/paper.yaml``). The factor graph never
 forms these product vectors; it keeps the groups apart (:mod:`dcgait.factor_graph`).
 
-Labelling (Sec. IV): for each example of the behavior library and each parameter, the level
-nearest to the GA's value is a "true" correspondence and the other 20 are "false".
+The labelled correspondences of a library are :class:`dcgait.training.LabelledSet`.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import torch
@@ -34,18 +33,9 @@ from torch import Tensor
 
 from ._checks import is_int
 from .cpg import NUM_PARAMS, PARAM_RANGES, param_kinds, param_names
-from .library import BEHAVIORS, MAX_OBSTACLE_HEIGHT, BehaviorLibrary, Example
-from .robot import (
-    LEG_FEATURE_NAMES,
-    LEG_NAMES,
-    LINKS,
-    MAX_LENGTH,
-    MIN_LENGTH,
-    NUM_JOINTS,
-    NUM_LEGS,
-    Morphology,
-    analytic_leg_features,
-)
+from .kinematics import LEG_FEATURE_NAMES, analytic_leg_features
+from .library import BEHAVIORS, MAX_OBSTACLE_HEIGHT, Example
+from .robot import LEG_NAMES, LINKS, MAX_LENGTH, MIN_LENGTH, NUM_JOINTS, NUM_LEGS, Morphology
 
 KINDS: tuple[str, ...] = tuple(PARAM_RANGES)
 GROUPS: tuple[str, ...] = ("correspondence", "value", "parameter", "context")
@@ -158,6 +148,29 @@ class Feature:
     description: str
 
 
+@dataclass(frozen=True)
+class ThresholdFamily:
+    """The context features that test one quantity against its thresholds: as the quantity
+    grows (a torque fraction: as it falls) they come true in ``features``' order, so those
+    that hold are a prefix of it (:meth:`FeatureSpec.threshold_families`).
+
+    Attributes:
+        quantity: a leg-feature column (``coxa``, ``femur``, ``tibia``, ``reach``,
+            ``extent``; ``depth``: the shortest tibia's, one family over every leg),
+            ``obstacle_height``, or a damage test (``torque``, ``locked_angle``).
+        part: the leg (leg columns but depth) or the joint (damage tests) it tests; -1 for
+            the whole robot.
+        thresholds: in the order their tests come true.
+        features: the context-feature indices in that order, one tuple per copy of the tests
+            (depth: one per leg, each leg's depth being the same quantity).
+    """
+
+    quantity: str
+    part: int
+    thresholds: tuple[float, ...]
+    features: tuple[tuple[int, ...], ...]
+
+
 class FeatureSpec:
     """The four feature groups whose Cartesian product is the factor graph's weight space.
 
@@ -171,7 +184,7 @@ class FeatureSpec:
         context:
           behaviors: [walk]           # one-hot; with one behavior it is the bias
           obstacle_height: [0.005, ...]   # "obstacle_height >= t" (metres)
-          leg:                        # per leg, on dcgait.robot.analytic_leg_features
+          leg:                        # per leg, on dcgait.kinematics.analytic_leg_features
             coxa: [0.0625, ...]       # "<leg> coxa >= t" (metres)
             ...
           damage:                     # optional; per joint, on Morphology.actuation()
@@ -300,6 +313,38 @@ class FeatureSpec:
             offset += len(thresholds)
         return groups
 
+    def threshold_families(self) -> list[ThresholdFamily]:
+        """Every context feature but the behavior's by the quantity it tests, for a scorer
+        that bins each quantity once instead of testing each threshold: the leg columns'
+        families (per column in spec order, leg by leg), the obstacle height's, then per
+        damage test its families joint by joint. A quantity without thresholds has none."""
+        groups = self.context_groups()
+
+        def family(quantity: str, part: int, thresholds, indices: list[list[int]],
+                   falling: bool = False) -> ThresholdFamily:
+            order = sorted(range(len(thresholds)), key=lambda i: thresholds[i], reverse=falling)
+            return ThresholdFamily(quantity, part, tuple(thresholds[i] for i in order),
+                                   tuple(tuple(copy[i] for i in order) for copy in indices))
+
+        def per(copies: int, indices: list[int], size: int) -> list[list[int]]:
+            return [indices[c * size:(c + 1) * size] for c in range(copies)]
+
+        families = []
+        for column, tests in self.leg_thresholds.items():
+            legs = per(NUM_LEGS, groups.get(f"leg_{column}", []), len(tests))
+            if tests and column == "depth":
+                families.append(family(column, -1, tests, legs))
+            elif tests:
+                families += [family(column, leg, tests, [legs[leg]]) for leg in range(NUM_LEGS)]
+        if self.obstacle_heights:
+            families.append(family("obstacle_height", -1, self.obstacle_heights,
+                                   [groups["obstacle_height"]]))
+        for test, tests in self.damage_thresholds.items():
+            joints = per(NUM_JOINTS, groups.get(f"damage_{test}", []), len(tests))
+            families += [family(test, joint, tests, [joints[joint]], falling=test == "torque")
+                         for joint in range(NUM_JOINTS if tests else 0)]
+        return families
+
     def encoder(self) -> ContextEncoder:
         """A fresh :class:`ContextEncoder` (TorchScript-able) computing this spec's ``C``
         context features."""
@@ -392,7 +437,7 @@ class ContextEncoder(torch.nn.Module):
     Args:
         num_behaviors: size of the behavior one-hot.
         height_thresholds: ``H`` obstacle-height thresholds (metres).
-        leg_columns: ``T`` columns of :func:`~dcgait.robot.analytic_leg_features`.
+        leg_columns: ``T`` columns of :func:`~dcgait.kinematics.analytic_leg_features`.
         leg_thresholds: ``T`` thresholds on those columns (metres), applied to every leg.
         torque_thresholds: ``Q`` thresholds on each joint's torque fraction (may be empty).
         locked_thresholds: ``A`` thresholds on each locked joint's angle, rad (may be empty).
@@ -448,104 +493,6 @@ class ContextEncoder(torch.nn.Module):
         damage = torch.cat([weak, locked], dim=2)
         return torch.cat([onehot, height, leg.flatten(1), damage.flatten(1)],
                          dim=1).to(lengths.dtype)
-
-
-@dataclass
-class LabelledSet:
-    """Labelled correspondences of a behavior library, stored compactly.
-
-    Each example yields ``48 x levels`` rows ``(context, parameter, level, label)``, label 1
-    (true) at the parameter's nearest level and 0 elsewhere. Contexts are stored once
-    (``E x C``). Examples with the same context *and* the same levels are merged into one
-    with ``weight`` = their count, so the training objective equals that of the unmerged data
-    (h2sl drops such duplicates instead, which would let the library's sampling of contexts
-    decide nothing). Rows are sorted by context.
-
-    Attributes:
-        spec: the features the contexts were encoded with.
-        contexts: ``E x C`` unique context feature vectors (float64, 0/1).
-        example_context: ``G`` long, the context of each merged example.
-        example_levels: ``G x 48`` long, its true levels.
-        example_weight: ``G`` float64, how many library examples it stands for (the sum of
-            their weights).
-        example_ids: ``G`` tuples of the library ids merged into each.
-        context, parameter, level, label: ``R`` long, ``R = G * 48 * levels``.
-        weight: ``R`` float64, the row's example weight.
-    """
-
-    spec: FeatureSpec
-    contexts: Tensor
-    example_context: Tensor
-    example_levels: Tensor
-    example_weight: Tensor
-    example_ids: list[tuple[str, ...]]
-    context: Tensor
-    parameter: Tensor
-    level: Tensor
-    label: Tensor
-    weight: Tensor
-
-    def __len__(self) -> int:
-        return self.context.numel()
-
-    @classmethod
-    def from_library(cls, library: BehaviorLibrary | Iterable[Example], spec: FeatureSpec,
-                     discretization: Discretization,
-                     weights: Iterable[float] | None = None) -> LabelledSet:
-        """Discretize and label every example.
-
-        Args:
-            weights: one positive weight per example (default 1): how much its rows count
-                in the objective, e.g. more for gaits found with a larger GA budget.
-
-        Raises:
-            ValueError: no examples, a discretization whose level count differs from the
-                spec's, or an example outside the spec's domain.
-        """
-        examples = list(library.examples if isinstance(library, BehaviorLibrary) else library)
-        if not examples:
-            raise ValueError("labelled set: the library has no examples")
-        if discretization.levels != spec.levels:
-            raise ValueError(f"labelled set: discretization has {discretization.levels} levels "
-                             f"but the feature spec expects {spec.levels}")
-        weights = [1.0] * len(examples) if weights is None else [float(w) for w in weights]
-        if len(weights) != len(examples) or not all(math.isfinite(w) and w > 0
-                                                    for w in weights):
-            raise ValueError(f"labelled set: expected {len(examples)} positive example "
-                             f"weights, got {weights!r:.80}")
-        contexts: dict[tuple, int] = {}
-        merged: dict[tuple, list[str]] = {}
-        mass: dict[tuple, float] = {}
-        for ex, w in zip(examples, weights):
-            try:
-                x = spec.example_context(ex)
-            except ValueError as e:
-                raise ValueError(f"labelled set: example {ex.id}: {e}") from None
-            c = contexts.setdefault(tuple(x.tolist()), len(contexts))
-            levels = tuple(discretization.to_levels(ex.params_tensor()).tolist())
-            merged.setdefault((c, levels), []).append(ex.id)
-            mass[(c, levels)] = mass.get((c, levels), 0.0) + w
-        # Sorting by context keeps each context's rows contiguous for minibatching.
-        keys = sorted(merged, key=lambda k: k[0])
-        example_context = torch.tensor([c for c, _ in keys])
-        example_levels = torch.tensor([lv for _, lv in keys])
-        example_weight = torch.tensor([mass[k] for k in keys], dtype=torch.float64)
-        g, p, l = torch.meshgrid(torch.arange(len(keys)), torch.arange(NUM_PARAMS),
-                                 torch.arange(spec.levels), indexing="ij")
-        g, p, l = g.flatten(), p.flatten(), l.flatten()
-        return cls(
-            spec=spec,
-            contexts=torch.tensor(list(contexts), dtype=torch.float64),
-            example_context=example_context,
-            example_levels=example_levels,
-            example_weight=example_weight,
-            example_ids=[tuple(merged[k]) for k in keys],
-            context=example_context[g],
-            parameter=p,
-            level=l,
-            label=(example_levels[g, p] == l).long(),
-            weight=example_weight[g],
-        )
 
 
 def _validate_lengths(morphology: Morphology | Tensor) -> Tensor:
@@ -645,26 +592,3 @@ def _thresholds(where: str, values) -> list[float]:
             raise ValueError(f"{where}: {t!r} is not a finite number (metres)")
         out.append(float(t))
     return out
-
-
-def retrieve(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology, height: float,
-             n: int, behavior: str = "walk") -> torch.Tensor:
-    """Nearest-neighbour retrieval: the library gaits of the contexts nearest to the query,
-    ``n x 48`` (fewer if the library is smaller), nearest first (:func:`nearest_examples`)."""
-    return torch.stack([ex.params_tensor()
-                        for ex in nearest_examples(library, spec, robot, height, n, behavior)])
-
-
-def nearest_examples(library: BehaviorLibrary, spec: FeatureSpec, robot: Morphology,
-                     height: float, n: int, behavior: str = "walk") -> list[Example]:
-    """The ``n`` library examples of the contexts nearest to the query (fewer if the library
-    is smaller), nearest first.
-
-    The distance is the model's own: the number of the spec's boolean context features
-    (behavior, height thresholds, leg-geometry thresholds, damage) on which the two contexts
-    differ; ties go to the nearer obstacle height, then to the better-rewarded gait.
-    """
-    query = spec.context_features(robot, height, behavior)
-    return sorted(library, key=lambda ex: (
-        int((spec.context_features(ex.morphology, ex.obstacle_height, ex.behavior) != query)
-            .sum()), abs(ex.obstacle_height - height), -ex.reward))[:n]

@@ -3,7 +3,7 @@
 The paper verifies the factor graph's ``width`` beams on 8 rollouts each and keeps the best
 median. A model whose beams fail in a context (a flat table, one broken gait eight times)
 then answers worse than re-using the library, so the default proposal set puts the library's
-nearest gaits (:func:`dcgait.features.nearest_examples`, the retrieval baseline) beside the
+nearest gaits (:func:`dcgait.baselines.nearest_examples`, the retrieval baseline) beside the
 beams; rollouts, not the model, decide between them. Every proposal carries where it came
 from.
 
@@ -36,8 +36,7 @@ import torch
 from torch import Tensor
 
 from ._checks import is_int
-from .features import nearest_examples
-from .search import infer_candidates
+from .baselines import nearest_examples
 from .seeds import SeedPlan
 from .verify import SCREEN_KEYS, check_screen_budget, screen, verify
 
@@ -155,13 +154,12 @@ class Proposal:
     provenance: dict
 
 
-def propose(model, discretization, library, robot, obstacle_height: float, behavior: str,
+def propose(model, library, robot, obstacle_height: float, behavior: str,
             plan: ProposalPlan) -> list[Proposal]:
     """The plan's proposals for one context: beams, library gaits, draws, in that order.
 
     Args:
-        model: the factor graph (its ``spec`` gives the features).
-        discretization: the model's levels.
+        model: the :class:`~dcgait.factor_graph.FactorGraph` (its features and levels).
         library: the :class:`~dcgait.library.BehaviorLibrary` retrieval proposes from.
         robot: the :class:`~dcgait.robot.Morphology` (with its faults).
         obstacle_height: metres.
@@ -170,9 +168,8 @@ def propose(model, discretization, library, robot, obstacle_height: float, behav
         ``width + min(retrieved, len(library)) + draws`` proposals.
     """
     model_count = plan.width + plan.draws
-    levels, params, loglik = infer_candidates(
-        model, model.spec, discretization, robot, obstacle_height, behavior, plan.width,
-        model_count, torch.Generator().manual_seed(plan.seed))
+    levels, params, loglik = model.candidates(robot, obstacle_height, behavior, plan.width,
+                                              model_count, torch.Generator().manual_seed(plan.seed))
     ours = [Proposal("beam" if i < plan.width else "draw",
                      f"model beam {i}" if i < plan.width else f"model draw {i - plan.width}",
                      params[i], levels[i], float(loglik[i]),

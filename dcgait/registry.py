@@ -9,12 +9,13 @@ into the user's dcgait folder (:func:`user_home`), never into the installed pack
 from __future__ import annotations
 
 import os
-import subprocess
 import sys
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 
 import torch
+from omegaconf import OmegaConf
 
 from .library import (
     ADAPTED_LIBRARY,
@@ -25,7 +26,16 @@ from .library import (
 )
 from .provenance import file_sha256
 
-__all__ = ["DEFAULT_MODEL", "EXPANDED_MODEL", "expanded_model", "stale", "user_home"]
+__all__ = ["DATA", "DEFAULT_MODEL", "EXPANDED_MODEL", "compose", "expanded_model", "stale",
+           "user_home"]
+
+#: The shipped data folder: ``${data:library.json}`` in a config is its file, wherever the job
+#: is run from.
+DATA = Path(__file__).resolve().parent / "data"
+OmegaConf.register_new_resolver("data", lambda name: str(DATA / name), replace=True)
+#: The jobs' configs.
+CONF = Path(__file__).resolve().parent / "conf"
+
 
 def user_home() -> Path:
     """Where dcgait keeps what it trains or builds on first use: ``$DCGAIT_HOME``, else
@@ -35,7 +45,7 @@ def user_home() -> Path:
 
 #: The models: the shipped one (the paper's library and features) and the expanded one (the
 #: paper's and the expanded library, damage features; conf/train_expanded.yaml).
-DEFAULT_MODEL = Path(__file__).resolve().parent / "data" / "model.pt"
+DEFAULT_MODEL = DATA / "model.pt"
 EXPANDED_MODEL = user_home() / "model_expanded.pt"
 
 
@@ -43,8 +53,10 @@ def expanded_model(path, *overrides: str):
     """The expanded model's checkpoint at ``path``, trained first if it is missing or stale.
 
     The expanded model is not shipped (25 MB of weights the shipped libraries reproduce
-    bit for bit in ~10 s): the first job that needs it runs ``dcgait train --config-name
-    train_expanded`` (with ``overrides``) and moves its ``model.pt`` to ``path`` atomically.
+    bit for bit in ~10 s): the first job that needs it trains it as ``dcgait train
+    --config-name train_expanded`` (with ``overrides``) would, in this process
+    (:func:`dcgait.training.train_from_config`), and moves its ``model.pt`` to ``path``
+    atomically.
     A checkpoint is stale when a library file it recorded (``library_sha256``) has changed
     or, without ``overrides``, when it did not learn from every shipped library — so an old
     model never outlives the data it was trained on.
@@ -68,14 +80,57 @@ def expanded_model(path, *overrides: str):
               file=sys.stderr)
     path.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(dir=path.parent) as run:
-        train = [sys.executable, "-m", "dcgait.jobs.train", "--config-name", "train_expanded",
-                 f"hydra.run.dir={run}", *overrides]
-        done = subprocess.run(train, capture_output=True, text=True)
-        if done.returncode != 0:
-            raise ValueError(f"training the expanded model failed: "
-                             f"{done.stderr.strip().splitlines()[-1:]}")
-        os.replace(Path(run) / "model.pt", path)
+        os.replace(_train_expanded(overrides, run), path)
     return path
+
+
+def _train_expanded(overrides: Sequence[str], out: str) -> Path:
+    """:func:`~dcgait.training.train_from_config` of ``train_expanded`` with ``overrides`` on
+    the config's ``torch_threads`` (training is many small ops, fastest on one thread), the
+    caller's thread count restored after."""
+    from .training import train_from_config
+
+    threads = torch.get_num_threads()
+    try:
+        config = compose("train_expanded", overrides)
+        torch.set_num_threads(config.get("torch_threads") or threads)
+        return train_from_config(config, out)[0]
+    except (ValueError, FileNotFoundError, KeyError) as e:
+        raise ValueError(f"training the expanded model failed: {e}") from None
+    finally:
+        torch.set_num_threads(threads)
+
+
+def compose(config_name: str, overrides: Sequence[str] = ()) -> dict:
+    """A job's config (``dcgait/conf/<config_name>.yaml`` with Hydra ``overrides``) resolved to
+    plain data, as the job sees its own (``${hydra:runtime.cwd}`` the working directory); also
+    inside a running Hydra app, whose global state is put back after.
+
+    Raises:
+        ValueError: one line, for an override that does not compose.
+    """
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.errors import HydraException
+    from omegaconf import open_dict
+    from omegaconf.errors import OmegaConfBaseException
+
+    running, running_config = GlobalHydra.instance().hydra, HydraConfig.instance().cfg
+    GlobalHydra.instance().clear()
+    try:
+        with initialize_config_dir(str(CONF), version_base=None):
+            cfg = hydra_compose(config_name, list(overrides), return_hydra_config=True)
+        HydraConfig.instance().set_config(cfg)  # what ${hydra:...} reads
+        with open_dict(cfg):
+            del cfg["hydra"]
+        return OmegaConf.to_container(cfg, resolve=True)
+    except (HydraException, OmegaConfBaseException) as e:
+        raise ValueError(f"{config_name}: {str(e).strip().splitlines()[0]}") from None
+    finally:
+        GlobalHydra.instance().hydra = running
+        HydraConfig.instance().cfg = running_config
 
 
 def stale(path, expect_shipped: bool) -> str | None:

@@ -85,8 +85,8 @@ from torch import Tensor, nn
 
 from ._checks import is_int
 
-__all__ = ["BeamSearch", "beam_search", "infer_beams", "infer_candidates", "rank_gaits",
-           "refine_gaits", "sample", "table_candidates"]
+__all__ = ["BeamSearch", "beam_search", "rank_gaits", "refine_gaits", "sample",
+           "table_candidates"]
 
 
 #: The widest beam searched by subsets of single deviations (its tables grow as ``2 ** width``
@@ -491,45 +491,7 @@ def _check_table(log_p_true: Tensor) -> bool:
     return log_p_true.ndim == 3
 
 
-# -- one context of a model: its table, beams and proposals ----------------------------------------
-
-
-def infer_beams(model, spec, discretization, morphology, obstacle_height: float,
-                behavior: str = "walk", width: int = 8) -> tuple[Tensor, Tensor, Tensor]:
-    """The ``width`` most likely CPG parameter sets for one (behavior, environment, model).
-
-    Args:
-        model: a trained :class:`dcgait.factor_graph.FactorGraph`.
-        spec, discretization: the model's :class:`~dcgait.features.FeatureSpec` and
-            :class:`~dcgait.features.Discretization`.
-        morphology: a :class:`~dcgait.robot.Morphology` (or its ``6 x 3`` lengths).
-        obstacle_height: metres.
-        behavior: one of the spec's behaviors.
-
-    Returns:
-        ``(levels, params, log_likelihood)``: ``width x 48`` long, ``width x 48`` float64
-        parameter values (the levels' values), ``width`` (eq. 7, log domain), best first.
-    """
-    table = _context_table(model, spec, morphology, obstacle_height, behavior)
-    levels, log_likelihood = beam_search(table, width)
-    return levels, discretization.to_values(levels).double(), log_likelihood
-
-
-def infer_candidates(model, spec, discretization, morphology, obstacle_height: float,
-                     behavior: str = "walk", width: int = 8, candidates: int = 8,
-                     generator: torch.Generator | None = None,
-                     ) -> tuple[Tensor, Tensor, Tensor]:
-    """:func:`infer_beams`' ``width`` beams, then ``candidates - width`` draws from the same
-    per-parameter distributions (:func:`sample`): more varied proposals for
-    :func:`dcgait.verify.screen` to judge than the beams, which differ in a few levels.
-
-    Returns:
-        ``(levels, params, log_likelihood)`` as :func:`infer_beams`, ``candidates`` rows (or
-        the ``width`` beams when ``candidates <= width``), beams first.
-    """
-    table = _context_table(model, spec, morphology, obstacle_height, behavior)
-    levels, log_likelihood = table_candidates(table, width, candidates, generator)
-    return levels, discretization.to_values(levels).double(), log_likelihood
+# -- one context's table: candidates, and whole gaits ranked and refined ---------------------------
 
 
 def table_candidates(table: Tensor, width: int, candidates: int,
@@ -545,14 +507,17 @@ def table_candidates(table: Tensor, width: int, candidates: int,
     return levels, log_likelihood
 
 
-def rank_gaits(model, spec, discretization, gaits: Tensor, morphology, obstacle_height: float,
-               behavior: str = "walk", n: int = 8, snap: bool = True) -> tuple[Tensor, Tensor]:
-    """Whole gaits ranked by the model: a latent gait mode whose values are ``gaits`` (e.g.
-    a library's), scored for one context by the sum over parameters of the model's log p of
-    each gait's level. Unlike the beams, every candidate is one coherent gait rather than
+def rank_gaits(table: Tensor, discretization, gaits: Tensor, n: int = 8, snap: bool = True,
+               ) -> tuple[Tensor, Tensor]:
+    """Whole gaits ranked by one context's table: a latent gait mode whose values are
+    ``gaits`` (e.g. a library's), each scored by the sum over parameters of the table's log p
+    of its level. Unlike the beams, every candidate is one coherent gait rather than
     per-parameter levels combined from different ones.
 
     Args:
+        table: ``P x L`` float64 ``log_p_true`` of the context
+            (:meth:`dcgait.factor_graph.FactorGraph.context_table`).
+        discretization: the table's :class:`~dcgait.features.Discretization`.
         gaits: ``G x 48`` parameter vectors, scored by their levels on the grid.
         snap: return the ranked gaits on the grid (the model's own vocabulary: distinct level
             vectors) rather than as given (distinct gaits, equal scores in the given order).
@@ -561,13 +526,6 @@ def rank_gaits(model, spec, discretization, gaits: Tensor, morphology, obstacle_
         ``(params, log_likelihood)``: the ``min(n, G')`` best of the ``G'`` distinct gaits
         (``float64``, best first) and their scores.
     """
-    table = _context_table(model, spec, morphology, obstacle_height, behavior)
-    return _rank_by_table(table, discretization, gaits, n, snap)
-
-
-def _rank_by_table(table: Tensor, discretization, gaits: Tensor, n: int, snap: bool,
-                   ) -> tuple[Tensor, Tensor]:
-    """:func:`rank_gaits` on one context's ``P x L`` table."""
     if snap:
         levels = torch.unique(discretization.to_levels(gaits), dim=0)
         candidates = discretization.to_values(levels).double()
@@ -579,18 +537,17 @@ def _rank_by_table(table: Tensor, discretization, gaits: Tensor, n: int, snap: b
     return candidates[order], scores[order]
 
 
-def refine_gaits(model, spec, discretization, gaits: Tensor, morphology,
-                 obstacle_height: float, behavior: str = "walk", n: int = 8, reach: int = 1,
+def refine_gaits(table: Tensor, discretization, gaits: Tensor, n: int = 8, reach: int = 1,
                  ) -> tuple[Tensor, Tensor]:
-    """Whole gaits ranked by the model, each then adapted to the context by the model.
+    """Whole gaits ranked by one context's table, each then adapted to the context.
 
     The ``n`` best of :func:`rank_gaits` (as given, ``snap=False``); in each, every parameter
-    moves to the level the model scores highest for this context among the levels within
-    ``reach`` of its own, where that level scores strictly higher; a parameter that does not
-    move keeps its value as given. The gait stays the coherent library gait except where the
-    model's context-dependent factors prefer a neighbouring level (the ``near`` value tests
-    see one level either side), which is what the factors can add to retrieval: a library
-    gait moved towards the context rather than a combination of levels from several gaits.
+    moves to the level the table scores highest among the levels within ``reach`` of its
+    own, where that level scores strictly higher; a parameter that does not move keeps its
+    value as given. The gait stays the coherent library gait except where the model's
+    context-dependent factors prefer a neighbouring level (the ``near`` value tests see one
+    level either side), which is what the factors can add to retrieval: a library gait moved
+    towards the context rather than a combination of levels from several gaits.
 
     Returns:
         ``(params, log_likelihood)``: ``min(n, G')`` gaits (``float64``), in the ranking's
@@ -598,8 +555,7 @@ def refine_gaits(model, spec, discretization, gaits: Tensor, morphology,
     """
     if not is_int(reach) or reach < 0:
         raise ValueError(f"reach must be an int >= 0, got {reach!r}")
-    table = _context_table(model, spec, morphology, obstacle_height, behavior)
-    ranked, _ = _rank_by_table(table, discretization, gaits, n, snap=False)
+    ranked, _ = rank_gaits(table, discretization, gaits, n, snap=False)
     levels = discretization.to_levels(ranked)  # n x 48
     window = (levels.unsqueeze(-1) + torch.arange(-reach, reach + 1)).clamp(
         0, table.shape[1] - 1)  # n x 48 x (2 reach + 1)
@@ -618,10 +574,3 @@ def _first_distinct(rows: Tensor) -> list[int]:
     for i, row in enumerate(rows.tolist()):
         first.setdefault(tuple(row), i)
     return list(first.values())
-
-
-def _context_table(model, spec, morphology, obstacle_height: float, behavior: str) -> Tensor:
-    """The model's ``P x L`` float64 ``log_p_true`` table for one context."""
-    context = spec.context_features(morphology, obstacle_height, behavior)
-    with torch.no_grad():
-        return model.log_p_true(context.to(model.W.dtype).unsqueeze(0))[0].double()

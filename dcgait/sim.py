@@ -44,15 +44,8 @@ import torch
 
 from ._io import atomic_write_text
 from .cpg import CPG, cycle_point, validate_params
-from .robot import (
-    JOINT_EFFORT,
-    JOINT_VELOCITY,
-    NUM_JOINTS,
-    Morphology,
-    joint_names,
-    nominal_posture,
-    render_urdf,
-)
+from .kinematics import nominal_posture
+from .robot import JOINT_EFFORT, JOINT_VELOCITY, NUM_JOINTS, Morphology, joint_names, render_urdf
 
 #: Reward given to a rollout that fell, flipped or went non-finite: below anything a walking
 #: gait scores in a default rollout and finite, so that medians and GA ranks stay defined.

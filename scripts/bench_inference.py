@@ -40,10 +40,11 @@ import torch
 import yaml
 from bench_beam import median_seconds, sequential_beam_search
 
-from dcgait.export import RobotInference, export_program, export_torchscript, query_beams
+from dcgait.export import export_program, export_torchscript, query_beams
 from dcgait.factor_graph import FactorGraph, load_checkpoint, save_checkpoint
-from dcgait.features import Discretization, FeatureSpec
+from dcgait.features import FeatureSpec
 from dcgait.robot import PRESETS
+from dcgait.robot_inference import RobotInference
 from dcgait.search import BeamSearch
 
 REPO = Path(__file__).resolve().parent.parent
@@ -54,7 +55,7 @@ def paper_model(checkpoint: Path, seed: int) -> tuple[FactorGraph, str]:
     """The shipped (or given) checkpoint if it exists, else random weights of the paper spec."""
     spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/paper.yaml").read_text()))
     if checkpoint.is_file():
-        model, _, _ = load_checkpoint(checkpoint, spec)
+        model, _ = load_checkpoint(checkpoint, spec)
         return model, f"trained weights from {checkpoint}"
     model = FactorGraph(spec)
     with torch.no_grad():
@@ -149,9 +150,9 @@ def main() -> None:
     model, source = paper_model(args.checkpoint, args.seed)
     model.requires_grad_(False)
     spec, width = model.spec, args.width
-    module = RobotInference(model, Discretization(spec.levels), width)
+    module = RobotInference(model, width)
     with tempfile.TemporaryDirectory() as tmp:
-        checkpoint = save_checkpoint(Path(tmp) / "model.pt", model, Discretization(), {})
+        checkpoint = save_checkpoint(Path(tmp) / "model.pt", model, {})
         inference_path, _ = export_torchscript(checkpoint, Path(tmp) / "robot_inference.pt",
                                                spec, width)
         program_path = export_program(checkpoint, Path(tmp) / "scoring_program.pt2", spec)

@@ -34,8 +34,9 @@ def run_size(examples: int, threads: int, queue) -> None:
     sys.path.insert(0, str(REPO / "tests"))  # the synthetic libraries the tests use
     from conftest import random_robots, synthetic_library
 
-    from dcgait.factor_graph import FactorGraph, train
-    from dcgait.features import Discretization, FeatureSpec, LabelledSet
+    from dcgait.factor_graph import FactorGraph
+    from dcgait.features import Discretization, FeatureSpec
+    from dcgait.training import LabelledSet, train
 
     spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/paper.yaml").read_text()))
     cfg = yaml.safe_load((REPO / "conf/train/default.yaml").read_text())
@@ -56,9 +57,10 @@ def optimum(threads: int) -> None:
     with Newton's method and with L-BFGS; print the objectives, times, the configured
     optimizer's relative gap and the top-1 levels that differ from the optimum's."""
     torch.set_num_threads(threads)
-    from dcgait.factor_graph import FactorGraph, train
-    from dcgait.features import Discretization, FeatureSpec, LabelledSet
+    from dcgait.factor_graph import FactorGraph
+    from dcgait.features import Discretization, FeatureSpec
     from dcgait.library import BehaviorLibrary
+    from dcgait.training import LabelledSet, train
 
     spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/paper.yaml").read_text()))
     cfg = yaml.safe_load((REPO / "conf/train/default.yaml").read_text())

@@ -56,7 +56,7 @@ def mean_with_ci(values, resamples: int, seed: int) -> tuple[float, float, float
     return mean, float(ci.low), float(ci.high)
 
 
-def study_cell(cfg: DictConfig, plan: ProposalPlan, model, discretization, library, ev,
+def study_cell(cfg: DictConfig, plan: ProposalPlan, model, library, ev,
                robot: Morphology, height: float) -> tuple[dict, list[dict]]:
     """One cell: the job's choice and the nearest library gait, both on the fresh seeds.
 
@@ -64,7 +64,7 @@ def study_cell(cfg: DictConfig, plan: ProposalPlan, model, discretization, libra
         the cell's summary row and its fresh rollout rows.
     """
     world = terrain(cfg, obstacle_height=height)
-    proposals = propose(model, discretization, library, robot, height, cfg.behavior, plan)
+    proposals = propose(model, library, robot, height, cfg.behavior, plan)
     results, chosen = judge(proposals, robot, world, ev, plan)
     nearest = next(i for i, p in enumerate(proposals) if p.source == "library")
     fresh = SeedPlan(plan.seed).fresh(cfg.fresh_rollouts)
@@ -170,7 +170,7 @@ def main(cfg: DictConfig) -> None:
     if not (isinstance(cfg.fresh_rollouts, int) and cfg.fresh_rollouts >= 2):
         raise ValueError(f"fresh_rollouts={cfg.fresh_rollouts!r}: need an integer >= 2")
     robots = [Morphology.preset(name) for name in cfg.presets]
-    model, discretization, model_provenance = load_checkpoint(cfg.checkpoint)
+    model, model_provenance = load_checkpoint(cfg.checkpoint)
     library = BehaviorLibrary.load(cfg.library.path)
     library_sha256 = file_sha256(cfg.library.path)  # as read: another job may rewrite it
     sim = sim_config(cfg)
@@ -185,7 +185,7 @@ def main(cfg: DictConfig) -> None:
     with evaluator(cfg, sim) as ev:
         for robot in robots:
             for height in cfg.obstacle_heights:
-                cell, cell_rows = study_cell(cfg, plan, model, discretization, library, ev,
+                cell, cell_rows = study_cell(cfg, plan, model, library, ev,
                                              robot, float(height))
                 cells.append(cell)
                 rows += cell_rows

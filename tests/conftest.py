@@ -12,11 +12,12 @@ import torch
 import yaml
 
 from dcgait.cpg import TRIPOD_K, param_bounds
-from dcgait.factor_graph import FactorGraph, train
-from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.factor_graph import FactorGraph
+from dcgait.features import Discretization, FeatureSpec
 from dcgait.ga import GAConfig
 from dcgait.library import BehaviorLibrary, Example
 from dcgait.robot import PRESETS, JointFault, Morphology
+from dcgait.training import LabelledSet, train
 
 REPO = Path(__file__).resolve().parent.parent
 #: The same directory, by the name the features and export tests use.
@@ -167,7 +168,5 @@ def _damaged_library(n: int = 60, seed: int = 0) -> BehaviorLibrary:
 @pytest.fixture(scope="module")
 def damage_model():
     spec = FeatureSpec(SMALL_DAMAGE)
-    discretization = Discretization(spec.levels)
-    data = LabelledSet.from_library(_damaged_library(), spec, discretization)
-    model, _ = train(FactorGraph(spec), data, {"epochs": 300, "lr": 0.05}, seed=0)
-    return model, discretization
+    data = LabelledSet.from_library(_damaged_library(), spec, Discretization(spec.levels))
+    return train(FactorGraph(spec), data, {"epochs": 300, "lr": 0.05}, seed=0)[0]

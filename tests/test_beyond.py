@@ -13,14 +13,15 @@ import pytest
 import yaml
 from conftest import FAST, SAMPLED, SMALL_DAMAGE, _damaged_library, run, synthetic_library
 
-from dcgait.factor_graph import FactorGraph, save_checkpoint, train
-from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.factor_graph import FactorGraph, save_checkpoint
+from dcgait.features import Discretization, FeatureSpec
 from dcgait.library import BehaviorLibrary, Example
 from dcgait.plans import sampled_plan
 from dcgait.robot import PRESETS
 from dcgait.studies.beyond import Beyond, BeyondConfig, comparisons
 from dcgait.studies.beyond_report import report
 from dcgait.studies.stats import summarize
+from dcgait.training import LabelledSet, train
 
 TINY_PLAN = {**SAMPLED, "robots": 2, "heights_per_robot": 1, "damaged": 2,
              "heights": [0.0, 0.02]}
@@ -95,7 +96,7 @@ def expanded(tmp_path_factory):
         examples = sum((list(BehaviorLibrary.load(out / f)) for f in files), [])
         model, _ = train(FactorGraph(spec), LabelledSet.from_library(
             examples, spec, Discretization(spec.levels)), {"epochs": 200, "lr": 0.05}, seed=0)
-        save_checkpoint(out / f"{name}.pt", model, Discretization(spec.levels), {"t": name})
+        save_checkpoint(out / f"{name}.pt", model, {"t": name})
     return out
 
 
@@ -108,7 +109,7 @@ def test_train_on_several_library_files_with_damage_features(expanded, tmp_path)
     assert "54 examples" in out.stdout and "x 366 =" in out.stdout
     from dcgait.factor_graph import load_checkpoint
 
-    model, _, record = load_checkpoint(tmp_path / "model.pt")
+    model, record = load_checkpoint(tmp_path / "model.pt")
     assert model.spec.damage_thresholds["torque"] == (0.0, 0.02, 0.04, 0.06)
     assert record["extra_libraries"] == [str((expanded / "expanded.json").resolve())]
     twice = run("train.py", f"library.path={expanded / 'paper.json'}",
@@ -127,7 +128,7 @@ def test_the_expanded_model_is_trained_on_first_use(expanded, tmp_path):
     data = [f"library.path={expanded / 'paper.json'}", f"extra_libraries=[{extra}]",
             "train.epochs=5"]
     assert expanded_model(target, *data) == target
-    model, _, record = load_checkpoint(target)
+    model, record = load_checkpoint(target)
     assert model.spec.damage_thresholds["torque"] == (0.0, 0.02, 0.04, 0.06)
     assert set(record["library_sha256"]) == {str((expanded / "paper.json").resolve()),
                                              str(extra.resolve())}
@@ -139,7 +140,7 @@ def test_the_expanded_model_is_trained_on_first_use(expanded, tmp_path):
     shorter.examples = shorter.examples[:-1]
     shorter.save(extra)
     assert expanded_model(target, *data) == target and target.stat().st_mtime_ns != stamp
-    assert load_checkpoint(target)[2]["library_sha256"][str(extra.resolve())] != \
+    assert load_checkpoint(target)[1]["library_sha256"][str(extra.resolve())] != \
         record["library_sha256"][str(extra.resolve())]
     with pytest.raises(ValueError, match="training the expanded model failed"):
         expanded_model(tmp_path / "other.pt", f"library.path={tmp_path / 'none.json'}")
@@ -268,7 +269,7 @@ def test_a_test_cell_inside_a_library_is_refused(expanded):
     config = BeyondConfig(robots=(robot.to_dict(),), heights=(paper[0].obstacle_height,))
     from dcgait.factor_graph import load_checkpoint
 
-    models = {m: load_checkpoint(expanded / f"{m.split('_')[1]}.pt")[:2]
+    models = {m: load_checkpoint(expanded / f"{m.split('_')[1]}.pt")[0]
               for m in ("gm_paper", "gm_expanded")}
     with pytest.raises(ValueError, match="is in a library, so it is not unseen"):
         Beyond(models, paper, BehaviorLibrary.load(expanded / "expanded.json"), None, config)

@@ -1,4 +1,5 @@
-"""Tests of dcgait.export: the robot's artifacts against the in-process Python model."""
+"""Tests of dcgait.export and dcgait.robot_inference: the robot's artifacts and modules against
+the in-process Python model."""
 
 from __future__ import annotations
 
@@ -17,26 +18,15 @@ import torch
 import yaml
 from conftest import ISOLATED, NORMAL, ROOT, SMALL_DAMAGE, TORCH_SITE, synthetic_library
 
-from dcgait import export
+from dcgait import export, robot_inference
 from dcgait.cpg import CPG, tripod_params
-from dcgait.export import (
-    ContextScorer,
-    LookupScorer,
-    RobotInference,
-    export_program,
-    export_torchscript,
-    query_beams,
-)
-from dcgait.factor_graph import (
-    CheckpointError,
-    FactorGraph,
-    load_checkpoint,
-    save_checkpoint,
-    train,
-)
-from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.export import export_program, export_torchscript, query_beams
+from dcgait.factor_graph import CheckpointError, FactorGraph, load_checkpoint, save_checkpoint
+from dcgait.features import Discretization, FeatureSpec
 from dcgait.robot import PRESETS
+from dcgait.robot_inference import ContextScorer, LookupScorer, RobotInference
 from dcgait.search import BeamSearch, beam_search
+from dcgait.training import LabelledSet, train
 
 PAPER = yaml.safe_load((ROOT / "dcgait" / "conf" / "features" / "paper.yaml").read_text())
 SMALL = yaml.safe_load((ROOT / "dcgait" / "conf" / "features" / "small.yaml").read_text())
@@ -65,8 +55,7 @@ def trained(tmp_path_factory) -> Path:
     data = LabelledSet.from_library(synthetic_library(12, seed=0), spec, Discretization())
     model, _ = train(FactorGraph(spec), data, {"epochs": 20, "lr": 0.05})
     path = tmp_path_factory.mktemp("trained") / "model.pt"
-    return save_checkpoint(path, model, Discretization(),
-                           {"seed": 0, "library_provenance": LIBRARY_PROVENANCE})
+    return save_checkpoint(path, model, {"seed": 0, "library_provenance": LIBRARY_PROVENANCE})
 
 
 @pytest.fixture(scope="module")
@@ -81,8 +70,7 @@ def artifacts(trained, tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def small_checkpoint(tmp_path_factory) -> Path:
     path = tmp_path_factory.mktemp("small") / "model.pt"
-    return save_checkpoint(path, random_model(FeatureSpec(SMALL), torch.float32),
-                           Discretization(), {})
+    return save_checkpoint(path, random_model(FeatureSpec(SMALL), torch.float32), {})
 
 
 def context_batch(dtype: torch.dtype = torch.float64) -> tuple[torch.Tensor, ...]:
@@ -142,6 +130,8 @@ def jit_load(path, extra_files=None):
 
 def test_doctests():
     assert doctest.testmod(export).failed == 0
+    results = doctest.testmod(robot_inference)
+    assert results.failed == 0 and results.attempted > 0
 
 
 @pytest.mark.parametrize("config", [PAPER, SMALL_DAMAGE], ids=["paper", "damage"])
@@ -183,7 +173,7 @@ def test_lookup_scorer_is_the_context_scorer(config):
 def test_robot_inference_matches_the_python_model(weights, inputs):
     # Random weights of the paper's spec: every feature group matters, and ties are rare.
     model = random_model(FeatureSpec(PAPER), weights)
-    module = RobotInference(model, Discretization())
+    module = RobotInference(model)
     with torch.no_grad():
         eager = module(*context_batch(inputs))
     assert eager[0].shape == (9, 8, 48) and eager[1].shape == (9, 8)
@@ -197,13 +187,13 @@ def test_robot_inference_matches_the_python_model(weights, inputs):
 
 
 def test_trained_model_beams_are_the_python_beams(trained):
-    model, _, _ = load_checkpoint(trained)
+    model, _ = load_checkpoint(trained)
     module = RobotInference.from_checkpoint(trained, FeatureSpec(PAPER))
     assert_python_beams(module(*context_batch()), model)
 
 
 def test_torchscript_artifact_runs_without_dcgait(trained, artifacts, tmp_path):
-    model, _, _ = load_checkpoint(trained)
+    model, _ = load_checkpoint(trained)
     cpg = CPG(**LIBRARY_PROVENANCE["config"]["cpg"])
     levels, _ = beam_search(python_log_p_true(model), 1)
     best = Discretization().to_values(levels[:, 0])
@@ -324,7 +314,7 @@ def test_cpg_constants_default_without_provenance(small_checkpoint, tmp_path):
 
 
 def test_export_program_loads_and_matches(trained, artifacts):
-    model, _, _ = load_checkpoint(trained)
+    model, _ = load_checkpoint(trained)
     program = torch.export.load(str(artifacts / "scoring_program.pt2")).module()
     lengths, heights, behaviors = context_batch()
     expected = python_log_p_true(model)
@@ -338,9 +328,9 @@ def test_export_program_loads_and_matches(trained, artifacts):
 
 
 def test_infer_beams_accepts_models_modules_and_checkpoints(trained, artifacts):
-    model, _, _ = load_checkpoint(trained)
+    model, _ = load_checkpoint(trained)
     scripted = jit_load(artifacts / "robot_inference.pt")
-    for source in (trained, str(trained), model, RobotInference(model, Discretization()),
+    for source in (trained, str(trained), model, RobotInference(model),
                    scripted):
         params, log_likelihood = query_beams(source, PRESETS["tall"], 0.02)
         assert params.shape == (8, 48) and log_likelihood.shape == (8,)
@@ -364,7 +354,7 @@ def test_infer_beams_accepts_models_modules_and_checkpoints(trained, artifacts):
     ({"width": 4}, "searches width 8, not 4"),
 ])
 def test_infer_beams_rejects_bad_input_in_one_line(kwargs, message):
-    module = RobotInference(FactorGraph(FeatureSpec(SMALL)), Discretization())
+    module = RobotInference(FactorGraph(FeatureSpec(SMALL)))
     args = {"morphology": PRESETS["normal"], "obstacle_height": 0.02} | kwargs
     with pytest.raises(ValueError) as error:
         query_beams(module, **args)
@@ -422,11 +412,11 @@ def test_export_script_writes_artifacts_and_fails_in_one_line(small_checkpoint, 
 
 
 def test_the_robot_module_takes_the_damage_in_a_fresh_process(damage_model, tmp_path):
-    model, discretization = damage_model
-    checkpoint = save_checkpoint(tmp_path / "model.pt", model, discretization, {"t": 1})
+    model = damage_model
+    checkpoint = save_checkpoint(tmp_path / "model.pt", damage_model, {"t": 1})
     out, _ = export_torchscript(checkpoint, tmp_path / "robot_inference.pt")
     robot = NORMAL.with_faults(["RM.femur:locked:0.6"], "hurt")
-    expected = query_beams(RobotInference(model, discretization), robot, 0.02)[0]
+    expected = query_beams(RobotInference(model), robot, 0.02)[0]
     torch.save({"lengths": robot.lengths()[None], "height": torch.tensor([0.02]),
                 "actuation": robot.actuation()[None]}, tmp_path / "inputs.pt")
     code = textwrap.dedent(f"""

@@ -15,22 +15,18 @@ from conftest import NORMAL, random_robots, synthetic_levels, synthetic_library
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dcgait.baselines import context_key, leave_one_out, split_contexts
 from dcgait.cpg import param_kinds
 from dcgait.export import query_beams
 from dcgait.factor_graph import (
     CheckpointError,
     FactorGraph,
     Scorer,
-    TrainConfig,
-    context_key,
-    leave_one_out,
     load_checkpoint,
-    nearest_level_accuracy,
     save_checkpoint,
-    split_contexts,
-    train,
 )
-from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.features import Discretization, FeatureSpec
+from dcgait.training import LabelledSet, TrainConfig, nearest_level_accuracy, train
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -239,28 +235,30 @@ def test_newton_logs_each_iteration_and_context_l2_reaches_the_hparams(small_dat
 
 def test_checkpoint_round_trip(small_data, tmp_path):
     model = train(FactorGraph(small_data.spec), small_data, FAST | {"epochs": 3})[0]
-    discretization = Discretization()
     provenance = {"config": {"train": {"lr": 0.05}}, "seed": 0, "git_revision": None}
-    path = save_checkpoint(tmp_path / "model.pt", model, discretization, provenance)
+    path = save_checkpoint(tmp_path / "model.pt", model, provenance)
     assert list(tmp_path.iterdir()) == [path]  # no temporary left behind
     assert set(torch.load(path, weights_only=True)) >= {"state_dict", "spec", "provenance"}
-    loaded, disc, prov = load_checkpoint(path, spec=small_data.spec)
+    loaded, prov = load_checkpoint(path, spec=small_data.spec)
     assert torch.equal(loaded.W, model.W) and loaded.spec == model.spec
-    assert torch.equal(disc.values, discretization.values) and prov == provenance
+    assert torch.equal(loaded.discretization.values, Discretization().values)
+    assert prov == provenance
     x = small_data.contexts.float()
     assert torch.equal(loaded.log_p_true(x), model.log_p_true(x))
 
 
 def test_the_model_owns_its_discretization_and_answers_beams(small_data):
     from dcgait.robot import PRESETS
-    from dcgait.search import infer_beams
+    from dcgait.search import beam_search
 
     model = train(FactorGraph(small_data.spec), small_data, FAST | {"epochs": 3})[0]
     assert torch.equal(model.discretization.values,
                        Discretization(small_data.spec.levels).values)
     levels, params, log_likelihood = model.beams(PRESETS["tall"], 0.02, width=5)
-    expected = infer_beams(model, model.spec, Discretization(small_data.spec.levels),
-                           PRESETS["tall"], 0.02, width=5)
+    table = model.context_table(PRESETS["tall"], 0.02)
+    assert table.shape == (48, small_data.spec.levels) and table.dtype == torch.float64
+    top, top_log_likelihood = beam_search(table, 5)
+    expected = (top, model.discretization.to_values(top).double(), top_log_likelihood)
     assert levels.shape == (5, 48) and params.dtype == torch.float64
     assert all(torch.equal(a, b) for a, b in zip((levels, params, log_likelihood), expected))
     assert torch.equal(params, model.discretization.to_values(levels).double())
@@ -268,7 +266,7 @@ def test_the_model_owns_its_discretization_and_answers_beams(small_data):
 
 def test_checkpoint_errors(small_data, paper, tmp_path):
     model = FactorGraph(small_data.spec)
-    path = save_checkpoint(tmp_path / "model.pt", model, Discretization(), {})
+    path = save_checkpoint(tmp_path / "model.pt", model, {})
     (tmp_path / "text.pt").write_text("hello")
     torch.save({"weights": torch.zeros(3)}, tmp_path / "other.pt")
     for name, message in [
@@ -294,7 +292,7 @@ def test_checkpoint_errors(small_data, paper, tmp_path):
         load_checkpoint(tmp_path / "table.pt")
     assert issubclass(CheckpointError, ValueError)
     with pytest.raises(ValueError, match="plain data"):
-        save_checkpoint(tmp_path / "x.pt", model, Discretization(), {"when": object()})
+        save_checkpoint(tmp_path / "x.pt", model, {"when": object()})
 
 
 def test_train_rejects_bad_settings_and_mismatched_specs(small_data, paper):
@@ -357,7 +355,7 @@ def test_train_script_writes_a_checkpoint_and_fails_in_one_line(tmp_path):
                         env=env, cwd=tmp_path, timeout=120)
     assert ok.returncode == 0, ok.stderr
     assert "nearest-level accuracy" in ok.stdout
-    model, _, provenance = load_checkpoint(tmp_path / "run" / "model.pt")
+    model, provenance = load_checkpoint(tmp_path / "run" / "model.pt")
     assert provenance["config"]["train"]["epochs"] == 3 and provenance["seed"] == 0
     assert provenance["git_revision"] and "date" in provenance
     assert list((tmp_path / "run" / "tensorboard").glob("events.out.tfevents.*"))
@@ -436,13 +434,13 @@ def test_the_optimum_is_the_one_scikit_learn_finds(optimizer, context_l2):
 
 
 def test_newton_refuses_what_it_cannot_solve(monkeypatch):
-    import dcgait.factor_graph as fg
+    import dcgait.training as training
 
     spec = FeatureSpec(TINY)
     data = LabelledSet.from_library(synthetic_library(10, seed=3), spec, Discretization(4))
     with pytest.raises(ValueError, match="newton needs train.l2 > 0"):
         train(FactorGraph(spec), data, {"optimizer": "newton", "l2": 0.0})
-    monkeypatch.setattr(fg, "NEWTON_MAX_ROWS", 8)
+    monkeypatch.setattr(training, "NEWTON_MAX_ROWS", 8)
     with pytest.raises(ValueError, match="more than the 8 it solves for; use "
                                          "train.optimizer=lbfgs"):
         train(FactorGraph(spec), data, {"optimizer": "newton"})
@@ -462,7 +460,7 @@ def test_the_model_and_its_search_load_neither_the_simulator_nor_the_ga():
 
 
 def test_a_model_with_damage_features_learns_how_damage_changes_the_gait(damage_model):
-    model, discretization = damage_model
+    model, discretization = damage_model, damage_model.discretization
     robot = NORMAL.with_faults(["RM.femur:locked:0.6"], "hurt")
     params, _ = query_beams(model, robot, 0.02)
     intact, _ = query_beams(model, robot.intact, 0.02)

@@ -12,13 +12,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from dcgait.cpg import PARAM_RANGES, param_kinds
-from dcgait.features import (
-    Discretization,
-    FeatureSpec,
-    LabelledSet,
-)
+from dcgait.features import Discretization, FeatureSpec
+from dcgait.kinematics import analytic_leg_features
 from dcgait.library import Example
-from dcgait.robot import PRESETS, analytic_leg_features
+from dcgait.robot import PRESETS
+from dcgait.training import LabelledSet
 
 CONF = Path(__file__).resolve().parent.parent / "dcgait" / "conf" / "features"
 

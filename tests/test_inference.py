@@ -11,9 +11,10 @@ import torch
 import yaml
 from conftest import REPO, run, synthetic_library
 
+from dcgait.baselines import nearest_examples
 from dcgait.evaluators import make_evaluator
 from dcgait.factor_graph import FactorGraph
-from dcgait.features import Discretization, FeatureSpec, nearest_examples
+from dcgait.features import FeatureSpec
 from dcgait.inference import ProposalPlan, judge, propose
 from dcgait.robot import PRESETS, Morphology
 from dcgait.seeds import SeedPlan
@@ -60,10 +61,10 @@ def test_a_bad_plan_is_one_line_naming_the_key(overrides, message):
 
 
 def test_proposals_are_beams_then_the_nearest_library_gaits_then_draws():
-    model, discretization = FactorGraph(SMALL), Discretization(SMALL.levels)
+    model = FactorGraph(SMALL)
     library = synthetic_library(6, seed=1, robots=(PRESETS["normal"], PRESETS["tall"]))
     robot = Morphology.preset("tall")
-    proposals = propose(model, discretization, library, robot, 0.02, "walk",
+    proposals = propose(model, library, robot, 0.02, "walk",
                         plan(width=2, retrieved=3, candidates=7))
     assert [p.source for p in proposals] == ["beam"] * 2 + ["library"] * 3 + ["draw"] * 2
     assert [p.label for p in proposals[:2] + proposals[5:]] == [
@@ -73,7 +74,7 @@ def test_proposals_are_beams_then_the_nearest_library_gaits_then_draws():
     assert all(p.label == f"library gait {p.provenance['id']}" and p.log_likelihood is None
                and p.params.equal(ex.params_tensor()) for p, ex in zip(proposals[2:5], near))
     # a library smaller than `retrieved` gives what it has
-    assert len(propose(model, discretization, library.examples[:1], robot, 0.02, "walk",
+    assert len(propose(model, library.examples[:1], robot, 0.02, "walk",
                        plan(width=2, retrieved=3, candidates=5))) == 3
 
 
@@ -81,7 +82,7 @@ def test_proposals_are_beams_then_the_nearest_library_gaits_then_draws():
 def test_judge_screens_on_the_seed_plans_seeds(incumbent):
     two_rounds = plan(width=1, retrieved=3, candidates=4, keep=2, rollouts=3,
                       screen_rollouts=1, incumbent=incumbent)
-    proposals = propose(FactorGraph(SMALL), Discretization(SMALL.levels),
+    proposals = propose(FactorGraph(SMALL),
                         synthetic_library(3, seed=2, robots=(PRESETS["normal"],)),
                         PRESETS["normal"], 0.0, "walk", two_rounds)
     with make_evaluator("serial", SimConfig(duration=0.5, startup=0.1, settle=0.05)) as ev:

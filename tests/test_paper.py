@@ -99,12 +99,13 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
     from conftest import synthetic_library
 
     from dcgait.evaluators import SerialEvaluator
-    from dcgait.factor_graph import FactorGraph, train
-    from dcgait.features import Discretization, FeatureSpec, LabelledSet
+    from dcgait.factor_graph import FactorGraph
+    from dcgait.features import Discretization, FeatureSpec
     from dcgait.robot import PRESETS
     from dcgait.sim import SimConfig
     from dcgait.studies.efficiency import EFFICIENCY_METHODS
     from dcgait.studies.paper import Experiment, ExperimentConfig
+    from dcgait.training import LabelledSet, train
 
     small = yaml.safe_load((Path(__file__).parents[1] / "dcgait" / "conf" / "features"
                             / "small.yaml").read_text())
@@ -116,8 +117,7 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
                               efficiency_heights=(0.0,), efficiency_budget=8,
                               efficiency_rollouts=1, generalization_heights=(0.0,),
                               fresh_rollouts=2, screen={}, baselines=False)
-    exp = Experiment(library, model, spec, grid, SerialEvaluator(SimConfig(duration=0.3,
-                                                                           startup=0.0)),
+    exp = Experiment(library, model, SerialEvaluator(SimConfig(duration=0.3, startup=0.0)),
                      config, train_config={"epochs": 5})
     traces, fresh = exp.efficiency("normal", 0.0)
     assert set(traces) == set(fresh) == set(EFFICIENCY_METHODS)

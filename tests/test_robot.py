@@ -13,16 +13,13 @@ import pytest
 import torch
 from conftest import NORMAL
 
+from dcgait.kinematics import analytic_leg_features, foot_chains, leg_features, nominal_posture
 from dcgait.robot import (
     LEG_NAMES,
     PRESETS,
     URDF_DIR,
     Morphology,
-    analytic_leg_features,
-    foot_chains,
     joint_names,
-    leg_features,
-    nominal_posture,
     render_urdf,
     write_urdf,
 )

@@ -12,9 +12,10 @@ import pytest
 import yaml
 from conftest import FAST, REPO, run
 
-from dcgait.factor_graph import FactorGraph, save_checkpoint, train
-from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.factor_graph import FactorGraph, save_checkpoint
+from dcgait.features import Discretization, FeatureSpec
 from dcgait.robot import PRESETS
+from dcgait.training import LabelledSet, train
 
 
 @pytest.fixture(scope="module")
@@ -36,7 +37,7 @@ def trained(tmp_path_factory):
     discretization = Discretization(spec.levels)
     model, _ = train(FactorGraph(spec), LabelledSet.from_library(library, spec, discretization),
                      {"epochs": 30}, seed=0)
-    save_checkpoint(out / "model.pt", model, discretization, {"source": "tests"})
+    save_checkpoint(out / "model.pt", model, {"source": "tests"})
     return out
 
 

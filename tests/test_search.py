@@ -410,9 +410,9 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
     import yaml
     from conftest import synthetic_library
 
-    from dcgait.factor_graph import FactorGraph, train
-    from dcgait.features import Discretization, FeatureSpec, LabelledSet
-    from dcgait.search import infer_beams, infer_candidates
+    from dcgait.factor_graph import FactorGraph
+    from dcgait.features import Discretization, FeatureSpec
+    from dcgait.training import LabelledSet, train
 
     root = __import__("pathlib").Path(__file__).resolve().parent.parent
     paper = root / "dcgait/conf/features/paper.yaml"
@@ -427,29 +427,32 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
     finally:
         torch.set_num_threads(threads)
     for example in library:
-        levels, params, loglik = infer_beams(model, spec, discretization, example.morphology,
-                                             example.obstacle_height, example.behavior)
+        levels, params, loglik = model.beams(example.morphology, example.obstacle_height,
+                                             example.behavior)
         assert levels.shape == (8, 48) and params.shape == (8, 48)
         assert torch.equal(levels[0], discretization.to_levels(example.params_tensor()))
         assert torch.equal(params, discretization.to_values(levels).double())
         assert (loglik[:-1] >= loglik[1:]).all()
     # beams, then draws that a seeded generator repeats, each with its levels' log-likelihood
     example = library[0]
-    args = (model, spec, discretization, example.morphology, example.obstacle_height,
-            example.behavior, 8, 12)
-    levels, params, loglik = infer_candidates(*args, torch.Generator().manual_seed(1))
-    again = infer_candidates(*args, torch.Generator().manual_seed(1))
+    args = (example.morphology, example.obstacle_height, example.behavior, 8, 12)
+    levels, params, loglik = model.candidates(*args, torch.Generator().manual_seed(1))
+    again = model.candidates(*args, torch.Generator().manual_seed(1))
     assert levels.shape == (12, 48) and torch.equal(levels, again[0])
-    beams = infer_beams(*args[:6])
+    beams = model.beams(*args[:4])
     assert torch.equal(levels[:8], beams[0]) and torch.equal(loglik[:8], beams[2])
     table = model.log_p_true(spec.context_features(example.morphology, example.obstacle_height,
                                                    example.behavior)[None].float())[0].double()
+    assert torch.equal(table, model.context_table(example.morphology, example.obstacle_height,
+                                                  example.behavior))
     assert torch.allclose(loglik[8:], table.gather(1, levels[8:].T).sum(0))
     assert torch.equal(params, discretization.to_values(levels).double())
     # whole library gaits ranked for the context: its own gait first, each a library gait
     gaits = torch.stack([ex.params_tensor() for ex in library])
-    ranked, scores = search.rank_gaits(model, spec, discretization, gaits, example.morphology,
-                                       example.obstacle_height, example.behavior, n=5)
+    ranked, scores = model.rank(gaits, example.morphology, example.obstacle_height,
+                                example.behavior, n=5)
+    assert all(torch.equal(a, b) for a, b in zip(
+        (ranked, scores), search.rank_gaits(table, discretization, gaits, n=5)))
     snapped = discretization.to_values(discretization.to_levels(gaits)).double()
     assert ranked.shape == (5, 48) and (scores[:-1] >= scores[1:]).all()
     assert torch.equal(ranked[0], snapped[0])
@@ -457,9 +460,8 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
     assert torch.allclose(scores, table.gather(
         1, discretization.to_levels(ranked).T).sum(0))
     # as given: the same ranking, each candidate a library gait itself, duplicates once
-    raw, raw_scores = search.rank_gaits(model, spec, discretization, torch.cat([gaits, gaits]),
-                                        example.morphology, example.obstacle_height,
-                                        example.behavior, n=5, snap=False)
+    raw, raw_scores = model.rank(torch.cat([gaits, gaits]), example.morphology,
+                                 example.obstacle_height, example.behavior, n=5, snap=False)
     assert torch.equal(raw[0], gaits[0].double()) and raw_scores[0] == scores[0]
     assert all(any(torch.equal(r, g) for g in gaits.double()) for r in raw)
     assert len({tuple(r.tolist()) for r in raw}) == 5 and (raw_scores[:-1] >= raw_scores[1:]).all()
@@ -468,12 +470,10 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
     from conftest import ROBOTS
     total = 0
     for robot, height in [(r, h) for r in ROBOTS[:6] for h in (0.0, 0.015, 0.047)]:
-        raw, raw_scores = search.rank_gaits(model, spec, discretization, gaits, robot, height,
-                                            n=5, snap=False)
+        raw, raw_scores = model.rank(gaits, robot, height, n=5, snap=False)
         table = model.log_p_true(spec.context_features(robot, height, "walk")[None].float())
         table = table[0].double()
-        refined, refined_scores = search.refine_gaits(model, spec, discretization, gaits,
-                                                      robot, height, n=5)
+        refined, refined_scores = model.refine(gaits, robot, height, n=5)
         raw_levels, new_levels = (discretization.to_levels(p) for p in (raw, refined))
         moved = refined != raw
         total += int(moved.sum())
@@ -483,6 +483,6 @@ def test_top_beam_of_a_trained_model_is_the_labelled_levels():
         assert bool((now[moved] > own[moved]).all())
         assert torch.allclose(refined_scores, now.sum(-1))
         assert bool((refined_scores >= raw_scores).all())
-        assert torch.equal(search.refine_gaits(model, spec, discretization, gaits, robot,
-                                               height, n=5, reach=0)[0], raw)
+        assert torch.equal(model.refine(gaits, robot, height, n=5, reach=0)[0], raw)
+        assert torch.equal(search.refine_gaits(table, discretization, gaits, n=5)[0], refined)
     assert total > 0

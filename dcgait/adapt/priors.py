@@ -29,8 +29,8 @@ from typing import Protocol
 import torch
 from torch import Tensor
 
+from ..baselines import nearest_examples
 from ..cpg import NUM_PARAMS, param_bounds, validate_params
-from ..features import nearest_examples
 from ..library import BehaviorLibrary
 from ..robot import Morphology
 from ..sim import MAX_OBSTACLE_HEIGHT
@@ -254,7 +254,7 @@ class RetrievalPrior(Prior):
                      obstacle_height: float, n: int = 8, behavior: str = "walk",
                      sd: float | None = None) -> RetrievalPrior:
         """The ``n`` gaits of the contexts nearest to ``robot`` at ``obstacle_height`` by
-        ``spec``'s context features (:func:`dcgait.features.nearest_examples`)."""
+        ``spec``'s context features (:func:`dcgait.baselines.nearest_examples`)."""
         examples = nearest_examples(library, spec, robot, obstacle_height, n, behavior)
         if not examples:
             raise ValueError("retrieval: the library is empty")

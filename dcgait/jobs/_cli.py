@@ -8,10 +8,8 @@ from pathlib import Path
 
 from omegaconf import OmegaConf
 
-#: ``${data:library.json}`` in a config: the file shipped in dcgait/data, wherever the job
-#: is run from.
-DATA = Path(__file__).resolve().parent.parent / "data"
-OmegaConf.register_new_resolver("data", lambda name: str(DATA / name), replace=True)
+# ``${data:library.json}`` in a config, the file shipped in dcgait/data: the registry's resolver
+from dcgait import registry  # noqa: F401
 
 
 def exit_on_user_error(main):

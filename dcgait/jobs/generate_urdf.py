@@ -14,7 +14,8 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from dcgait.jobs._cli import exit_on_user_error
-from dcgait.robot import LEG_FEATURE_NAMES, LEG_NAMES, PRESETS, Morphology, leg_features, write_urdf
+from dcgait.kinematics import LEG_FEATURE_NAMES, leg_features
+from dcgait.robot import LEG_NAMES, PRESETS, Morphology, write_urdf
 
 log = logging.getLogger("dcgait.urdf")
 

@@ -68,7 +68,7 @@ def main(cfg: DictConfig) -> None:
     plan = ProposalPlan.from_mapping(OmegaConf.to_container(cfg.search, resolve=True))
     checkpoint = cfg.checkpoint or (expanded_model(EXPANDED_MODEL) if robot.faults
                                     else DEFAULT_MODEL)
-    model, discretization, model_provenance = load_checkpoint(checkpoint)
+    model, model_provenance = load_checkpoint(checkpoint)
     if robot.faults and not any(model.spec.damage_thresholds.values()):
         raise ValueError(f"damage={[f.to_dict() for f in robot.faults]}: checkpoint "
                          f"{checkpoint} has no damage features, so it would infer the intact "
@@ -80,8 +80,7 @@ def main(cfg: DictConfig) -> None:
         sources |= {"library": str(cfg.library.path),
                     "library_sha256": file_sha256(cfg.library.path)}
     start = time.perf_counter()
-    proposals = propose(model, discretization, library, robot, world.obstacle_height,
-                        cfg.behavior, plan)
+    proposals = propose(model, library, robot, world.obstacle_height, cfg.behavior, plan)
     query_ms = 1e3 * (time.perf_counter() - start)
     sim = sim_config(cfg)
     log.info(f"{robot.name} robot, faults: {describe_faults(robot)}; obstacles "

@@ -36,7 +36,8 @@ from omegaconf import DictConfig, OmegaConf
 from tqdm import tqdm
 
 from dcgait._io import atomic_write_text
-from dcgait.factor_graph import context_key, load_checkpoint, split_contexts
+from dcgait.baselines import context_key, split_contexts
+from dcgait.factor_graph import load_checkpoint
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
 from dcgait.library import BehaviorLibrary, load_libraries
 from dcgait.pictures import filmstrip, plot_limit_cycles
@@ -96,7 +97,7 @@ def main(cfg: DictConfig) -> None:
     config = ExperimentConfig(**_tuples(cfg.experiment))
     beyond_config = BeyondConfig(**_tuples(cfg.beyond))
     library = BehaviorLibrary.load(cfg.library.path)
-    model, discretization, model_provenance = load_checkpoint(cfg.checkpoint)
+    model, model_provenance = load_checkpoint(cfg.checkpoint)
     sim = sim_config(cfg)
     base_terrain = terrain(cfg).to_dict()
     record = provenance(OmegaConf.to_container(cfg, resolve=True), config.seed,
@@ -107,8 +108,7 @@ def main(cfg: DictConfig) -> None:
     if "beyond" in stages:
         expanded = load_libraries(list(cfg.expanded_library_files))
         expanded_path = cfg.expanded_checkpoint or expanded_model(EXPANDED_MODEL)
-        expanded_graph, expanded_discretization, expanded_provenance = load_checkpoint(
-            expanded_path)
+        expanded_graph, expanded_provenance = load_checkpoint(expanded_path)
         record |= {"expanded_libraries": [str(p) for p in cfg.expanded_library_files],
                    "expanded_checkpoint": str(expanded_path),
                    "expanded_model_git_revision": expanded_provenance.get("git_revision")}
@@ -124,15 +124,13 @@ def main(cfg: DictConfig) -> None:
     train_config = OmegaConf.to_container(cfg.train, resolve=True)
     with evaluator(cfg, sim) as ev:
         if "paper" in stages:
-            exp = Experiment(library, model, model.spec, discretization, ev, config,
-                             base_terrain, cache, train_config)
+            exp = Experiment(library, model, ev, config, base_terrain, cache, train_config)
             sections += paper_stage(exp, config, library, sim, out)
         if "heights" in stages:
             # a study of its own, in its own folder: the paper's protocol where the library
             # has no example, so that no method can simply return the library's gait
             lacking = config.at_lacking_heights()
-            exp = Experiment(library, model, model.spec, discretization, ev, lacking,
-                             base_terrain, cache, train_config)
+            exp = Experiment(library, model, ev, lacking, base_terrain, cache, train_config)
             (out / "missing_heights").mkdir(exist_ok=True)
             lines = paper_stage(exp, lacking, library, sim, out / "missing_heights")
             atomic_write_text(out / "missing_heights" / "report.md", "\n".join(
@@ -141,14 +139,12 @@ def main(cfg: DictConfig) -> None:
                          f"Figs. 5-6 at {', '.join(f'{h:g}' for h in lacking.heights)} m, every "
                          "baseline, paired tests: `missing_heights/report.md`.", ""]
         if "ceiling" in stages:
-            exp = Experiment(library, model, model.spec, discretization, ev, config,
-                             base_terrain, cache, train_config)
+            exp = Experiment(library, model, ev, config, base_terrain, cache, train_config)
             sections += ceiling_stage(exp, config, library, out / "library_ceiling",
                                       sections[:2])
         if "beyond" in stages:
-            beyond = Beyond({"gm_paper": (model, discretization),
-                             "gm_expanded": (expanded_graph, expanded_discretization)},
-                            library, expanded, ev, beyond_config, base_terrain)
+            beyond = Beyond({"gm_paper": model, "gm_expanded": expanded_graph}, library,
+                            expanded, ev, beyond_config, base_terrain)
             # the cells depend on these settings and the bytes of these files, not their paths
             key = hashlib.sha256(json.dumps(
                 {"config": {k: record["config"][k] for k in ("beyond", "sim", "cpg",

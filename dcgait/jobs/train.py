@@ -24,19 +24,11 @@ from scipy.stats import wilcoxon
 from tqdm import tqdm
 
 from dcgait._io import atomic_write_text
-from dcgait.factor_graph import (
-    FactorGraph,
-    TrainConfig,
-    context_key,
-    leave_one_out,
-    save_checkpoint,
-    split_contexts,
-    train,
-)
-from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.baselines import context_key, leave_one_out, split_contexts
+from dcgait.features import Discretization, FeatureSpec
 from dcgait.jobs._cli import exit_on_user_error
 from dcgait.library import load_libraries
-from dcgait.provenance import file_sha256, provenance
+from dcgait.training import TrainConfig, library_paths, train_from_config
 
 log = logging.getLogger("dcgait.train")
 
@@ -47,28 +39,18 @@ def main(cfg: DictConfig) -> None:
     config = OmegaConf.to_container(cfg, resolve=True)
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
-    train_cfg = TrainConfig.from_mapping(config["train"])
-    spec = FeatureSpec.from_dict(config["features"])
-    discretization = Discretization(spec.levels)
-    paths = [Path(cfg.library.path)] + [Path(p) for p in cfg.get("extra_libraries") or []]
-    library = load_libraries(paths)
-    data = LabelledSet.from_library(library, spec, discretization)
     out = Path(HydraConfig.get().runtime.output_dir)
-    log.info(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
-    model, metrics = train(FactorGraph(spec), data, train_cfg, log_dir=out / "tensorboard",
-                           seed=cfg.seed)
-    record = provenance(config, cfg.seed, library=str(paths[0].resolve()),
-                        library_provenance=library.provenance, metrics=metrics,
-                        extra_libraries=[str(p.resolve()) for p in paths[1:]],
-                        library_sha256={str(p.resolve()): file_sha256(p) for p in paths})
-    path = save_checkpoint(out / "model.pt", model, discretization, record)
+    path, metrics = train_from_config(config, out)
     state = "converged" if metrics["converged"] else "not converged"
     log.info(f"epochs {metrics['epochs']} ({state}, {metrics['seconds']:.1f} s): "
           f"loss {metrics['loss']:.5f}, nearest-level accuracy "
           f"{metrics['nearest_level_accuracy']:.4f}")
     log.info(f"wrote {path}")
     if cfg.held_out:
-        report = held_out_report(library, spec, discretization, train_cfg, cfg)
+        spec = FeatureSpec.from_dict(config["features"])
+        report = held_out_report(load_libraries(library_paths(config)), spec,
+                                 Discretization(spec.levels),
+                                 TrainConfig.from_mapping(config["train"]), cfg)
         atomic_write_text(out / "held_out.md", report)
         log.info(report.rstrip())
 
@@ -78,7 +60,7 @@ def held_out_report(library, spec: FeatureSpec, discretization: Discretization,
     """Held-out nearest-level accuracy beside the most-common-level predictor: one example
     at a time and one context at a time with the configured penalties; then the penalties
     (``held_out_l2`` x ``held_out_context_l2``) chosen on the validation contexts
-    (:func:`dcgait.factor_graph.split_contexts`) and judged once on the test contexts."""
+    (:func:`dcgait.baselines.split_contexts`) and judged once on the test contexts."""
     def run(by, config=train_cfg, contexts=None):
         return leave_one_out(library, spec, discretization, config, seed=cfg.seed, by=by,
                              contexts=contexts)

@@ -41,8 +41,8 @@ import torch
 import yaml
 from omegaconf import DictConfig, OmegaConf
 
-from dcgait.factor_graph import FactorGraph, train
-from dcgait.features import Discretization, FeatureSpec, LabelledSet
+from dcgait.factor_graph import FactorGraph
+from dcgait.features import Discretization, FeatureSpec
 from dcgait.ga import random_params
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config
 from dcgait.library import (
@@ -53,9 +53,9 @@ from dcgait.library import (
 )
 from dcgait.plans import adapted_plan
 from dcgait.robot import PRESETS, sample_morphology
-from dcgait.search import infer_beams
 from dcgait.sim import Terrain
 from dcgait.studies.paper import gm_proposals
+from dcgait.training import LabelledSet, train
 from dcgait.verify import median_reward, screen, verify
 
 REPO = Path(__file__).resolve().parent.parent
@@ -80,14 +80,14 @@ def validation_damaged(paper: BehaviorLibrary) -> list:
     return [(robot, height) for robot, height, _, _ in adapted_plan(config, paper)]
 
 
-def best_beam(model, features, discretization, robot, height, ev) -> tuple:
+def best_beam(model, robot, height, ev) -> tuple:
     """(best beam's median reward, its parameters) of the model's 8 beams on ``robot``."""
-    beams = infer_beams(model, features, discretization, robot, height)[1]
+    beams = model.beams(robot, height)[1]
     results, best = verify(beams, robot, Terrain(obstacle_height=height), ev, SEEDS)
     return median_reward(results[best]), beams[best:best + 1]
 
 
-def compare_protocols(model, features, discretization, examples, damaged, ev) -> None:
+def compare_protocols(model, examples, damaged, ev) -> None:
     """Print, per way of spending 64 rollouts, its wins and mean gain over the intact gait."""
     chose = [3_000_100 + i for i in range(8)]
     first = [3_000_200 + i for i in range(2)]
@@ -97,17 +97,16 @@ def compare_protocols(model, features, discretization, examples, damaged, ev) ->
     gains: dict[str, list[float]] = {}
     for index, (robot, height) in enumerate(damaged):
         world, g = Terrain(obstacle_height=height), torch.Generator().manual_seed(index)
-        intact = infer_beams(model, features, discretization, robot.intact, height)[1]
+        intact = model.beams(robot.intact, height)[1]
         kept = {"intact": intact[verify(intact, robot.intact, world, ev, chose)[1]][None]}
-        beams = infer_beams(model, features, discretization, robot, height)[1]
+        beams = model.beams(robot, height)[1]
         kept["beams 8 x 8"] = beams[verify(beams, robot, world, ev, chose)[1]][None]
         for name, proposals, rounds in (
-                ("screened 16 x 2, 4 x 8", gm_proposals(
-                    model, discretization, robot, height, 16, 8, g), first),
-                ("screened 32 x 1, 4 x 8", gm_proposals(
-                    model, discretization, robot, height, 32, 8, g), first[:1]),
+                ("screened 16 x 2, 4 x 8", gm_proposals(model, robot, height, 16, 8, g), first),
+                ("screened 32 x 1, 4 x 8", gm_proposals(model, robot, height, 32, 8, g),
+                 first[:1]),
                 ("damage hidden, 16 x 2, 4 x 8", gm_proposals(
-                    model, discretization, robot.intact, height, 16, 8, g), first),
+                    model, robot.intact, height, 16, 8, g), first),
                 ("random, 16 x 2, 4 x 8", random_params(
                     16, g, symmetric=True, low=low, high=high), first)):
             kept[name] = proposals[screen(proposals, robot, world, ev, rounds, chose, 4)[1]][None]
@@ -149,29 +148,28 @@ def main(cfg: DictConfig) -> None:
     robots, damaged = validation_robots(), validation_damaged(paper)
     with evaluator(cfg, sim_config(cfg)) as ev:
         def trained(name):
-            """(model, features, discretization, examples) of a variant, trained with seed 0."""
+            """(model, examples) of a variant, trained with seed 0."""
             features, examples, weights, overrides = variants[name]
             features = FeatureSpec(spec[features])
-            discretization = Discretization(features.levels)
-            data = LabelledSet.from_library(examples, features, discretization, weights)
+            data = LabelledSet.from_library(examples, features,
+                                            Discretization(features.levels), weights)
             model, _ = train(FactorGraph(features), data, {**defaults, **overrides}, seed=0)
-            return model, features, discretization, examples
+            return model, examples
 
         if cfg.protocols:
             compare_protocols(*trained("expanded_adapted_l2x10"), damaged, ev)
             return
         for name in cfg.variants or variants:
             start = time.perf_counter()
-            model, features, discretization, _ = trained(name)
-            scores = [best_beam(model, features, discretization, robot, height, ev)[0]
+            model, _ = trained(name)
+            scores = [best_beam(model, robot, height, ev)[0]
                       for robot in robots for height in HEIGHTS]
             gains, intact = [], {}  # each preset and height has two faults: one intact gait
             for robot, height in damaged:
-                adapted_reward, _ = best_beam(model, features, discretization, robot, height, ev)
+                adapted_reward, _ = best_beam(model, robot, height, ev)
                 key = (robot.coxa, robot.femur, robot.tibia, height)
                 if key not in intact:
-                    intact[key] = best_beam(model, features, discretization, robot.intact,
-                                            height, ev)[1]
+                    intact[key] = best_beam(model, robot.intact, height, ev)[1]
                 before = intact[key]
                 results, _ = verify(before, robot, Terrain(obstacle_height=height), ev, SEEDS)
                 gains.append(adapted_reward - median_reward(results[0]))

@@ -12,7 +12,7 @@ judged by ``rollouts`` seeded simulations, the best median kept):
 against what the libraries give without a model, each with as many candidates:
 
 - ``retrieval``: the gaits of the nearest library contexts under the expanded model's own
-  context features (:func:`dcgait.features.retrieve`, over every library it learned from);
+  context features (:func:`dcgait.baselines.retrieve`, over every library it learned from);
 - ``context_free``: the beams of the libraries' marginal level distributions (the factor
   graph without context features);
 - ``random``: uniform within the range the GA's gaits span over every library, symmetric
@@ -61,15 +61,15 @@ from pathlib import Path
 import torch
 
 from .._io import atomic_write_text
+from ..baselines import marginal_table, retrieve
 from ..evaluators import Evaluator
-from ..factor_graph import FactorGraph, marginal_table
-from ..features import Discretization, retrieve
+from ..factor_graph import FactorGraph
 from ..ga import GAConfig, RolloutFitness, random_params
 from ..library import BehaviorLibrary, Example
 from ..plans import learn_example
 from ..proposers import Cell, Proposers
 from ..robot import JointFault, Morphology
-from ..search import beam_search, infer_beams
+from ..search import beam_search
 from ..seeds import SeedPlan
 from ..sim import Terrain
 from ..verify import check_screen_budget, screen, verify
@@ -110,9 +110,8 @@ PROPOSERS.register("ga", "GA from scratch")(ga_proposal)
 
 @PROPOSERS.register("ga_snapped", "GA gait snapped to the grid")
 def _ga_snapped(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    discretization = study.models["gm_expanded"][1]
     gait = study.ga_gait(cell.robot, cell.height).params_tensor()
-    return discretization.snap(gait)[None].double()
+    return study.models["gm_expanded"].discretization.snap(gait)[None].double()
 
 
 @PROPOSERS.register("intact", "intact robot's gait (expanded model)")
@@ -144,7 +143,7 @@ PROPOSERS.register("gm_paper", "graphical model, paper's library")(_beams_of("gm
 
 @PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")
 def _retrieval(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return retrieve(study.pool, study.models["gm_expanded"][0].spec, cell.robot, cell.height,
+    return retrieve(study.pool, study.models["gm_expanded"].spec, cell.robot, cell.height,
                     study.config.candidates)
 
 
@@ -159,9 +158,8 @@ PROPOSERS.register("random", "random")(random_proposal)
 def _screened_model(model: str, blind: bool = False):
     """Screened proposals of a model: its beams, then draws from its distributions."""
     def propose(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-        graph, discretization = study.models[model]
         seen = cell.robot.intact if blind else cell.robot
-        return gm_proposals(graph, discretization, seen, cell.height,
+        return gm_proposals(study.models[model], seen, cell.height,
                             _screen_budget(study)["candidates"], study.config.candidates,
                             generator)
     return propose
@@ -257,8 +255,8 @@ class Beyond:
     """The unseen-robot and damaged-robot evaluations.
 
     Args:
-        models: ``{"gm_paper": (model, discretization), "gm_expanded": (...)}``; each model
-            carries its own feature spec.
+        models: the factor graphs by name, ``{"gm_paper": model, "gm_expanded": model}``;
+            each carries its own features and levels.
         paper_library: the paper's library (the intact robots' gaits).
         expanded_library: the other libraries the expanded model learned from (merged).
         evaluator: where rollouts run.
@@ -270,7 +268,7 @@ class Beyond:
             robot's preset has no gait in the paper's library at a tested height.
     """
 
-    def __init__(self, models: dict[str, tuple[FactorGraph, Discretization]],
+    def __init__(self, models: dict[str, FactorGraph],
                  paper_library: BehaviorLibrary, expanded_library: BehaviorLibrary,
                  evaluator: Evaluator, config: BeyondConfig, terrain: dict | None = None,
                  ) -> None:
@@ -288,7 +286,7 @@ class Beyond:
         # what retrieval and the context-free model answer from: every library gm_expanded
         # learned from, in its features and on its grid
         self.pool = BehaviorLibrary(examples)
-        _, discretization = models["gm_expanded"]
+        discretization = models["gm_expanded"].discretization
         levels, _ = beam_search(marginal_table(self.pool, discretization), config.candidates)
         self.context_free = discretization.to_values(levels).double()
         self._ga: dict[tuple, Example] = {}
@@ -322,9 +320,7 @@ class Beyond:
 
     def beams(self, method: str, robot: Morphology, height: float) -> torch.Tensor:
         """A model's ``candidates`` beams for a robot (its faults included), ``n x 48``."""
-        model, discretization = self.models[method]
-        return infer_beams(model, model.spec, discretization, robot, height,
-                           width=self.config.candidates)[1]
+        return self.models[method].beams(robot, height, width=self.config.candidates)[1]
 
     def ga_gait(self, robot: Morphology, height: float) -> Example:
         """The GA from scratch on a cell (seed 0, ``config.ga``), run once per cell."""
@@ -377,10 +373,9 @@ class Beyond:
         generator = self.plan.efficiency_generator()
         recorded = {method: Recorded(fitness) for method in EFFICIENCY_METHODS}
         for method in MODELS:
-            model, discretization = self.models[method]
-            recorded[method](gm_proposals(model, discretization, robot, height,
+            recorded[method](gm_proposals(self.models[method], robot, height,
                                           cfg.efficiency_budget, cfg.candidates, generator))
-        recorded["retrieval"](retrieve(self.pool, self.models["gm_expanded"][0].spec, robot,
+        recorded["retrieval"](retrieve(self.pool, self.models["gm_expanded"].spec, robot,
                                        height, cfg.efficiency_budget))
         recorded["random"](random_params(cfg.efficiency_budget, generator, symmetric=True,
                                          low=self.random_low, high=self.random_high))

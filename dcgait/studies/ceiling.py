@@ -14,11 +14,10 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ..factor_graph import context_key, marginal_table
-from ..features import retrieve
+from ..baselines import context_key, marginal_table, retrieve
 from ..ga import random_params
 from ..robot import Morphology
-from ..search import beam_search, rank_gaits
+from ..search import beam_search
 from ..transfer import CrossEvaluation
 from ..verify import median_reward, verify
 from .stats import median_of, paired_tests
@@ -193,9 +192,8 @@ class LibraryCeiling:
         held, rest, model = exp._without(key)
         robot, height, n = held[0].morphology, held[0].obstacle_height, exp.config.candidates
         gaits = torch.stack([ex.params_tensor() for ex in rest])
-        proposed = {"retrieval": retrieve(rest, exp.spec, robot, height, n),
-                    "graphical_model_gaits": rank_gaits(model, exp.spec, exp.discretization,
-                                                        gaits, robot, height, n=n,
+        proposed = {"retrieval": retrieve(rest, model.spec, robot, height, n),
+                    "graphical_model_gaits": model.rank(gaits, robot, height, n=n,
                                                         snap=False)[0]}
         places = {m: [int((gaits == p).all(1).nonzero()[0, 0]) for p in params]
                   for m, params in proposed.items()}
@@ -331,11 +329,12 @@ class LibraryCeiling:
         rest = [ex for ex, out in zip(exp.library, left_out) if not out]
         order = self._transfer_order(cross, robot, height, height_scale, length_scale,
                                      left_out)
-        levels, _ = beam_search(marginal_table(rest, exp.discretization), n)
+        discretization = exp.model.discretization
+        levels, _ = beam_search(marginal_table(rest, discretization), n)
         proposals = {"transfer": exp.gaits[order[:top]], "random": random,
-                     "retrieval": retrieve(rest, exp.spec, robot, height, n),
-                     "context_free": exp.discretization.to_values(levels).double(),
-                     "ga": ga, "ga_snapped": exp.discretization.snap(ga[0])[None]}
+                     "retrieval": retrieve(rest, exp.model.spec, robot, height, n),
+                     "context_free": discretization.to_values(levels).double(),
+                     "ga": ga, "ga_snapped": discretization.snap(ga[0])[None]}
         rows = []
         for method, params in proposals.items():
             rows += exp._judge(method, robot.name, robot, height, params)

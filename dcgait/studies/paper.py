@@ -49,24 +49,18 @@ from pathlib import Path
 import torch
 
 from .._checks import is_int
+from ..baselines import context_key, marginal_table, retrieve
 from ..evaluators import Evaluator
-from ..factor_graph import FactorGraph, context_key, marginal_table, train
-from ..features import Discretization, FeatureSpec, LabelledSet, retrieve
+from ..factor_graph import FactorGraph
 from ..ga import GAConfig, RolloutFitness, random_params
 from ..library import BehaviorLibrary, Example
 from ..plans import learn_example
 from ..proposers import Cell, Proposers
 from ..robot import Morphology
-from ..search import (
-    beam_search,
-    infer_beams,
-    infer_candidates,
-    rank_gaits,
-    refine_gaits,
-    table_candidates,
-)
+from ..search import beam_search, table_candidates
 from ..seeds import SeedPlan
 from ..sim import Terrain
+from ..training import LabelledSet, train
 from ..verify import check_screen_budget, screen, verify
 from .efficiency import (
     EFFICIENCY_METHODS,
@@ -107,15 +101,14 @@ def random_proposal(study, cell: Cell, generator: torch.Generator) -> torch.Tens
 
 @PROPOSERS.register("graphical_model", "graphical model")
 def _graphical_model(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return infer_beams(exp.model, exp.spec, exp.discretization, cell.robot, cell.height,
-                       width=exp.config.candidates)[1]
+    return exp.model.beams(cell.robot, cell.height, width=exp.config.candidates)[1]
 
 
 @PROPOSERS.register("graphical_model_screened", "graphical model, screened", screened=True)
 def _graphical_model_screened(exp: Experiment, cell: Cell, generator: torch.Generator
                               ) -> torch.Tensor:
-    return gm_proposals(exp.model, exp.discretization, cell.robot, cell.height,
-                        _screen_budget(exp)["candidates"], exp.config.candidates, generator)
+    return gm_proposals(exp.model, cell.robot, cell.height, _screen_budget(exp)["candidates"],
+                        exp.config.candidates, generator)
 
 
 @PROPOSERS.register("random_screened", "random, screened", screened=True)
@@ -126,20 +119,20 @@ def _random_screened(exp: Experiment, cell: Cell, generator: torch.Generator) ->
 
 @PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")
 def _retrieval(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return retrieve(exp.library, exp.spec, cell.robot, cell.height, exp.config.candidates)
+    return retrieve(exp.library, exp.model.spec, cell.robot, cell.height, exp.config.candidates)
 
 
 @PROPOSERS.register("context_free", "context-free (marginal levels)")
 def _context_free(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    levels, _ = beam_search(marginal_table(exp.library, exp.discretization),
+    levels, _ = beam_search(marginal_table(exp.library, exp.model.discretization),
                             exp.config.candidates)
-    return exp.discretization.to_values(levels).double()
+    return exp.model.discretization.to_values(levels).double()
 
 
 @PROPOSERS.register("ga_snapped", "GA gait on the 21-level grid")
 def _ga_snapped(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     gait = exp.ga_gait(cell.robot, cell.height).params_tensor()
-    return exp.discretization.snap(gait)[None]
+    return exp.model.discretization.snap(gait)[None]
 
 
 def _screen_budget(exp: Experiment) -> dict:
@@ -189,7 +182,7 @@ class ExperimentConfig:
     #: smallest two-sided Wilcoxon p is 2 / 2**n, which Holm's first threshold over the
     #: cells must exceed for any win to be declared
     fresh_rollouts: int | None = None
-    #: :func:`dcgait.factor_graph.split_contexts`: which held-out contexts choose the
+    #: :func:`dcgait.baselines.split_contexts`: which held-out contexts choose the
     #: proposer (validation) and which judge it (test)
     split_seed: int = 0
     #: heights the library lacks, for ``dcgait reproduce``'s ``heights`` stage (Figs. 5-6 and
@@ -243,19 +236,17 @@ class Experiment:
 
     Args:
         library: the behavior library (the model was trained on it).
-        model, spec, discretization: the trained factor graph.
+        model: the trained factor graph (its features and levels).
         evaluator: where rollouts run.
         config: the protocol.
         terrain: the terrain settings other than the height.
         cache: side library for GA gaits of heights the library lacks.
     """
 
-    def __init__(self, library: BehaviorLibrary, model: FactorGraph, spec: FeatureSpec,
-                 discretization: Discretization, evaluator: Evaluator,
+    def __init__(self, library: BehaviorLibrary, model: FactorGraph, evaluator: Evaluator,
                  config: ExperimentConfig, terrain: dict | None = None,
                  cache: Path | None = None, train_config: dict | None = None) -> None:
-        self.library, self.model, self.spec = library, model, spec
-        self.discretization, self.evaluator, self.config = discretization, evaluator, config
+        self.library, self.model, self.evaluator, self.config = library, model, evaluator, config
         self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
         self.cache = cache
         self.train_config = train_config
@@ -348,16 +339,17 @@ class Experiment:
         budget = cfg.efficiency_budget
         generator = self.plan.efficiency_generator()
         recorded = {method: Recorded(fitness) for method in EFFICIENCY_METHODS}
-        recorded["graphical_model"](gm_proposals(self.model, self.discretization, robot,
-                                                 height, budget, cfg.candidates, generator))
-        levels, _ = table_candidates(marginal_table(self.library, self.discretization),
+        discretization = self.model.discretization
+        recorded["graphical_model"](gm_proposals(self.model, robot, height, budget,
+                                                 cfg.candidates, generator))
+        levels, _ = table_candidates(marginal_table(self.library, discretization),
                                      cfg.candidates, budget, generator)
-        recorded["context_free"](self.discretization.to_values(levels[:budget]).double())
+        recorded["context_free"](discretization.to_values(levels[:budget]).double())
         recorded["random"](random_params(budget, generator))
         cma_trace(recorded["cma_es"], budget, cfg.seed)
         ga_trace(recorded["ga_scratch"], budget, cfg.seed,
                  population=max(4, min(20, budget // 4 // 2 * 2)))
-        recorded["retrieval"](retrieve(self.library, self.spec, robot, height, budget))
+        recorded["retrieval"](retrieve(self.library, self.model.spec, robot, height, budget))
         again = RolloutFitness(self.evaluator, robot, world, self.fresh_seeds)
         traces, fresh = {}, {}
         for method, record in recorded.items():
@@ -373,7 +365,7 @@ class Experiment:
 
     # -- contexts the model never saw ------------------------------------------------
     def held_out_contexts(self) -> list[tuple]:
-        """The library's contexts (:func:`dcgait.factor_graph.context_key`) that
+        """The library's contexts (:func:`dcgait.baselines.context_key`) that
         :meth:`leave_one_context_out` holds out, in library order."""
         keys = list(dict.fromkeys(context_key(ex) for ex in self.library))
         n = self.config.held_out_contexts
@@ -383,9 +375,13 @@ class Experiment:
         """The context's examples, the rest of the library, and the model retrained on it."""
         held = [ex for ex in self.library if context_key(ex) == key]
         rest = [ex for ex in self.library if context_key(ex) != key]
-        model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
-            rest, self.spec, self.discretization), self.train_config, seed=0)
-        return held, rest, model
+        return held, rest, self._trained(rest)
+
+    def _trained(self, examples: list[Example]) -> FactorGraph:
+        """The model's features and levels trained on ``examples`` alone (seed 0)."""
+        spec = self.model.spec
+        return train(FactorGraph(spec), LabelledSet.from_library(
+            examples, spec, self.model.discretization), self.train_config, seed=0)[0]
 
     def leave_one_context_out(self, key: tuple) -> list[dict]:
         """Every example of one context removed, the model retrained on the rest; its gaits
@@ -401,26 +397,22 @@ class Experiment:
         held, rest, model = self._without(key)
         robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.candidates
         generator = self.plan.held_out_context_generator()
-        levels, _ = beam_search(marginal_table(rest, self.discretization), n)
+        discretization = model.discretization
+        levels, _ = beam_search(marginal_table(rest, discretization), n)
         gaits = torch.stack([ex.params_tensor() for ex in rest])
         proposals = {
             "ga": max(held, key=lambda ex: ex.reward).params_tensor()[None],
             "random": random_params(n, generator, symmetric=True, low=self.random_low,
                                     high=self.random_high),
-            "graphical_model": infer_beams(model, self.spec, self.discretization, robot, height,
-                                           width=n)[1],
-            "retrieval": retrieve(rest, self.spec, robot, height, n),
-            "context_free": self.discretization.to_values(levels).double(),
-            "graphical_model_modes": rank_gaits(
-                model, self.spec, self.discretization, gaits, robot, height, n=n)[0],
-            "graphical_model_gaits": rank_gaits(
-                model, self.spec, self.discretization, gaits, robot, height, n=n,
-                snap=False)[0],
-            "graphical_model_refined": refine_gaits(
-                model, self.spec, self.discretization, gaits, robot, height, n=n)[0]}
+            "graphical_model": model.beams(robot, height, width=n)[1],
+            "retrieval": retrieve(rest, model.spec, robot, height, n),
+            "context_free": discretization.to_values(levels).double(),
+            "graphical_model_modes": model.rank(gaits, robot, height, n=n)[0],
+            "graphical_model_gaits": model.rank(gaits, robot, height, n=n, snap=False)[0],
+            "graphical_model_refined": model.refine(gaits, robot, height, n=n)[0]}
         rows = []
         for method, params in proposals.items():
-            spread = level_spread(self.discretization.to_levels(params))
+            spread = level_spread(discretization.to_levels(params))
             rows += [r | {"spread": spread}
                      for r in self._judge(method, robot.name, robot, height, params)]
             if method in HELD_OUT_FIRST:
@@ -464,36 +456,32 @@ class Experiment:
         held = [ex for ex in self.library if ex.morphology.name == robot_name]
         if not held or not rest:
             return []
-        model, _ = train(FactorGraph(self.spec), LabelledSet.from_library(
-            rest, self.spec, self.discretization), self.train_config, seed=0)
-        robot = held[0].morphology
-        levels, _ = beam_search(marginal_table(rest, self.discretization), self.config.candidates)
-        context_free = self.discretization.to_values(levels).double()
+        model = self._trained(rest)
+        robot, discretization = held[0].morphology, model.discretization
+        levels, _ = beam_search(marginal_table(rest, discretization), self.config.candidates)
+        context_free = discretization.to_values(levels).double()
         rows = []
         for h_index, height in enumerate(self.config.generalization_heights):
             generator = self.plan.held_out_robot_generator(h_index)
             proposals = {
-                "graphical_model": infer_beams(model, self.spec, self.discretization, robot,
-                                               height, width=self.config.candidates)[1],
+                "graphical_model": model.beams(robot, height, width=self.config.candidates)[1],
                 "random": random_params(self.config.candidates, generator,
                                         low=self.random_low, high=self.random_high),
-                "retrieval": retrieve(rest, self.spec, robot, height, self.config.candidates),
+                "retrieval": retrieve(rest, model.spec, robot, height, self.config.candidates),
                 "context_free": context_free}
             gait = self.ga_gait(robot, height).params_tensor()
             proposals["ga"] = gait[None]
-            proposals["ga_snapped"] = self.discretization.snap(gait)[None]
+            proposals["ga_snapped"] = discretization.snap(gait)[None]
             for method, params in proposals.items():
                 rows += self._judge(method, robot_name, robot, height, params)
         return rows
 
 
-def gm_proposals(model: FactorGraph, discretization: Discretization, robot: Morphology,
-                 height: float, budget: int, width: int, generator: torch.Generator,
-                 ) -> torch.Tensor:
+def gm_proposals(model: FactorGraph, robot: Morphology, height: float, budget: int, width: int,
+                 generator: torch.Generator) -> torch.Tensor:
     """``budget x 48`` candidates from the graphical model: its ``width`` beams, then draws
-    from its per-parameter distributions (:func:`dcgait.search.infer_candidates`)."""
-    return infer_candidates(model, model.spec, discretization, robot, height, "walk", width,
-                            budget, generator)[1][:budget]
+    from its per-parameter distributions (:meth:`dcgait.factor_graph.FactorGraph.candidates`)."""
+    return model.candidates(robot, height, "walk", width, budget, generator)[1][:budget]
 
 
 #: the rivals of the model on robots it never saw (:meth:`Experiment.leave_one_morphology_out`)

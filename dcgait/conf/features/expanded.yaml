@@ -16,7 +16,7 @@ value:
 # validation cells of dcgait validate, the intact mean rose from 0.320 to 0.370
 # and the damaged cells' mean gain from +0.087 to +0.148 (`docs/results.md`, "Unseen robots and failed joints").
 # Reach = coxa + femur + tibia, depth = tibia, extent = 2 (coxa + femur) sin(0.8)
-# (dcgait.robot.analytic_leg_features), metres.
+# (dcgait.kinematics.analytic_leg_features), metres.
 context:
   behaviors: [walk]
   obstacle_height: [0.005, 0.010, 0.015, 0.020, 0.025, 0.030, 0.035, 0.040, 0.045, 0.050, 0.055]

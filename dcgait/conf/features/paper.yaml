@@ -8,7 +8,7 @@ value:
 # Model-and-environment features: 1 behavior + 11 heights + 6 legs x 20 = 132.
 # Leg thresholds sit between the paper's "normal" (0.05/0.0191/0.1206) and "tall"
 # (0.1/0.03/0.24) links; reach = coxa + femur + tibia, depth = tibia,
-# extent = 2 (coxa + femur) sin(0.8) (dcgait.robot.analytic_leg_features), metres.
+# extent = 2 (coxa + femur) sin(0.8) (dcgait.kinematics.analytic_leg_features), metres.
 context:
   behaviors: [walk]
   obstacle_height: [0.005, 0.010, 0.015, 0.020, 0.025, 0.030, 0.035, 0.040, 0.045, 0.050, 0.055]
