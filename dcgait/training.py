@@ -1,9 +1,5 @@
 r"""The labelled correspondences of a behavior library, and training the factor graph on them.
 
-Labelling (Sec. IV): for each example of the behavior library and each parameter, the level
-nearest to the GA's value is a "true" correspondence and the other levels are "false"
-(:class:`LabelledSet`).
-
 Training maximizes the labelled correspondences' likelihood with an L2 penalty, as h2sl,
 divided by the total row weight :math:`N` so that the learning rate does not depend on the
 size of the library (h2sl's :math:`\lambda` on its summed objective is :math:`\lambda N`
@@ -13,10 +9,6 @@ here); :math:`w_r` counts merged duplicate examples and :math:`\omega_y` weights
 
     \mathcal{L}(W) = \frac{1}{N} \sum_r w_r\, \omega_{y_r}\, (-\log p(\phi = y_r \mid p_r,
     l_r, x_r)) + \frac{\lambda}{2} \lVert W \rVert^2 .
-
-:func:`train` minimizes it by Adam or SGD (``adam``, ``sgd``), or to the optimum of the
-convex objective by Newton's method in the span of the data (``newton``) or L-BFGS
-(``lbfgs``).
 """
 
 from __future__ import annotations
@@ -269,10 +261,8 @@ def train(model: FactorGraph, labelled_set: LabelledSet,
 
 
 def library_paths(config: Mapping) -> list[Path]:
-    """The library files of a ``dcgait train`` config: ``library.path``, then
-    ``extra_libraries``."""
-    return [Path(config["library"]["path"])] + [Path(p) for p in
-                                                config.get("extra_libraries") or []]
+    """A ``dcgait train`` config's library files: ``library.path``, then ``extra_libraries``."""
+    return [Path(p) for p in (config["library"]["path"], *(config.get("extra_libraries") or ()))]
 
 
 def train_from_config(config: Mapping, out: str | Path) -> tuple[Path, dict]:
@@ -287,20 +277,19 @@ def train_from_config(config: Mapping, out: str | Path) -> tuple[Path, dict]:
     Returns:
         The checkpoint's path and :func:`train`'s metrics.
     """
-    out = Path(out)
     train_cfg = TrainConfig.from_mapping(config["train"])
     spec = FeatureSpec.from_dict(config["features"])
     paths = library_paths(config)
     library = load_libraries(paths)
     data = LabelledSet.from_library(library, spec, Discretization(spec.levels))
     log.info(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
-    model, metrics = train(FactorGraph(spec), data, train_cfg, log_dir=out / "tensorboard",
-                           seed=config["seed"])
+    model, metrics = train(FactorGraph(spec), data, train_cfg,
+                           log_dir=Path(out) / "tensorboard", seed=config["seed"])
     record = provenance(config, config["seed"], library=str(paths[0].resolve()),
                         library_provenance=library.provenance, metrics=metrics,
                         extra_libraries=[str(p.resolve()) for p in paths[1:]],
                         library_sha256={str(p.resolve()): file_sha256(p) for p in paths})
-    return save_checkpoint(out / "model.pt", model, record), metrics
+    return save_checkpoint(Path(out) / "model.pt", model, record), metrics
 
 
 def _fit(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig,

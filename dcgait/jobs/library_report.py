@@ -38,6 +38,54 @@ from dcgait.studies.stats import effect
 log = logging.getLogger("dcgait.report")
 
 
+def entry_rollouts(cfg: DictConfig, ev, ex, k: int, seeds: list[int],
+                   ) -> tuple[float, float, float, list[float]]:
+    """Entry ``k``'s GA gait on ``seeds``: its median, with K = 0, with random symmetric K (the
+    median of ``coupling_draws`` draws' medians), and one rollout of each random gait."""
+    world = terrain(cfg, **ex.terrain)
+    gait = ex.params_tensor()
+    recoupled = gait.repeat(1 + cfg.coupling_draws, 1).reshape(-1, 6, 8)
+    recoupled[0, :, 2:] = 0.0
+    draws = random_params(cfg.coupling_draws, torch.Generator().manual_seed(cfg.seed + 500 + k))
+    recoupled[1:, :, 2:] = draws.reshape(-1, 6, 8)[:, :, 2:]
+    medians = RolloutFitness(ev, ex.morphology, world, seeds)(
+        torch.cat([gait[None], recoupled.reshape(-1, 48)]))
+    rand = random_params(cfg.random_candidates, torch.Generator().manual_seed(cfg.seed + k))
+    rand_seeds = [cfg.seed + i for i in range(cfg.random_candidates)]
+    results = ev.evaluate(ex.morphology, world, rand, rand_seeds)
+    return (float(medians[0]), float(medians[1]), float(medians[2:].median()),
+            [r.reward for r in results])
+
+
+def claims(cfg: DictConfig, ev, library: BehaviorLibrary, seeds: list[int]) -> list[str]:
+    """Fig. 5's claim (the normal robot's 0.05 m gait against its flat-ground one on 0.05 m
+    obstacles) and how far the tripod walks, where the library has those gaits."""
+    claim = []
+    if library.select("normal", 0.0) and library.select("normal", 0.05):
+        normal = {h: max(library.select("normal", h), key=lambda e: e.reward)
+                  for h in (0.0, 0.05)}
+        world = terrain(cfg, obstacle_height=0.05)
+        per_seed = RolloutFitness(ev, normal[0.05].morphology, world, seeds).rewards(
+            torch.stack([normal[0.05].params_tensor(), normal[0.0].params_tensor()]))
+        on_obstacles = np.median(per_seed.numpy(), axis=1)  # as RolloutFitness's medians
+        p = wilcoxon(per_seed[0].numpy(), per_seed[1].numpy()).pvalue
+        claim = [f"Fig. 5 claim (normal robot, 0.05 m obstacles, median of "
+                 f"{cfg.rollouts}): gait learned for 0.05 m {on_obstacles[0]:.3f} vs gait "
+                 f"learned on flat ground {on_obstacles[1]:.3f} ({normal[0.05].id} vs "
+                 f"{normal[0.0].id}; Wilcoxon paired by seed p = {p:.3g}).\n"]
+    normal_robot = library.select("normal")[0].morphology if library.select("normal") \
+        else None
+    if normal_robot is not None:
+        walks = ev.evaluate(normal_robot, terrain(cfg, obstacle_height=0.0),
+                            tripod_params().repeat(len(seeds), 1), seeds)
+        claim.append(f"The tripod gait (`dcgait.cpg.tripod_params`) from random phases on "
+                     f"flat ground walks a median "
+                     f"{statistics.median(r.y_dist for r in walks):.3f} m along +Y in the "
+                     f"scored window (reward "
+                     f"{statistics.median(r.reward for r in walks):.3f}).\n")
+    return claim
+
+
 @hydra.main(config_path="../conf", config_name="library_report", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
@@ -48,17 +96,7 @@ def main(cfg: DictConfig) -> None:
     pairs = {"K = 0": [], "random K": [], "random median": []}  # (GA, rival) per entry
     with evaluator(cfg, sim_config(cfg)) as ev:
         for k, ex in enumerate(tqdm(library, desc="library entries")):
-            world = terrain(cfg, **ex.terrain)
-            gait = ex.params_tensor()
-            recoupled = gait.repeat(1 + cfg.coupling_draws, 1).reshape(-1, 6, 8)
-            recoupled[0, :, 2:] = 0.0
-            draws = random_params(cfg.coupling_draws,
-                                  torch.Generator().manual_seed(cfg.seed + 500 + k))
-            recoupled[1:, :, 2:] = draws.reshape(-1, 6, 8)[:, :, 2:]
-            medians = RolloutFitness(ev, ex.morphology, world, seeds)(
-                torch.cat([gait[None], recoupled.reshape(-1, 48)]))
-            ga, k_zero = float(medians[0]), float(medians[1])
-            k_random = float(medians[2:].median())
+            ga, k_zero, k_random, rewards = entry_rollouts(cfg, ev, ex, k, seeds)
             coupling_matters[0] += ga - k_zero >= 0.1
             coupling_matters[1] += ga - k_random >= 0.1
             pairs["K = 0"].append((ga, k_zero))
@@ -67,10 +105,6 @@ def main(cfg: DictConfig) -> None:
             gaps.append(trained - ga)
             label_gaps.append(ex.reward - ga)
             selection_gaps.append(ex.ga.get("honest", {}).get("selection_reward", ex.reward) - ga)
-            rand = random_params(cfg.random_candidates, torch.Generator().manual_seed(cfg.seed + k))
-            rand_seeds = [cfg.seed + i for i in range(cfg.random_candidates)]
-            results = ev.evaluate(ex.morphology, world, rand, rand_seeds)
-            rewards = [r.reward for r in results]
             random_median = statistics.median(rewards)
             pairs["random median"].append((ga, random_median))
             wins += ga > random_median
@@ -78,29 +112,7 @@ def main(cfg: DictConfig) -> None:
                         f"| {k_random:.3f} "
                         f"| {random_median:.3f} | {max(rewards):.3f} | "
                         f"{'yes' if ga > random_median else 'NO'} |")
-        claim = []
-        if library.select("normal", 0.0) and library.select("normal", 0.05):
-            normal = {h: max(library.select("normal", h), key=lambda e: e.reward)
-                      for h in (0.0, 0.05)}
-            world = terrain(cfg, obstacle_height=0.05)
-            per_seed = RolloutFitness(ev, normal[0.05].morphology, world, seeds).rewards(
-                torch.stack([normal[0.05].params_tensor(), normal[0.0].params_tensor()]))
-            on_obstacles = np.median(per_seed.numpy(), axis=1)  # as RolloutFitness's medians
-            p = wilcoxon(per_seed[0].numpy(), per_seed[1].numpy()).pvalue
-            claim = [f"Fig. 5 claim (normal robot, 0.05 m obstacles, median of "
-                     f"{cfg.rollouts}): gait learned for 0.05 m {on_obstacles[0]:.3f} vs gait "
-                     f"learned on flat ground {on_obstacles[1]:.3f} ({normal[0.05].id} vs "
-                     f"{normal[0.0].id}; Wilcoxon paired by seed p = {p:.3g}).\n"]
-        normal_robot = library.select("normal")[0].morphology if library.select("normal") \
-            else None
-        if normal_robot is not None:
-            walks = ev.evaluate(normal_robot, terrain(cfg, obstacle_height=0.0),
-                                tripod_params().repeat(len(seeds), 1), seeds)
-            claim.append(f"The tripod gait (`dcgait.cpg.tripod_params`) from random phases on "
-                         f"flat ground walks a median "
-                         f"{statistics.median(r.y_dist for r in walks):.3f} m along +Y in the "
-                         f"scored window (reward "
-                         f"{statistics.median(r.reward for r in walks):.3f}).\n")
+        claim = claims(cfg, ev, library, seeds)
     label = effect(label_gaps)
     lines = ["# Behavior library report\n",
              f"library `{cfg.library.path}` ({len(library)} entries, git "

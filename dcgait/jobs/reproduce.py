@@ -264,6 +264,33 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
         held_tests = held_out_tests(held_rows)
         write_csv(out / "held_out_tests.csv", held_tests)
 
+    efficiency_rows = efficiency_stage(exp, config, rows, out)
+
+    generalization, generalization_tests = [], []
+    if config.generalization:
+        names = sorted({ex.morphology.name for ex in library})
+        for name in tqdm(names, desc="leave one morphology out"):
+            generalization += exp.leave_one_morphology_out(name)
+        if generalization:
+            write_csv(out / "generalization.csv", generalization)
+            generalization_tests = paired_tests(generalization, "graphical_model",
+                                                GENERALIZATION_RIVALS)
+
+    robot = Morphology.preset(config.robots[0])
+    height = config.filmstrip_height
+    gaits = {LABELS[m]: exp.candidates(m, robot, height, torch.Generator().manual_seed(0))[0]
+             for m in ("ga", "ga_flat", "graphical_model")}
+    filmstrip(robot, exp.world(height), gaits, out / "filmstrip.png", sim)
+    plot_limit_cycles(gaits[LABELS["graphical_model"]], out / "limit_cycles.png",
+                      sim.make_cpg(), sim.duration, sim.control_hz, sim.cpg_substeps)
+    return (paper_report(config, rows, summary, tests, efficiency_rows, generalization,
+                         generalization_tests) + held_out_report(held_rows, held_tests))
+
+
+def efficiency_stage(exp: Experiment, config: ExperimentConfig, rows: list[dict],
+                     out: Path) -> list[dict]:
+    """Sample efficiency (rollouts to 90 % of the GA gait's fresh median in ``rows``), its
+    tables and figure; the rows of ``efficiency.csv``."""
     traces, fresh, targets, efficiency_rows = {}, {}, {}, []
     per = config.efficiency_rollouts
     for robot in config.robots:
@@ -289,26 +316,7 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
             for c, v in pts])
         plot_efficiency(traces, {k: 0.9 * v for k, v in targets.items()}, per,
                         out / "efficiency.png", fresh, "90 % of the GA gait's fresh median")
-
-    generalization, generalization_tests = [], []
-    if config.generalization:
-        names = sorted({ex.morphology.name for ex in library})
-        for name in tqdm(names, desc="leave one morphology out"):
-            generalization += exp.leave_one_morphology_out(name)
-        if generalization:
-            write_csv(out / "generalization.csv", generalization)
-            generalization_tests = paired_tests(generalization, "graphical_model",
-                                                GENERALIZATION_RIVALS)
-
-    robot = Morphology.preset(config.robots[0])
-    height = config.filmstrip_height
-    gaits = {LABELS[m]: exp.candidates(m, robot, height, torch.Generator().manual_seed(0))[0]
-             for m in ("ga", "ga_flat", "graphical_model")}
-    filmstrip(robot, exp.world(height), gaits, out / "filmstrip.png", sim)
-    plot_limit_cycles(gaits[LABELS["graphical_model"]], out / "limit_cycles.png",
-                      sim.make_cpg(), sim.duration, sim.control_hz, sim.cpg_substeps)
-    return (paper_report(config, rows, summary, tests, efficiency_rows, generalization,
-                         generalization_tests) + held_out_report(held_rows, held_tests))
+    return efficiency_rows
 
 
 def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path, checkpoint: Path,
