@@ -329,9 +329,12 @@ def claims(root: Path) -> dict[str, list[str]]:
         blocks["repertoire"] = [f"**{line[2:]}**" if line.startswith("# ") else line
                                 for path in maps
                                 for line in path.read_text().strip().splitlines() + [""]]
-    damaged = [json.loads(path.read_text()) for path in
+    reports = [json.loads(path.read_text()) for path in
                sorted((root / "repertoire").glob("report_*.json"))]
-    damaged = [d for d in damaged if "damage" in d]
+    judged = [d for d in reports if "judged" in d]
+    if judged:  # the maps side by side
+        blocks["maps"] = map_lines(judged)
+    damaged = [d for d in reports if "damage" in d]
     if damaged:  # the damage ceilings of the same reports, one row per robot and kind
         blocks["damage"] = damage_lines(damaged)
     adapted = root / "adapt" / "readme.md"
@@ -345,6 +348,50 @@ def claims(root: Path) -> dict[str, list[str]]:
         blocks.setdefault(f"effects:{folder}", []).extend(effects_section(
             f"{s.name}: effects, CIs and minimum detectable effects", s.comparisons, NAMES))
     return blocks
+
+
+def map_lines(reports: list[dict]) -> list[str]:
+    """The repertoires side by side, one column per robot, from ``report_<robot>.json``
+    (``scripts/repertoire_report.py``): the build's record and the judged gaits."""
+    def row(label, cell):
+        return f"| {label} | " + " | ".join(cell(r["build"], r["judged"]) for r in reports) + " |"
+
+    def paired(e):
+        return f"{e['mean']:+.3f} [{e['low']:+.3f}, {e['high']:+.3f}], MDE {e['mde']:.3f}, " \
+               f"p {e['p']:.2g}"
+
+    return ["| | " + " | ".join(r["build"]["morphology"] for r in reports) + " |",
+            "|---|" + "---|" * len(reports),
+            row("rollouts (of the budget)", lambda b, j: f"{b['rollouts_spent']:,} "
+                f"({b['budget']:,}, {'finished' if b['finished'] else 'resumable'})"),
+            row("iterations, wall time", lambda b, j: f"{b['iterations']}, "
+                f"{b['wall_s'] / 60:.1f} min"),
+            row("elites / cells (coverage)", lambda b, j: f"{b['elites']:,} / {b['cells']:,} "
+                f"({b['coverage']:.3f})"),
+            row("QD-score (offset −1)", lambda b, j: f"{b['qd_score']:.1f}"),
+            row("best / mean elite reward (build, medians of 3)",
+                lambda b, j: f"{b['best_reward']:.3f} / {b['mean_reward']:.3f}"),
+            row("chosen elite, fresh 12-rollout median",
+                lambda b, j: f"{j['best_elite']['fresh_median']:.3f} (elite "
+                f"{j['best_elite']['index']})"),
+            row("library's best flat gait, same seeds",
+                lambda b, j: f"{j['library_gait']['fresh_median']:.3f} "
+                f"(`{j['library_gait']['id']}`)"),
+            row("elite − library, paired", lambda b, j: paired(j["elite_minus_library"])),
+            row(f"walkers ≥ 0.2 m among the top {reports[0]['judged']['walkers']['candidates']}",
+                lambda b, j: str(j["walkers"]["count"])), "",
+            *(f"- {r['build']['morphology']} robot: the map's chosen elite "
+              f"{_verdict(r['judged']['elite_minus_library'])} the library's best flat-ground "
+              f"gait on the same 12 fresh seeds." for r in reports), ""]
+
+
+def _verdict(e: dict) -> str:
+    """An effect's verdict read from its CI (:meth:`dcgait.studies.stats.Effect.verdict`)."""
+    if e["low"] > 0:
+        return "walks farther than"
+    if e["high"] < 0:
+        return "walks less far than"
+    return f"shows no detectable difference (MDE {e['mde']:.2f}) from"
 
 
 def damage_lines(reports: list[dict], goal: float = 0.8) -> list[str]:
