@@ -1,0 +1,2 @@
+- source=repertoire:normal:34
+- damage=[LB:missing]
