@@ -288,9 +288,10 @@ def test_the_job_writes_trials_render_reads(real_map, tmp_path):
     _, path = real_map
     out = run("adapt.py", "damage=[LM:missing]", f"adapt.map={path}",
               "adapt.trials=3", "adapt.fresh_rollouts=2", "adapt.refine=8",
-              f"hydra.run.dir={tmp_path}", *FAST)
+              "adapt.unload=1.0", "adapt.recommend=lcb", f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "prior ite: map " in out.stdout and "trial  source" in out.stdout
+    assert "stood on LM (adapt.unload)" in out.stdout
     doc = json.loads((tmp_path / "adapt.json").read_text())
     assert 1 <= len(doc["beams"]) <= 3 and doc["robot"]["faults"] == [{"leg": "LM",
                                                                       "missing": True}]
@@ -312,6 +313,8 @@ def test_the_job_writes_trials_render_reads(real_map, tmp_path):
     ("adapt.prior=oracle", "error: adapt.prior='oracle': choose one of ite, retrieval, learned"),
     ("adapt.stop_ratio=2", "error: adapt.stop_ratio=2"),
     ("adapt.map=/nonexistent/map.npz", "error: map /nonexistent/map.npz: no such file"),
+    ("adapt.recommend=max", "error: adapt.recommend='max': choose one of mean, lcb"),
+    ("adapt.unload=-1", "error: adapt.unload=-1: need a finite number >= 0"),
 ])
 def test_the_job_rejects_bad_settings_with_one_line(tmp_path, override, message):
     out = run("adapt.py", override, f"hydra.run.dir={tmp_path}/run", *FAST)

@@ -37,6 +37,10 @@ adapt:
   libraries: ["${library.path}", "${data:library_expanded.json}", "${data:library_adapted.json}"]
   retrieved: 8         # retrieval: the gaits of this many nearest contexts
   acquisition: ucb     # ucb (IT&E's) | qlognei (qLogNoisyExpectedImprovement, ~30x slower)
+  recommend: mean      # the tried gait of the highest posterior mean | lcb: mean - SD
+  # ite/learned with legs missing: each map gait's prediction lowered by unload x the best
+  # prediction x its duty factor on the lost legs (dcgait.adapt.UnloadedPrior; 0: not)
+  unload: 0.0
   kappa: 0.05          # UCB's weight on the posterior SD (IT&E: 0.05)
   noise_sd: 0.3        # SD of one rollout's reward (the loop's noise: noise_sd / sqrt(rollouts))
   local_weight: 0.25   # share of a gait's residual its parameters explain (0: IT&E, no refinement)

@@ -44,18 +44,19 @@ from dcgait.adapt import (
     KernelRewardModel,
     LearnedPrior,
     RetrievalPrior,
+    UnloadedPrior,
     context_vector,
     library_observations,
     load_map,
     map_from_gaits,
     save_map,
 )
-from dcgait.adapt.loop import ACQUISITIONS
+from dcgait.adapt.loop import ACQUISITIONS, RECOMMENDATIONS
 from dcgait.features import FeatureSpec
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
 from dcgait.library import load_libraries
 from dcgait.provenance import file_sha256, provenance
-from dcgait.robot import JointFault, Morphology
+from dcgait.robot import LEG_NAMES, JointFault, Morphology
 
 log = logging.getLogger("dcgait.adapt")
 
@@ -74,11 +75,13 @@ def settings(cfg: DictConfig) -> dict:
     need("prior", s["prior"] in PRIORS, f"choose one of {', '.join(PRIORS)}")
     need("acquisition", s["acquisition"] in ACQUISITIONS,
          f"choose one of {', '.join(ACQUISITIONS)}")
+    need("recommend", s["recommend"] in RECOMMENDATIONS,
+         f"choose one of {', '.join(RECOMMENDATIONS)}")
     for key, low in (("trials", 1), ("rollouts", 1), ("map_rollouts", 1), ("retrieved", 1),
                      ("refine", 0), ("fresh_rollouts", 0)):
         need(key, is_count(s[key], low), f"need an integer >= {low}")
     for key, positive in (("kappa", False), ("noise_sd", True), ("local_weight", False),
-                          ("local_lengthscale", True), ("refine_sd", True)):
+                          ("local_lengthscale", True), ("refine_sd", True), ("unload", False)):
         need(key, is_number(s[key], positive), "need a finite number " + (
             "> 0" if positive else ">= 0"))
     need("stop_ratio", s["stop_ratio"] is None or (is_number(s["stop_ratio"], True)
@@ -133,6 +136,18 @@ def make_prior(s: dict, cfg: DictConfig, robot: Morphology, world, sim, ev):
         return prior, (f"retrieval: the {len(prior.candidates())} library gaits of the "
                        f"nearest contexts ({len(libraries)} in {len(s['libraries'])} files)")
     elites, where = gait_map(s, robot, world, sim, ev, libraries, cfg.seed)
+    prior, what = map_prior(s, cfg, robot, world, elites, where, libraries)
+    if s["unload"] and any(robot.missing_legs):
+        lost = [leg for leg, gone in zip(LEG_NAMES, robot.missing_legs) if gone]
+        prior = UnloadedPrior(prior, elites.descriptors, robot.missing_legs, s["unload"])
+        what += (f"; lowered by {s['unload']} x how much each gait stood on "
+                 f"{', '.join(lost)} (adapt.unload)")
+    return prior, what
+
+
+def map_prior(s: dict, cfg: DictConfig, robot: Morphology, world, elites, where: str,
+              libraries):
+    """IT&E's prior over the map, or the learned one over its gaits."""
     if s["prior"] == "ite":
         return ITEPrior(elites.params, elites.descriptors, elites.rewards), \
             f"ite: {where}; {len(elites)} gaits"
@@ -202,7 +217,7 @@ def main(cfg: DictConfig) -> None:
                           local_weight=s["local_weight"],
                           local_lengthscale=s["local_lengthscale"], refine=s["refine"],
                           refine_sd=s["refine_sd"], stop_ratio=s["stop_ratio"],
-                          max_trials=s["trials"], seed=cfg.seed)
+                          max_trials=s["trials"], recommend=s["recommend"], seed=cfg.seed)
         ev.progress = None
         trials: list[dict] = []
         log.info("trial  source   reward  forward y (m)  best trial  recommended (posterior "
