@@ -61,10 +61,9 @@ from ..adapt import (
     library_observations,
 )
 from ..adapt.loop import RECOMMENDATIONS
-from ..cpg import param_bounds
-from ..ga import random_params
 from ..robot import Morphology, damage_set
 from ..sim import Terrain
+from ._trials import CMASearch, RandomSearch, TrialLog
 
 __all__ = ["ARMS", "AdaptStudy", "AdaptStudyConfig", "condition_kind"]
 
@@ -394,89 +393,60 @@ class AdaptStudy:
         spec, seeds = self.arm_spec(arm), self.trial_seeds(cell, arm, run, self.c.trials)
         pre = torch.tensor(self.state["gaits"][self.state["references"][cell.preset]["gait"]],
                            dtype=torch.float64)
-        trials: list[dict] = []
-        recommended: dict[str, dict] = {}
-
-        def mark(params: torch.Tensor, label: str) -> None:
-            used = sum(t["rollouts"] for t in trials)
-            for t in self.c.checkpoints:
-                # a checkpoint's recommendation: after the trials that fit its budget
-                if str(t) not in recommended and used <= t and (
-                        used + spec["rollouts"] > t or used >= self.c.trials or stopped):
-                    recommended[str(t)] = {"params": params, "label": label, "used": used}
-
-        stopped = False
+        log = TrialLog(self.c.checkpoints, self.c.trials, spec["rollouts"])
         if spec["kind"] == "pre_damage":
             for t in self.c.checkpoints:
-                recommended[str(t)] = {"params": pre, "label": "pre-damage gait", "used": 0}
+                log.recommended[str(t)] = {"params": pre, "label": "pre-damage gait", "used": 0}
         elif spec["kind"] == "bo":
-            r = spec["rollouts"]
-            loop = Adaptation(self._prior(spec["prior"], cell, spec.get("unload", 0.0)),
-                              noise_sd=spec["noise_sd"] / math.sqrt(r), kappa=spec["kappa"],
-                              local_weight=spec["local_weight"],
-                              refine=self.c.refine if spec["local_weight"] > 0 else 0,
-                              refine_sd=self.c.refine_sd, stop_ratio=spec["stop"],
-                              max_trials=self.c.trials // r,
-                              recommend=spec.get("recommend", "mean"), seed=seeds[0])
-            mark(loop.best().params, loop.best().label)
-            first = spec.get("first", "prior") == "pre_damage"
-            while sum(t["rollouts"] for t in trials) + r <= self.c.trials and not loop.done:
-                gait = pre if first and not trials else loop.ask()
-                params = gait if isinstance(gait, torch.Tensor) else gait.params
-                at = sum(t["rollouts"] for t in trials)
-                rs = self.ev.evaluate_descriptors(cell.robot, self.world,
-                                                  params.expand(r, -1), seeds[at:at + r])
-                self.rollouts += r
-                reward = float(rs[0].mean())
-                told = loop.tell(gait, reward, rs[1].mean(0)).gait
-                trials.append({"reward": reward, "source": told.source, "label": told.label,
-                               "rollouts": r})
-                stopped = loop.done
-                best = loop.best()
-                mark(best.params, best.label)
-        else:  # random search or CMA-ES: one rollout per trial, the best trial recommended
-            lo, hi = param_bounds(torch.float64)
-            if spec["kind"] == "random":
-                g = torch.Generator().manual_seed(seeds[0])
-                proposals = iter(random_params(self.c.trials, g))
-                ask = lambda: next(proposals)  # noqa: E731
-                tell = lambda x, y: None  # noqa: E731
-            else:
-                import cma
-
-                x0 = ((pre - lo) / (hi - lo)).clamp(0, 1).numpy()
-                es = cma.CMAEvolutionStrategy(x0, self.c.cma_sigma, {
-                    "bounds": [0, 1], "seed": seeds[0] % 2**31 + 1, "verbose": -9})
-                pending: list = []
-                told: list = []
-
-                def ask():
-                    if not pending:
-                        pending.extend(es.ask())
-                        told.clear()
-                    x = pending.pop(0)
-                    told.append([x, None])
-                    return lo + torch.as_tensor(np.clip(x, 0, 1)) * (hi - lo)
-
-                def tell(_, y):
-                    told[-1][1] = -y  # cma minimizes
-                    if not pending:
-                        es.tell([x for x, _ in told], [v for _, v in told])
+            self._run_bo(cell, spec, seeds, pre, log)
+        else:
+            search = RandomSearch(self.c.trials, seeds[0]) if spec["kind"] == "random" \
+                else CMASearch(pre, self.c.cma_sigma, seeds[0])
             best = (-math.inf, None, "")
             for j in range(self.c.trials):
-                params = ask().to(torch.float64)
+                params = search.ask().to(torch.float64)
                 result = self._evaluate(cell.robot, params.unsqueeze(0), [seeds[j]])[0]
-                tell(params, result.reward)
-                trials.append({"reward": result.reward, "source": spec["kind"],
-                               "label": f"{spec['kind']} {j + 1}", "rollouts": 1})
+                search.tell(result.reward)
+                log.trials.append({"reward": result.reward, "source": spec["kind"],
+                                   "label": f"{spec['kind']} {j + 1}", "rollouts": 1})
                 if result.reward > best[0]:
                     best = (result.reward, params, f"{spec['kind']} trial {j + 1}")
-                mark(best[1], best[2])
+                log.mark(best[1], best[2])
         out = {}
-        for t, rec in recommended.items():
+        for t, rec in log.recommended.items():
             key = self.judge(cell.name, cell.robot, rec["params"])
             out[t] = {"gait": key, "label": rec["label"], "used": rec["used"]}
-        return {"trials": trials, "recommended": out}
+        return {"trials": log.trials, "recommended": out}
+
+    def _run_bo(self, cell: Cell, spec: dict, seeds: list[int], pre: torch.Tensor,
+                log: TrialLog) -> None:
+        """The BO arms' trials: :class:`~dcgait.adapt.Adaptation` over the spec's prior,
+        ``spec["rollouts"]`` rollouts a trial (the first the pre-damage gait's, if the spec
+        says so)."""
+        r = spec["rollouts"]
+        loop = Adaptation(self._prior(spec["prior"], cell, spec.get("unload", 0.0)),
+                          noise_sd=spec["noise_sd"] / math.sqrt(r), kappa=spec["kappa"],
+                          local_weight=spec["local_weight"],
+                          refine=self.c.refine if spec["local_weight"] > 0 else 0,
+                          refine_sd=self.c.refine_sd, stop_ratio=spec["stop"],
+                          max_trials=self.c.trials // r,
+                          recommend=spec.get("recommend", "mean"), seed=seeds[0])
+        log.mark(loop.best().params, loop.best().label)
+        first = spec.get("first", "prior") == "pre_damage"
+        while log.used + r <= self.c.trials and not loop.done:
+            gait = pre if first and not log.trials else loop.ask()
+            params = gait if isinstance(gait, torch.Tensor) else gait.params
+            at = log.used
+            rs = self.ev.evaluate_descriptors(cell.robot, self.world,
+                                              params.expand(r, -1), seeds[at:at + r])
+            self.rollouts += r
+            reward = float(rs[0].mean())
+            told = loop.tell(gait, reward, rs[1].mean(0)).gait
+            log.trials.append({"reward": reward, "source": told.source, "label": told.label,
+                               "rollouts": r})
+            log.stopped = loop.done
+            best = loop.best()
+            log.mark(best.params, best.label)
 
     # -- the study ----------------------------------------------------------------------
 
