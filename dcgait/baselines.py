@@ -88,7 +88,7 @@ def leave_one_out(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
     answers every parameter's most common level among the training examples (ties: the
     lowest level), which a model must beat to have learned anything from the context, and
     retrieval, which answers the nearest training context's gait
-    (:func:`dcgait.features.retrieve`).
+    (:func:`retrieve`).
 
     Args:
         by: ``"example"`` (one GA run out at a time) or ``"context"`` (every example of

@@ -2,8 +2,8 @@
 
 Measures, on one thread, the median latency of a single query and the batched throughput of
 
-- the eager :class:`~dcgait.export.RobotInference` (encoder, folded scorer, exact beam search),
-  with and without :func:`~dcgait.export.query_beams`' input checks;
+- the eager :class:`~dcgait.robot_inference.RobotInference` (encoder, folded scorer, exact beam
+  search), with and without :func:`~dcgait.export.query_beams`' input checks;
 - the exported TorchScript module (``robot_inference.pt``, loaded back);
 - the ``torch.export`` scoring program followed by the scripted beam search;
 - a naive query, as h2sl does it: every weight of ``W[2, 180, 48, 132]`` summed against the

@@ -21,4 +21,4 @@ extra_libraries: []
 held_out: false
 held_out_l2: [1.0e-5, 1.0e-4, 1.0e-3, 1.0e-2, 1.0e-1]
 held_out_context_l2: [null, 1.0e-3, 3.0e-3, 1.0e-2, 3.0e-2]
-split_seed: 0          # dcgait.factor_graph.split_contexts: which contexts validate, which test
+split_seed: 0          # dcgait.baselines.split_contexts: which contexts validate, which test

@@ -5,7 +5,7 @@
 # which did not select it (scripts/infer_study.py measures the answer against that gait).
 # The paper's method: search=paper. For a failed joint: search=adapt.
 width: 8               # the model's beams (beam search over the factor graph)
-retrieved: 8           # the library's nearest gaits (dcgait.features.nearest_examples)
+retrieved: 8           # the library's nearest gaits (dcgait.baselines.nearest_examples)
 candidates: 16         # all proposals: the beams, the library gaits, then draws from the model
 screen_rollouts: 2     # with candidates > width: first-round rollouts of every proposal ...
 keep: 2                # ... and how many of them go on to `rollouts` more

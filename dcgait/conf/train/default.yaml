@@ -1,4 +1,4 @@
-# dcgait.factor_graph.train: full-batch Adam on the labelled correspondences.
+# dcgait.training.train: full-batch Adam on the labelled correspondences.
 optimizer: adam        # adam | sgd (Nesterov momentum) | newton, lbfgs (to the optimum; set dtype: float64)
 lr: 0.005            # 0.02 overshoots in the first epochs on the shipped library and never settles
 momentum: 0.9          # sgd only
