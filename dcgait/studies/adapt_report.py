@@ -402,8 +402,8 @@ def _readme(study, kind_medians, effects, test, arms, ts, at) -> None:
         e = effects.get((rival, at[-1], "test"))
         if e is not None:
             sentences.append(f"{e.verdict()} {rival} ({e.text()})")
-    paragraph = (f"**Adaptation to damage** (`results/adapt/`, `python -m "
-                 f"dcgait.jobs.adapt_study`): {len(test)} test cells of the field damage set "
+    paragraph = (f"**Adaptation to damage** (`results/adapt/`, `dcgait adapt-study`): "
+                 f"{len(test)} test cells of the field damage set "
                  f"({', '.join(c.robots)}), {c.runs} runs per arm, every recommendation judged on "
                  f"{c.fresh_rollouts} fresh rollouts; the median recovered fraction (fresh median "
                  f"on the damaged robot / the intact robot's best gait on the intact robot) over "
