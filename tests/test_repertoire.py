@@ -227,13 +227,23 @@ def test_the_job_builds_a_repertoire_at_the_given_path(tmp_path):
 
 def test_the_report_draws_the_figure_and_judges_on_fresh_seeds(built, tmp_path):
     tmp, rep, _ = built
+    # a damage set of one condition, each part of the ceiling as small as it goes
+    one = tmp_path / "one.yaml"
+    one.write_text("robots: [normal]\nconditions: [{name: LM_missing, faults: [LM:missing]}]\n")
+    damage = [f"damage.set={one}", "damage.candidates=2", "damage.screen_rollouts=1",
+              "damage.choose_from=1", "damage.choice_rollouts=1", "damage.fresh_rollouts=2",
+              f"damage.checkpoint={tmp_path / 'ceiling.json'}"]
     run = subprocess.run(
         [sys.executable, str(ROOT / "scripts" / "repertoire_report.py"),
          f"path={tmp / 'repertoire.npz'}", f"out={tmp_path}", "evaluator=serial",
          "choose_from=2", "choice_rollouts=1", "fresh_rollouts=2", "walk_candidates=2",
-         "walk_rollouts=1", f"hydra.run.dir={tmp_path / 'run'}"], cwd=tmp_path,
+         "walk_rollouts=1", *damage, f"hydra.run.dir={tmp_path / 'run'}"], cwd=tmp_path,
         capture_output=True, text=True, timeout=300)
     assert run.returncode == 0, run.stderr[-2000:]
+    ceiling = json.loads((tmp_path / "report_normal.json").read_text())["damage"]
+    assert [r["condition"] for r in ceiling["conditions"]] == ["normal_LM_missing"]
+    assert ceiling["conditions"][0]["rollouts"] == 2 + 1 + 2 * 2
+    assert "## Damage ceiling" in (tmp_path / "report_normal.md").read_text()
     assert (tmp_path / "repertoire_normal.png").stat().st_size > 10_000
     report = json.loads((tmp_path / "report_normal.json").read_text())
     assert report["build"] == rep.provenance["build"]
