@@ -97,6 +97,20 @@ def test_a_tiny_study_runs_writes_its_report_and_resumes(tmp_path, inputs):
     assert redone["recommended"] == lost["recommended"]
 
 
+def test_the_report_sets_the_damage_ceiling_beside_the_arms(tmp_path, inputs):
+    s = study(tmp_path, inputs, Counting(), arms=["pre_damage"])
+    s.run()
+    s.write()
+    assert "ceiling" not in (tmp_path / "report.md").read_text()
+    ref = s.state["references"]["normal"]["fresh_median"]
+    s.ceilings = {"normal_LM_missing": 0.5 * ref}
+    s.write()
+    report = (tmp_path / "report.md").read_text()
+    assert "| cell | split | kind | pre_damage | ceiling |" in report
+    assert "| normal_LM_missing | test | single leg |" in report
+    assert report.count(" | 0.50 |") >= 2  # the cell and its kind's median
+
+
 def test_a_checkpoint_of_another_configuration_is_refused(tmp_path, inputs):
     ev = Counting()
     study(tmp_path, inputs, ev, arms=["pre_damage"]).run()

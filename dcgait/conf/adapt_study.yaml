@@ -16,6 +16,11 @@ libraries: ["${library.path}", "${data:library_expanded.json}", "${data:library_
 repertoires:
   normal: ${data:repertoire_normal.npz}
   tall: ${data:repertoire_tall.npz}
+# The maps' damage ceilings (scripts/repertoire_report.py), set beside the arms in the
+# report where the files exist.
+ceilings:
+  normal: ${hydra:runtime.cwd}/results/repertoire/report_normal.json
+  tall: ${hydra:runtime.cwd}/results/repertoire/report_tall.json
 out: ${hydra:runtime.cwd}/results/adapt
 report_only: false     # rewrite the report from the checkpoint, no rollouts
 note: ""               # recorded in provenance.json (e.g. which copy of the code ran the rollouts)

@@ -10,6 +10,7 @@ Resumable: the same command continues from ``out/checkpoint.json``.
 
 from __future__ import annotations
 
+import json
 import logging
 from pathlib import Path
 
@@ -24,6 +25,18 @@ from dcgait.provenance import file_sha256, provenance
 from dcgait.studies.adapt import AdaptStudy, AdaptStudyConfig
 
 log = logging.getLogger("dcgait.adapt_study")
+
+
+def ceilings(paths) -> dict[str, float]:
+    """Cell name -> the damage ceiling's fresh median, from the repertoire reports that
+    exist (``scripts/repertoire_report.py``); the report sets them beside the arms."""
+    found = {}
+    for path in map(Path, (paths or {}).values()):
+        if path.is_file():
+            report = json.loads(path.read_text())
+            found.update({r["condition"]: r["fresh_median"]
+                          for r in report.get("damage", {}).get("conditions", [])})
+    return found
 
 
 @hydra.main(config_path="../conf", config_name="adapt_study", version_base=None)
@@ -47,6 +60,7 @@ def main(cfg: DictConfig) -> None:
         study = AdaptStudy(config, ev, libraries, {r: load_map(p) for r, p in repertoires.items()},
                            FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True)),
                            out, record, log.info, cfg.behavior)
+        study.ceilings = ceilings(cfg.ceilings)
         if not cfg.report_only:
             study.run(after_cell=study.write)
         study.write()

@@ -227,6 +227,9 @@ class AdaptStudy:
         self.state = self._load()
         self._models: dict[str, KernelRewardModel] = {}
         self.rollouts = 0  # done by this process
+        #: cell name -> the damage ceiling's fresh median there (:mod:`.damage_ceiling`),
+        #: which the report sets beside the arms; empty: none known
+        self.ceilings: dict[str, float] = {}
 
     # -- set-up -----------------------------------------------------------------------
 

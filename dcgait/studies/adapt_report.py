@@ -103,6 +103,13 @@ class _Report:
     def runs(self, cell, arm, t) -> list[float]:
         return self.medians.get((cell, arm, t), [])
 
+    def ceiling(self, cell) -> float:
+        """The damage ceiling's fresh median in ``cell`` as a fraction of this study's
+        reference (nan when the study was given none)."""
+        ref = self.refs.get(self.cells[cell]["preset"])
+        value = getattr(self.study, "ceilings", {}).get(cell)
+        return value / ref if value is not None and ref else math.nan
+
     def recovered(self, cell, arm, t) -> float:
         ref = self.refs.get(self.cells[cell]["preset"])
         v = self.runs(cell, arm, t)
@@ -217,13 +224,20 @@ def _fractions(r: _Report) -> list[str]:
     ``r.kind_medians``."""
     lines = ["## Recovered fraction per condition", ""]
     arms = r.arms
+    ceiling = any(not math.isnan(r.ceiling(n)) for n in r.cells)
+    if ceiling:
+        lines += ["The last column of the last table, *ceiling*: the damage ceiling of the "
+                  "same maps (their best gait for the damaged robot, found by 488 rollouts "
+                  "of them, `docs/repertoire.md`) over this study's reference.", ""]
     for t in reversed(r.ts):
+        last = ceiling and t == r.ts[-1]
         lines += [f"### After {t} trial{'s' if t > 1 else ''}", "",
-                  "| cell | split | kind | " + " | ".join(arms) + " |",
-                  "|---|---|---|" + "---|" * len(arms)]
+                  "| cell | split | kind | " + " | ".join(arms) + (" | ceiling" if last else "")
+                  + " |", "|---|---|---|" + "---|" * (len(arms) + last)]
         for n in r.cells:
             lines.append(f"| {n} | {r.cells[n]['split']} | {r.cells[n]['kind']} | "
-                         + " | ".join(_fmt(r.recovered(n, a, t)) for a in arms) + " |")
+                         + " | ".join(_fmt(r.recovered(n, a, t)) for a in arms)
+                         + (f" | {_fmt(r.ceiling(n))}" if last else "") + " |")
         for group, group_cells in r.groups:
             for kind in KINDS:
                 members = [n for n in group_cells if r.cells[n]["kind"] == kind]
@@ -234,6 +248,9 @@ def _fractions(r: _Report) -> list[str]:
                     v = [x for x in (r.recovered(n, a, t) for n in members) if not math.isnan(x)]
                     r.kind_medians[(a, t, kind, group)] = _median(v)
                     row.append(_fmt(r.kind_medians[(a, t, kind, group)]))
+                if last:
+                    row.append(_fmt(_median([x for x in map(r.ceiling, members)
+                                             if not math.isnan(x)])))
                 lines.append(f"| **median, {group} {kind} ({len(members)})** | | | "
                              + " | ".join(row) + " |")
         lines.append("")
@@ -339,7 +356,8 @@ def _goals(r: _Report) -> list[str]:
                      + f". The best any arm's recommendation reached in these cells at any "
                      f"trial count (optimistic: picked on the judging rollouts) has median "
                      f"{_fmt(reach_median)}, reaching the goal in "
-                     f"{sum(v >= goal for v in reach.values())} of {len(members)} cells.")
+                     f"{sum(v >= goal for v in reach.values())} of {len(members)} cells."
+                     + _ceiling_sentence(r, members, goal))
     if "dcgait" in arms and math.isfinite(r.to90.get("dcgait", math.nan)):
         met = r.to90["dcgait"] <= 8
         lines.append(f"- dcgait's median trials to 90 % of its own {final}-trial result: "
@@ -350,6 +368,20 @@ def _goals(r: _Report) -> list[str]:
             lines += [_rival_goal(r, rival, t) for t in r.at
                       if r.effects.get((rival, t, "test")) is not None]
     return lines + [""]
+
+
+def _ceiling_sentence(r: _Report, members: list[str], goal: float) -> str:
+    """What the maps themselves hold there: the damage ceiling's median and its count at the
+    goal (empty without ceilings)."""
+    values = [x for x in map(r.ceiling, members) if not math.isnan(x)]
+    if not values:
+        return ""
+    median = _median(values)
+    return (f" The maps' damage ceiling there (488 rollouts of them per condition) has median "
+            f"{median:.2f}, at the goal in {sum(v >= goal for v in values)} of "
+            f"{len(values)} cells: " + ("the goal asks the trials for more than the maps hold."
+                                        if median < goal else "the maps hold gaits at the "
+                                        "goal that the trials did not find."))
 
 
 def _rival_goal(r: _Report, rival: str, t: int) -> str:
