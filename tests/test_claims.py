@@ -16,6 +16,7 @@ from conftest import FAST, REPO, run
 
 from dcgait.studies.claims import (
     DOCUMENTS,
+    MARKER,
     choose_variant,
     claims,
     crossfit_ceiling,
@@ -130,8 +131,10 @@ def test_the_normal_robots_model_loses_to_random_and_the_readme_says_so(committe
                   if line.startswith("- **normal robot, the model against random**"))
     assert "fresh rollouts the model loses to random, -0.107" in normal
     assert "method p = 0.006" in normal  # the ANOVA beside its direction, never alone
-    assert "beats random" not in (REPO / "README.md").read_text().split(
-        "<!-- claims:summary -->")[0]
+    # no typed sentence says it either: only the generated blocks (checked against the
+    # rollouts above) may say "beats", of whichever method the data say it of
+    typed = MARKER.sub("", (REPO / "README.md").read_text())
+    assert "beats random" not in typed
 
 
 def test_every_held_out_kind_states_its_mde(committed):
