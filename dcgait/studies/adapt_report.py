@@ -413,8 +413,8 @@ def _cost(r: _Report) -> list[str]:
             f"- {len(state['records'])} (cell, arm, run) records; {rollouts} rollouts in "
             f"trials and judgements together, of which {judged} judging "
             f"{len(state['judged'])} distinct (cell, gait) pairs (the judgement is cached); "
-            f"{state['seconds'] / 60:.1f} minutes of study time on one core "
-            "(the reference's selection included).",
+            f"{state['seconds'] / 60:.1f} minutes of study time, wall clock (the reference's "
+            "selection included; the evaluator each invocation ran with: provenance.json).",
             f"- Planned: {_plan(c, len(r.study.cells))}.", ""]
 
 
