@@ -70,6 +70,11 @@ def test_the_ceiling_judges_the_chosen_elite_beside_the_pre_damage_gait_and_resu
     with pytest.raises(ValueError, match="other settings"):
         damage_ceiling(rep, pre, 0.5, conditions, None, Terrain(),
                        CeilingConfig(candidates=5, choose_from=2), checkpoint, progress=False)
+    broken = tmp_path / "broken.json"
+    broken.write_text("{")
+    with pytest.raises(ValueError, match="not a damage-ceiling checkpoint"):
+        damage_ceiling(rep, pre, 0.5, conditions, None, Terrain(), TINY, broken,
+                       progress=False)
     text = ceiling_markdown(records, 0.5, "elite 0", TINY)
     assert "| normal_RM_missing | single leg |" in text and "single leg (1)" in text
     assert json.loads(checkpoint.read_text())["key"]["robot"] == "normal"

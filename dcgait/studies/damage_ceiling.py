@@ -142,8 +142,13 @@ def damage_ceiling(rep: Repertoire, pre_damage: torch.Tensor, intact_median: flo
         raise ValueError(f"damage ceiling: the pre-damage gait's intact median "
                          f"{intact_median:.3f} is not positive, so no fraction of it is "
                          f"meaningful; judge a gait that walks")
-    done = json.loads(Path(checkpoint).read_text()) if checkpoint and Path(
-        checkpoint).exists() else {}
+    done = {}
+    if checkpoint and Path(checkpoint).exists():
+        try:
+            done = json.loads(Path(checkpoint).read_text())
+        except json.JSONDecodeError as e:
+            raise ValueError(f"{checkpoint}: not a damage-ceiling checkpoint ({e.msg}); "
+                             f"delete it to start again") from None
     key = {"config": asdict(cfg), "pre_damage": pre_damage.tolist(), "robot": rep.robot}
     if done.get("key", key) != key:
         raise ValueError(f"{checkpoint}: written for other settings or another pre-damage "
