@@ -107,7 +107,7 @@ class _Report:
         """The damage ceiling's fresh median in ``cell`` as a fraction of this study's
         reference (nan when the study was given none)."""
         ref = self.refs.get(self.cells[cell]["preset"])
-        value = getattr(self.study, "ceilings", {}).get(cell)
+        value = self.study.ceilings.get(cell)
         return value / ref if value is not None and ref else math.nan
 
     def recovered(self, cell, arm, t) -> float:
@@ -227,8 +227,8 @@ def _fractions(r: _Report) -> list[str]:
     ceiling = any(not math.isnan(r.ceiling(n)) for n in r.cells)
     if ceiling:
         lines += ["The last column of the last table, *ceiling*: the damage ceiling of the "
-                  "same maps (their best gait for the damaged robot, found by 488 rollouts "
-                  "of them, `docs/repertoire.md`) over this study's reference.", ""]
+                  "same maps (their best gait for the damaged robot, found by rolling them out "
+                  "on it, `docs/repertoire.md`) over this study's reference.", ""]
     for t in reversed(r.ts):
         last = ceiling and t == r.ts[-1]
         lines += [f"### After {t} trial{'s' if t > 1 else ''}", "",
@@ -377,7 +377,8 @@ def _ceiling_sentence(r: _Report, members: list[str], goal: float) -> str:
     if not values:
         return ""
     median = _median(values)
-    return (f" The maps' damage ceiling there (488 rollouts of them per condition) has median "
+    return (f" The maps' damage ceiling there (their best gait for each damaged robot, found "
+            f"by rollouts on it) has median "
             f"{median:.2f}, at the goal in {sum(v >= goal for v in values)} of "
             f"{len(values)} cells: " + ("the goal asks the trials for more than the maps hold."
                                         if median < goal else "the maps hold gaits at the "

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .held_out import HELD_OUT_VARIANTS
-from .stats import Comparison, compare, effect, effects_section
+from .stats import Comparison, Effect, compare, effect, effects_section
 
 #: the rivals every study's model is judged against, as the tables name them
 RIVALS = {"random": "random", "retrieval": "retrieval", "context_free": "context-free",
@@ -386,12 +386,10 @@ def map_lines(reports: list[dict]) -> list[str]:
 
 
 def _verdict(e: dict) -> str:
-    """An effect's verdict read from its CI (:meth:`dcgait.studies.stats.Effect.verdict`)."""
-    if e["low"] > 0:
-        return "walks farther than"
-    if e["high"] < 0:
-        return "walks less far than"
-    return f"shows no detectable difference (MDE {e['mde']:.2f}) from"
+    """:meth:`dcgait.studies.stats.Effect.verdict` of an effect's record, in walking words."""
+    words = {"beats": "walks farther than", "loses to": "walks less far than"}
+    verdict = Effect(**e).verdict()
+    return words.get(verdict, f"shows no detectable difference (MDE {e['mde']:.2f}) from")
 
 
 def damage_lines(reports: list[dict], goal: float = 0.8) -> list[str]:
