@@ -39,6 +39,9 @@ JOBS = {
                                                                  "gaits for one robot "
                                                                  "(resumable, TensorBoard); "
                                                                  "about an hour"),
+    "damage-rollouts": ("damage_rollouts", "damage_rollouts", "a repertoire's gaits rolled "
+                                                             "out on every damaged robot "
+                                                             "(resumable); ~15 min"),
     "render": ("render", "render", "filmstrip and limit cycles of one gait; seconds"),
     "report": ("library_report", "library_report", "every library gait against random gaits, "
                                                    "K replaced, its training fitness; ~10 min"),

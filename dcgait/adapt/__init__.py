@@ -8,10 +8,18 @@ mean; a trial may be a PyBullet rollout or a run of a user's own robot. The prio
 
 from __future__ import annotations
 
+from .damage_data import (
+    DamageRollouts,
+    choose_gaits,
+    load_damage_rollouts,
+    measure_damage,
+    mirror_condition,
+)
 from .loop import ACQUISITIONS, Adaptation, Gait, Trial
 from .maps import GaitMap, load_map, map_from_gaits, save_map
 from .priors import (
     Candidates,
+    DamagePrior,
     ITEPrior,
     KernelRewardModel,
     LearnedPrior,
@@ -23,7 +31,8 @@ from .priors import (
     library_observations,
 )
 
-__all__ = ["ACQUISITIONS", "Adaptation", "Candidates", "Gait", "GaitMap", "ITEPrior",
-           "KernelRewardModel", "LearnedPrior", "Prior", "RetrievalPrior", "RewardModel",
-           "Trial", "UnloadedPrior", "context_vector", "library_observations", "load_map",
-           "map_from_gaits", "save_map"]
+__all__ = ["ACQUISITIONS", "Adaptation", "Candidates", "DamagePrior", "DamageRollouts", "Gait",
+           "GaitMap", "ITEPrior", "KernelRewardModel", "LearnedPrior", "Prior",
+           "RetrievalPrior", "RewardModel", "Trial", "UnloadedPrior", "choose_gaits",
+           "context_vector", "library_observations", "load_damage_rollouts", "load_map",
+           "map_from_gaits", "measure_damage", "mirror_condition", "save_map"]

@@ -35,7 +35,7 @@ from ..library import BehaviorLibrary
 from ..robot import Morphology
 from ..sim import MAX_OBSTACLE_HEIGHT
 
-__all__ = ["Candidates", "ITEPrior", "KernelRewardModel", "LearnedPrior", "Prior",
+__all__ = ["Candidates", "DamagePrior", "ITEPrior", "KernelRewardModel", "LearnedPrior", "Prior",
            "RetrievalPrior", "RewardModel", "UnloadedPrior", "context_vector",
            "library_observations", "normalize_params"]
 
@@ -381,6 +381,100 @@ class LearnedPrior(Prior):
         self._candidates = Candidates(params, torch.as_tensor(features, dtype=torch.float64),
                                       mean.to(torch.float64),
                                       sd.to(torch.float64).clamp_min(MIN_SD), tuple(labels))
+
+    def candidates(self) -> Candidates:
+        return self._candidates
+
+
+#: Legs by position along the body (LF..RB order): front, middle, back.
+_POSITIONS = ((0, 3), (1, 4), (2, 5))
+
+
+def _damage_features(others: Tensor, same: Tensor, load: Tensor, build: Tensor,
+                     missing: Tensor) -> Tensor:
+    """``N x 8`` regression inputs of one damage for ``N`` gaits (see :class:`DamagePrior`)."""
+    n = len(build)
+    where = torch.tensor([float(missing[list(legs)].sum()) / 2 for legs in _POSITIONS],
+                         dtype=torch.float64)
+    return torch.cat([torch.stack([others, same, load, build], dim=1),
+                      torch.full((n, 1), float(missing.sum()) / 2, dtype=torch.float64),
+                      where.expand(n, 3)], dim=1)
+
+
+class DamagePrior(Prior):
+    """A map's gaits on a damaged robot, predicted from how they walked under other damages
+    (:class:`~dcgait.adapt.DamageRollouts`).
+
+    For gait :math:`i` and damage :math:`c` the inputs are the gait's mean reward over the
+    other damages measured and over those that lose as many legs, the mean duty factor it
+    gave the lost legs on the intact robot (a gait that held a leg up walks without it), its
+    simulated reward on the intact robot, the number of lost legs and where they sit (front,
+    middle, back). A GP (BoTorch's ``SingleTaskGP``, ARD kernel, normalized inputs,
+    standardized rewards) is fitted on every measured (gait, damage) whose damage the prior
+    may use, each row's "other damages" means leaving its own damage out, so no row sees its
+    own reward; its prediction for the robot's damage, with the GP's noise (what it cannot
+    explain), is each gait's mean and uncertainty. The loop's kernel is IT&E's, over the
+    intact duty factors.
+
+    Args:
+        gait_map: the intact robot's map.
+        data: rollouts of that map's gaits on damaged robots.
+        missing: per leg (LF..RB), whether the robot lost it.
+        exclude: conditions the prior may not learn from: for a held-out claim, the damage
+            in question and its mirror image (:func:`~dcgait.adapt.mirror_condition`).
+        max_points: at most this many rows (drawn with ``seed``; an exact GP is cubic in
+            them).
+    """
+
+    source = "damage"
+
+    def __init__(self, gait_map, data, missing: tuple[bool, ...], exclude=(),
+                 max_points: int = 1500, seed: int = 0) -> None:
+        from botorch.fit import fit_gpytorch_mll
+        from botorch.models import SingleTaskGP
+        from botorch.models.transforms import Normalize, Standardize
+        from gpytorch.mlls import ExactMarginalLogLikelihood
+
+        data.check_map(gait_map)
+        if len(missing) != 6:
+            raise ValueError("damage prior: missing must flag 6 legs")
+        train = [k for k, c in enumerate(data.conditions) if c not in set(exclude)]
+        if len(train) < 2:
+            raise ValueError(f"damage prior: {len(train)} damages left to learn from after "
+                             f"excluding {list(exclude)}; need 2")
+        rewards, lost = data.rewards[train], data.missing[train]
+        duty, build = gait_map.descriptors[data.gaits], gait_map.rewards[data.gaits]
+        n_lost = lost.sum(1)
+
+        def load(mask: Tensor) -> Tensor:
+            return (duty * mask).sum(1) / max(float(mask.sum()), 1.0)
+
+        rows, targets = [], []
+        for t in range(len(train)):
+            rest = [u for u in range(len(train)) if u != t]
+            alike = [u for u in rest if n_lost[u] == n_lost[t]] or rest
+            rows.append(_damage_features(rewards[rest].mean(0), rewards[alike].mean(0),
+                                         load(lost[t].to(duty)), build, lost[t]))
+            targets.append(rewards[t])
+        x, y = torch.cat(rows), torch.cat(targets)
+        if len(y) > max_points:
+            keep = torch.randperm(len(y), generator=torch.Generator().manual_seed(seed))
+            x, y = x[keep[:max_points]], y[keep[:max_points]]
+        model = SingleTaskGP(x, y.unsqueeze(1), input_transform=Normalize(x.shape[1]),
+                             outcome_transform=Standardize(1))
+        fit_gpytorch_mll(ExactMarginalLogLikelihood(model.likelihood, model))
+        target = torch.tensor(missing, dtype=torch.bool)
+        alike = (n_lost == int(target.sum())).nonzero().squeeze(1)
+        features = _damage_features(rewards.mean(0),
+                                    rewards[alike].mean(0) if len(alike) else rewards.mean(0),
+                                    load(target.to(duty)), build, target)
+        with torch.no_grad():
+            posterior = model.eval().posterior(features, observation_noise=True)
+        self.exclude = tuple(exclude)
+        self._candidates = Candidates(
+            data.params, duty, posterior.mean.squeeze(-1).to(torch.float64),
+            posterior.variance.squeeze(-1).clamp_min(0).sqrt().to(torch.float64)
+            .clamp_min(MIN_SD), tuple(gait_map.labels[i] for i in data.gaits.tolist()))
 
     def candidates(self) -> Candidates:
         return self._candidates
