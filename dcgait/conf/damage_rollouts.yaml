@@ -7,13 +7,13 @@ defaults:
   - evaluator: pool
   - override hydra/job_logging: dcgait
   - _self_
-robot: normal          # a preset of the damage set: its conditions are the damaged robots
+preset: normal         # a robot of the damage set: its conditions are the damaged robots
 damage_set: field
-repertoire: ${data:repertoire_${robot}.npz}
+repertoire: ${data:repertoire_${preset}.npz}
 best: 80               # the map's best gaits by simulated reward...
 per_leg: 14            # ...and per leg those of the better half that lean least on it
 rollouts: 2            # per gait and condition (median)
 seed: 73000000         # condition k's rollouts: seed + 1,000 k + r, the same for every gait
 # The output (.npz), also the checkpoint: a rerun continues the conditions not yet done.
 # Default: the user's folder, never the shipped dcgait/data unless the path names it.
-path: ${oc.env:DCGAIT_HOME,${oc.env:HOME}/.dcgait}/damage_rollouts_${robot}.npz
+path: ${oc.env:DCGAIT_HOME,${oc.env:HOME}/.dcgait}/damage_rollouts_${preset}.npz

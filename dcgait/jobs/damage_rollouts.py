@@ -2,7 +2,7 @@
 the adaptation's damage prior (:class:`dcgait.adapt.DamagePrior`).
 
     dcgait damage-rollouts                                # normal robot, the field set
-    dcgait damage-rollouts robot=tall evaluator=serial
+    dcgait damage-rollouts preset=tall evaluator=serial
     dcgait damage-rollouts path='${data:damage_rollouts_normal.npz}'   # the shipped one
 
 Resumable: the output is rewritten after each condition and a rerun continues it.
@@ -27,10 +27,10 @@ log = logging.getLogger("dcgait.damage-rollouts")
 @hydra.main(config_path="../conf", config_name="damage_rollouts", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
-    robots = [(name[len(cfg.robot) + 1:], robot) for name, robot in damage_set(cfg.damage_set)
-              if name.startswith(f"{cfg.robot}_")]
+    robots = [(name[len(cfg.preset) + 1:], robot) for name, robot in damage_set(cfg.damage_set)
+              if name.startswith(f"{cfg.preset}_")]
     if not robots:
-        raise ValueError(f"robot={cfg.robot}: not a robot of damage set {cfg.damage_set}")
+        raise ValueError(f"preset={cfg.preset}: not a robot of damage set {cfg.damage_set}")
     for key in ("best", "per_leg", "rollouts"):
         if not isinstance(cfg[key], int) or cfg[key] < (1 if key == "rollouts" else 0):
             raise ValueError(f"{key}={cfg[key]!r}: need a whole number >= "
@@ -40,7 +40,7 @@ def main(cfg: DictConfig) -> None:
     record = provenance(OmegaConf.to_container(cfg, resolve=True), cfg.seed,
                         repertoire=file_sha256(cfg.repertoire))
     path = Path(cfg.path)
-    log.info(f"{cfg.robot}: {len(gaits)} gaits x {len(robots)} conditions x {cfg.rollouts} "
+    log.info(f"{cfg.preset}: {len(gaits)} gaits x {len(robots)} conditions x {cfg.rollouts} "
              f"rollouts -> {path}")
     with evaluator(cfg, sim_config(cfg)) as ev:
         data = measure_damage(ev, gait_map, robots, terrain(cfg), gaits,
