@@ -171,3 +171,38 @@ def test_a_study_grows_by_runs_without_redoing_any(tmp_path, inputs):
     assert set(grown.state["records"]) == {"normal_LM_missing|random|0",
                                            "normal_LM_missing|random|1"}
     assert 2 <= more.rollouts <= 2 + 2 * 2  # its trials and at most two new judgements
+
+
+def test_designs_grow_the_choice_is_made_again_and_the_damage_prior_needs_its_data(
+        tmp_path, inputs):
+    from dcgait.adapt import DamageRollouts
+
+    library, maps = inputs
+    gait_map = maps["normal"]
+    legs = ("LF", "LM", "LB", "RF", "RM", "RB")
+    damage = DamageRollouts(
+        "normal", tuple(f"{leg}_missing" for leg in legs), torch.eye(6, dtype=torch.bool),
+        torch.arange(len(gait_map)), gait_map.params,
+        torch.stack([gait_map.rewards - gait_map.descriptors[:, k] for k in range(6)]),
+        gait_map.descriptors.expand(6, -1, -1).clone())
+    first = {"ite": {"prior": "ite", "rollouts": 1}}
+    validated = {**TINY, "validation": ["LM_missing"], "arms": ["dcgait"]}
+    ev = Counting()
+    AdaptStudy(AdaptStudyConfig.from_dict({**validated, "designs": first}), ev, library, maps,
+               None, tmp_path, log=lambda line: None).run()
+    grown = {**first, "damage": {"prior": "damage", "rollouts": 1}}
+    config = AdaptStudyConfig.from_dict({**validated, "designs": grown})
+    with pytest.raises(ValueError, match="damage_rollouts.normal: .*dcgait damage-rollouts"):
+        AdaptStudy(config, ev, library, maps, None, tmp_path)
+    more = Counting()
+    s = AdaptStudy(config, more, library, maps, None, tmp_path, log=lambda line: None,
+                   damage_rollouts={"normal": damage})
+    s.run()
+    assert list(s.state["choice"]["scores"]) == ["ite", "damage"]
+    assert "normal_LM_missing|design:ite|0" in s.state["records"]
+    assert 2 <= more.rollouts <= 2 + 2 * 2  # only the new design's trials and judgements
+    record = s.state["records"]["normal_LM_missing|design:damage|0"]
+    assert {t["source"] for t in record["trials"]} <= {"damage", "refine"}
+    assert record["spec"]["prior"] == "damage"
+    # the prior of a cell learns from the other damages: not LM's, nor its mirror RM's
+    assert set(s._damage_prior(s.cells[0]).exclude) == {"LM_missing", "RM_missing"}

@@ -472,8 +472,8 @@ class DamagePrior(Prior):
             posterior = model.eval().posterior(features, observation_noise=True)
         self.exclude = tuple(exclude)
         self._candidates = Candidates(
-            data.params, duty, posterior.mean.squeeze(-1).to(torch.float64),
-            posterior.variance.squeeze(-1).clamp_min(0).sqrt().to(torch.float64)
+            data.params, duty, posterior.mean.detach().squeeze(-1).to(torch.float64),
+            posterior.variance.detach().squeeze(-1).clamp_min(0).sqrt().to(torch.float64)
             .clamp_min(MIN_SD), tuple(gait_map.labels[i] for i in data.gaits.tolist()))
 
     def candidates(self) -> Candidates:

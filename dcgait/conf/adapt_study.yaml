@@ -16,6 +16,11 @@ libraries: ["${library.path}", "${data:library_expanded.json}", "${data:library_
 repertoires:
   normal: ${data:repertoire_normal.npz}
   tall: ${data:repertoire_tall.npz}
+# The maps' gaits rolled out on the damage set's robots (dcgait damage-rollouts): the damage
+# prior's data, where the files exist.
+damage_rollouts:
+  normal: ${data:damage_rollouts_normal.npz}
+  tall: ${data:damage_rollouts_tall.npz}
 # The maps' damage ceilings (scripts/repertoire_report.py), set beside the arms in the
 # report where the files exist.
 ceilings:

@@ -17,7 +17,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from dcgait.adapt import load_map
+from dcgait.adapt import load_damage_rollouts, load_map
 from dcgait.features import FeatureSpec
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config
 from dcgait.library import load_libraries
@@ -49,17 +49,24 @@ def main(cfg: DictConfig) -> None:
     if missing:
         raise FileNotFoundError(f"repertoires.{missing[0]}: no repertoire file "
                                 f"({cfg.repertoires.get(missing[0])}); dcgait build-repertoire")
+    maps = {r: load_map(p) for r, p in repertoires.items()}
+    damage_paths = {r: Path(p) for r, p in (cfg.damage_rollouts or {}).items()
+                    if r in config.robots and Path(p).is_file()}
+    damage = {r: load_damage_rollouts(p) for r, p in damage_paths.items()}
+    for r, data in damage.items():
+        data.check_map(maps[r])
     libraries = load_libraries(list(cfg.libraries))
     sim = sim_config(cfg)
     record = provenance(OmegaConf.to_container(cfg, resolve=True), config.seed,
                         libraries={str(p): file_sha256(p) for p in cfg.libraries},
-                        repertoires={r: file_sha256(p) for r, p in repertoires.items()})
+                        repertoires={r: file_sha256(p) for r, p in repertoires.items()},
+                        damage_rollouts={r: file_sha256(p) for r, p in damage_paths.items()})
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     with evaluator(cfg, sim) as ev:
-        study = AdaptStudy(config, ev, libraries, {r: load_map(p) for r, p in repertoires.items()},
+        study = AdaptStudy(config, ev, libraries, maps,
                            FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True)),
-                           out, record, log.info, cfg.behavior)
+                           out, record, log.info, cfg.behavior, damage)
         study.ceilings = ceilings(cfg.ceilings)
         if not cfg.report_only:
             study.run(after_cell=study.write)

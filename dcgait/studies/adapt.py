@@ -11,6 +11,10 @@ repeat). The arms:
 dcgait      the Bayesian optimization of :class:`dcgait.adapt.Adaptation` with the design
             (prior, rollouts per trial, the weight of :class:`~dcgait.adapt.UnloadedPrior`,
             the first trial) that the validation cells choose among ``designs``
+            (the priors: ``learned``, a GP of reward on gait and context fitted on the
+            library and the intact map; ``damage``, :class:`~dcgait.adapt.DamagePrior`
+            learned from the map's offline rollouts on the other damages of the set, never
+            on the cell's own damage or its mirror image)
 ite         Intelligent Trial and Error: :class:`~dcgait.adapt.ITEPrior` over the repertoire,
             no refinement (``local_weight=0``, ``refine=0``), kappa 0.05, its stop at 0.9
 retrieval   :class:`~dcgait.adapt.RetrievalPrior` (nearest library contexts) + dcgait's BO
@@ -52,6 +56,7 @@ from .._checks import is_count, is_number
 from .._io import atomic_write_text
 from ..adapt import (
     Adaptation,
+    DamagePrior,
     ITEPrior,
     KernelRewardModel,
     LearnedPrior,
@@ -59,6 +64,7 @@ from ..adapt import (
     UnloadedPrior,
     context_vector,
     library_observations,
+    mirror_condition,
 )
 from ..adapt.loop import RECOMMENDATIONS
 from ..robot import Morphology, damage_set
@@ -68,7 +74,7 @@ from ._trials import CMASearch, RandomSearch, TrialLog
 __all__ = ["ARMS", "AdaptStudy", "AdaptStudyConfig", "condition_kind"]
 
 ARMS = ("dcgait", "ite", "retrieval", "random", "cma", "pre_damage")
-PRIORS = ("learned", "ite", "retrieval")
+PRIORS = ("learned", "damage", "ite", "retrieval")
 #: Seed offsets from the study's base seed (trials: base + 100,000 cell + 10,000 arm +
 #: 1,000 run + j, so cells, arms and runs never share a seed).
 REFERENCE_SEEDS, FRESH_SEEDS = 8_000_000, 9_000_000
@@ -208,6 +214,8 @@ class AdaptStudy:
         evaluator: a :class:`dcgait.evaluators.Evaluator` (one core: ``serial``).
         libraries: the library gaits (retrieval, the learned prior's data, the reference).
         maps: preset -> :class:`dcgait.adapt.GaitMap`, the intact robot's repertoire.
+        damage_rollouts: preset -> :class:`dcgait.adapt.DamageRollouts` of that map (the
+            ``damage`` prior's data; a design with that prior needs its robots').
         spec: the :class:`dcgait.features.FeatureSpec` of retrieval's context distance.
         out: the output folder (checkpoint, rows, report, figure).
         provenance: recorded in ``provenance.json``.
@@ -216,7 +224,8 @@ class AdaptStudy:
 
     def __init__(self, config: AdaptStudyConfig, evaluator, libraries, maps: dict, spec,
                  out: Path | str, provenance: dict | None = None,
-                 log: Callable[[str], None] = print, behavior: str = "walk") -> None:
+                 log: Callable[[str], None] = print, behavior: str = "walk",
+                 damage_rollouts: dict | None = None) -> None:
         self.c, self.ev, self.libraries, self.maps, self.spec = config, evaluator, libraries, \
             maps, spec
         self.out, self.log, self.behavior = Path(out), log, behavior
@@ -226,6 +235,14 @@ class AdaptStudy:
         self.path = self.out / "checkpoint.json"
         self.state = self._load()
         self._models: dict[str, KernelRewardModel] = {}
+        self.damage_rollouts = dict(damage_rollouts or {})
+        self._damage_priors: dict[str, DamagePrior] = {}
+        needs = [p for p in self.c.robots if p not in self.damage_rollouts and any(
+            d["prior"] == "damage" for d in self.c.designs.values())]
+        if needs:
+            raise ValueError(f"damage_rollouts.{needs[0]}: a design's prior is damage but no "
+                             f"damage rollouts of {needs[0]}'s map were given; dcgait "
+                             f"damage-rollouts robot={needs[0]}")
         self.rollouts = 0  # done by this process
         #: cell name -> the damage ceiling's fresh median there (:mod:`.damage_ceiling`),
         #: which the report sets beside the arms; empty: none known
@@ -276,9 +293,13 @@ class AdaptStudy:
     @staticmethod
     def _grows(key: str, old, new) -> bool:
         """A study may be extended: robots appended (their cells come after the done ones,
-        so no cell's seeds move) or more runs. dcgait's design stays the one chosen."""
+        so no cell's seeds move), more runs, or designs appended (dcgait's design is then
+        chosen again, over all of them)."""
         if key == "robots":
             return isinstance(old, list) and new[:len(old)] == old
+        if key == "designs":
+            return isinstance(old, dict) and list(new)[:len(old)] == list(old) and all(
+                new[k] == v for k, v in old.items())
         return key == "runs" and isinstance(old, int) and new >= old
 
     def _save(self) -> None:
@@ -350,8 +371,18 @@ class AdaptStudy:
                 torch.cat([rewards, gait_map.rewards]), seed=self.c.seed)
         return self._models[preset]
 
+    def _damage_prior(self, cell: Cell) -> DamagePrior:
+        if cell.name not in self._damage_priors:
+            self._damage_priors[cell.name] = DamagePrior(
+                self.maps[cell.preset], self.damage_rollouts[cell.preset],
+                cell.robot.missing_legs,
+                exclude=(cell.condition, mirror_condition(cell.condition)), seed=self.c.seed)
+        return self._damage_priors[cell.name]
+
     def _prior(self, name: str, cell: Cell, unload: float = 0.0):
         gait_map = self.maps[cell.preset]
+        if name == "damage":
+            return self._damage_prior(cell)
         if name == "retrieval":
             return RetrievalPrior.from_library(self.libraries, self.spec, cell.robot, 0.0,
                                                self.c.retrieved, self.behavior)
@@ -455,10 +486,14 @@ class AdaptStudy:
 
     def _record(self, cell: Cell, arm: str, run: int) -> dict:
         slot = f"{cell.name}|{arm}|{run}"
+        spec = self.arm_spec(arm)
+        if self.state["records"].get(slot, {}).get("spec", spec) != spec:
+            del self.state["records"][slot]  # its arm runs otherwise now (retrieval: the BO)
         if slot not in self.state["records"]:
             started = time.monotonic()
             before = self.rollouts
             record = self.run_arm(cell, arm, run)
+            record["spec"] = spec
             record["seconds"] = time.monotonic() - started
             record["rollouts"] = self.rollouts - before
             self.state["records"][slot] = record
@@ -474,8 +509,9 @@ class AdaptStudy:
     def choose_design(self) -> dict:
         """dcgait's design: the highest mean fresh median over validation cells, runs and the
         claim trial counts (the first design without validation cells)."""
-        if self.state["choice"] is not None:
-            return self.state["choice"]
+        choice = self.state["choice"]
+        if choice is not None and list(choice["scores"]) == list(self.c.designs):
+            return choice
         validation = [c for c in self.cells if c.split == "validation"]
         scores = {}
         at = [t for t in CLAIM_TRIALS if t in self.c.checkpoints] or self.c.checkpoints[-1:]
