@@ -390,13 +390,13 @@ class LearnedPrior(Prior):
 _POSITIONS = ((0, 3), (1, 4), (2, 5))
 
 
-def _damage_features(others: Tensor, same: Tensor, load: Tensor, build: Tensor,
-                     missing: Tensor) -> Tensor:
-    """``N x 8`` regression inputs of one damage for ``N`` gaits (see :class:`DamagePrior`)."""
+def _damage_features(others: Tensor, same: Tensor, shared: Tensor, load: Tensor,
+                     build: Tensor, missing: Tensor) -> Tensor:
+    """``N x 9`` regression inputs of one damage for ``N`` gaits (see :class:`DamagePrior`)."""
     n = len(build)
     where = torch.tensor([float(missing[list(legs)].sum()) / 2 for legs in _POSITIONS],
                          dtype=torch.float64)
-    return torch.cat([torch.stack([others, same, load, build], dim=1),
+    return torch.cat([torch.stack([others, same, shared, load, build], dim=1),
                       torch.full((n, 1), float(missing.sum()) / 2, dtype=torch.float64),
                       where.expand(n, 3)], dim=1)
 
@@ -406,7 +406,10 @@ class DamagePrior(Prior):
     (:class:`~dcgait.adapt.DamageRollouts`).
 
     For gait :math:`i` and damage :math:`c` the inputs are the gait's mean reward over the
-    other damages measured and over those that lose as many legs, the mean duty factor it
+    other damages measured, over those that lose as many legs and over those that lose one
+    of the same legs (the most telling: measured on the field set's robots, a gait's rewards
+    under two damages correlate at Spearman 0.3-0.5 when they share a lost leg, about 0
+    otherwise, mirror images included), the mean duty factor it
     gave the lost legs on the intact robot (a gait that held a leg up walks without it), its
     simulated reward on the intact robot, the number of lost legs and where they sit (front,
     middle, back). A GP (BoTorch's ``SingleTaskGP``, ARD kernel, normalized inputs,
@@ -449,12 +452,16 @@ class DamagePrior(Prior):
         def load(mask: Tensor) -> Tensor:
             return (duty * mask).sum(1) / max(float(mask.sum()), 1.0)
 
+        def means(mask: Tensor, rest: list[int]) -> tuple[Tensor, Tensor, Tensor]:
+            alike = [u for u in rest if n_lost[u] == int(mask.sum())] or rest
+            shared = [u for u in rest if bool((lost[u] & mask).any())] or alike
+            return rewards[rest].mean(0), rewards[alike].mean(0), rewards[shared].mean(0)
+
         rows, targets = [], []
         for t in range(len(train)):
             rest = [u for u in range(len(train)) if u != t]
-            alike = [u for u in rest if n_lost[u] == n_lost[t]] or rest
-            rows.append(_damage_features(rewards[rest].mean(0), rewards[alike].mean(0),
-                                         load(lost[t].to(duty)), build, lost[t]))
+            rows.append(_damage_features(*means(lost[t], rest), load(lost[t].to(duty)), build,
+                                         lost[t]))
             targets.append(rewards[t])
         x, y = torch.cat(rows), torch.cat(targets)
         if len(y) > max_points:
@@ -464,9 +471,7 @@ class DamagePrior(Prior):
                              outcome_transform=Standardize(1))
         fit_gpytorch_mll(ExactMarginalLogLikelihood(model.likelihood, model))
         target = torch.tensor(missing, dtype=torch.bool)
-        alike = (n_lost == int(target.sum())).nonzero().squeeze(1)
-        features = _damage_features(rewards.mean(0),
-                                    rewards[alike].mean(0) if len(alike) else rewards.mean(0),
+        features = _damage_features(*means(target, list(range(len(train)))),
                                     load(target.to(duty)), build, target)
         with torch.no_grad():
             posterior = model.eval().posterior(features, observation_noise=True)

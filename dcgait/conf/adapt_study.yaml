@@ -51,6 +51,9 @@ study:
                                 recommend: lcb}
     ite_x2_unload_pre_lcb: {prior: ite, rollouts: 2, unload: 1.0, first: pre_damage,
                             recommend: lcb}
+    damage_x2: {prior: damage, rollouts: 2}
+    damage_x2_lcb: {prior: damage, rollouts: 2, recommend: lcb}
+    damage_x1_lcb: {prior: damage, rollouts: 1, recommend: lcb}
   trials: 16           # rollouts on the damaged robot per run
   checkpoints: [1, 2, 4, 8, 16]
   runs: 2              # independent runs of each arm per cell
