@@ -432,7 +432,7 @@ class DamagePrior(Prior):
     source = "damage"
 
     def __init__(self, gait_map, data, missing: tuple[bool, ...], exclude=(),
-                 max_points: int = 1500, seed: int = 0) -> None:
+                 max_points: int = 600, seed: int = 0) -> None:
         from botorch.fit import fit_gpytorch_mll
         from botorch.models import SingleTaskGP
         from botorch.models.transforms import Normalize, Standardize
