@@ -19,6 +19,7 @@ from dcgait.adapt import (
     KernelRewardModel,
     LearnedPrior,
     RetrievalPrior,
+    StridePrior,
     UnloadedPrior,
     context_vector,
     load_map,
@@ -329,3 +330,19 @@ def test_the_example_runs():
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "trial  1" in out.stdout and "stopped (" in out.stdout
+
+
+def test_the_stride_prior_shortens_every_leg_and_keeps_the_ranking():
+    descriptors = torch.rand(3, 6, dtype=torch.float64)
+    base = ITEPrior(random_gaits(3), descriptors,
+                    torch.tensor([0.5, 0.4, 0.45], dtype=torch.float64), sd=0.2)
+    prior = StridePrior(base, 0.7)
+    c, b = prior.candidates(), base.candidates()
+    assert torch.allclose(c.params[:, 0::8], 0.7 * b.params[:, 0::8])
+    rest = [i for i in range(48) if i % 8]
+    assert torch.equal(c.params[:, rest], b.params[:, rest])
+    assert torch.equal(c.mean, b.mean) and torch.equal(c.features, b.features)
+    assert c.labels[0] == "map 0 (stride 0.7)" and prior.source == "map"
+    assert torch.equal(Adaptation(prior).ask().params, c.params[0])
+    with pytest.raises(ValueError, match=r"scale=1.5: need a number in \(0, 1\]"):
+        StridePrior(base, 1.5)

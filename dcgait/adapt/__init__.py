@@ -26,6 +26,7 @@ from .priors import (
     Prior,
     RetrievalPrior,
     RewardModel,
+    StridePrior,
     UnloadedPrior,
     context_vector,
     library_observations,
@@ -33,6 +34,6 @@ from .priors import (
 
 __all__ = ["ACQUISITIONS", "Adaptation", "Candidates", "DamagePrior", "DamageRollouts", "Gait",
            "GaitMap", "ITEPrior", "KernelRewardModel", "LearnedPrior", "Prior",
-           "RetrievalPrior", "RewardModel", "Trial", "UnloadedPrior", "choose_gaits",
-           "context_vector", "library_observations", "load_damage_rollouts", "load_map",
+           "RetrievalPrior", "RewardModel", "StridePrior", "Trial", "UnloadedPrior",
+           "choose_gaits", "context_vector", "library_observations", "load_damage_rollouts", "load_map",
            "map_from_gaits", "measure_damage", "mirror_condition", "save_map"]

@@ -41,8 +41,9 @@ study:
   # optionally its own noise_sd (a larger one trusts a trial less), kappa, local_weight
   # (0: no refinement around the recommended gait), unload (the weight of UnloadedPrior: a
   # map gait's prediction lowered by how much it stood on the lost legs; 0: none), first
-  # (pre_damage: the first trial is the gait the robot walked with; prior: the prior's pick)
-  # and recommend (mean: the tried gait of the highest posterior mean; lcb: mean - SD)
+  # (pre_damage: the first trial is the gait the robot walked with; prior: the prior's pick),
+  # recommend (mean: the tried gait of the highest posterior mean; lcb: mean - SD) and
+  # stride (the prior's gaits with every leg's horizontal semi-axis a scaled by it)
   designs:
     learned_x2: {prior: learned, rollouts: 2}
     learned_x2_pre_lcb: {prior: learned, rollouts: 2, first: pre_damage, recommend: lcb}
@@ -54,6 +55,9 @@ study:
     damage_x2: {prior: damage, rollouts: 2}
     damage_x2_lcb: {prior: damage, rollouts: 2, recommend: lcb}
     damage_x1_lcb: {prior: damage, rollouts: 1, recommend: lcb}
+    learned_x2_stride07: {prior: learned, rollouts: 2, stride: 0.7}
+    learned_x2_stride05: {prior: learned, rollouts: 2, stride: 0.5}
+    ite_x2_stride07: {prior: ite, rollouts: 2, stride: 0.7}
   trials: 16           # rollouts on the damaged robot per run
   checkpoints: [1, 2, 4, 8, 16]
   runs: 2              # independent runs of each arm per cell

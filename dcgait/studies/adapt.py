@@ -61,6 +61,7 @@ from ..adapt import (
     KernelRewardModel,
     LearnedPrior,
     RetrievalPrior,
+    StridePrior,
     UnloadedPrior,
     context_vector,
     library_observations,
@@ -84,7 +85,9 @@ DESIGN_OVERRIDES = ("noise_sd", "kappa", "local_weight")
 #: over a map prior where legs are missing (default 0: none); ``first``, the first trial
 #: (``prior``: the prior's pick, default; ``pre_damage``: the gait the robot walked with).
 #: ``recommend``: :class:`~dcgait.adapt.Adaptation`'s rule (``mean`` or ``lcb``).
-DESIGN_OPTIONS = {"unload": 0.0, "first": "prior", "recommend": "mean"}
+#: ``stride``: the prior's gaits with their stride scaled (:class:`~dcgait.adapt.StridePrior`;
+#: 1: as built).
+DESIGN_OPTIONS = {"unload": 0.0, "first": "prior", "recommend": "mean", "stride": 1.0}
 FIRSTS = ("prior", "pre_damage")
 #: The trial counts the across-cells claims are made at.
 CLAIM_TRIALS = (4, 8, 16)
@@ -174,10 +177,12 @@ class AdaptStudyConfig:
                                                   if k in (*DESIGN_OVERRIDES, "unload"))
             and v.get("first", "prior") in FIRSTS
             and v.get("recommend", "mean") in RECOMMENDATIONS
+            and is_number(v.get("stride", 1.0), True) and v.get("stride", 1.0) <= 1
             for v in c.designs.values()),
              f"need name -> {{prior: one of {list(PRIORS)}, rollouts: integer >= 1, and "
              f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0), first (one of "
-             f"{list(FIRSTS)}) and recommend (one of {list(RECOMMENDATIONS)})}}")
+             f"{list(FIRSTS)}), recommend (one of {list(RECOMMENDATIONS)}) and stride (in "
+             f"(0, 1])}}")
         need("conditions", isinstance(c.conditions, list), "need a list of condition names")
         need("validation", isinstance(c.validation, list), "need a list of condition names")
         return c
@@ -242,7 +247,7 @@ class AdaptStudy:
         if needs:
             raise ValueError(f"damage_rollouts.{needs[0]}: a design's prior is damage but no "
                              f"damage rollouts of {needs[0]}'s map were given; dcgait "
-                             f"damage-rollouts robot={needs[0]}")
+                             f"damage-rollouts preset={needs[0]}")
         self.rollouts = 0  # done by this process
         #: cell name -> the damage ceiling's fresh median there (:mod:`.damage_ceiling`),
         #: which the report sets beside the arms; empty: none known
@@ -379,7 +384,11 @@ class AdaptStudy:
                 exclude=(cell.condition, mirror_condition(cell.condition)), seed=self.c.seed)
         return self._damage_priors[cell.name]
 
-    def _prior(self, name: str, cell: Cell, unload: float = 0.0):
+    def _prior(self, name: str, cell: Cell, unload: float = 0.0, stride: float = 1.0):
+        prior = self._base_prior(name, cell, unload)
+        return prior if stride == 1 else StridePrior(prior, stride)
+
+    def _base_prior(self, name: str, cell: Cell, unload: float):
         gait_map = self.maps[cell.preset]
         if name == "damage":
             return self._damage_prior(cell)
@@ -458,7 +467,7 @@ class AdaptStudy:
         ``spec["rollouts"]`` rollouts a trial (the first the pre-damage gait's, if the spec
         says so)."""
         r = spec["rollouts"]
-        loop = Adaptation(self._prior(spec["prior"], cell, spec.get("unload", 0.0)),
+        loop = Adaptation(self._prior(spec["prior"], cell, spec["unload"], spec["stride"]),
                           noise_sd=spec["noise_sd"] / math.sqrt(r), kappa=spec["kappa"],
                           local_weight=spec["local_weight"],
                           refine=self.c.refine if spec["local_weight"] > 0 else 0,
