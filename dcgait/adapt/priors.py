@@ -229,11 +229,9 @@ class StridePrior(Prior):
     scaled by ``scale``, predictions, uncertainties and features kept.
 
     A robot that lost a leg stands on a smaller support polygon; a long stride carries its
-    centre of mass past the polygon's edge and it tips. Measured on the normal robot's 30 best
-    map gaits, two rollouts each, :math:`a \times 0.7` cut the rollouts that fell from 60 %
-    to 30 % without its left back leg and from 47 % to 10 % without its right back leg, and
-    raised the median reward without its left front leg from 0.05 to 0.28. The base's
-    ranking is kept: the gaits that walked best stay the first tried.
+    centre of mass past the polygon's edge and it tips over. A shorter stride walks slower
+    and tips less. The base's ranking is kept: the gaits that walked best stay the first
+    tried. Whether it pays is for the adaptation study's validation cells to say.
 
     Args:
         base: any prior.
@@ -438,9 +436,7 @@ class DamagePrior(Prior):
 
     For gait :math:`i` and damage :math:`c` the inputs are the gait's mean reward over the
     other damages measured, over those that lose as many legs and over those that lose one
-    of the same legs (the most telling: measured on the field set's robots, a gait's rewards
-    under two damages correlate at Spearman 0.3-0.5 when they share a lost leg, about 0
-    otherwise, mirror images included), the mean duty factor it
+    of the same legs, the mean duty factor it
     gave the lost legs on the intact robot (a gait that held a leg up walks without it), its
     simulated reward on the intact robot, the number of lost legs and where they sit (front,
     middle, back). A GP (BoTorch's ``SingleTaskGP``, ARD kernel, normalized inputs,
