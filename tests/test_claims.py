@@ -190,3 +190,14 @@ def test_the_documented_smoke_run_runs_every_stage_from_a_fresh_checkout(tmp_pat
     ceiling = (out / "library_ceiling" / "report.md").read_text()
     assert "### The headroom, cross-fitted" in ceiling and "<!-- claims:ceiling -->" in ceiling
     assert (out / "beyond_rollouts.csv").stat().st_size > 0
+
+
+def test_section_quotes_one_markdown_section(tmp_path):
+    from dcgait.studies.claims import section
+
+    path = tmp_path / "report.md"
+    path.write_text("# R\n\n## A\n\nx\n### A.1\n\ny\n## B\n\nz\n")
+    assert section(path, "## A") == ["", "x", "### A.1", "", "y", ""]
+    assert section(path, "### A.1") == ["", "y", ""]
+    assert section(path, "## B") == ["", "z", ""]
+    assert section(path, "## C") == []

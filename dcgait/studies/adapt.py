@@ -517,7 +517,8 @@ class AdaptStudy:
 
     def choose_design(self) -> dict:
         """dcgait's design: the highest mean fresh median over validation cells, runs and the
-        claim trial counts (the first design without validation cells)."""
+        claim trial counts (the first design without validation cells). Made again when
+        designs are appended; more runs later extend the arms, not the choice."""
         choice = self.state["choice"]
         if choice is not None and list(choice["scores"]) == list(self.c.designs):
             return choice
@@ -535,7 +536,7 @@ class AdaptStudy:
         design = max(scores, key=lambda d: scores[d]) if validation else next(iter(
             self.c.designs))
         self.state["choice"] = {"design": design, "scores": scores, "at": at,
-                                "cells": [c.name for c in validation]}
+                                "cells": [c.name for c in validation], "runs": self.c.runs}
         self._save()
         self.log(f"dcgait's design: {design} (validation scores "
                  + ", ".join(f"{k} {v:.3f}" for k, v in scores.items()) + ")")

@@ -205,15 +205,16 @@ def _validation(r: _Report) -> list[str]:
              "| design | settings | rollouts per trial | score | " + " | ".join(
                  f"{n} @{ts[-1]}" for n in validation) + " |",
              "|---|---|---|---|" + "---|" * len(validation)]
+    runs = choice["runs"]  # the choice's; runs added later extend the arms, not the choice
     for d, score in choice["scores"].items():
         spec = c.designs[d]
-        per = [_fmt(float(np.mean(r.runs(n, f"design:{d}", ts[-1]))), 3)
+        per = [_fmt(float(np.mean(r.runs(n, f"design:{d}", ts[-1])[:runs])), 3)
                if r.runs(n, f"design:{d}", ts[-1]) else "–" for n in validation]
         mark = " (chosen)" if d == choice["design"] else ""
         lines.append(f"| {d}{mark} | {_design_text(c, d)} | {spec['rollouts']} | "
                      f"{score:.3f} | " + " | ".join(per) + " |")
     return lines + ["", f"Validation scores rest on {len(validation)} cells × "
-                    f"{c.runs} runs: differences below ~0.1–0.2 are within their noise."
+                    f"{runs} runs: differences below ~0.1–0.2 are within their noise."
                     + (f" The validation conditions of robots added after the choice "
                        f"({', '.join(unused)}) neither chose the design nor enter the claims."
                        if unused else ""), ""]

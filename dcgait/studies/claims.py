@@ -296,13 +296,27 @@ def library_lines(report: Path) -> list[str]:
             f"over the entries (`results/library_report/library_report.md`)."] if match else []
 
 
+def section(path: Path, heading: str) -> list[str]:
+    """The lines of a markdown file's section under ``heading``, up to the next heading of
+    the same or a higher level (the heading itself left out)."""
+    lines = path.read_text().splitlines()
+    if heading not in lines:
+        return []
+    start = lines.index(heading) + 1
+    level = heading.split(" ")[0]
+    end = next((i for i in range(start, len(lines)) if lines[i].startswith("#") and
+                len(lines[i].split(" ")[0]) <= len(level)), len(lines))
+    return lines[start:end] + [""] if end > start else []
+
+
 def claims(root: Path) -> dict[str, list[str]]:
     """The generated blocks under ``root`` (:func:`layout`), by marker name: ``summary``
     (the summary table and claim sentences of docs/results.md), ``ceiling`` (the ceiling
     section with the cross-fitted headroom) and ``headroom`` (its table alone), ``shrunk``
     (the table of
     ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps'
-    reports), ``adapt`` (the adaptation study's summary) and, per study folder,
+    reports), ``adapt`` (the adaptation study's summary), ``adapt_designs`` (its designs'
+    validation scores), ``damage_prior`` (``adapt/damage_prior.md``) and, per study folder,
     ``effects:<folder>``
     (its report's section of effects per cell and across cells, with MDEs)."""
     root, paths = Path(root), layout(root)
@@ -340,6 +354,14 @@ def claims(root: Path) -> dict[str, list[str]]:
     adapted = root / "adapt" / "readme.md"
     if adapted.is_file():  # the adaptation study's own summary (dcgait.studies.adapt_report)
         blocks["adapt"] = adapted.read_text().strip().splitlines() + [""]
+    report = root / "adapt" / "report.md"
+    if report.is_file():  # its designs scored on the validation cells, quoted whole
+        blocks["adapt_designs"] = section(report, "### Validation: dcgait's design")
+    prior = root / "adapt" / "damage_prior.md"
+    if prior.is_file():  # scripts/damage_prior_report.py without its title
+        blocks["damage_prior"] = [f"**{line[3:]}**" if line.startswith("## ") else line
+                                  for line in prior.read_text().strip().splitlines()[2:]]
+        blocks["damage_prior"].append("")
     shrunk = root / "paper_shrunk"
     if shrunk.is_dir():  # the same study with the shrunk model, beside the paper's
         blocks["shrunk"] = summary_table(studies(shrunk)) + [""]
