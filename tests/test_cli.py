@@ -83,3 +83,19 @@ def test_a_mistyped_setting_is_one_line_naming_the_nearest(override, message, tm
     out = dcgait("infer", override, f"hydra.run.dir={tmp_path / 'run'}", cwd=tmp_path)
     assert out.returncode == 2 and out.stderr == message + "\n" and out.stdout == ""
     assert not list(tmp_path.iterdir())  # nothing ran, no run folder
+
+
+def test_no_job_key_is_shadowed_by_a_config_group():
+    """``key=value`` on the command line names a config group when ``dcgait/conf/<key>/``
+    exists: a job's plain key of that name could never be set."""
+    import yaml
+
+    from dcgait.cli import CONF, JOBS
+
+    groups = {p.name for p in CONF.iterdir() if p.is_dir()}
+    for job, (_, config, _) in JOBS.items():
+        doc = yaml.safe_load((CONF / f"{config}.yaml").read_text())
+        chosen = {next(iter(d)).split(" ")[-1] for d in doc.get("defaults", [])
+                  if isinstance(d, dict)}
+        shadowed = sorted((set(doc) - {"defaults"} - chosen) & groups)
+        assert not shadowed, f"dcgait {job}: key(s) {shadowed} shadowed by config groups"

@@ -126,3 +126,17 @@ def test_the_damage_prior_predicts_a_held_out_damage_from_the_others():
                        c.mean)
     with pytest.raises(ValueError, match="1 damages left to learn from"):
         DamagePrior(gait_map, data, lost, exclude=data.conditions[1:])
+
+
+@pytest.mark.parametrize("override, message", [
+    ("preset=wide", "error: preset=wide: not a robot of damage set field"),
+    ("rollouts=0", "error: rollouts=0: need a whole number >= 1"),
+    ("map=/nonexistent.npz", "error: map /nonexistent.npz: no such file"),
+])
+def test_the_job_refuses_bad_settings_in_one_line(tmp_path, override, message):
+    from conftest import FAST, run
+
+    done = run("damage_rollouts.py", override, f"path={tmp_path}/d.npz", *FAST, cwd=tmp_path)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines() == [message]
+    assert not (tmp_path / "d.npz").exists()

@@ -35,5 +35,5 @@ from .priors import (
 __all__ = ["ACQUISITIONS", "Adaptation", "Candidates", "DamagePrior", "DamageRollouts", "Gait",
            "GaitMap", "ITEPrior", "KernelRewardModel", "LearnedPrior", "Prior",
            "RetrievalPrior", "RewardModel", "StridePrior", "Trial", "UnloadedPrior",
-           "choose_gaits", "context_vector", "library_observations", "load_damage_rollouts", "load_map",
-           "map_from_gaits", "measure_damage", "mirror_condition", "save_map"]
+           "choose_gaits", "context_vector", "library_observations", "load_damage_rollouts",
+           "load_map", "map_from_gaits", "measure_damage", "mirror_condition", "save_map"]

@@ -8,8 +8,8 @@ defaults:
   - override hydra/job_logging: dcgait
   - _self_
 preset: normal         # a robot of the damage set: its conditions are the damaged robots
-damage_set: field
-repertoire: ${data:repertoire_${preset}.npz}
+set: field             # the damage set (dcgait/conf/damage_set/<name>.yaml, or a YAML file)
+map: ${data:repertoire_${preset}.npz}  # the repertoire (any map file) rolled out
 best: 80               # the map's best gaits by simulated reward...
 per_leg: 14            # ...and per leg those of the better half that lean least on it
 rollouts: 2            # per gait and condition (median)

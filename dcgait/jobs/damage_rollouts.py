@@ -27,18 +27,18 @@ log = logging.getLogger("dcgait.damage-rollouts")
 @hydra.main(config_path="../conf", config_name="damage_rollouts", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
-    robots = [(name[len(cfg.preset) + 1:], robot) for name, robot in damage_set(cfg.damage_set)
+    robots = [(name[len(cfg.preset) + 1:], robot) for name, robot in damage_set(cfg.set)
               if name.startswith(f"{cfg.preset}_")]
     if not robots:
-        raise ValueError(f"preset={cfg.preset}: not a robot of damage set {cfg.damage_set}")
+        raise ValueError(f"preset={cfg.preset}: not a robot of damage set {cfg.set}")
     for key in ("best", "per_leg", "rollouts"):
         if not isinstance(cfg[key], int) or cfg[key] < (1 if key == "rollouts" else 0):
             raise ValueError(f"{key}={cfg[key]!r}: need a whole number >= "
                              f"{1 if key == 'rollouts' else 0}")
-    gait_map = load_map(cfg.repertoire)
+    gait_map = load_map(cfg.map)
     gaits = choose_gaits(gait_map, cfg.best, cfg.per_leg)
     record = provenance(OmegaConf.to_container(cfg, resolve=True), cfg.seed,
-                        repertoire=file_sha256(cfg.repertoire))
+                        map_sha256=file_sha256(cfg.map))
     path = Path(cfg.path)
     log.info(f"{cfg.preset}: {len(gaits)} gaits x {len(robots)} conditions x {cfg.rollouts} "
              f"rollouts -> {path}")
