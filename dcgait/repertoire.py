@@ -426,7 +426,10 @@ class MapElites:
         """Seconds spent building, summed over the runs that resumed it."""
         return time.monotonic() - self._t0
 
-    def _save(self) -> None:
+    def _save(self) -> Repertoire:
+        """Checkpoint and output written; the repertoire as written (its wall time
+        included, so the file and what :meth:`run` returns are one record)."""
+        repertoire = self.repertoire()
         if self.checkpoint is not None:
             e = self._elites()
             state = {"config": self.config.to_dict(), "spent": self.spent,
@@ -438,7 +441,8 @@ class MapElites:
                       "centroids": self.centroids, **{f"elite_{k}": v for k, v in e.items()}}
             atomic_write(self.checkpoint, lambda f: np.savez_compressed(f, **arrays))
         if self.output is not None:
-            self.repertoire().save(self.output)
+            repertoire.save(self.output)
+        return repertoire
 
     def _resume(self) -> bool:
         if self.checkpoint is None or not self.checkpoint.exists():
@@ -512,7 +516,7 @@ class MapElites:
             if writer is not None:
                 writer.close()
         if self.iteration > start:  # a build already past a smaller budget keeps its files
-            self._save()
+            return self._save()
         return self.repertoire()
 
     def _rollouts(self, units: np.ndarray, repeats: int) -> tuple[np.ndarray, np.ndarray]:
