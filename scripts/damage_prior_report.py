@@ -28,6 +28,7 @@ from dcgait._io import atomic_write_text
 from dcgait.adapt import DamagePrior, load_damage_rollouts, load_map, mirror_condition
 from dcgait.provenance import file_sha256, provenance
 from dcgait.registry import DATA
+from dcgait.studies.stats import effect
 
 TOP = 5
 
@@ -94,21 +95,24 @@ def markdown(results: dict) -> str:
         rows = r["held_out"]
         lines += ["", f"Each damage held out with its mirror image: the prior's predictions "
                   f"against its rollouts, and the mean measured reward of the {TOP} top "
-                  f"gaits by the prior and by intact reward.", "",
+                  f"gaits by the prior and by intact reward (neither saw these rollouts; the "
+                  f"best gait is picked on them, an optimistic bound).", "",
                   f"| damage | Spearman | prior's top {TOP} | intact reward's top {TOP} | "
                   f"all gaits | best gait |", "|---|---|---|---|---|---|"]
         lines += [f"| {x['condition']} | {_rho(x['spearman'])} | {x['prior_top']:+.3f} | "
                   f"{x['intact_top']:+.3f} | {x['all']:+.3f} | {x['best']:+.3f} |"
                   for x in rows]
-        better = sum(x["prior_top"] > x["intact_top"] for x in rows)
+        gain = effect([x["prior_top"] - x["intact_top"] for x in rows])
         rhos = [x["spearman"] for x in rows if x["spearman"] is not None]
         lines += [f"| **median** | {_rho(statistics.median(rhos) if rhos else None)} | "
                   f"{statistics.median(x['prior_top'] for x in rows):+.3f} | "
                   f"{statistics.median(x['intact_top'] for x in rows):+.3f} | "
                   f"{statistics.median(x['all'] for x in rows):+.3f} | "
                   f"{statistics.median(x['best'] for x in rows):+.3f} |", "",
-                  f"The prior's top {TOP} earn more than the intact reward's in {better} of "
-                  f"{len(rows)} damages (— : every gait fell, no ranking).", ""]
+                  f"The prior's top {TOP} against the intact reward's, paired by damage across "
+                  f"{gain.n} damages: {gain.text()} (higher in {gain.higher}, lower in "
+                  f"{gain.lower}); the prior {gain.verdict()} ranking by intact reward. "
+                  f"— : every gait fell, no ranking.", ""]
     return "\n".join(lines)
 
 

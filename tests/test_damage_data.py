@@ -19,10 +19,9 @@ from dcgait.adapt import (
 )
 from dcgait.evaluators import SerialEvaluator
 from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary
+from dcgait.robot import LEG_NAMES as LEGS
 from dcgait.robot import damage_set
 from dcgait.sim import SimConfig, Terrain
-
-LEGS = ("LF", "LM", "LB", "RF", "RM", "RB")
 
 
 def test_mirror_condition_swaps_the_sides():

@@ -19,13 +19,12 @@ import numpy as np
 import torch
 from torch import Tensor
 
-from .._io import atomic_write_bytes
-from .maps import GaitMap
+from .._io import atomic_write
+from ..robot import LEG_NAMES
+from .maps import GaitMap, map_from_gaits
 
 __all__ = ["DamageRollouts", "choose_gaits", "load_damage_rollouts", "measure_damage",
            "mirror_condition"]
-
-LEGS = ("LF", "LM", "LB", "RF", "RM", "RB")
 
 
 def mirror_condition(condition: str) -> str:
@@ -33,7 +32,7 @@ def mirror_condition(condition: str) -> str:
     ``RF_LB_missing``, leg order as written): the same damage on the robot's other side."""
     swap = {"L": "R", "R": "L"}
     return "_".join(part[0].translate(str.maketrans(swap)) + part[1:]
-                    if part[:2] in LEGS else part for part in condition.split("_"))
+                    if part[:2] in LEG_NAMES else part for part in condition.split("_"))
 
 
 @dataclass(frozen=True)
@@ -81,17 +80,12 @@ class DamageRollouts:
 
     def save(self, path: Path | str) -> Path:
         """Write as a compressed ``.npz`` (atomically)."""
-        import io
-
-        buffer = io.BytesIO()
-        np.savez_compressed(buffer, preset=np.array(self.preset),
-                            conditions=np.array(self.conditions), missing=self.missing.numpy(),
-                            gaits=self.gaits.numpy(), params=self.params.numpy(),
-                            rewards=self.rewards.numpy(), descriptors=self.descriptors.numpy(),
-                            provenance=np.array(json.dumps(self.provenance)))
-        path = Path(path)
-        atomic_write_bytes(path, buffer.getvalue())
-        return path
+        arrays = {"preset": np.array(self.preset), "conditions": np.array(self.conditions),
+                  "missing": self.missing.numpy(), "gaits": self.gaits.numpy(),
+                  "params": self.params.numpy(), "rewards": self.rewards.numpy(),
+                  "descriptors": self.descriptors.numpy(),
+                  "provenance": np.array(json.dumps(self.provenance))}
+        return atomic_write(path, lambda f: np.savez_compressed(f, **arrays))
 
 
 def load_damage_rollouts(path: Path | str) -> DamageRollouts:
@@ -154,17 +148,13 @@ def measure_damage(evaluator, gait_map: GaitMap, robots: list[tuple[str, object]
                              f"another path or delete it")
         done = {c: (old.rewards[i], old.descriptors[i]) for i, c in enumerate(old.conditions)}
     params = gait_map.params[gaits].to(torch.float64)
-    n = len(gaits)
     result = None
     for k, (condition, robot) in enumerate(robots):
         if condition not in done:
-            s = list(seeds(k))
-            rewards, duty = evaluator.evaluate_descriptors(
-                robot, terrain, params.repeat_interleave(len(s), dim=0), s * n)
-            done[condition] = (rewards.reshape(n, len(s)).median(1).values,
-                               duty.reshape(n, len(s), 6).mean(1))
-            log(f"{condition}: {n} gaits x {len(s)} rollouts, best median "
-                f"{float(done[condition][0].max()):.3f}")
+            measured = map_from_gaits(evaluator, robot, terrain, params, list(seeds(k)))
+            done[condition] = (measured.rewards, measured.descriptors)
+            log(f"{condition}: {len(gaits)} gaits x {len(seeds(k))} rollouts, best median "
+                f"{float(measured.rewards.max()):.3f}")
         names = [c for c, _ in robots[:k + 1]]
         result = DamageRollouts(
             robots[0][1].intact.name, tuple(names),

@@ -436,14 +436,14 @@ class DamagePrior(Prior):
 
     For gait :math:`i` and damage :math:`c` the inputs are the gait's mean reward over the
     other damages measured, over those that lose as many legs and over those that lose one
-    of the same legs, the mean duty factor it
-    gave the lost legs on the intact robot (a gait that held a leg up walks without it), its
-    simulated reward on the intact robot, the number of lost legs and where they sit (front,
-    middle, back). A GP (BoTorch's ``SingleTaskGP``, ARD kernel, normalized inputs,
-    standardized rewards) is fitted on every measured (gait, damage) whose damage the prior
-    may use, each row's "other damages" means leaving its own damage out, so no row sees its
-    own reward; its prediction for the robot's damage, with the GP's noise (what it cannot
-    explain), is each gait's mean and uncertainty. The loop's kernel is IT&E's, over the
+    of the same legs, the mean duty factor it gave the lost legs on the intact robot (a gait
+    that held a leg up walks without it), its simulated reward on the intact robot, the
+    number of lost legs and where they sit (front, middle, back). A GP (BoTorch's
+    ``SingleTaskGP``, ARD kernel, normalized inputs, standardized rewards) is fitted on every
+    measured (gait, damage) whose damage the prior may use, each row's "other damages" means
+    leaving its own damage out, so no row sees its own reward; its prediction for the robot's
+    damage, with the GP's noise (what it cannot explain), is each gait's mean and
+    uncertainty. The loop's kernel is IT&E's, over the
     intact duty factors.
 
     Args:
