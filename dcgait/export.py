@@ -1,11 +1,13 @@
 r"""Artifacts for the robot: the whole query as one TorchScript module, and a torch.export program.
 
 The query's modules are :mod:`dcgait.robot_inference` (context in, beams out, in float64).
-``robot_inference.pt`` (TorchScript, deprecated since torch 2.9 but the format the robot runs)
-and ``cpg.pt`` (the scripted :class:`~dcgait.cpg.CPG`, to turn a beam into joint targets) are
-written by :func:`export_torchscript`; ``scoring_program.pt2`` (``torch.export``, the forward
-path) by :func:`export_program`. Each carries its documentation, feature spec, discretization
-and provenance as extra files.
+``robot_inference.pt`` (TorchScript, deprecated since torch 2.9 but the format the robot runs:
+:class:`~dcgait.robot_inference.RobotInference` of a factor-graph checkpoint,
+:class:`~dcgait.robot_inference.ModesInference` of a gait-modes file) and ``cpg.pt`` (the
+scripted :class:`~dcgait.cpg.CPG`, to turn a beam into joint targets) are written by
+:func:`export_torchscript`; ``scoring_program.pt2`` (``torch.export``, the forward path, of a
+factor graph only) by :func:`export_program`. Each carries its documentation, feature spec,
+discretization and provenance as extra files.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from ._io import atomic_write
 from .cpg import CPG
 from .factor_graph import CheckpointError, FactorGraph, load_checkpoint
 from .features import FeatureSpec, validate_height
+from .gait_modes import GaitModes, is_modes_file
 from .provenance import file_sha256
 from .robot import (
     JOINT_LIMITS,
@@ -36,7 +39,7 @@ from .robot import (
     Morphology,
     joint_names,
 )
-from .robot_inference import ContextScorer, RobotInference
+from .robot_inference import ContextScorer, ModesInference, RobotInference, load_modes_checkpoint
 from .sim import MAX_OBSTACLE_HEIGHT
 
 __all__ = ["export_program", "export_torchscript", "query_beams"]
@@ -47,16 +50,17 @@ ARTIFACT_VERSION = 1
 _TORCHSCRIPT_DEPRECATED = r"`torch\.jit\.\w+` is deprecated"
 
 
-def query_beams(model_or_checkpoint: RobotInference | FactorGraph | str | Path,
+def query_beams(model_or_checkpoint: RobotInference | FactorGraph | GaitModes | str | Path,
                 morphology: Morphology | Tensor, obstacle_height: float,
                 behavior: str = "walk", width: int = 8) -> tuple[Tensor, Tensor]:
     """Validate one context and infer its beams (the Python side of :class:`RobotInference`).
 
     Args:
-        model_or_checkpoint: a :class:`RobotInference` (eager, scripted or loaded with
-            ``torch.jit.load``; its width must be ``width``), a :class:`FactorGraph`, or a
-            checkpoint path. The latter two are folded on every call: build a
-            :class:`RobotInference` once for many queries.
+        model_or_checkpoint: a :class:`RobotInference` or :class:`ModesInference` (eager,
+            scripted or loaded with ``torch.jit.load``; its width must be ``width``), a
+            :class:`FactorGraph`, a :class:`~dcgait.gait_modes.GaitModes`, or the path of a
+            checkpoint or gait-modes file. The latter three are made a module on every call:
+            build one once for many queries.
         morphology: a :class:`~dcgait.robot.Morphology` (with its faults, if damaged) or its
             ``6 x 3`` leg lengths (coxa, femur, tibia per leg; metres; intact).
         obstacle_height: metres, in ``[0, 0.1]``.
@@ -92,14 +96,16 @@ def export_torchscript(checkpoint_path: str | Path, out_path: str | Path,
                        provenance: Mapping | None = None) -> tuple[Path, Path]:
     """Script the whole query and the CPG, for a robot that has torch but not dcgait.
 
-    Writes ``out_path`` (:class:`RobotInference`, extra files ``feature_spec.json``,
-    ``discretization.json``, ``provenance.json``, ``context.md``) and ``cpg.pt`` beside it
+    Writes ``out_path`` (:class:`RobotInference`, or :class:`ModesInference` of a gait-modes
+    file; extra files ``feature_spec.json``, ``discretization.json``, ``provenance.json``,
+    ``context.md``) and ``cpg.pt`` beside it
     (the scripted :class:`~dcgait.cpg.CPG` with the constants the library's gaits were learned
     with, from the checkpoint's provenance, else the defaults; extra files ``cpg.json``,
     ``joint_targets.md``). Both are written atomically (temporary file, then rename).
 
     Args:
-        checkpoint_path: a :func:`~dcgait.factor_graph.save_checkpoint` file.
+        checkpoint_path: a :func:`~dcgait.factor_graph.save_checkpoint` or
+            :func:`~dcgait.gait_modes.save_modes` file.
         out_path: where to write the inference module, e.g. ``robot_inference.pt``.
         spec: the features the caller expects; a checkpoint of other features is an error.
         width: the beam width.
@@ -114,7 +120,7 @@ def export_torchscript(checkpoint_path: str | Path, out_path: str | Path,
         ValueError: for a bad width or CPG constants.
     """
     model, record = _load(checkpoint_path, spec, provenance)
-    module = RobotInference(model, width)
+    module = (ModesInference if isinstance(model, GaitModes) else RobotInference)(model, width)
     record["beam_width"] = width
     cpg, constants, source = _cpg(record["training"])
     out_path = Path(out_path)
@@ -161,9 +167,14 @@ def export_program(checkpoint_path: str | Path, out_path: str | Path,
         ``out_path``.
 
     Raises:
-        CheckpointError: one line, for a missing or foreign checkpoint or other features.
+        CheckpointError: one line, for a missing or foreign checkpoint or other features, or
+            a gait-modes file (it has no such scoring function).
     """
     model, record = _load(checkpoint_path, spec, provenance)
+    if isinstance(model, GaitModes):
+        raise CheckpointError(f"checkpoint {checkpoint_path}: a gait-modes model has no "
+                              f"per-parameter scoring program to export; its query is "
+                              f"export_torchscript's robot_inference.pt")
     out_path = Path(out_path)
     actuation = torch.stack([torch.ones(2, 6, 3), torch.zeros(2, 6, 3)], dim=-1)
     example = (torch.full((2, 6, 3), 0.1, dtype=torch.float64),
@@ -180,11 +191,14 @@ def export_program(checkpoint_path: str | Path, out_path: str | Path,
 
 
 def _load(checkpoint_path: str | Path, spec: FeatureSpec | None, provenance: Mapping | None,
-          ) -> tuple[FactorGraph, dict]:
-    """A checkpoint's model, and the provenance record of its artifacts."""
+          ) -> tuple[FactorGraph | GaitModes, dict]:
+    """A checkpoint's or gait-modes file's model, and the provenance record of its artifacts
+    (``training``: the file's own provenance)."""
     path = Path(checkpoint_path)
-    model, training = load_checkpoint(path, spec)
+    modes = is_modes_file(path)
+    model, training = (load_modes_checkpoint if modes else load_checkpoint)(path, spec)
     record = {"format": ARTIFACT_FORMAT, "version": ARTIFACT_VERSION,
+              "model": "gait_modes" if modes else "factor_graph",
               "checkpoint": str(path.resolve()), "checkpoint_sha256": file_sha256(path),
               "torch": torch.__version__, "dtype": "float64",
               "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
@@ -200,13 +214,17 @@ def _inference_module(model_or_checkpoint, width: int) -> torch.nn.Module:
     if not is_int(width) or width < 1:
         raise ValueError(f"width must be a positive int, got {width!r}")
     if isinstance(model_or_checkpoint, (str, os.PathLike)):
-        return RobotInference.from_checkpoint(model_or_checkpoint, width=width)
+        kind = ModesInference if is_modes_file(model_or_checkpoint) else RobotInference
+        return kind.from_checkpoint(model_or_checkpoint, width=width)
     if isinstance(model_or_checkpoint, FactorGraph):
         return RobotInference(model_or_checkpoint, width)
+    if isinstance(model_or_checkpoint, GaitModes):
+        return ModesInference(model_or_checkpoint, width)
     module = model_or_checkpoint
     if not all(hasattr(module, a) for a in ("behaviors", "max_obstacle_height", "beam_width")):
-        raise ValueError(f"expected a RobotInference (or its TorchScript), a FactorGraph or a "
-                         f"checkpoint path, got {type(module).__name__}")
+        raise ValueError(f"expected a RobotInference or ModesInference (or its TorchScript), a "
+                         f"FactorGraph, a GaitModes or a checkpoint path, got "
+                         f"{type(module).__name__}")
     if int(module.beam_width) != width:
         raise ValueError(f"the inference module searches width {module.beam_width}, not "
                          f"{width}; build or export one of width {width}")
@@ -258,7 +276,7 @@ def _rates(training: Mapping) -> dict:
     return {"control_hz": sim.get("control_hz"), "cpg_substeps": sim.get("cpg_substeps")}
 
 
-def _documentation(model: FactorGraph, record: dict, artifact: str,
+def _documentation(model: FactorGraph | GaitModes, record: dict, artifact: str,
                    width: int | None = None) -> dict[str, str]:
     """The extra files: the model's feature spec and discretization, provenance and
     ``context.md``, of the inference module of beam ``width`` or, with ``width=None``, of the
@@ -266,10 +284,12 @@ def _documentation(model: FactorGraph, record: dict, artifact: str,
     return {"feature_spec.json": json.dumps(model.spec.to_dict(), indent=2),
             "discretization.json": json.dumps(model.discretization.to_dict(), indent=2),
             "provenance.json": json.dumps(record | {"artifact": artifact}, indent=2),
-            "context.md": _context_md(model.spec, artifact, width)}
+            "context.md": _context_md(model.spec, artifact, width,
+                                      isinstance(model, GaitModes))}
 
 
-def _context_md(spec: FeatureSpec, artifact: str, width: int | None) -> str:
+def _context_md(spec: FeatureSpec, artifact: str, width: int | None,
+                modes: bool = False) -> str:
     num_behaviors, num_heights = len(spec.behaviors), len(spec.obstacle_heights)
     per_leg = sum(len(t) for t in spec.leg_thresholds.values())
     legs = "\n".join(f"   - `{column} >= t`, t in {list(thresholds)}"
@@ -294,7 +314,8 @@ def _context_md(spec: FeatureSpec, artifact: str, width: int | None) -> str:
                    f"(`discretization.json`).")
     else:
         usage = (f'    module = torch.jit.load("{artifact}")\n'
-                 f"    torch.set_num_threads(1)  # a query is ~80 small ops: no pool\n"
+                 f"    torch.set_num_threads(1)  # a query is {'~60' if modes else '~80'} "
+                 f"small ops: no pool\n"
                  f"    with torch.inference_mode():  # C++: c10::InferenceMode (no_grad: +20 %)\n"
                  f"        params, log_likelihood = module(lengths, obstacle_height, behavior)\n"
                  f"    # a damaged robot: module(lengths, obstacle_height, behavior, actuation)")
@@ -304,6 +325,16 @@ def _context_md(spec: FeatureSpec, artifact: str, width: int | None) -> str:
                    f"  Run them with `cpg.pt` (its `joint_targets.md`).\n"
                    f"- `log_likelihood`: B x {width} float64, sum over p of "
                    f"log p(phi_p = true | p, level, context); descending.")
+        if modes:
+            outputs = (f"- `params`: B x {width} x 48 float64, the {width} most likely (gait "
+                       f"mode, levels) of the gait-mode model\n  (exact top-{width}), best "
+                       f"first: each a library gait or a variant of one. Per leg i:\n  `a_i, "
+                       f"b_i, K[i,0..5]` (`module.param_names`); a parameter on its gait's "
+                       f"level is the gait's\n  exact value, any other a level of "
+                       f"`discretization.json`. Run them with `cpg.pt` (its\n  "
+                       f"`joint_targets.md`).\n"
+                       f"- `log_likelihood`: B x {width} float64, log p(mode, levels | "
+                       f"context); descending.")
     return f"""# {artifact}: context in, {"beams" if width else "factor scores"} out
 
 Needs torch only, not dcgait:

@@ -25,7 +25,8 @@ a ``1008 x 132`` matrix-vector product, so float32 would save nothing worth the 
 48-term log-likelihood sum (~1e-5) and the reordering of near-tied beams it would cause.
 
 What :mod:`dcgait.export` writes for the robot: :class:`RobotInference` scripted, and
-:class:`ContextScorer` as a ``torch.export`` program.
+:class:`ContextScorer` as a ``torch.export`` program; of a gait-modes model
+(:mod:`dcgait.gait_modes`), :class:`ModesInference` scripted.
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from .cpg import NUM_PARAMS, param_names
-from .factor_graph import FactorGraph, Scorer, load_checkpoint
+from .factor_graph import CheckpointError, FactorGraph, Scorer, load_checkpoint
 from .features import (
     DAMAGE_TESTS,
     THRESHOLD_TOLERANCE,
@@ -47,12 +48,14 @@ from .features import (
     FeatureSpec,
     ThresholdFamily,
 )
+from .gait_modes import GaitModes, load_modes
 from .kinematics import LEG_FEATURE_BASIS
 from .robot import JOINT_LIMITS, LEG_NAMES, LINKS, MAX_LENGTH, MIN_LENGTH, NUM_JOINTS, NUM_LEGS
 from .search import BeamSearch
 from .sim import MAX_OBSTACLE_HEIGHT
 
-__all__ = ["ContextScorer", "LookupScorer", "RobotInference"]
+__all__ = ["ContextScorer", "LookupScorer", "ModesInference", "RobotInference",
+           "load_modes_checkpoint"]
 
 
 class ContextScorer(torch.nn.Module):
@@ -285,6 +288,11 @@ class RobotInference(torch.nn.Module):
         self.register_buffer("level_values", values)
         # Flat offsets of each parameter's row, so one `take` maps B x R x 48 levels to values.
         self.register_buffer("level_offsets", torch.arange(NUM_PARAMS) * values.shape[1])
+        self._init_bounds(spec, width)
+
+    def _init_bounds(self, spec: FeatureSpec, width: int) -> None:
+        """The attributes :meth:`check_inputs` and the robot read: the inputs' bounds, the
+        behaviors, the parameter names and the beam width."""
         self.behaviors = list(spec.behaviors)
         self.param_names = param_names()
         self.max_obstacle_height = MAX_OBSTACLE_HEIGHT
@@ -410,6 +418,114 @@ class RobotInference(torch.nn.Module):
                              + " locked angle) = " + _fmt(float(angle[b, leg, link]))
                              + " is outside [" + _fmt(float(low[link])) + ", "
                              + _fmt(float(high[link])) + "] rad")
+
+
+class ModesInference(RobotInference):
+    r"""The online query of a :class:`~dcgait.gait_modes.GaitModes` model as one fixed-shape
+    scriptable module: :class:`RobotInference`'s inputs, checks, bounds and outputs.
+
+    A mode's best level vectors and their factor sums do not depend on the context
+    (:meth:`~dcgait.gait_modes.GaitModes.mode_beams`), so they are buffers, already decoded to
+    parameter values; a query only scores the ``M`` modes and keeps the ``width`` best of the
+    ``M x R`` (mode, beam) pairs, exactly :meth:`~dcgait.gait_modes.GaitModes.query` (ties,
+    as there, to the lower mode, then to the mode's better beam):
+
+    .. math::
+
+        s_m = U_m^\top h + b_m, \qquad
+        \log p(m, l \mid x) = s_m + \textstyle\sum_p \psi_p(l_p, m)
+            - \log \sum_{m'} e^{s_{m'} + \log N_{m'}},
+
+    with :math:`\log N_m` the mode's :meth:`~dcgait.gait_modes.GaitModes.log_normalizers`,
+    :math:`h` the spec's :class:`~dcgait.features.ContextEncoder` and ``M`` the library's
+    gaits.
+
+    Args:
+        model: the trained gait modes (not modified, but its beams of ``width`` are cached).
+        width: the beam width.
+
+    Attributes:
+        encoder: the spec's :class:`~dcgait.features.ContextEncoder`.
+        U, b: ``M x C`` and ``M`` float64 buffers, the context factor over the modes.
+        log_normalizers: ``M`` float64 buffer.
+        beam_scores: ``M x R`` float64 buffer, each mode's beams' :math:`\sum_p \psi_p`
+            (``R = width``).
+        beam_params: ``M x R x 48`` float64 buffer, those beams' parameter values
+            (:meth:`~dcgait.gait_modes.GaitModes.decode`: a mode's own exact values where a
+            beam keeps its levels).
+        beams_per_mode: ``R``.
+        behaviors, param_names, max_obstacle_height, min_length, max_length, leg_names,
+        link_names, joint_limits, actuation_low, actuation_high, beam_width: as
+        :class:`RobotInference`.
+    """
+
+    def __init__(self, model: GaitModes, width: int = 8) -> None:
+        # RobotInference.__init__ folds a factor graph; of it this module keeps the bounds.
+        torch.nn.Module.__init__(self)
+        self.encoder = model.spec.encoder()
+        with torch.no_grad():
+            beam_levels, beam_scores = model.mode_beams(width)
+            num_modes, beams = beam_scores.shape
+            modes = torch.arange(num_modes).repeat_interleave(beams)
+            beam_params = model.decode(modes, beam_levels.flatten(0, 1))
+            self.register_buffer("U", model.U.detach().to(torch.float64).clone())
+            self.register_buffer("b", model.b.detach().to(torch.float64).clone())
+            self.register_buffer("log_normalizers", model.log_normalizers().clone())
+        self.register_buffer("beam_scores", beam_scores.clone())
+        self.register_buffer("beam_params", beam_params.view(num_modes, beams, NUM_PARAMS))
+        self.beams_per_mode = beams
+        self._init_bounds(model.spec, width)
+
+    @classmethod
+    def from_checkpoint(cls, path: str | Path, spec: FeatureSpec | None = None,
+                        width: int = 8) -> ModesInference:
+        """Build from a :func:`~dcgait.gait_modes.save_modes` file.
+
+        Raises:
+            CheckpointError: one line, for a missing or foreign file or features other than
+                ``spec``.
+        """
+        return cls(load_modes_checkpoint(path, spec)[0], width)
+
+    def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor,
+                actuation: Tensor | None = None) -> tuple[Tensor, Tensor]:
+        r"""As :meth:`RobotInference.forward`: ``params`` (``B x width x 48`` float64, each a
+        mode's gait or a variant of it) and ``log_likelihood`` (``B x width``,
+        :math:`\log p(m, l \mid x)`), best first."""
+        self.check_inputs(lengths, obstacle_height, behavior, actuation)
+        h = self.encoder(lengths, obstacle_height, behavior, actuation).to(torch.float64)
+        # The operations of GaitModes.query (mixture_beams), in its order, so that the sums
+        # round alike and ties break alike: by mode, then by each mode's own order (a stable
+        # sort; a mode's variants tie exactly). A batch's matrix product would round a row
+        # apart from that context's alone and break a near-tie the other way, so a batch
+        # takes one context's product per row.
+        weights = self.U.t()
+        if h.size(0) <= 1:
+            product = h @ weights
+        else:
+            product = torch.cat([h.narrow(0, i, 1) @ weights for i in range(h.size(0))])
+        scores = product + self.b
+        total = (scores.unsqueeze(2) + self.beam_scores).flatten(1)
+        order = torch.sort(total, dim=1, descending=True, stable=True)[1]
+        order = order.narrow(1, 0, min(self.beam_width, total.size(1)))
+        log_z = (scores + self.log_normalizers).logsumexp(1, keepdim=True)
+        return self.beam_params.flatten(0, 1)[order], total.gather(1, order) - log_z
+
+
+def load_modes_checkpoint(path: str | Path, spec: FeatureSpec | None = None,
+                          ) -> tuple[GaitModes, dict]:
+    """:func:`~dcgait.gait_modes.load_modes`, its errors as :class:`CheckpointError`, and an
+    error for features other than ``spec`` (as :func:`~dcgait.factor_graph.load_checkpoint`).
+    """
+    try:
+        model, provenance = load_modes(path)
+    except ValueError as e:
+        raise CheckpointError(str(e)) from None
+    if spec is not None and model.spec != spec:
+        raise CheckpointError(f"gait-modes model {path}: trained with {model.spec}, the config "
+                              f"asks for {spec} (features differ); retrain with dcgait train "
+                              f"model=modes")
+    return model, provenance
 
 
 def _fmt(x: float) -> str:

@@ -16,11 +16,17 @@ run it, and under ``torch.no_grad``; in this process and in a robot-like one tha
 torch and the module) and from the C++ client (``examples/robot_client``, when built, under
 ``c10::InferenceMode``) with one thread, and torch's default threads beside
 one thread while every core is kept busy by other processes (a robot's controller shares its
-cores). Timings are under inference mode unless said otherwise::
+cores). Beside the factor graph's module, in the same run and on the same context, the
+single query's median and p99 of the gait-mode model's exported module
+(:class:`~dcgait.robot_inference.ModesInference`, in this process and in the robot-like one):
+a ``--modes`` file, else gait modes fitted here on the shipped library with the model's
+features (:class:`~dcgait.gait_modes.ModesConfig` defaults). Timings are under inference mode
+unless said otherwise::
 
     python scripts/bench_inference.py                 # dcgait/data/model.pt, else random weights
     python scripts/bench_inference.py --checkpoint outputs/.../model.pt
     python scripts/bench_inference.py --cpp build/robot_client/robot_client
+    python scripts/bench_inference.py --modes outputs/.../modes.pt
 """
 
 from __future__ import annotations
@@ -43,6 +49,8 @@ from bench_beam import median_seconds, sequential_beam_search
 from dcgait.export import export_program, export_torchscript, query_beams
 from dcgait.factor_graph import FactorGraph, load_checkpoint, save_checkpoint
 from dcgait.features import FeatureSpec
+from dcgait.gait_modes import GaitModes, fit_modes, load_modes, save_modes
+from dcgait.library import BehaviorLibrary
 from dcgait.robot import PRESETS
 from dcgait.robot_inference import RobotInference
 from dcgait.search import BeamSearch
@@ -53,7 +61,8 @@ PAPER_SECONDS = 0.075
 
 def paper_model(checkpoint: Path, seed: int) -> tuple[FactorGraph, str]:
     """The shipped (or given) checkpoint if it exists, else random weights of the paper spec."""
-    spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "conf/features/paper.yaml").read_text()))
+    paper = REPO / "dcgait/conf/features/paper.yaml"
+    spec = FeatureSpec.from_dict(yaml.safe_load(paper.read_text()))
     if checkpoint.is_file():
         model, _ = load_checkpoint(checkpoint, spec)
         return model, f"trained weights from {checkpoint}"
@@ -62,6 +71,17 @@ def paper_model(checkpoint: Path, seed: int) -> tuple[FactorGraph, str]:
         # Std 0.05 keeps the logits of order 1, like a trained model's (a level sums ~500 weights).
         model.W.normal_(std=0.05, generator=torch.Generator().manual_seed(seed))
     return model, f"random weights (no checkpoint at {checkpoint})"
+
+
+def modes_model(path: Path | None, spec: FeatureSpec) -> tuple[GaitModes, str]:
+    """The ``--modes`` file if given, else gait modes fitted on the shipped library."""
+    if path is not None:
+        model, _ = load_modes(path)
+        if model.spec != spec:
+            raise SystemExit(f"error: gait modes {path} have features {model.spec}, the "
+                             f"factor graph {spec}")
+        return model, f"gait modes from {path}"
+    return fit_modes(BehaviorLibrary.load(), spec), "gait modes fitted on the shipped library"
 
 
 def latencies(call, repeats: int, warmup: int = 100) -> np.ndarray:
@@ -143,6 +163,9 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--cpp", type=Path, default=REPO / "build/robot_client/robot_client",
                         help="the built C++ client (skipped when absent)")
+    parser.add_argument("--modes", type=Path, default=None,
+                        help="a gait-modes file (dcgait.gait_modes.save_modes); default: fit "
+                             "one on the shipped library")
     args = parser.parse_args()
 
     default_threads = torch.get_num_threads()
@@ -151,6 +174,7 @@ def main() -> None:
     model.requires_grad_(False)
     spec, width = model.spec, args.width
     module = RobotInference(model, width)
+    modes, modes_source = modes_model(args.modes, spec)
     with tempfile.TemporaryDirectory() as tmp:
         checkpoint = save_checkpoint(Path(tmp) / "model.pt", model, {})
         inference_path, _ = export_torchscript(checkpoint, Path(tmp) / "robot_inference.pt",
@@ -161,9 +185,16 @@ def main() -> None:
             warnings.simplefilter("ignore", DeprecationWarning)
             scripted = torch.jit.load(str(inference_path))
             scripted_search = torch.jit.script(BeamSearch(width))
+        modes_path, _ = export_torchscript(save_modes(Path(tmp) / "modes.pt", modes, {}),
+                                           Path(tmp) / "modes" / "robot_inference.pt", spec,
+                                           width)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", DeprecationWarning)
+            scripted_modes = torch.jit.load(str(modes_path))
         program = torch.export.load(str(program_path)).module()
         normal = PRESETS["normal"].lengths().flatten().tolist()
         client = python_client_latency(inference_path, normal, args.repeats * 5)
+        modes_client = python_client_latency(modes_path, normal, args.repeats * 5)
         cpp = (cpp_latency(args.cpp, inference_path, inference_path.parent / "cpg.pt", normal,
                            args.repeats * 5) if args.cpp.is_file() else None)
 
@@ -186,6 +217,10 @@ def main() -> None:
         _, expected = module(*query)
         torch.testing.assert_close(scripted(*query)[1], expected, rtol=0, atol=1e-6)
         torch.testing.assert_close(naive()[1].double(), expected[0], rtol=0, atol=1e-3)
+        _, modes_params, modes_ll = modes.beams(robot, height, "walk", width)
+        modes_beams = scripted_modes(*query)
+        assert torch.equal(modes_beams[0][0], modes_params)
+        torch.testing.assert_close(modes_beams[1][0], modes_ll, rtol=0, atol=1e-12)
 
     singles = {
         "query_beams() eager, with input checks": lambda: query_beams(module, robot, height,
@@ -241,12 +276,21 @@ def main() -> None:
             quiet = latencies(lambda: scripted(*query), args.repeats * 5)
         print(f"  {'Python, this process, ' + mode.__name__:48s} "
               f"{np.median(quiet) * 1e3:9.3f} {np.percentile(quiet, 99) * 1e3:9.3f}")
+        if mode is torch.inference_mode:
+            with mode():
+                quiet_modes = latencies(lambda: scripted_modes(*query), args.repeats * 5)
     for mode, (median, p99) in zip(("inference_mode", "no_grad"), client, strict=True):
         print(f"  {'Python client process, 1 thread, ' + mode:48s} {median:9.3f} {p99:9.3f}")
     if cpp:
         print(f"  {'C++ client, 1 thread, InferenceMode':48s} {cpp[0]:9.3f} {cpp[1]:9.3f}")
     else:
         print(f"  C++ client: not built ({args.cpp}); see examples/robot_client/CMakeLists.txt")
+    print(f"one query, the gait-mode model's robot_inference.pt ({modes_source}, "
+          f"{len(modes.ids)} modes), {args.repeats * 5} calls: median and p99, ms")
+    print(f"  {'Python, this process, inference_mode':48s} {np.median(quiet_modes) * 1e3:9.3f} "
+          f"{np.percentile(quiet_modes, 99) * 1e3:9.3f}")
+    for mode, (median, p99) in zip(("inference_mode", "no_grad"), modes_client, strict=True):
+        print(f"  {'Python client process, 1 thread, ' + mode:48s} {median:9.3f} {p99:9.3f}")
     busy = [multiprocessing.Process(target=_spin, args=(3600.0,), daemon=True)
             for _ in range(os.cpu_count() or 1)]
     for p in busy:

@@ -16,15 +16,27 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
-from conftest import ISOLATED, NORMAL, ROOT, SMALL_DAMAGE, TORCH_SITE, synthetic_library
+from conftest import (
+    ISOLATED,
+    NORMAL,
+    ROOT,
+    SMALL_DAMAGE,
+    TORCH_SITE,
+    _damaged_library,
+    synthetic_library,
+)
 
 from dcgait import export, robot_inference
 from dcgait.cpg import CPG, tripod_params
 from dcgait.export import export_program, export_torchscript, query_beams
 from dcgait.factor_graph import CheckpointError, FactorGraph, load_checkpoint, save_checkpoint
 from dcgait.features import Discretization, FeatureSpec
+from dcgait.gait_modes import GaitModes, ModesConfig, fit_modes, save_modes
+from dcgait.library import BehaviorLibrary
+from dcgait.provenance import file_sha256
+from dcgait.registry import DEFAULT_MODEL
 from dcgait.robot import PRESETS
-from dcgait.robot_inference import ContextScorer, LookupScorer, RobotInference
+from dcgait.robot_inference import ContextScorer, LookupScorer, ModesInference, RobotInference
 from dcgait.search import BeamSearch, beam_search
 from dcgait.training import LabelledSet, train
 
@@ -439,3 +451,191 @@ def test_the_robot_module_takes_the_damage_in_a_fresh_process(damage_model, tmp_
     got = torch.load(tmp_path / "outputs.pt")
     assert torch.equal(got["damaged"][0], expected)
     assert not torch.equal(got["damaged"], got["intact"])
+
+
+# -- gait modes ---------------------------------------------------------------------------
+
+#: A short fit: what these tests check is the module against the model, whatever its weights.
+MODES_CONFIG = ModesConfig(epochs=100)
+
+
+@pytest.fixture(scope="module")
+def shipped_modes() -> tuple[GaitModes, BehaviorLibrary]:
+    """Gait modes of the shipped library on the shipped model's features (27 modes)."""
+    library = BehaviorLibrary.load()
+    spec = load_checkpoint(DEFAULT_MODEL)[0].spec
+    return fit_modes(library, spec, MODES_CONFIG), library
+
+
+@pytest.fixture(scope="module")
+def damage_modes() -> tuple[GaitModes, BehaviorLibrary]:
+    """Gait modes of features that see damage, on intact and damaged synthetic robots."""
+    library = _damaged_library()
+    return fit_modes(library, FeatureSpec(SMALL_DAMAGE), ModesConfig(epochs=60)), library
+
+
+@pytest.fixture(scope="module")
+def modes_file(shipped_modes, tmp_path_factory) -> Path:
+    path = tmp_path_factory.mktemp("modes") / "modes.pt"
+    return save_modes(path, shipped_modes[0], {"seed": 0,
+                                               "library_provenance": LIBRARY_PROVENANCE})
+
+
+def library_inputs(model: GaitModes, library: BehaviorLibrary) -> tuple[torch.Tensor, ...]:
+    """Every example's context as the module's inputs, with its robot's actuation."""
+    examples = list(library)
+    return (torch.stack([ex.morphology.lengths() for ex in examples]),
+            torch.tensor([ex.obstacle_height for ex in examples], dtype=torch.float64),
+            torch.tensor([model.spec.behaviors.index(ex.behavior) for ex in examples]),
+            torch.stack([ex.morphology.actuation() for ex in examples]))
+
+
+def python_modes_beams(model: GaitModes, library: BehaviorLibrary,
+                       ) -> tuple[torch.Tensor, torch.Tensor]:
+    """``GaitModes.beams`` of every example's context: ``B x 8 x 48`` and ``B x 8``."""
+    beams = [model.beams(ex.morphology, ex.obstacle_height, ex.behavior) for ex in library]
+    return (torch.stack([params for _, params, _ in beams]),
+            torch.stack([log_p for _, _, log_p in beams]))
+
+
+def assert_modes_beams(actual, expected) -> None:
+    """The same parameter sets in the same order, log-likelihoods to rounding."""
+    assert actual[0].dtype == actual[1].dtype == torch.float64
+    assert torch.equal(actual[0], expected[0])
+    torch.testing.assert_close(actual[1], expected[1], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("which", ["shipped", "damage"])
+def test_modes_inference_is_the_gait_modes_beams(which, shipped_modes, damage_modes):
+    # Exact ties too: every mode's variants tie, and the damaged library's gaits of one
+    # context (all rewarded 0) are modes of equal weights.
+    model, library = {"shipped": shipped_modes, "damage": damage_modes}[which]
+    module = ModesInference(model)
+    expected = python_modes_beams(model, library)
+    inputs = library_inputs(model, library)
+    # Beam 0 of every context is a mode's own gait, to the bit (its factors cost nothing).
+    assert all((model.gaits == best).all(1).any() for best in expected[0][:, 0])
+    for candidate in (module, script(module)):
+        with torch.no_grad():
+            assert_modes_beams(candidate(*inputs), expected)
+            for b in range(len(library)):  # one context: GaitModes.query's ops, to the bit
+                single = candidate(*(t[b:b + 1] for t in inputs))
+                assert_modes_beams(single, (expected[0][b:b + 1], expected[1][b:b + 1]))
+    if which == "damage":
+        # the actuation is an input: without it the damaged robots' beams change
+        intact = module(*inputs[:3])
+        assert not torch.equal(intact[0], expected[0])
+    assert module(*(t[:0] for t in inputs))[0].shape == (0, 8, 48)
+
+
+def test_modes_inference_rejects_bad_input_as_robot_inference(shipped_modes):
+    model, _ = shipped_modes
+    modes, factor_graph = ModesInference(model), RobotInference(FactorGraph(model.spec))
+    for name in ("behaviors", "param_names", "max_obstacle_height", "min_length", "max_length",
+                 "leg_names", "link_names", "beam_width"):
+        assert getattr(modes, name) == getattr(factor_graph, name), name
+    for name in ("joint_limits", "actuation_low", "actuation_high"):
+        assert torch.equal(getattr(modes, name), getattr(factor_graph, name)), name
+    lengths, heights, behavior = (t[:2] for t in context_batch())
+    nan = lengths.clone()
+    nan[1, 4, 0] = float("nan")
+    weak = torch.stack([torch.ones(2, 6, 3), torch.zeros(2, 6, 3)], -1).double()
+    weak[1, 2, 1, 1] = -3.0
+    cases = [(-lengths, heights, behavior), (nan, heights, behavior),
+             (lengths, heights + 5.0, behavior), (lengths, heights * float("nan"), behavior),
+             (lengths, heights, behavior + 3), (lengths[:, :5], heights, behavior),
+             (lengths.long(), heights, behavior), (lengths, heights.long(), behavior),
+             (lengths, heights, behavior.double()), (lengths, heights[:1], behavior),
+             (lengths, heights, behavior, torch.full((2, 6, 3, 2), 2.0)),
+             (lengths, heights, behavior, weak), (lengths, heights, behavior, weak[:1])]
+
+    def message(module, args) -> str:
+        with pytest.raises(Exception) as error:  # noqa: PT011 (TorchScript's own type)
+            module(*args)
+        return str(error.value).strip().splitlines()[-1]
+
+    # Scripted against scripted: TorchScript prints a list of names without quotes.
+    scripted, scripted_factor_graph = script(modes), script(factor_graph)
+    for args in cases:
+        with pytest.raises(ValueError) as error:
+            modes(*args)
+        expected = str(error.value)
+        assert "\n" not in expected
+        assert message(factor_graph, args) == expected
+        assert message(scripted, args).startswith("builtins.ValueError: ")
+        assert message(scripted, args) == message(scripted_factor_graph, args)
+
+
+def test_modes_export_runs_without_dcgait(shipped_modes, modes_file, tmp_path):
+    model, library = shipped_modes
+    out, cpg_path = export_torchscript(modes_file, tmp_path / "robot_inference.pt",
+                                       model.spec, provenance={"run": "test"})
+    assert cpg_path == tmp_path / "cpg.pt" and cpg_path.is_file()
+    inputs = library_inputs(model, library)
+    torch.save({"contexts": inputs}, tmp_path / "inputs.pt")
+    robot = textwrap.dedent(f"""
+        import importlib.util, json, sys, warnings
+        sys.path.append({TORCH_SITE!r})
+        assert importlib.util.find_spec("dcgait") is None, "dcgait is importable"
+        import torch
+        warnings.simplefilter("ignore", DeprecationWarning)
+        inputs = torch.load("inputs.pt")
+        extra = dict.fromkeys(["feature_spec.json", "discretization.json", "provenance.json",
+                               "context.md"], "")
+        module = torch.jit.load("robot_inference.pt", _extra_files=extra)
+        cpg_extra = {{"cpg.json": ""}}
+        torch.jit.load("cpg.pt", _extra_files=cpg_extra)
+        beams = module(*inputs["contexts"])
+        try:
+            module(-inputs["contexts"][0], *inputs["contexts"][1:])
+            error = "accepted"
+        except Exception as e:
+            error = str(e).strip().splitlines()[-1]
+        torch.save({{"beams": beams, "error": error, "width": module.beam_width}}, "outputs.pt")
+        docs = {{k: v.decode() for k, v in (extra | cpg_extra).items()}}
+        open("docs.json", "w").write(json.dumps(docs))
+        assert not [m for m in sys.modules if m.startswith("dcgait")]
+        """)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    run = subprocess.run(ISOLATED + [robot], cwd=tmp_path, env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
+    got = torch.load(tmp_path / "outputs.pt")
+    assert_modes_beams(got["beams"], python_modes_beams(model, library))
+    assert got["width"] == 8
+    assert got["error"] == ("builtins.ValueError: lengths[0, 0, 0] (LF coxa) = -0.05 is "
+                            "outside [0.005, 0.5] m")
+    docs = json.loads((tmp_path / "docs.json").read_text())
+    assert FeatureSpec.from_dict(json.loads(docs["feature_spec.json"])) == model.spec
+    provenance = json.loads(docs["provenance.json"])
+    assert provenance["model"] == "gait_modes" and provenance["export"] == {"run": "test"}
+    assert provenance["checkpoint"] == str(modes_file.resolve())
+    assert provenance["checkpoint_sha256"] == file_sha256(modes_file)
+    assert provenance["training"]["library_provenance"] == LIBRARY_PROVENANCE
+    assert "gait-mode model" in docs["context.md"] and "B x 8 x 48" in docs["context.md"]
+    # the CPG the library's gaits were learned with, from the modes file's provenance
+    assert json.loads(docs["cpg.json"])["constants"] == LIBRARY_PROVENANCE["config"]["cpg"]
+
+
+def test_query_beams_accepts_gait_modes(shipped_modes, modes_file, tmp_path):
+    model, _ = shipped_modes
+    out, _ = export_torchscript(modes_file, tmp_path / "robot_inference.pt")
+    expected = model.beams(PRESETS["tall"], 0.02)
+    for source in (model, modes_file, str(modes_file), ModesInference(model), jit_load(out)):
+        params, log_likelihood = query_beams(source, PRESETS["tall"], 0.02)
+        assert torch.equal(params, expected[1])
+        torch.testing.assert_close(log_likelihood, expected[2], rtol=0, atol=1e-12)
+    params, _ = query_beams(modes_file, PRESETS["tall"], 0.02, width=3)
+    assert torch.equal(params, model.beams(PRESETS["tall"], 0.02, width=3)[1])
+
+
+def test_modes_export_errors_are_one_line(modes_file, tmp_path):
+    with pytest.raises(CheckpointError, match="features differ") as error:
+        export_torchscript(modes_file, tmp_path / "robot_inference.pt", FeatureSpec(SMALL))
+    assert "\n" not in str(error.value) and str(error.value).startswith("gait-modes model")
+    with pytest.raises(CheckpointError, match="no per-parameter scoring program") as error:
+        export_program(modes_file, tmp_path / "scoring_program.pt2")
+    assert "\n" not in str(error.value)
+    with pytest.raises(CheckpointError, match="features differ"):
+        ModesInference.from_checkpoint(modes_file, FeatureSpec(SMALL))
+    assert not list(tmp_path.iterdir())
