@@ -1,9 +1,10 @@
 # dcgait train: fit the factor graph to a behavior library; writes model.pt and
-# TensorBoard events into the Hydra run directory. The library file is `library.path`
+# TensorBoard events into the Hydra run directory (model=modes: the gait-mode model, modes.pt). The library file is `library.path`
 # (conf/library/, the file dcgait build-library writes; env DCGAIT_LIBRARY overrides).
 defaults:
   - features: paper
   - train: default
+  - model: paper       # model=modes: dcgait.gait_modes, trained by conf/model/modes.yaml
   - library: paper
   - override hydra/job_logging: dcgait
   - _self_

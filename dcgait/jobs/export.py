@@ -18,6 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from dcgait.export import export_program, export_torchscript
 from dcgait.features import FeatureSpec
+from dcgait.gait_modes import is_modes_file
 from dcgait.jobs._cli import exit_on_user_error
 from dcgait.provenance import provenance
 
@@ -33,8 +34,11 @@ def main(cfg: DictConfig) -> None:
     record = provenance(config)
     inference, cpg = export_torchscript(cfg.checkpoint, out_dir / "robot_inference.pt", spec,
                                         cfg.beam_width, record)
-    program = export_program(cfg.checkpoint, out_dir / "scoring_program.pt2", spec, record)
-    for path in (inference, cpg, program):
+    written = [inference, cpg]
+    if not is_modes_file(cfg.checkpoint):  # the scoring program is the factor graph's table
+        written.append(export_program(cfg.checkpoint, out_dir / "scoring_program.pt2", spec,
+                                      record))
+    for path in written:
         log.info(f"wrote {path}")
 
 

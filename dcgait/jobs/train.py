@@ -5,9 +5,10 @@
     dcgait train features=small train.lr=0.05 train.epochs=200
     dcgait train --config-name train_expanded   # paper + expanded library, damage
     dcgait train held_out=true                  # also leave-one-out accuracies
+    dcgait train model=modes                    # the gait-mode model (dcgait.gait_modes)
 
-Writes ``model.pt`` (checkpoint with provenance) and TensorBoard events (``tensorboard/``) into
-the Hydra run directory (``outputs/<date>/<time>/``).
+Writes ``model.pt`` (checkpoint with provenance; ``modes.pt`` with ``model=modes``) and
+TensorBoard events (``tensorboard/``) into the Hydra run directory (``outputs/<date>/<time>/``).
 """
 
 from __future__ import annotations
@@ -41,10 +42,15 @@ def main(cfg: DictConfig) -> None:
         torch.set_num_threads(cfg.torch_threads)
     out = Path(HydraConfig.get().runtime.output_dir)
     path, metrics = train_from_config(config, out)
-    state = "converged" if metrics["converged"] else "not converged"
-    log.info(f"epochs {metrics['epochs']} ({state}, {metrics['seconds']:.1f} s): "
-          f"loss {metrics['loss']:.5f}, nearest-level accuracy "
-          f"{metrics['nearest_level_accuracy']:.4f}")
+    if "modes" in metrics:
+        log.info(f"{metrics['modes']} gait modes ({metrics['seconds']:.1f} s): loss "
+                 f"{metrics['loss']:.5f}, best gait of its context first in "
+                 f"{metrics['top1']:.0%} of the contexts")
+    else:
+        state = "converged" if metrics["converged"] else "not converged"
+        log.info(f"epochs {metrics['epochs']} ({state}, {metrics['seconds']:.1f} s): "
+                 f"loss {metrics['loss']:.5f}, nearest-level accuracy "
+                 f"{metrics['nearest_level_accuracy']:.4f}")
     log.info(f"wrote {path}")
     if cfg.held_out:
         spec = FeatureSpec.from_dict(config["features"])
