@@ -80,7 +80,7 @@ class ModesConfig:
         seed: of the (zero) initialisation's tie-breaking noise.
     """
 
-    spread: float = 4.0
+    spread: float = 10.0
     temperature: float = 0.05
     similarity: float = 0.0
     l2: float = 0.01
@@ -131,7 +131,7 @@ class GaitModes(torch.nn.Module):
     """
 
     def __init__(self, spec: FeatureSpec, gaits: Tensor, ids: list[str],
-                 spread: float = 4.0) -> None:
+                 spread: float = 10.0) -> None:
         super().__init__()
         if gaits.ndim != 2 or gaits.shape[1] != NUM_PARAMS or gaits.shape[0] != len(ids):
             raise ValueError(f"gaits: shape {tuple(gaits.shape)}, expected {len(ids)} x "

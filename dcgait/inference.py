@@ -167,14 +167,6 @@ def propose(model, library, robot, obstacle_height: float, behavior: str,
     Returns:
         ``width + min(retrieved, len(library)) + draws`` proposals.
     """
-    model_count = plan.width + plan.draws
-    levels, params, loglik = model.candidates(robot, obstacle_height, behavior, plan.width,
-                                              model_count, torch.Generator().manual_seed(plan.seed))
-    ours = [Proposal("beam" if i < plan.width else "draw",
-                     f"model beam {i}" if i < plan.width else f"model draw {i - plan.width}",
-                     params[i], levels[i], float(loglik[i]),
-                     {"beam": i} if i < plan.width else {"draw": i - plan.width})
-            for i in range(model_count)]
     near = nearest_examples(library, model.spec, robot, obstacle_height, plan.retrieved,
                             behavior)
     retrieved = [Proposal("library", f"library gait {ex.id}", ex.params_tensor(), None, None,
@@ -183,7 +175,43 @@ def propose(model, library, robot, obstacle_height: float, behavior: str,
                            "ga_seed": ex.seed, "git_revision": ex.provenance.get("git_revision"),
                            "retrieval_rank": rank})
                  for rank, ex in enumerate(near)]
+    ours = _model_proposals(model, robot, obstacle_height, behavior, plan,
+                            [p.params for p in retrieved])
     return [*ours[:plan.width], *retrieved, *ours[plan.width:]]
+
+
+def _model_proposals(model, robot, obstacle_height: float, behavior: str, plan: ProposalPlan,
+                     retrieved: list[Tensor]) -> list[Proposal]:
+    """The model's ``width`` best beams that are neither among the ``retrieved`` gaits nor
+    repeat an earlier beam, then its draws. A model whose beams are whole library gaits
+    (:class:`~dcgait.gait_modes.GaitModes`) would otherwise propose the nearest ones twice;
+    it is asked for more beams instead, until it has no more."""
+    fetch = plan.width
+    while True:
+        levels, params, loglik = model.candidates(robot, obstacle_height, behavior, fetch,
+                                                  fetch + plan.draws,
+                                                  torch.Generator().manual_seed(plan.seed))
+        fetched = min(fetch, len(levels) - plan.draws)
+        beams, seen = [], list(retrieved)
+        for i in range(fetched):
+            if not any(torch.equal(params[i], gait) for gait in seen):
+                beams.append(i)
+                seen.append(params[i])
+        if len(beams) >= plan.width or fetched < fetch:
+            break
+        fetch *= 2
+    origin = getattr(model, "origin", None)
+    ours = []
+    for rank, i in enumerate(beams[:plan.width]):
+        found = origin(levels[i], params[i]) if origin else {}
+        what = (f" ({'library gait' if found['exact'] else 'a variant of'} {found['mode']})"
+                if found else "")
+        ours.append(Proposal("beam", f"model beam {rank}{what}", params[i], levels[i],
+                             float(loglik[i]), {"beam": rank, **found}))
+    ours += [Proposal("draw", f"model draw {d}", params[i], levels[i], float(loglik[i]),
+                      {"draw": d}) for d, i in enumerate(range(fetched, fetched + plan.draws))
+             if i < len(levels)]
+    return ours
 
 
 def judge(proposals: list[Proposal], robot, terrain, evaluator, plan: ProposalPlan):

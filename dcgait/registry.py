@@ -26,8 +26,8 @@ from .library import (
 )
 from .provenance import file_sha256
 
-__all__ = ["DATA", "DEFAULT_MODEL", "EXPANDED_MODEL", "compose", "expanded_model", "stale",
-           "user_home"]
+__all__ = ["DATA", "DEFAULT_MODEL", "DEFAULT_MODES", "EXPANDED_MODEL", "compose",
+           "expanded_model", "load_model", "stale", "user_home"]
 
 #: The shipped data folder: ``${data:library.json}`` in a config is its file, wherever the job
 #: is run from.
@@ -47,6 +47,18 @@ def user_home() -> Path:
 #: paper's and the expanded library, damage features; conf/train_expanded.yaml).
 DEFAULT_MODEL = DATA / "model.pt"
 EXPANDED_MODEL = user_home() / "model_expanded.pt"
+#: The gait-mode model of the paper's library (``dcgait train model=modes``).
+DEFAULT_MODES = DATA / "modes.pt"
+
+
+def load_model(path) -> tuple:
+    """``(model, provenance)`` of a factor-graph checkpoint or a gait-mode model file, by
+    the file's own format (:func:`~dcgait.factor_graph.load_checkpoint`,
+    :func:`~dcgait.gait_modes.load_modes`); either raises one line for a bad file."""
+    from .factor_graph import load_checkpoint
+    from .gait_modes import is_modes_file, load_modes
+
+    return load_modes(path) if is_modes_file(path) else load_checkpoint(path)
 
 
 def expanded_model(path, *overrides: str):

@@ -32,11 +32,11 @@ from omegaconf import DictConfig, OmegaConf
 from scipy.stats import bootstrap, wilcoxon
 
 from dcgait._io import atomic_write_text
-from dcgait.factor_graph import load_checkpoint
 from dcgait.inference import ProposalPlan, judge, propose
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
 from dcgait.library import BehaviorLibrary
 from dcgait.provenance import file_sha256, provenance
+from dcgait.registry import DEFAULT_MODEL, DEFAULT_MODES, load_model
 from dcgait.robot import Morphology
 from dcgait.seeds import SeedPlan
 from dcgait.verify import median_reward
@@ -170,12 +170,14 @@ def main(cfg: DictConfig) -> None:
     if not (isinstance(cfg.fresh_rollouts, int) and cfg.fresh_rollouts >= 2):
         raise ValueError(f"fresh_rollouts={cfg.fresh_rollouts!r}: need an integer >= 2")
     robots = [Morphology.preset(name) for name in cfg.presets]
-    model, model_provenance = load_checkpoint(cfg.checkpoint)
+    checkpoint = cfg.checkpoint or (DEFAULT_MODES if cfg.model.kind == "modes"
+                                    else DEFAULT_MODEL)
+    model, model_provenance = load_model(checkpoint)
     library = BehaviorLibrary.load(cfg.library.path)
     library_sha256 = file_sha256(cfg.library.path)  # as read: another job may rewrite it
     sim = sim_config(cfg)
     record = provenance(OmegaConf.to_container(cfg, resolve=True), plan.seed,
-                        model=str(cfg.checkpoint),
+                        model=str(checkpoint),
                         model_git_revision=model_provenance.get("git_revision"),
                         library=str(cfg.library.path), library_sha256=library_sha256,
                         scored_s=sim.duration - sim.startup)  # the code as the run starts

@@ -15,6 +15,7 @@ from dcgait.baselines import nearest_examples
 from dcgait.evaluators import make_evaluator
 from dcgait.factor_graph import FactorGraph
 from dcgait.features import FeatureSpec
+from dcgait.gait_modes import ModesConfig, fit_modes
 from dcgait.inference import ProposalPlan, judge, propose
 from dcgait.robot import PRESETS, Morphology
 from dcgait.seeds import SeedPlan
@@ -76,6 +77,22 @@ def test_proposals_are_beams_then_the_nearest_library_gaits_then_draws():
     # a library smaller than `retrieved` gives what it has
     assert len(propose(model, library.examples[:1], robot, 0.02, "walk",
                        plan(width=2, retrieved=3, candidates=5))) == 3
+
+
+def test_gait_mode_beams_are_library_gaits_other_than_the_nearest():
+    library = synthetic_library(8, seed=1, robots=(PRESETS["normal"], PRESETS["tall"]))
+    model = fit_modes(library, SMALL, ModesConfig(epochs=100))
+    robot = Morphology.preset("tall")
+    proposals = propose(model, library, robot, 0.02, "walk",
+                        plan(width=2, retrieved=3, candidates=7))
+    assert [p.source for p in proposals] == ["beam"] * 2 + ["library"] * 3 + ["draw"] * 2
+    near = [p.params for p in proposals[2:5]]
+    for p in proposals[:2]:
+        assert not any(p.params.equal(gait) for gait in near)
+        mode = library[p.provenance["mode"]].params_tensor()
+        assert p.params.equal(mode) == p.provenance["exact"]
+        what = "library gait" if p.provenance["exact"] else "a variant of"
+        assert p.label == f"model beam {p.provenance['beam']} ({what} {p.provenance['mode']})"
 
 
 @pytest.mark.parametrize("incumbent", [False, True])

@@ -97,6 +97,30 @@ def test_infer_proposes_beams_and_library_gaits_by_default(trained, tmp_path):
     assert (tmp_path / "render" / "filmstrip.png").is_file()
 
 
+def test_the_gait_mode_model_trains_exports_and_infers(trained, tmp_path):
+    library = trained / "library.json"
+    out = run("train.py", "model=modes", "features=small", "model.epochs=50",
+              f"library.path={library}", f"hydra.run.dir={tmp_path / 'train'}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    modes = tmp_path / "train" / "modes.pt"
+    assert "gait modes" in out.stdout and (tmp_path / "train" / "tensorboard").is_dir()
+    out = run("export.py", f"checkpoint={modes}", "features=small",
+              f"out_dir={tmp_path / 'export'}", f"hydra.run.dir={tmp_path / 'export'}")
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert {p.name for p in (tmp_path / "export").glob("*.pt*")} == {"robot_inference.pt",
+                                                                     "cpg.pt"}
+    out = run("infer.py", f"checkpoint={modes}", f"library.path={library}",
+              "search.screen_rollouts=1", "search.keep=2", "search.rollouts=1",
+              f"hydra.run.dir={tmp_path / 'infer'}", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    doc = json.loads((tmp_path / "infer" / "beams.json").read_text())
+    beams = [b for b in doc["beams"] if b["source"] == "beam"]
+    near = [b["params"] for b in doc["beams"] if b["source"] == "library"]
+    assert len(beams) == 8 and not any(b["params"] in near for b in beams)
+    assert all(b["label"].startswith(f"model beam {b['provenance']['beam']} (")
+               and b["provenance"]["mode"] in b["label"] for b in beams)
+
+
 def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
     out = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search=adapt",
               "search.candidates=10", "search.screen_rollouts=1", "search.keep=2",

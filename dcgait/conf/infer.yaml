@@ -10,10 +10,12 @@ defaults:
   - cpg: default
   - evaluator: pool
   - search: default
+  - model: modes       # the beams' model: modes (whole library gaits) | paper (the factor graph)
   - library: paper     # library.path: the gaits retrieval proposes (search.retrieved)
   - override hydra/job_logging: dcgait
   - _self_
-# null: the shipped model (dcgait/data/model.pt), or the expanded one with damage features
+# null: the shipped model of the `model` group (dcgait/data/modes.pt; model=paper or
+# search=paper: dcgait/data/model.pt), or the expanded factor graph with damage features
 # (~/.dcgait/model_expanded.pt, $DCGAIT_HOME, trained from the shipped libraries on first use) when
 # `damage` is given.
 checkpoint: null

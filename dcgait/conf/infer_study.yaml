@@ -6,10 +6,11 @@ defaults:
   - cpg: default
   - evaluator: pool
   - search: default    # the proposals and rollouts of the job being measured
+  - model: modes       # and its model (as dcgait infer's defaults)
   - library: paper     # library.path: the gaits retrieval proposes
   - override hydra/job_logging: dcgait
   - _self_
-checkpoint: ${data:model.pt}
+checkpoint: null     # null: the shipped model of the `model` group (as dcgait infer)
 behavior: walk
 presets: [normal, tall, tall_short_middle, normal_long_middle, asymmetric]
 obstacle_heights: [0.0, 0.02, 0.05]

@@ -2,20 +2,26 @@
 
     dcgait infer                                     # normal robot, flat ground
     dcgait infer robot=tall terrain.obstacle_height=0.03
-    dcgait infer search=paper                        # the paper's 8 beams x 8 rollouts
+    dcgait infer search=paper                        # the paper's method: its factor
+                                                     # graph's 8 beams x 8 rollouts
+    dcgait infer model=paper                         # the paper's factor graph's beams
     dcgait infer checkpoint=outputs/.../model.pt evaluator=serial
     dcgait infer 'damage=[LM.femur:locked:0.3]'    # a seized joint (expanded model)
     dcgait infer 'damage=[RF.tibia:torque:0.1]'    # a motor at 10 % of its torque
     dcgait infer search=adapt 'damage=[LM.femur:locked:0.3]'  # beams and draws
     dcgait infer render=true                  # and gait.gif of the chosen gait
 
-By default (``conf/search/default.yaml``) the 8 beams and the 8 library gaits nearest the
+By default (``conf/search/default.yaml``, ``conf/model/modes.yaml``) the gait-mode model's 8
+beams (:mod:`dcgait.gait_modes`: whole library gaits ranked for the context, and variants of
+them; those among the nearest 8 are replaced by the next) and the 8 library gaits nearest the
 context (``library.path``) are screened on 2 rollouts each; the nearest library gait and the
 best other go on to 16 more, and the other is chosen only with a higher median over those 16
 (dcgait.inference; 64 rollouts, the paper's budget), so the answer falls back to re-using the
 library unless rollouts that did not select a challenger show it better
-(``scripts/infer_study.py`` measures it). ``search=paper`` is the paper's method: the 8 beams
-on 8 rollouts each. ``search=adapt`` screens the beams and 8 draws from the model's
+(``scripts/infer_study.py`` measures it). ``search=paper`` is the paper's method: its factor
+graph's 8 beams on 8 rollouts each (with ``model=modes``, the gait modes' beams so). A damaged
+robot is answered by the expanded factor graph, whose features include the faults.
+``search=adapt`` screens the beams and 8 draws from the model's
 distributions: on robots with a failed joint this beats the gait the robot ran before the
 damage far more often than the beams alone (`docs/results.md`, "Unseen robots and failed joints").
 
@@ -37,13 +43,12 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from dcgait._io import atomic_write_text
-from dcgait.factor_graph import load_checkpoint
 from dcgait.inference import ProposalPlan, judge, propose
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
 from dcgait.library import BehaviorLibrary
 from dcgait.pictures import animate
 from dcgait.provenance import file_sha256, provenance
-from dcgait.registry import DEFAULT_MODEL, EXPANDED_MODEL, expanded_model
+from dcgait.registry import DEFAULT_MODEL, DEFAULT_MODES, EXPANDED_MODEL, expanded_model, load_model
 from dcgait.robot import JointFault, Morphology
 from dcgait.verify import median_reward
 
@@ -57,6 +62,15 @@ def describe_faults(robot: Morphology) -> str:
                      for f in robot.faults) or "none"
 
 
+def model_kind(cfg: DictConfig) -> str:
+    """``modes`` or ``paper``: the ``model`` group's, except that ``search=paper`` without a
+    ``model=`` of the user's own is the paper's method whole, its factor graph included."""
+    choices, overrides = HydraConfig.get().runtime.choices, HydraConfig.get().overrides.task
+    if choices.get("search") == "paper" and not any(o.startswith("model=") for o in overrides):
+        return "paper"
+    return cfg.model.kind
+
+
 @hydra.main(config_path="../conf", config_name="infer", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
@@ -67,8 +81,9 @@ def main(cfg: DictConfig) -> None:
     world = terrain(cfg)
     plan = ProposalPlan.from_mapping(OmegaConf.to_container(cfg.search, resolve=True))
     checkpoint = cfg.checkpoint or (expanded_model(EXPANDED_MODEL) if robot.faults
+                                    else DEFAULT_MODES if model_kind(cfg) == "modes"
                                     else DEFAULT_MODEL)
-    model, model_provenance = load_checkpoint(checkpoint)
+    model, model_provenance = load_model(checkpoint)
     if robot.faults and not any(model.spec.damage_thresholds.values()):
         raise ValueError(f"damage={[f.to_dict() for f in robot.faults]}: checkpoint "
                          f"{checkpoint} has no damage features, so it would infer the intact "
