@@ -145,3 +145,20 @@ def test_bad_files_and_settings_are_one_line(tmp_path):
         fit_modes([], SPEC)
     with pytest.raises(ValueError, match="gaits: shape"):
         GaitModes(SPEC, torch.zeros(2, 47, dtype=torch.float64), ["a", "b"])
+
+
+def test_the_shipped_model_is_its_config_trained_on_the_shipped_library():
+    from dcgait.registry import DEFAULT_MODES, stale
+
+    shipped, record = load_modes(DEFAULT_MODES)
+    assert stale(DEFAULT_MODES, expect_shipped=False) is None
+    threads = torch.get_num_threads()
+    torch.set_num_threads(record["config"]["torch_threads"])  # as dcgait train ran
+    try:
+        again = fit_modes(BehaviorLibrary.load(),
+                          FeatureSpec.from_dict(record["config"]["features"]),
+                          ModesConfig.from_mapping({**record["config"]["model"],
+                                                    "seed": record["config"]["seed"]}))
+    finally:
+        torch.set_num_threads(threads)
+    assert torch.equal(again.U, shipped.U) and torch.equal(again.b, shipped.b)

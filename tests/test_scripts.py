@@ -121,6 +121,27 @@ def test_the_gait_mode_model_trains_exports_and_infers(trained, tmp_path):
                and b["provenance"]["mode"] in b["label"] for b in beams)
 
 
+def test_the_modes_study_judges_first_answers_and_reports_from_its_rollouts(trained, tmp_path):
+    out = run("modes_study.py", f"checkpoint={trained / 'model.pt'}",
+              f"library.path={trained / 'library.json'}", "train.epochs=5", "fresh_rollouts=2",
+              "bootstrap_resamples=50", f"out={tmp_path / 'modes'}",
+              f"hydra.run.dir={tmp_path / 'run'}", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    summary = json.loads((tmp_path / "modes" / "summary.json").read_text())
+    assert summary["chosen_design"] == max(summary["validation_scores"],
+                                           key=summary["validation_scores"].get)
+    with (tmp_path / "modes" / "rollouts.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert {r["study"] for r in rows} == {"context", "in_sample", "robot"}
+    assert {int(r["seed"]) for r in rows} == {1400200, 1400201}
+    report = (tmp_path / "modes" / "report.md").read_text()
+    assert "## Verdicts" in report and "## Can the model fit its data?" in report
+    again = run("modes_study.py", "report_only=true", f"out={tmp_path / 'modes'}",
+                "bootstrap_resamples=50", f"hydra.run.dir={tmp_path / 'again'}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert (tmp_path / "modes" / "report.md").read_text() == report
+
+
 def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
     out = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search=adapt",
               "search.candidates=10", "search.screen_rollouts=1", "search.keep=2",

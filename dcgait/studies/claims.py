@@ -316,7 +316,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     (the table of
     ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps'
     reports), ``adapt`` (the adaptation study's summary), ``adapt_designs`` (its designs'
-    validation scores), ``damage_prior`` (``adapt/damage_prior.md``) and, per study folder,
+    validation scores), ``damage_prior`` (``adapt/damage_prior.md``), ``modes`` (the verdicts
+    of ``modes/report.md``) and, per study folder,
     ``effects:<folder>``
     (its report's section of effects per cell and across cells, with MDEs)."""
     root, paths = Path(root), layout(root)
@@ -362,6 +363,12 @@ def claims(root: Path) -> dict[str, list[str]]:
         blocks["damage_prior"] = [f"**{line[3:]}**" if line.startswith("## ") else line
                                   for line in prior.read_text().strip().splitlines()[2:]]
         blocks["damage_prior"].append("")
+    modes = root / "modes" / "report.md"
+    if modes.is_file():  # scripts/modes_study.py: the gait-mode model's verdicts
+        verdicts = section(modes, "## Verdicts")
+        while verdicts and not verdicts[-1]:
+            verdicts.pop()
+        blocks["modes"] = [*verdicts, ""]
     shrunk = root / "paper_shrunk"
     if shrunk.is_dir():  # the same study with the shrunk model, beside the paper's
         blocks["shrunk"] = summary_table(studies(shrunk)) + [""]
