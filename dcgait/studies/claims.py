@@ -317,7 +317,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps'
     reports), ``adapt`` (the adaptation study's summary), ``adapt_designs`` (its designs'
     validation scores), ``damage_prior`` (``adapt/damage_prior.md``), ``modes`` (the verdicts
-    of ``modes/report.md``) and, per study folder,
+    of ``modes/report.md``), ``infer`` (``dcgait infer`` against the nearest library gait,
+    ``infer/`` and ``infer/paper_model/``) and, per study folder,
     ``effects:<folder>``
     (its report's section of effects per cell and across cells, with MDEs)."""
     root, paths = Path(root), layout(root)
@@ -369,6 +370,14 @@ def claims(root: Path) -> dict[str, list[str]]:
         while verdicts and not verdicts[-1]:
             verdicts.pop()
         blocks["modes"] = [*verdicts, ""]
+    infer = [(label, root / "infer" / sub / "report.md") for label, sub in (
+        ("the gait-mode model's beams (the default)", ""),
+        ("the paper's factor graph's beams", "paper_model"))]
+    infer = [(label, [line for line in path.read_text().splitlines()
+                      if line.startswith("**Across")]) for label, path in infer if path.is_file()]
+    if infer:  # scripts/infer_study.py: dcgait infer against the nearest library gait
+        blocks["infer"] = [f"- With {label}: {lines[0].split(':', 1)[1].strip()}"
+                           for label, lines in infer if lines] + [""]
     shrunk = root / "paper_shrunk"
     if shrunk.is_dir():  # the same study with the shrunk model, beside the paper's
         blocks["shrunk"] = summary_table(studies(shrunk)) + [""]
