@@ -27,7 +27,7 @@ from ._io import atomic_write
 from .cpg import CPG
 from .factor_graph import CheckpointError, FactorGraph, load_checkpoint
 from .features import FeatureSpec, validate_height
-from .gait_modes import GaitModes, is_modes_file
+from .gait_modes import GaitModes, is_modes_file, load_modes
 from .provenance import file_sha256
 from .robot import (
     JOINT_LIMITS,
@@ -39,7 +39,7 @@ from .robot import (
     Morphology,
     joint_names,
 )
-from .robot_inference import ContextScorer, ModesInference, RobotInference, load_modes_checkpoint
+from .robot_inference import ContextScorer, ModesInference, RobotInference
 from .sim import MAX_OBSTACLE_HEIGHT
 
 __all__ = ["export_program", "export_torchscript", "query_beams"]
@@ -196,7 +196,7 @@ def _load(checkpoint_path: str | Path, spec: FeatureSpec | None, provenance: Map
     (``training``: the file's own provenance)."""
     path = Path(checkpoint_path)
     modes = is_modes_file(path)
-    model, training = (load_modes_checkpoint if modes else load_checkpoint)(path, spec)
+    model, training = (load_modes if modes else load_checkpoint)(path, spec)
     record = {"format": ARTIFACT_FORMAT, "version": ARTIFACT_VERSION,
               "model": "gait_modes" if modes else "factor_graph",
               "checkpoint": str(path.resolve()), "checkpoint_sha256": file_sha256(path),

@@ -315,6 +315,26 @@ def save_checkpoint(path: str | Path, model: FactorGraph, provenance: dict) -> P
     return atomic_write(path, lambda f: torch.save(payload, f))
 
 
+def read_payload(path: Path, noun: str, fmt: str, version: int, what: str,
+                 retrain: str) -> dict:
+    """A dcgait model file's payload (``torch.load(weights_only=True)``), refused in one
+    line (:class:`CheckpointError`, ``<noun> <path>: ...``) when it is missing, not a torch
+    file, not of format ``fmt`` (``what`` names it) or of another version."""
+    if not path.is_file():
+        raise CheckpointError(f"{noun} {path}: no such file ({retrain})")
+    try:
+        payload = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as e:  # torch raises many types for foreign files; all mean "not ours"
+        raise CheckpointError(f"{noun} {path}: not a readable torch checkpoint "
+                              f"({type(e).__name__}); {retrain}") from None
+    if not isinstance(payload, dict) or payload.get("format") != fmt:
+        raise CheckpointError(f"{noun} {path}: not a dcgait {what}")
+    if payload.get("version") != version:
+        raise CheckpointError(f"{noun} {path}: version {payload.get('version')!r} is not "
+                              f"{version}; {retrain}")
+    return payload
+
+
 def load_checkpoint(path: str | Path, spec: FeatureSpec | None = None,
                     ) -> tuple[FactorGraph, dict]:
     """Read a :func:`save_checkpoint` file (``torch.load(weights_only=True)``).
@@ -334,18 +354,8 @@ def load_checkpoint(path: str | Path, spec: FeatureSpec | None = None,
     """
     path = Path(path)
     retrain = "retrain with dcgait train"
-    if not path.is_file():
-        raise CheckpointError(f"checkpoint {path}: no such file ({retrain})")
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # torch raises many types for foreign files; all mean "not ours"
-        raise CheckpointError(f"checkpoint {path}: not a readable torch checkpoint "
-                              f"({type(e).__name__}); {retrain}") from None
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(f"checkpoint {path}: not a dcgait factor-graph checkpoint")
-    if payload.get("version") != CHECKPOINT_VERSION:
-        raise CheckpointError(f"checkpoint {path}: version {payload.get('version')!r} is not "
-                              f"{CHECKPOINT_VERSION}; {retrain}")
+    payload = read_payload(path, "checkpoint", CHECKPOINT_FORMAT, CHECKPOINT_VERSION,
+                           "factor-graph checkpoint", retrain)
     try:
         stored = FeatureSpec.from_dict(payload["spec"])
         discretization = Discretization.from_dict(payload["discretization"])

@@ -52,6 +52,7 @@ from torch import Tensor
 
 from ._io import atomic_write
 from .cpg import NUM_PARAMS
+from .factor_graph import CheckpointError, read_payload
 from .features import Discretization, FeatureSpec
 from .library import BehaviorLibrary, Example, load_libraries
 from .provenance import file_sha256, provenance
@@ -368,32 +369,28 @@ def is_modes_file(path: str | Path) -> bool:
     return isinstance(payload, dict) and payload.get("format") == FORMAT
 
 
-def load_modes(path: str | Path) -> tuple[GaitModes, dict]:
+def load_modes(path: str | Path, spec: FeatureSpec | None = None) -> tuple[GaitModes, dict]:
     """Read a :func:`save_modes` file (``weights_only``): ``(model, provenance)``.
 
+    Args:
+        spec: if given, the features the caller's config expects.
+
     Raises:
-        ValueError: one line naming the file and what is wrong with it.
+        CheckpointError: one line naming the file and what is wrong with it.
     """
     path = Path(path)
     retrain = "retrain with dcgait train model=modes"
-    if not path.is_file():
-        raise ValueError(f"gait-modes model {path}: no such file ({retrain})")
+    payload = read_payload(path, "gait-modes model", FORMAT, VERSION, "gait-modes file",
+                           retrain)
     try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as e:  # torch raises many types for foreign files
-        raise ValueError(f"gait-modes model {path}: not a readable torch file "
-                         f"({type(e).__name__}); {retrain}") from None
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise ValueError(f"gait-modes model {path}: not a dcgait gait-modes file; {retrain}")
-    if payload.get("version") != VERSION:
-        raise ValueError(f"gait-modes model {path}: version {payload.get('version')!r} is not "
-                         f"{VERSION}; {retrain}")
-    try:
-        spec = FeatureSpec.from_dict(payload["spec"])
-        model = GaitModes(spec, payload["gaits"], payload["ids"], payload["spread"])
+        stored = FeatureSpec.from_dict(payload["spec"])
+        model = GaitModes(stored, payload["gaits"], payload["ids"], payload["spread"])
         model.U.data.copy_(payload["U"])
         model.b.data.copy_(payload["b"])
         model.config = ModesConfig(**payload["config"])
     except (KeyError, ValueError, TypeError, RuntimeError) as e:
-        raise ValueError(f"gait-modes model {path}: {e}; {retrain}") from None
+        raise CheckpointError(f"gait-modes model {path}: {e}; {retrain}") from None
+    if spec is not None and stored != spec:
+        raise CheckpointError(f"gait-modes model {path}: trained with {stored}, the config "
+                              f"asks for {spec} (features differ); {retrain}")
     return model, payload.get("provenance", {})

@@ -40,7 +40,7 @@ import torch.nn.functional as F
 from torch import Tensor
 
 from .cpg import NUM_PARAMS, param_names
-from .factor_graph import CheckpointError, FactorGraph, Scorer, load_checkpoint
+from .factor_graph import FactorGraph, Scorer, load_checkpoint
 from .features import (
     DAMAGE_TESTS,
     THRESHOLD_TOLERANCE,
@@ -54,8 +54,7 @@ from .robot import JOINT_LIMITS, LEG_NAMES, LINKS, MAX_LENGTH, MIN_LENGTH, NUM_J
 from .search import BeamSearch
 from .sim import MAX_OBSTACLE_HEIGHT
 
-__all__ = ["ContextScorer", "LookupScorer", "ModesInference", "RobotInference",
-           "load_modes_checkpoint"]
+__all__ = ["ContextScorer", "LookupScorer", "ModesInference", "RobotInference"]
 
 
 class ContextScorer(torch.nn.Module):
@@ -485,7 +484,7 @@ class ModesInference(RobotInference):
             CheckpointError: one line, for a missing or foreign file or features other than
                 ``spec``.
         """
-        return cls(load_modes_checkpoint(path, spec)[0], width)
+        return cls(load_modes(path, spec)[0], width)
 
     def forward(self, lengths: Tensor, obstacle_height: Tensor, behavior: Tensor,
                 actuation: Tensor | None = None) -> tuple[Tensor, Tensor]:
@@ -510,22 +509,6 @@ class ModesInference(RobotInference):
         order = order.narrow(1, 0, min(self.beam_width, total.size(1)))
         log_z = (scores + self.log_normalizers).logsumexp(1, keepdim=True)
         return self.beam_params.flatten(0, 1)[order], total.gather(1, order) - log_z
-
-
-def load_modes_checkpoint(path: str | Path, spec: FeatureSpec | None = None,
-                          ) -> tuple[GaitModes, dict]:
-    """:func:`~dcgait.gait_modes.load_modes`, its errors as :class:`CheckpointError`, and an
-    error for features other than ``spec`` (as :func:`~dcgait.factor_graph.load_checkpoint`).
-    """
-    try:
-        model, provenance = load_modes(path)
-    except ValueError as e:
-        raise CheckpointError(str(e)) from None
-    if spec is not None and model.spec != spec:
-        raise CheckpointError(f"gait-modes model {path}: trained with {model.spec}, the config "
-                              f"asks for {spec} (features differ); retrain with dcgait train "
-                              f"model=modes")
-    return model, provenance
 
 
 def _fmt(x: float) -> str:

@@ -131,7 +131,7 @@ def test_bad_files_and_settings_are_one_line(tmp_path):
     with pytest.raises(ValueError, match="no such file"):
         load_modes(tmp_path / "missing.pt")
     (tmp_path / "junk.pt").write_text("not torch")
-    with pytest.raises(ValueError, match="not a readable torch file"):
+    with pytest.raises(ValueError, match="not a readable torch checkpoint"):
         load_modes(tmp_path / "junk.pt")
     torch.save({"format": "other"}, tmp_path / "other.pt")
     with pytest.raises(ValueError, match="not a dcgait gait-modes file"):
