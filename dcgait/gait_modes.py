@@ -219,16 +219,16 @@ class GaitModes(torch.nn.Module):
         modes, levels, log_p = self.query(context, width)
         if n > len(levels):
             with torch.no_grad():
-                mode_p = self.mode_log_p(context.unsqueeze(0))[0]
-                drawn = torch.multinomial(mode_p.exp(), n - len(levels), replacement=True,
+                scores = self.mode_scores(context.unsqueeze(0))[0]
+                log_z = (scores + self.log_normalizers()).logsumexp(0)
+                mode_p = (scores + self.log_normalizers() - log_z).exp()
+                drawn = torch.multinomial(mode_p, n - len(levels), replacement=True,
                                           generator=generator)
                 factors = self.level_factors()[drawn]  # D x 48 x levels
                 picked = torch.multinomial(factors.softmax(-1).flatten(0, 1), 1,
                                            generator=generator).view(len(drawn), NUM_PARAMS)
                 psi = factors.gather(2, picked.unsqueeze(-1)).squeeze(-1).sum(-1)
-                log_z = (self.mode_scores(context.unsqueeze(0))[0]
-                         + self.log_normalizers()).logsumexp(0)
-                draw_log_p = self.mode_scores(context.unsqueeze(0))[0][drawn] + psi - log_z
+                draw_log_p = scores[drawn] + psi - log_z
             modes, levels = torch.cat([modes, drawn]), torch.cat([levels, picked])
             log_p = torch.cat([log_p, draw_log_p])
         return levels, self.decode(modes, levels), log_p

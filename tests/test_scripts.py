@@ -121,9 +121,20 @@ def test_the_gait_mode_model_trains_exports_and_infers(trained, tmp_path):
                and b["provenance"]["mode"] in b["label"] for b in beams)
 
 
+@pytest.mark.parametrize("model,shipped", [([], "model.pt"), (["model=modes"], "modes.pt")])
+def test_search_paper_is_the_papers_factor_graph_unless_a_model_is_named(model, shipped,
+                                                                         tmp_path):
+    out = run("infer.py", "search=paper", "search.rollouts=1", *model,
+              f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    doc = json.loads((tmp_path / "beams.json").read_text())
+    assert doc["provenance"]["model"].endswith(f"dcgait/data/{shipped}")
+
+
 def test_the_modes_study_judges_first_answers_and_reports_from_its_rollouts(trained, tmp_path):
     out = run("modes_study.py", f"checkpoint={trained / 'model.pt'}",
               f"library.path={trained / 'library.json'}", "train.epochs=5", "fresh_rollouts=2",
+              "~designs", "+designs={a: {}, b: {l2: 1.0}}",
               "bootstrap_resamples=50", f"out={tmp_path / 'modes'}",
               f"hydra.run.dir={tmp_path / 'run'}", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]

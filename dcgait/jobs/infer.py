@@ -19,11 +19,11 @@ best other go on to 16 more, and the other is chosen only with a higher median o
 (dcgait.inference; 64 rollouts, the paper's budget), so the answer falls back to re-using the
 library unless rollouts that did not select a challenger show it better
 (``scripts/infer_study.py`` measures it). ``search=paper`` is the paper's method: its factor
-graph's 8 beams on 8 rollouts each (with ``model=modes``, the gait modes' beams so). A damaged
-robot is answered by the expanded factor graph, whose features include the faults.
-``search=adapt`` screens the beams and 8 draws from the model's
-distributions: on robots with a failed joint this beats the gait the robot ran before the
-damage far more often than the beams alone (`docs/results.md`, "Unseen robots and failed joints").
+graph's 8 beams on 8 rollouts each (``search=paper model=modes`` judges the gait modes' beams
+so). A damaged robot is answered by the expanded factor graph, whose features include the
+faults. ``search=adapt`` screens the beams and 8 draws from the model's distributions: on
+robots with a failed joint this beats the gait the robot ran before the damage far more often
+than the beams alone (`docs/results.md`, "Unseen robots and failed joints").
 
 Writes ``beams.json`` (every candidate's source, label and provenance, parameters, the model's
 log-likelihood for its own proposals, rollout rewards and distances, the chosen one, the
