@@ -22,7 +22,7 @@ fresh seeds of a later check (``SeedPlan(seed).fresh``) are apart from the job's
 Example:
     >>> plan = ProposalPlan.from_mapping({"width": 8, "retrieved": 8, "candidates": 16,
     ...     "screen_rollouts": 2, "keep": 4, "rollouts": 8, "incumbent": False,
-    ...     "seed": 1000000})
+    ...     "challenge": "median", "seed": 1000000})
     >>> plan.describe()
     '16 proposals (8 model beams, 8 library gaits) x 2 rollouts, the 4 best x 8 more: 64 rollouts'
 """
@@ -42,6 +42,9 @@ from .verify import SCREEN_KEYS, check_screen_budget, screen, verify
 
 __all__ = ["Proposal", "ProposalPlan", "judge", "propose"]
 
+#: how a challenger replaces the incumbent (:attr:`ProposalPlan.challenge`)
+CHALLENGES = ("median", "paired")
+
 
 @dataclass(frozen=True)
 class ProposalPlan:
@@ -58,6 +61,9 @@ class ProposalPlan:
         incumbent: the nearest library gait is a finalist whatever its screening, and the
             finalists are compared on the second round's rollouts alone (needs
             ``retrieved``).
+        challenge: with an incumbent, how a finalist replaces it: ``median`` (a higher
+            median over the second round) or ``paired`` (that, and its paired differences
+            on the same seeds positive by a one-sided Wilcoxon test at 0.05).
         seed: the :class:`~dcgait.seeds.SeedPlan` base of the rollout seeds.
     """
 
@@ -68,6 +74,7 @@ class ProposalPlan:
     keep: int
     rollouts: int
     incumbent: bool
+    challenge: str
     seed: int
 
     @classmethod
@@ -80,11 +87,15 @@ class ProposalPlan:
                              f"{', '.join(sorted(cfg))}")
         if not isinstance(cfg["incumbent"], bool):
             raise ValueError(f"{where}.incumbent={cfg['incumbent']!r}: need true or false")
-        for name in (n for n in names if n != "incumbent"):
+        if cfg["challenge"] not in CHALLENGES:
+            raise ValueError(f"{where}.challenge={cfg['challenge']!r}: need one of "
+                             f"{', '.join(CHALLENGES)}")
+        for name in (n for n in names if n not in ("incumbent", "challenge")):
             value, least = cfg[name], 0 if name in ("retrieved", "seed") else 1
             if not is_int(value) or value < least:
                 raise ValueError(f"{where}.{name}={value!r}: need an integer >= {least}")
-        plan = cls(**{n: cfg[n] if n == "incumbent" else int(cfg[n]) for n in names})
+        plan = cls(**{n: cfg[n] if n in ("incumbent", "challenge") else int(cfg[n])
+                      for n in names})
         if plan.candidates < plan.width + plan.retrieved:
             raise ValueError(f"{where}.candidates={plan.candidates} is less than {where}.width="
                              f"{plan.width} + {where}.retrieved={plan.retrieved}: the "
@@ -127,7 +138,9 @@ class ProposalPlan:
                     f"{self.total_rollouts} rollouts")
         others = "the best other" if self.keep == 2 else f"the {self.keep - 1} best others"
         second = (f"the nearest library gait and {others} x {self.rollouts} more, chosen on "
-                  f"those" if self.incumbent else f"the {self.keep} best x {self.rollouts} more")
+                  f"those" + (", another only by a paired test" if self.challenge == "paired"
+                              else "")
+                  if self.incumbent else f"the {self.keep} best x {self.rollouts} more")
         return (f"{self.candidates} proposals ({', '.join(parts)}) x {self.screen_rollouts} "
                 f"rollouts, {second}: {self.total_rollouts} rollouts")
 
@@ -228,5 +241,6 @@ def judge(proposals: list[Proposal], robot, terrain, evaluator, plan: ProposalPl
         sources = [p.source for p in proposals]
         incumbent = sources.index("library") if plan.incumbent else None
         return screen(params, robot, terrain, evaluator, seeds.screen(plan.screen_rollouts),
-                      seeds.protocol(plan.rollouts), min(plan.keep, len(proposals)), incumbent)
+                      seeds.protocol(plan.rollouts), min(plan.keep, len(proposals)), incumbent,
+                      paired=plan.challenge == "paired")
     return verify(params, robot, terrain, evaluator, seeds.protocol(plan.rollouts))

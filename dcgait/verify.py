@@ -37,7 +37,8 @@ def verify(params: Tensor, morphology, terrain, evaluator, seeds: list[int]):
 
 
 def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[int],
-           confirm_seeds: list[int], keep: int, incumbent: int | None = None):
+           confirm_seeds: list[int], keep: int, incumbent: int | None = None,
+           paired: bool = False):
     """Verification in two rounds, for more candidates than one round affords.
 
     Every candidate is rolled out under ``screen_seeds``; the ``keep`` best medians are rolled
@@ -56,6 +57,9 @@ def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[in
             median over the confirmation rollouts alone, the incumbent among equals: the
             screening chose the others for their luck on its seeds, so a challenger replaces
             the incumbent only by beating it on rollouts that did not select it.
+        paired: with an incumbent, a challenger must also beat it seed by seed: its paired
+            differences over the confirmation seeds positive by a one-sided Wilcoxon
+            signed-rank test at 0.05 (scipy), not its median alone.
 
     Returns:
         ``(results, best)``: per candidate the list of its rollouts (screening, then for the
@@ -90,9 +94,23 @@ def screen(params: Tensor, morphology, terrain, evaluator, screen_seeds: list[in
         for index, rs in zip(finalists, confirmed):
             results[index] = [*results[index], *rs]
     judged = len(screen_seeds) if incumbent is not None else 0
+    if incumbent is not None and paired:
+        finalists = [incumbent, *[i for i in finalists[1:] if _beats(
+            results[i][judged:], results[incumbent][judged:])]]
     best = max(finalists, key=lambda i: (median_reward(results[i][judged:]),
                                          -finalists.index(i)))
     return results, best
+
+
+def _beats(challenger, incumbent, alpha: float = 0.05) -> bool:
+    """Whether the challenger's rollouts beat the incumbent's on the same seeds: a one-sided
+    Wilcoxon signed-rank test of the paired differences at ``alpha``."""
+    from scipy.stats import wilcoxon
+
+    differences = [c.reward - i.reward for c, i in zip(challenger, incumbent, strict=True)]
+    if not any(differences):
+        return False
+    return float(wilcoxon(differences, alternative="greater").pvalue) < alpha
 
 
 SCREEN_KEYS = ("candidates", "screen_rollouts", "keep")

@@ -25,6 +25,7 @@ import torch
 import yaml
 
 REPO = Path(__file__).resolve().parent.parent
+CONF = REPO / "dcgait" / "conf"
 BASE_EXAMPLES = 27
 
 
@@ -38,8 +39,8 @@ def run_size(examples: int, threads: int, queue) -> None:
     from dcgait.features import Discretization, FeatureSpec
     from dcgait.training import LabelledSet, train
 
-    spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "dcgait/conf/features/paper.yaml").read_text()))
-    cfg = yaml.safe_load((REPO / "dcgait/conf/train/default.yaml").read_text())
+    spec = FeatureSpec.from_dict(yaml.safe_load((CONF / "features/paper.yaml").read_text()))
+    cfg = yaml.safe_load((CONF / "train/default.yaml").read_text())
     base_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     library = synthetic_library(examples, seed=0, robots=tuple(random_robots(examples, seed=7)))
     start = time.perf_counter()
@@ -62,8 +63,8 @@ def optimum(threads: int) -> None:
     from dcgait.library import BehaviorLibrary
     from dcgait.training import LabelledSet, train
 
-    spec = FeatureSpec.from_dict(yaml.safe_load((REPO / "dcgait/conf/features/paper.yaml").read_text()))
-    cfg = yaml.safe_load((REPO / "dcgait/conf/train/default.yaml").read_text())
+    spec = FeatureSpec.from_dict(yaml.safe_load((CONF / "features/paper.yaml").read_text()))
+    cfg = yaml.safe_load((CONF / "train/default.yaml").read_text())
     data = LabelledSet.from_library(BehaviorLibrary.load(REPO / "dcgait/data/library.json"),
                                     spec, Discretization(spec.levels))
     configured, c = train(FactorGraph(spec), data, cfg)

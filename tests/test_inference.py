@@ -53,6 +53,7 @@ def test_the_shipped_plans_spend_the_papers_64_rollouts():
     ({"keep": 17}, "search.keep=17 is more than search.candidates=16"),
     ({"beams": 8}, "search: expected keys width, retrieved, candidates"),
     ({"incumbent": "yes"}, "search.incumbent='yes': need true or false"),
+    ({"challenge": "mean"}, "search.challenge='mean': need one of median, paired"),
     ({"keep": 1}, "search.keep=1: with search.incumbent=true keep >= 2"),
     ({"retrieved": 0, "candidates": 8}, "search.incumbent=true needs search.retrieved >= 1"),
 ])

@@ -61,6 +61,28 @@ def test_an_incumbent_goes_on_and_is_replaced_only_on_the_confirmation(evaluator
         screen(candidates, robot, world, evaluator, SCREEN, [], keep=2, incumbent=0)
 
 
+def test_a_paired_challenge_needs_a_one_sided_wilcoxon_win_on_the_same_seeds(evaluator,
+                                                                             candidates):
+    from scipy.stats import wilcoxon
+
+    robot, world, confirm = PRESETS["normal"], Terrain(), list(range(20, 28))
+    # with two confirmation rollouts no paired test reaches 0.05: the incumbent stays
+    _, best = screen(candidates, robot, world, evaluator, SCREEN, CONFIRM, keep=3,
+                     incumbent=4, paired=True)
+    assert best == 4
+    results, best = screen(candidates, robot, world, evaluator, SCREEN, confirm, keep=3,
+                           incumbent=4, paired=True)
+    finalists = [i for i, rs in enumerate(results) if len(rs) == 1 + len(confirm)]
+
+    def wins(i):
+        d = [a.reward - b.reward for a, b in zip(results[i][1:], results[4][1:])]
+        return any(d) and wilcoxon(d, alternative="greater").pvalue < 0.05
+
+    allowed = [4, *[i for i in finalists if i != 4 and wins(i)]]
+    assert best == max(allowed, key=lambda i: (median_reward(results[i][1:]),
+                                               -allowed.index(i)))
+
+
 def test_screening_without_confirmation_is_one_round(evaluator, candidates):
     robot, world = PRESETS["tall"], Terrain(obstacle_height=0.02)
     results, best = screen(candidates, robot, world, evaluator, SCREEN, [], keep=5)

@@ -372,7 +372,10 @@ def claims(root: Path) -> dict[str, list[str]]:
         blocks["modes"] = [*verdicts, ""]
     infer = [(label, root / "infer" / sub / "report.md") for label, sub in (
         ("the gait-mode model's beams (the default)", ""),
-        ("the paper's factor graph's beams", "paper_model"))]
+        ("the paper's factor graph's beams", "paper_model"),
+        ("the default, on the validation heights 0.01, 0.03, 0.04 m", "validation/median"),
+        ("a challenger replacing the nearest gait only by a paired test "
+         "(`search.challenge=paired`), on the validation heights", "validation/paired"))]
     infer = [(label, [line for line in path.read_text().splitlines()
                       if line.startswith("**Across")]) for label, path in infer if path.is_file()]
     if infer:  # scripts/infer_study.py: dcgait infer against the nearest library gait

@@ -9,4 +9,5 @@ screen_rollouts: 2
 keep: 4
 rollouts: 8
 incumbent: false
+challenge: median     # with an incumbent only
 seed: 1000000

@@ -11,4 +11,6 @@ screen_rollouts: 2     # with candidates > width: first-round rollouts of every 
 keep: 2                # ... and how many of them go on to `rollouts` more
 rollouts: 16           # rollouts per finalist (per beam when candidates = width)
 incumbent: true        # the nearest library gait always goes on, and is compared on those alone
+challenge: median      # how another replaces it: median (a higher median) | paired (and a one-sided
+                       # Wilcoxon test of its paired differences on those seeds at 0.05)
 seed: 1000000          # rollout seeds from dcgait.seeds.SeedPlan; GA runs use seeds below 1,000,000

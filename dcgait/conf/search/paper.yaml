@@ -7,4 +7,5 @@ screen_rollouts: 2     # unused: candidates = width rolls every beam out `rollou
 keep: 4
 rollouts: 8
 incumbent: false
+challenge: median     # with an incumbent only
 seed: 1000000
