@@ -132,8 +132,12 @@ def test_search_paper_is_the_papers_factor_graph_unless_a_model_is_named(model, 
 
 
 def test_the_modes_study_judges_first_answers_and_reports_from_its_rollouts(trained, tmp_path):
+    from conftest import synthetic_library
+
+    synthetic_library(10, seed=4, robots=(PRESETS["normal"], PRESETS["tall"])).save(
+        tmp_path / "library.json")
     out = run("modes_study.py", f"checkpoint={trained / 'model.pt'}",
-              f"library.path={trained / 'library.json'}", "train.epochs=5", "fresh_rollouts=2",
+              f"library.path={tmp_path / 'library.json'}", "train.epochs=5", "fresh_rollouts=2",
               "~designs", "+designs={a: {}, b: {l2: 1.0}}",
               "bootstrap_resamples=50", f"out={tmp_path / 'modes'}",
               f"hydra.run.dir={tmp_path / 'run'}", *FAST)
