@@ -41,7 +41,6 @@ context :math:`x_m`), which for 0/1 features is linear in :math:`h(x)` and so fo
 from __future__ import annotations
 
 import json
-import math
 import time
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
@@ -50,6 +49,7 @@ from pathlib import Path
 import torch
 from torch import Tensor
 
+from ._checks import is_count, is_number
 from ._io import atomic_write
 from .cpg import NUM_PARAMS
 from .factor_graph import CheckpointError, read_payload
@@ -78,31 +78,28 @@ class ModesConfig:
         l2: penalty on the learned part of the context weights ``U`` (summed squares / 2).
         lr: Adam's step.
         epochs: full-batch steps.
-        seed: of the (zero) initialisation's tie-breaking noise.
+        seed: torch's seed before training (full-batch Adam from zero draws nothing, so the
+            weights do not depend on it; the model's provenance records it).
     """
 
     spread: float = 10.0
     temperature: float = 0.05
     similarity: float = 0.0
-    l2: float = 0.01
+    l2: float = 0.001
     lr: float = 0.05
     epochs: int = 400
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("spread", "temperature", "lr"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-                raise ValueError(f"model.{name}={value!r}: need a finite number > 0")
-        for name in ("similarity", "l2"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float)) \
-                    or not math.isfinite(value) or value < 0:
-                raise ValueError(f"model.{name}={value!r}: need a finite number >= 0")
+        for name, positive in (("spread", True), ("temperature", True), ("lr", True),
+                               ("similarity", False), ("l2", False)):
+            if not is_number(getattr(self, name), positive):
+                raise ValueError(f"model.{name}={getattr(self, name)!r}: need a finite number "
+                                 f"{'>' if positive else '>='} 0")
         for name, least in (("epochs", 1), ("seed", 0)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < least:
-                raise ValueError(f"model.{name}={value!r}: need an integer >= {least}")
+            if not is_count(getattr(self, name), least):
+                raise ValueError(f"model.{name}={getattr(self, name)!r}: need an integer >= "
+                                 f"{least}")
 
     @classmethod
     def from_mapping(cls, cfg) -> ModesConfig:

@@ -49,6 +49,34 @@ CONTEXTS = [(robot, height) for robot in ("normal", "tall", "asymmetric")
 LIBRARY_PROVENANCE = {"config": {"cpg": {"omega": 5.0, "gamma": 2.5, "lam": 0.15, "n": 2,
                                          "saturation": 1.5, "cx": 0.0, "cy": 0.0},
                                  "sim": {"control_hz": 120}}}
+#: The start of a robot's script: torch alone on the path (dcgait not importable), the
+#: inputs and the inference module with its extra files loaded.
+ROBOT_PRELUDE = textwrap.dedent(f"""
+    import importlib.util, json, sys, warnings
+    sys.path.append({TORCH_SITE!r})
+    assert importlib.util.find_spec("dcgait") is None, "dcgait is importable"
+    import torch
+    warnings.simplefilter("ignore", DeprecationWarning)
+    inputs = torch.load("inputs.pt")
+    extra = dict.fromkeys(["feature_spec.json", "discretization.json", "provenance.json",
+                           "context.md"], "")
+    module = torch.jit.load("robot_inference.pt", _extra_files=extra)
+    """)
+
+
+def run_robot(script: str, cwd: Path) -> None:
+    """Run a robot's script (after :data:`ROBOT_PRELUDE`; it defines ``cpg_extra``) in a
+    fresh interpreter that has torch alone; it writes the modules' extra files to
+    ``docs.json`` and checks that dcgait was never imported."""
+    script += textwrap.dedent("""
+        docs = {k: v.decode() for k, v in (extra | cpg_extra).items()}
+        open("docs.json", "w").write(json.dumps(docs))
+        assert not [m for m in sys.modules if m.startswith("dcgait")]
+        """)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    run = subprocess.run(ISOLATED + [script], cwd=cwd, env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert run.returncode == 0, run.stderr
 
 
 def random_model(spec: FeatureSpec, dtype: torch.dtype, seed: int = 0) -> FactorGraph:
@@ -213,31 +241,22 @@ def test_torchscript_artifact_runs_without_dcgait(trained, artifacts, tmp_path):
     torch.save({"contexts": context_batch(), "params": params}, tmp_path / "inputs.pt")
     for name in ("robot_inference.pt", "cpg.pt", "scoring_program.pt2"):
         (tmp_path / name).write_bytes((artifacts / name).read_bytes())
-    robot = textwrap.dedent(f"""
-        import importlib.util, json, sys, warnings
-        sys.path.append({TORCH_SITE!r})
-        assert importlib.util.find_spec("dcgait") is None, "dcgait is importable"
-        import torch
-        warnings.simplefilter("ignore", DeprecationWarning)
-        inputs = torch.load("inputs.pt")
-        extra = dict.fromkeys(["feature_spec.json", "discretization.json", "provenance.json",
-                               "context.md"], "")
-        module = torch.jit.load("robot_inference.pt", _extra_files=extra)
+    robot = ROBOT_PRELUDE + textwrap.dedent("""
         beams = module(*inputs["contexts"])
-        cpg_extra = {{"cpg.json": "", "joint_targets.md": ""}}
+        cpg_extra = {"cpg.json": "", "joint_targets.md": ""}
         cpg = torch.jit.load("cpg.pt", _extra_files=cpg_extra)
         x, y = cpg.integrate(inputs["params"], 120, 1.0 / 120)
         lengths, heights, behavior = (t[:2] for t in inputs["contexts"])
         nan = lengths.clone()
         nan[1, 4, 0] = float("nan")
-        cases = {{"negative": (-lengths, heights, behavior), "nan": (nan, heights, behavior),
+        cases = {"negative": (-lengths, heights, behavior), "nan": (nan, heights, behavior),
                   "height": (lengths, heights + 5.0, behavior),
                   "nan height": (lengths, heights * float("nan"), behavior),
                   "behavior": (lengths, heights, behavior + 3),
                   "shape": (lengths[:, :5], heights, behavior),
                   "integer": (lengths.long(), heights, behavior),
-                  "actuation": (lengths, heights, behavior, torch.full((2, 6, 3, 2), 2.0))}}
-        errors = {{}}
+                  "actuation": (lengths, heights, behavior, torch.full((2, 6, 3, 2), 2.0))}
+        errors = {}
         for name, args in cases.items():
             try:
                 module(*args)
@@ -245,20 +264,14 @@ def test_torchscript_artifact_runs_without_dcgait(trained, artifacts, tmp_path):
             except Exception as e:
                 errors[name] = str(e).strip().splitlines()[-1]
         program = torch.export.load("scoring_program.pt2").module()
-        torch.save({{"beams": beams, "x": x, "y": y, "targets": cpg.joint_targets(x, y),
+        torch.save({"beams": beams, "x": x, "y": y, "targets": cpg.joint_targets(x, y),
                     "log_p_true": program(*inputs["contexts"]),
                     "behaviors": module.behaviors, "width": module.beam_width,
                     "errors": errors,
                     "bounds": (module.min_length, module.max_length,
-                               module.max_obstacle_height)}}, "outputs.pt")
-        docs = {{k: v.decode() for k, v in (extra | cpg_extra).items()}}
-        open("docs.json", "w").write(json.dumps(docs))
-        assert not [m for m in sys.modules if m.startswith("dcgait")]
+                               module.max_obstacle_height)}, "outputs.pt")
         """)
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    run = subprocess.run(ISOLATED + [robot], cwd=tmp_path, env=env, capture_output=True,
-                         text=True, timeout=120)
-    assert run.returncode == 0, run.stderr
+    run_robot(robot, tmp_path)
     out = torch.load(tmp_path / "outputs.pt")
     assert_python_beams(out["beams"], model)
     torch.testing.assert_close(out["log_p_true"], python_log_p_true(model), rtol=0, atol=1e-6)
@@ -573,17 +586,8 @@ def test_modes_export_runs_without_dcgait(shipped_modes, modes_file, tmp_path):
     assert cpg_path == tmp_path / "cpg.pt" and cpg_path.is_file()
     inputs = library_inputs(model, library)
     torch.save({"contexts": inputs}, tmp_path / "inputs.pt")
-    robot = textwrap.dedent(f"""
-        import importlib.util, json, sys, warnings
-        sys.path.append({TORCH_SITE!r})
-        assert importlib.util.find_spec("dcgait") is None, "dcgait is importable"
-        import torch
-        warnings.simplefilter("ignore", DeprecationWarning)
-        inputs = torch.load("inputs.pt")
-        extra = dict.fromkeys(["feature_spec.json", "discretization.json", "provenance.json",
-                               "context.md"], "")
-        module = torch.jit.load("robot_inference.pt", _extra_files=extra)
-        cpg_extra = {{"cpg.json": ""}}
+    robot = ROBOT_PRELUDE + textwrap.dedent("""
+        cpg_extra = {"cpg.json": ""}
         torch.jit.load("cpg.pt", _extra_files=cpg_extra)
         beams = module(*inputs["contexts"])
         try:
@@ -591,15 +595,9 @@ def test_modes_export_runs_without_dcgait(shipped_modes, modes_file, tmp_path):
             error = "accepted"
         except Exception as e:
             error = str(e).strip().splitlines()[-1]
-        torch.save({{"beams": beams, "error": error, "width": module.beam_width}}, "outputs.pt")
-        docs = {{k: v.decode() for k, v in (extra | cpg_extra).items()}}
-        open("docs.json", "w").write(json.dumps(docs))
-        assert not [m for m in sys.modules if m.startswith("dcgait")]
+        torch.save({"beams": beams, "error": error, "width": module.beam_width}, "outputs.pt")
         """)
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    run = subprocess.run(ISOLATED + [robot], cwd=tmp_path, env=env, capture_output=True,
-                         text=True, timeout=120)
-    assert run.returncode == 0, run.stderr
+    run_robot(robot, tmp_path)
     got = torch.load(tmp_path / "outputs.pt")
     assert_modes_beams(got["beams"], python_modes_beams(model, library))
     assert got["width"] == 8
