@@ -25,10 +25,11 @@ from torch import Tensor
 from ._checks import is_int
 from ._io import atomic_write
 from .cpg import CPG
-from .factor_graph import CheckpointError, FactorGraph, load_checkpoint
+from .factor_graph import CheckpointError, FactorGraph
 from .features import FeatureSpec, validate_height
-from .gait_modes import GaitModes, is_modes_file, load_modes
+from .gait_modes import GaitModes, is_modes_file
 from .provenance import file_sha256
+from .registry import load_model
 from .robot import (
     JOINT_LIMITS,
     JOINT_VELOCITY,
@@ -195,10 +196,9 @@ def _load(checkpoint_path: str | Path, spec: FeatureSpec | None, provenance: Map
     """A checkpoint's or gait-modes file's model, and the provenance record of its artifacts
     (``training``: the file's own provenance)."""
     path = Path(checkpoint_path)
-    modes = is_modes_file(path)
-    model, training = (load_modes if modes else load_checkpoint)(path, spec)
+    model, training = load_model(path, spec)
     record = {"format": ARTIFACT_FORMAT, "version": ARTIFACT_VERSION,
-              "model": "gait_modes" if modes else "factor_graph",
+              "model": "gait_modes" if isinstance(model, GaitModes) else "factor_graph",
               "checkpoint": str(path.resolve()), "checkpoint_sha256": file_sha256(path),
               "torch": torch.__version__, "dtype": "float64",
               "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),

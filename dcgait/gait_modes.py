@@ -55,7 +55,6 @@ from .cpg import NUM_PARAMS
 from .factor_graph import CheckpointError, read_payload
 from .features import Discretization, FeatureSpec
 from .library import BehaviorLibrary, Example, load_libraries
-from .provenance import file_sha256, provenance
 from .search import beam_search
 
 __all__ = ["GaitModes", "ModesConfig", "fit_modes", "is_modes_file", "load_modes",
@@ -253,14 +252,14 @@ def mixture_beams(mode_scores: Tensor, beam_levels: Tensor, beam_scores: Tensor,
     return modes, beam_levels[modes, order % r], total[order]
 
 
-def _targets(examples: list[Example], spec: FeatureSpec, temperature: float,
+def _targets(examples: list[Example], own: Tensor, temperature: float,
              ) -> tuple[Tensor, Tensor]:
-    """One row per distinct context: its features (``K x C``) and the reward-weighted target
-    over the ``M`` modes (``K x M``, each row a distribution over that context's gaits)."""
+    """One row per distinct context of the examples' contexts ``own`` (``M x C``): its
+    features (``K x C``) and the reward-weighted target over the ``M`` modes (``K x M``, each
+    row a distribution over that context's gaits)."""
     contexts: dict[tuple, list[int]] = {}
-    for i, ex in enumerate(examples):
-        key = tuple(spec.example_context(ex).tolist())
-        contexts.setdefault(key, []).append(i)
+    for i, row in enumerate(own.tolist()):
+        contexts.setdefault(tuple(row), []).append(i)
     x = torch.tensor(list(contexts), dtype=torch.float64)
     target = torch.zeros(len(contexts), len(examples), dtype=torch.float64)
     for k, members in enumerate(contexts.values()):
@@ -285,7 +284,8 @@ def fit_modes(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
         raise ValueError("library: no examples to train the gait modes on")
     model = GaitModes(spec, torch.stack([ex.params_tensor() for ex in examples]),
                       [ex.id for ex in examples], cfg.spread)
-    x, target = _targets(examples, spec, cfg.temperature)
+    own = torch.stack([spec.example_context(ex) for ex in examples])
+    x, target = _targets(examples, own, cfg.temperature)
     best = target.argmax(1)
     writer = None
     if log_dir is not None:
@@ -294,7 +294,6 @@ def fit_modes(library: BehaviorLibrary | list[Example], spec: FeatureSpec,
     # The similarity factor -similarity * (Hamming distance of x to the mode's own context)
     # is linear in x for 0/1 features, so it folds into fixed parts of U and b; the L2
     # penalty and the training move only what the library adds to it.
-    own = torch.stack([spec.example_context(ex) for ex in examples])
     fixed_u, fixed_b = 2 * cfg.similarity * own, -cfg.similarity * own.sum(1)
     torch.manual_seed(cfg.seed)
     optimizer = torch.optim.Adam([model.U, model.b], lr=cfg.lr)
@@ -327,7 +326,7 @@ def train_from_config(config: Mapping, out: str | Path) -> tuple[Path, dict]:
     """``dcgait train model=modes``: :func:`fit_modes` on the config's libraries and
     features (seed ``seed``), written as ``out/modes.pt`` with TensorBoard events in
     ``out/tensorboard``; as :func:`dcgait.training.train_from_config`."""
-    from .training import library_paths
+    from .training import library_paths, training_record
 
     spec = FeatureSpec.from_dict(config["features"])
     paths = library_paths(config)
@@ -337,11 +336,8 @@ def train_from_config(config: Mapping, out: str | Path) -> tuple[Path, dict]:
     model = fit_modes(library, spec, cfg, log_dir=Path(out) / "tensorboard")
     metrics = {"modes": len(model.ids), "seconds": time.perf_counter() - start,
                **model.fit_metrics}
-    record = provenance(config, config["seed"], library=str(paths[0].resolve()),
-                        library_provenance=library.provenance, metrics=metrics,
-                        extra_libraries=[str(p.resolve()) for p in paths[1:]],
-                        library_sha256={str(p.resolve()): file_sha256(p) for p in paths})
-    return save_modes(Path(out) / "modes.pt", model, record), metrics
+    return save_modes(Path(out) / "modes.pt", model,
+                      training_record(config, library, paths, metrics)), metrics
 
 
 def save_modes(path: str | Path, model: GaitModes, provenance: dict) -> Path:
@@ -359,8 +355,8 @@ def save_modes(path: str | Path, model: GaitModes, provenance: dict) -> Path:
 
 def is_modes_file(path: str | Path) -> bool:
     """Whether ``path`` holds a :func:`save_modes` file (not a factor-graph checkpoint)."""
-    try:
-        payload = torch.load(path, map_location="cpu", weights_only=True)
+    try:  # mapped: the format is read without reading a factor graph's 25 MB of weights
+        payload = torch.load(path, map_location="cpu", weights_only=True, mmap=True)
     except Exception:  # not ours in some way; the factor graph's loader says which
         return False
     return isinstance(payload, dict) and payload.get("format") == FORMAT

@@ -51,14 +51,15 @@ EXPANDED_MODEL = user_home() / "model_expanded.pt"
 DEFAULT_MODES = DATA / "modes.pt"
 
 
-def load_model(path) -> tuple:
+def load_model(path, spec=None) -> tuple:
     """``(model, provenance)`` of a factor-graph checkpoint or a gait-mode model file, by
     the file's own format (:func:`~dcgait.factor_graph.load_checkpoint`,
-    :func:`~dcgait.gait_modes.load_modes`); either raises one line for a bad file."""
+    :func:`~dcgait.gait_modes.load_modes`, ``spec`` the features the caller expects); either
+    raises one line for a bad file."""
     from .factor_graph import load_checkpoint
     from .gait_modes import is_modes_file, load_modes
 
-    return load_modes(path) if is_modes_file(path) else load_checkpoint(path)
+    return (load_modes if is_modes_file(path) else load_checkpoint)(path, spec)
 
 
 def expanded_model(path, *overrides: str):

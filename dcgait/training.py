@@ -289,11 +289,18 @@ def train_from_config(config: Mapping, out: str | Path) -> tuple[Path, dict]:
     log.info(f"{len(library)} examples -> {len(data):,} labelled correspondences, {spec}")
     model, metrics = train(FactorGraph(spec), data, train_cfg,
                            log_dir=Path(out) / "tensorboard", seed=config["seed"])
-    record = provenance(config, config["seed"], library=str(paths[0].resolve()),
-                        library_provenance=library.provenance, metrics=metrics,
-                        extra_libraries=[str(p.resolve()) for p in paths[1:]],
-                        library_sha256={str(p.resolve()): file_sha256(p) for p in paths})
-    return save_checkpoint(Path(out) / "model.pt", model, record), metrics
+    return save_checkpoint(Path(out) / "model.pt", model,
+                           training_record(config, library, paths, metrics)), metrics
+
+
+def training_record(config: Mapping, library: BehaviorLibrary, paths: list[Path],
+                    metrics: dict) -> dict:
+    """A trained model's provenance: the config, its seed and git revision, the libraries it
+    learned from with their digests (what :func:`dcgait.registry.stale` checks), metrics."""
+    return provenance(config, config["seed"], library=str(paths[0].resolve()),
+                      library_provenance=library.provenance, metrics=metrics,
+                      extra_libraries=[str(p.resolve()) for p in paths[1:]],
+                      library_sha256={str(p.resolve()): file_sha256(p) for p in paths})
 
 
 def _fit(model: FactorGraph, labelled_set: LabelledSet, cfg: TrainConfig,

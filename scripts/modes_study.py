@@ -187,7 +187,7 @@ def in_sample_table(rows: list[dict]) -> tuple[list[str], dict]:
 
 
 def report(cfg, record, chosen: str, scores: dict, sample: tuple, comparisons: dict) -> str:
-    lines_in, counts = sample
+    lines_in, counts, in_sample_effect = sample
     margin = cfg.non_inferiority_margin
     run = record["config"]
     out = ["# Whole gaits as beams: the gait-mode model against retrieval and the paper's model",
@@ -222,7 +222,9 @@ def report(cfg, record, chosen: str, scores: dict, sample: tuple, comparisons: d
             f"in {counts['graphical_model_first_passes']}.", "", *lines_in, ""]
     verdicts = [f"- In sample: the first beam reaches the bar in {counts['modes_passes']} of "
                 f"{counts['contexts']} contexts, the paper's model's in "
-                f"{counts['graphical_model_first_passes']}."]
+                f"{counts['graphical_model_first_passes']}; against the paper's model's first "
+                f"beam across those contexts {in_sample_effect.text()}, it "
+                f"{in_sample_effect.verdict()} it."]
     for title, (vs_retrieval, vs_paper) in comparisons.items():
         out += effects_section(title, [vs_retrieval, vs_paper], LABELS)
         ours, theirs = vs_retrieval.across, vs_paper.across
@@ -317,9 +319,13 @@ def write_report(cfg: DictConfig, out: Path) -> None:
     comparisons["One robot held out, every context of the robot"] = tuple(
         compare(robot_rows, "modes", rival, resamples=cfg.bootstrap_resamples)
         for rival in ("retrieval_first", "graphical_model_first"))
-    sample = in_sample_table([r for r in rows if r["study"] == "in_sample"])
+    sample_rows = [r for r in rows if r["study"] == "in_sample"]
+    in_sample_effect = compare(sample_rows, "modes", "graphical_model_first",
+                               resamples=cfg.bootstrap_resamples).across
+    sample = (*in_sample_table(sample_rows), in_sample_effect)
     over_paper = comparisons["One context held out, the validation contexts"][1].across
-    summary = {"chosen_design": chosen, "validation_scores": scores, "in_sample": sample[1],
+    summary = {"chosen_design": chosen, "validation_scores": scores,
+               "in_sample": sample[1] | {"graphical_model_first": in_sample_effect.to_dict()},
                "default": "modes" if over_paper.mean > 0 else "paper",
                **{title: {c.rival: c.across.to_dict() for c in pair}
                   for title, pair in comparisons.items()}}
