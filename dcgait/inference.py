@@ -9,7 +9,7 @@ from.
 
 A :class:`ProposalPlan` says how many proposals of each source there are and how rollouts
 judge them: with more proposals than beams they are screened in two rounds
-(:func:`dcgait.verify.screen`: ``candidates x screen_rollouts``, the ``keep`` best x
+(:func:`dcgait.verify.screen`: ``proposals x screen_rollouts``, the ``keep`` best x
 ``rollouts`` more), else every one is rolled out ``rollouts`` times (the paper's
 :func:`dcgait.verify.verify`). With ``incumbent`` the nearest library gait always reaches the
 second round and is replaced only by a finalist with a higher median over the second round's
@@ -20,7 +20,7 @@ Seeds come from the :class:`dcgait.seeds.SeedPlan` of ``seed``, so the
 fresh seeds of a later check (``SeedPlan(seed).fresh``) are apart from the job's.
 
 Example:
-    >>> plan = ProposalPlan.from_mapping({"width": 8, "retrieved": 8, "candidates": 16,
+    >>> plan = ProposalPlan.from_mapping({"width": 8, "retrieved": 8, "proposals": 16,
     ...     "screen_rollouts": 2, "keep": 4, "rollouts": 8, "incumbent": False,
     ...     "challenge": "median", "seed": 1000000})
     >>> plan.describe()
@@ -53,7 +53,7 @@ class ProposalPlan:
     Attributes:
         width: the model's beams (the paper: 8).
         retrieved: the library's nearest gaits, after the beams (the paper: 0).
-        candidates: all proposals: the beams, the library gaits, then draws from the model's
+        proposals: all of them: the beams, the library gaits, then draws from the model's
             per-parameter distributions for the rest. More than ``width`` screens them.
         screen_rollouts: screening: the first round's rollouts of every proposal ...
         keep: ... and how many of them go on to ``rollouts`` more.
@@ -69,7 +69,7 @@ class ProposalPlan:
 
     width: int
     retrieved: int
-    candidates: int
+    proposals: int
     screen_rollouts: int
     keep: int
     rollouts: int
@@ -96,10 +96,10 @@ class ProposalPlan:
                 raise ValueError(f"{where}.{name}={value!r}: need an integer >= {least}")
         plan = cls(**{n: cfg[n] if n in ("incumbent", "challenge") else int(cfg[n])
                       for n in names})
-        if plan.candidates < plan.width + plan.retrieved:
-            raise ValueError(f"{where}.candidates={plan.candidates} is less than {where}.width="
+        if plan.proposals < plan.width + plan.retrieved:
+            raise ValueError(f"{where}.proposals={plan.proposals} is less than {where}.width="
                              f"{plan.width} + {where}.retrieved={plan.retrieved}: the "
-                             f"candidates are the beams, the library gaits, then draws")
+                             f"proposals are the beams, the library gaits, then draws")
         if plan.screened:
             check_screen_budget({k: cfg[k] for k in SCREEN_KEYS}, where)
         if plan.incumbent and not plan.retrieved:
@@ -113,19 +113,19 @@ class ProposalPlan:
     @property
     def draws(self) -> int:
         """Proposals drawn from the model's distributions."""
-        return self.candidates - self.width - self.retrieved
+        return self.proposals - self.width - self.retrieved
 
     @property
     def screened(self) -> bool:
         """Whether the proposals are judged in two rounds."""
-        return self.candidates > self.width
+        return self.proposals > self.width
 
     @property
     def total_rollouts(self) -> int:
         """Rollouts the plan spends, at most (fewer when the library holds fewer gaits)."""
         if self.screened:
-            return self.candidates * self.screen_rollouts + self.keep * self.rollouts
-        return self.candidates * self.rollouts
+            return self.proposals * self.screen_rollouts + self.keep * self.rollouts
+        return self.proposals * self.rollouts
 
     def describe(self) -> str:
         """The plan in words, e.g. ``16 proposals (8 model beams, 8 library gaits) x 2
@@ -134,14 +134,14 @@ class ProposalPlan:
                                                (self.retrieved, "library gaits"),
                                                (self.draws, "model draws")) if n]
         if not self.screened:
-            return (f"{self.candidates} model beams x {self.rollouts} rollouts: "
+            return (f"{self.proposals} model beams x {self.rollouts} rollouts: "
                     f"{self.total_rollouts} rollouts")
         others = "the best other" if self.keep == 2 else f"the {self.keep - 1} best others"
         second = (f"the nearest library gait and {others} x {self.rollouts} more, chosen on "
                   f"those" + (", another only by a paired test" if self.challenge == "paired"
                               else "")
                   if self.incumbent else f"the {self.keep} best x {self.rollouts} more")
-        return (f"{self.candidates} proposals ({', '.join(parts)}) x {self.screen_rollouts} "
+        return (f"{self.proposals} proposals ({', '.join(parts)}) x {self.screen_rollouts} "
                 f"rollouts, {second}: {self.total_rollouts} rollouts")
 
 

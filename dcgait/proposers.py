@@ -1,10 +1,11 @@
 """The methods a study compares, as registered proposers: a cell in, candidate gaits out.
 
-A study (:class:`dcgait.studies.paper.Experiment`, :class:`dcgait.studies.beyond.Beyond`) keeps one
-:class:`Proposers` registry. Each entry names a method, gives its label for tables and plots,
-says whether its candidates are screened (two rounds, :func:`dcgait.verify.screen`) rather
-than verified in one, and proposes ``n x 48`` parameter sets for a :class:`Cell`. A new
-baseline is one registered function; nothing parses method names.
+A study (:class:`dcgait.studies.paper.PaperStudy`,
+:class:`dcgait.studies.beyond.BeyondStudy`) keeps one :class:`Proposers` registry. Each
+entry names a method, gives its label for tables and plots, says whether its candidates are
+screened (two rounds, :func:`dcgait.verify.screen`) rather than verified in one, and proposes
+``n x 48`` parameter sets for a :class:`Cell`. A new baseline is one registered function;
+nothing parses method names.
 
 Example:
     >>> registry = Proposers("demo")

@@ -1,9 +1,9 @@
 """Every seed a study draws, derived from the study's one base seed.
 
-A study (:class:`dcgait.studies.paper.Experiment`, :class:`dcgait.studies.beyond.Beyond`) is
-configured with one ``seed``; the rollout seeds and generator seeds of its parts are fixed
-offsets from it, kept here so that no two parts share a seed by accident and a reader sees
-them at once:
+A study (:class:`dcgait.studies.paper.PaperStudy`,
+:class:`dcgait.studies.beyond.BeyondStudy`) is configured with one ``seed``; the rollout
+seeds and generator seeds of its parts are fixed offsets from it, kept here so that no two
+parts share a seed by accident and a reader sees them at once:
 
 =================  ===========================  =============================================
 part               seeds                        drawn by

@@ -5,7 +5,7 @@ The factor graph and retrieval rank the library's gaits by how alike the context
 learned for are to the query. The transfer ranker ranks them by how well each gait itself did
 in the contexts nearest the query. Every library gait is rolled out in every library context on
 seeds of their own (:class:`CrossEvaluation`, built by
-:meth:`dcgait.studies.paper.Experiment.cross_evaluation`); a gait's predicted reward in a context
+:meth:`dcgait.studies.paper.PaperStudy.cross_evaluation`); a gait's predicted reward in a context
 ``q`` is the mean of its measured medians ``R[g, c]`` weighted by a softmax over the contexts'
 distances to ``q`` (a Nadaraya-Watson regression):
 

@@ -113,11 +113,11 @@ def _beats(challenger, incumbent, alpha: float = 0.05) -> bool:
     return float(wilcoxon(differences, alternative="greater").pvalue) < alpha
 
 
-SCREEN_KEYS = ("candidates", "screen_rollouts", "keep")
+SCREEN_KEYS = ("proposals", "screen_rollouts", "keep")
 
 
 def check_screen_budget(budget: dict, where: str) -> dict:
-    """Validate a ``{candidates, screen_rollouts, keep}`` setting of :func:`screen`; an empty
+    """Validate a ``{proposals, screen_rollouts, keep}`` setting of :func:`screen`; an empty
     one (screening off) passes. Raises ``ValueError`` naming ``where`` and the key."""
     if not budget:
         return budget
@@ -128,9 +128,9 @@ def check_screen_budget(budget: dict, where: str) -> dict:
         value = budget[key]
         if not is_int(value) or value < 1:
             raise ValueError(f"{where}.{key}={value!r}: need an integer >= 1")
-    if budget["keep"] > budget["candidates"]:
+    if budget["keep"] > budget["proposals"]:
         raise ValueError(f"{where}.keep={budget['keep']} is more than "
-                         f"{where}.candidates={budget['candidates']}")
+                         f"{where}.proposals={budget['proposals']}")
     return budget
 
 

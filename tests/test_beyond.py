@@ -18,7 +18,7 @@ from dcgait.features import Discretization, FeatureSpec
 from dcgait.library import BehaviorLibrary, Example
 from dcgait.plans import sampled_plan
 from dcgait.robot import PRESETS
-from dcgait.studies.beyond import Beyond, BeyondConfig, comparisons
+from dcgait.studies.beyond import BeyondConfig, BeyondStudy, comparisons
 from dcgait.studies.beyond_report import report
 from dcgait.studies.stats import summarize
 from dcgait.training import LabelledSet, train
@@ -272,12 +272,12 @@ def test_a_test_cell_inside_a_library_is_refused(expanded):
     models = {m: load_checkpoint(expanded / f"{m.split('_')[1]}.pt")[0]
               for m in ("gm_paper", "gm_expanded")}
     with pytest.raises(ValueError, match="is in a library, so it is not unseen"):
-        Beyond(models, paper, BehaviorLibrary.load(expanded / "expanded.json"), None, config)
+        BeyondStudy(models, paper, BehaviorLibrary.load(expanded / "expanded.json"), None, config)
     missing = BeyondConfig(damaged=({"name": "x", "base": "normal",
                                      "faults": ["LM.femur:locked:0.1"]},),
                            damaged_heights=(0.1,))
     with pytest.raises(ValueError, match="has no normal gait at 0.1 m"):
-        Beyond(models, paper, BehaviorLibrary(), None, missing)
+        BeyondStudy(models, paper, BehaviorLibrary(), None, missing)
 
 
 def test_the_report_tests_each_model_against_its_rivals_cell_by_cell():
@@ -309,19 +309,19 @@ def test_the_report_tests_each_model_against_its_rivals_cell_by_cell():
 
 
 @pytest.mark.parametrize("adapt,message", [
-    ({"candidates": 16, "keep": 4},
-     "beyond.adapt: expected keys candidates, screen_rollouts, keep"),
-    ({"candidates": 16, "screen_rollouts": 0, "keep": 4}, "beyond.adapt.screen_rollouts=0"),
-    ({"candidates": 4, "screen_rollouts": 2, "keep": 5}, "beyond.adapt.keep=5 is more than"),
+    ({"proposals": 16, "keep": 4},
+     "beyond.screen: expected keys proposals, screen_rollouts, keep"),
+    ({"proposals": 16, "screen_rollouts": 0, "keep": 4}, "beyond.screen.screen_rollouts=0"),
+    ({"proposals": 4, "screen_rollouts": 2, "keep": 5}, "beyond.screen.keep=5 is more than"),
 ])
 def test_a_bad_screening_budget_names_the_key(adapt, message):
     with pytest.raises(ValueError, match=message):
-        BeyondConfig(adapt=adapt)
+        BeyondConfig(screen=adapt)
 
 
 def test_screened_methods_run_only_with_a_screening_budget():
     assert "adapt_gm_expanded" not in BeyondConfig().methods("damaged")
-    methods = BeyondConfig(adapt={"candidates": 4, "screen_rollouts": 1, "keep": 2}).methods(
+    methods = BeyondConfig(screen={"proposals": 4, "screen_rollouts": 1, "keep": 2}).methods(
         "damaged")
     assert methods[-4:] == ("adapt_gm_expanded", "adapt_gm_expanded_blind", "adapt_gm_paper",
                             "adapt_random")

@@ -48,14 +48,14 @@ def test_the_shipped_plans_spend_the_papers_64_rollouts():
     ({"retrieved": -1}, "search.retrieved=-1: need an integer >= 0"),
     ({"width": 0}, "search.width=0: need an integer >= 1"),
     ({"rollouts": 2.5}, "search.rollouts=2.5: need an integer >= 1"),
-    ({"candidates": 12}, "search.candidates=12 is less than search.width=8 + "
+    ({"proposals": 12}, "search.proposals=12 is less than search.width=8 + "
                          "search.retrieved=8"),
-    ({"keep": 17}, "search.keep=17 is more than search.candidates=16"),
-    ({"beams": 8}, "search: expected keys width, retrieved, candidates"),
+    ({"keep": 17}, "search.keep=17 is more than search.proposals=16"),
+    ({"beams": 8}, "search: expected keys width, retrieved, proposals"),
     ({"incumbent": "yes"}, "search.incumbent='yes': need true or false"),
     ({"challenge": "mean"}, "search.challenge='mean': need one of median, paired"),
     ({"keep": 1}, "search.keep=1: with search.incumbent=true keep >= 2"),
-    ({"retrieved": 0, "candidates": 8}, "search.incumbent=true needs search.retrieved >= 1"),
+    ({"retrieved": 0, "proposals": 8}, "search.incumbent=true needs search.retrieved >= 1"),
 ])
 def test_a_bad_plan_is_one_line_naming_the_key(overrides, message):
     with pytest.raises(ValueError, match=message.replace("+", r"\+")):
@@ -67,7 +67,7 @@ def test_proposals_are_beams_then_the_nearest_library_gaits_then_draws():
     library = synthetic_library(6, seed=1, robots=(PRESETS["normal"], PRESETS["tall"]))
     robot = Morphology.preset("tall")
     proposals = propose(model, library, robot, 0.02, "walk",
-                        plan(width=2, retrieved=3, candidates=7))
+                        plan(width=2, retrieved=3, proposals=7))
     assert [p.source for p in proposals] == ["beam"] * 2 + ["library"] * 3 + ["draw"] * 2
     assert [p.label for p in proposals[:2] + proposals[5:]] == [
         "model beam 0", "model beam 1", "model draw 0", "model draw 1"]
@@ -77,7 +77,7 @@ def test_proposals_are_beams_then_the_nearest_library_gaits_then_draws():
                and p.params.equal(ex.params_tensor()) for p, ex in zip(proposals[2:5], near))
     # a library smaller than `retrieved` gives what it has
     assert len(propose(model, library.examples[:1], robot, 0.02, "walk",
-                       plan(width=2, retrieved=3, candidates=5))) == 3
+                       plan(width=2, retrieved=3, proposals=5))) == 3
 
 
 def test_gait_mode_beams_are_library_gaits_other_than_the_nearest():
@@ -85,7 +85,7 @@ def test_gait_mode_beams_are_library_gaits_other_than_the_nearest():
     model = fit_modes(library, SMALL, ModesConfig(epochs=100))
     robot = Morphology.preset("tall")
     proposals = propose(model, library, robot, 0.02, "walk",
-                        plan(width=2, retrieved=3, candidates=7))
+                        plan(width=2, retrieved=3, proposals=7))
     assert [p.source for p in proposals] == ["beam"] * 2 + ["library"] * 3 + ["draw"] * 2
     near = [p.params for p in proposals[2:5]]
     for p in proposals[:2]:
@@ -98,7 +98,7 @@ def test_gait_mode_beams_are_library_gaits_other_than_the_nearest():
 
 @pytest.mark.parametrize("incumbent", [False, True])
 def test_judge_screens_on_the_seed_plans_seeds(incumbent):
-    two_rounds = plan(width=1, retrieved=3, candidates=4, keep=2, rollouts=3,
+    two_rounds = plan(width=1, retrieved=3, proposals=4, keep=2, rollouts=3,
                       screen_rollouts=1, incumbent=incumbent)
     proposals = propose(FactorGraph(SMALL),
                         synthetic_library(3, seed=2, robots=(PRESETS["normal"],)),

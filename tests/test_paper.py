@@ -66,7 +66,7 @@ def test_random_params_are_symmetric_inside_the_given_range():
 @pytest.mark.parametrize("setting, message", [
     ({"transfer_height_scales": (0.0,)}, r"experiment.transfer_height_scales=\[0.0\]"),
     ({"transfer_length_scales": ()}, "experiment.transfer_length_scales=.*positive lengths"),
-    ({"transfer_candidates": (3, 0)}, r"transfer_candidates=\[3, 0\]: give one or more"),
+    ({"top_gaits": (3, 0)}, r"top_gaits=\[3, 0\]: give one or more"),
     ({"transfer_rollouts": 0}, "experiment.transfer_rollouts=0: give a positive count")])
 def test_a_bad_transfer_design_is_one_line_naming_the_key(setting, message):
     from dcgait.studies.paper import ExperimentConfig
@@ -81,13 +81,13 @@ def test_a_bad_screening_budget_is_one_line_naming_the_key():
     from dcgait.studies.paper import ExperimentConfig
 
     with pytest.raises(ValueError, match=r"experiment.screen.keep=9 is more than "
-                                         r"experiment.screen.candidates=4"):
-        ExperimentConfig(screen={"candidates": 4, "screen_rollouts": 1, "keep": 9})
+                                         r"experiment.screen.proposals=4"):
+        ExperimentConfig(screen={"proposals": 4, "screen_rollouts": 1, "keep": 9})
     with pytest.raises(ValueError, match="experiment.screen: expected keys"):
-        ExperimentConfig(screen={"candidates": 4})
+        ExperimentConfig(screen={"proposals": 4})
     assert ExperimentConfig(baselines=False).methods() == METHODS
     assert ExperimentConfig().methods() == METHODS + BASELINES
-    assert ExperimentConfig(screen={"candidates": 4, "screen_rollouts": 1, "keep": 2},
+    assert ExperimentConfig(screen={"proposals": 4, "screen_rollouts": 1, "keep": 2},
                             baselines=False).methods()[-2:] == ("graphical_model_screened",
                                                                 "random_screened")
 
@@ -104,7 +104,7 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
     from dcgait.robot import PRESETS
     from dcgait.sim import SimConfig
     from dcgait.studies.efficiency import EFFICIENCY_METHODS
-    from dcgait.studies.paper import Experiment, ExperimentConfig
+    from dcgait.studies.paper import ExperimentConfig, PaperStudy
     from dcgait.training import LabelledSet, train
 
     small = yaml.safe_load((Path(__file__).parents[1] / "dcgait" / "conf" / "features"
@@ -113,11 +113,11 @@ def test_efficiency_and_leave_one_morphology_out_judge_on_fresh_seeds():
     spec, grid = FeatureSpec(small), Discretization()
     model, _ = train(FactorGraph(spec), LabelledSet.from_library(library, spec, grid),
                      {"epochs": 5})
-    config = ExperimentConfig(robots=("normal",), heights=(0.0,), rollouts=1, candidates=2,
+    config = ExperimentConfig(robots=("normal",), heights=(0.0,), rollouts=1, width=2,
                               efficiency_heights=(0.0,), efficiency_budget=8,
                               efficiency_rollouts=1, generalization_heights=(0.0,),
                               fresh_rollouts=2, screen={}, baselines=False)
-    exp = Experiment(library, model, SerialEvaluator(SimConfig(duration=0.3, startup=0.0)),
+    exp = PaperStudy(library, model, SerialEvaluator(SimConfig(duration=0.3, startup=0.0)),
                      config, train_config={"epochs": 5})
     traces, fresh = exp.efficiency("normal", 0.0)
     assert set(traces) == set(fresh) == set(EFFICIENCY_METHODS)

@@ -32,11 +32,11 @@ def test_a_registry_keeps_order_labels_and_screening_and_names_unknown_methods()
 
 
 def test_every_configured_method_of_both_studies_is_registered():
-    every = paper.ExperimentConfig(screen={"candidates": 4, "screen_rollouts": 1, "keep": 2},
+    every = paper.ExperimentConfig(screen={"proposals": 4, "screen_rollouts": 1, "keep": 2},
                                    baselines=True).methods()
     assert set(every) <= set(paper.PROPOSERS)
     assert {m for m in every if paper.PROPOSERS[m].screened} == set(paper.SCREENED_METHODS)
-    config = beyond.BeyondConfig(adapt={"candidates": 4, "screen_rollouts": 1, "keep": 2})
+    config = beyond.BeyondConfig(screen={"proposals": 4, "screen_rollouts": 1, "keep": 2})
     for case in ("unseen", "damaged"):
         methods = config.methods(case)
         assert set(methods) <= set(beyond.PROPOSERS)

@@ -159,7 +159,7 @@ def test_the_modes_study_judges_first_answers_and_reports_from_its_rollouts(trai
 
 def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
     out = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search=adapt",
-              "search.candidates=10", "search.screen_rollouts=1", "search.keep=2",
+              "search.proposals=10", "search.screen_rollouts=1", "search.keep=2",
               "search.rollouts=2", f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr
     doc = json.loads((tmp_path / "beams.json").read_text())
@@ -174,14 +174,14 @@ def test_infer_screens_beams_and_draws_with_search_adapt(trained, tmp_path):
                                                             for c in finalists)
     # scored in the same table as the beams: no draw is more likely than the top beam
     assert all(c["log_likelihood"] <= candidates[0]["log_likelihood"] for c in candidates)
-    bad = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search.candidates=4",
+    bad = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search.proposals=4",
               f"hydra.run.dir={tmp_path}/bad", *FAST)
     assert bad.returncode != 0 and "Traceback" not in bad.stderr
-    assert "search.candidates=4 is less than search.width=8" in bad.stderr
+    assert "search.proposals=4 is less than search.width=8" in bad.stderr
     for override, message in (("search.screen_rollouts=0", "search.screen_rollouts=0: need an "
                                                            "integer >= 1"),
                               ("search.keep=17", "search.keep=17 is more than "
-                                                 "search.candidates=16")):
+                                                 "search.proposals=16")):
         bad = run("infer.py", f"checkpoint={trained / 'model.pt'}", "search=adapt", override,
                   f"hydra.run.dir={tmp_path}/bad", *FAST)
         assert bad.returncode != 0 and "Traceback" not in bad.stderr

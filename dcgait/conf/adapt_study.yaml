@@ -37,7 +37,7 @@ study:
   # the rest are test cells, judged once.
   validation: [LM_missing, LF_LB_missing, RM_tibia_short]
   arms: [dcgait, ite, retrieval, random, cma, pre_damage]
-  # dcgait's candidates, run on the validation cells: a prior, rollouts per trial, and
+  # dcgait's designs, run on the validation cells: a prior, rollouts per trial, and
   # optionally its own noise_sd (a larger one trusts a trial less), kappa, local_weight
   # (0: no refinement around the recommended gait), unload (the weight of UnloadedPrior: a
   # map gait's prediction lowered by how much it stood on the lost legs; 0: none), first

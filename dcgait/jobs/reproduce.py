@@ -44,7 +44,13 @@ from dcgait.pictures import filmstrip, plot_limit_cycles
 from dcgait.provenance import file_sha256, provenance
 from dcgait.registry import EXPANDED_MODEL, expanded_model
 from dcgait.robot import Morphology
-from dcgait.studies.beyond import ADAPT_METHODS, ADAPT_REFERENCES, Beyond, BeyondConfig, comparisons
+from dcgait.studies.beyond import (
+    ADAPT_METHODS,
+    ADAPT_REFERENCES,
+    BeyondConfig,
+    BeyondStudy,
+    comparisons,
+)
 from dcgait.studies.beyond_report import report as beyond_report
 from dcgait.studies.ceiling import (
     TRANSFER_KINDS,
@@ -63,8 +69,8 @@ from dcgait.studies.paper import (
     GENERALIZATION_RIVALS,
     LABELS,
     METHODS,
-    Experiment,
     ExperimentConfig,
+    PaperStudy,
 )
 from dcgait.studies.plots import plot_cells, plot_efficiency, plot_figure
 from dcgait.studies.reports import held_out_report, transfer_report
@@ -124,13 +130,13 @@ def main(cfg: DictConfig) -> None:
     train_config = OmegaConf.to_container(cfg.train, resolve=True)
     with evaluator(cfg, sim) as ev:
         if "paper" in stages:
-            exp = Experiment(library, model, ev, config, base_terrain, cache, train_config)
+            exp = PaperStudy(library, model, ev, config, base_terrain, cache, train_config)
             sections += paper_stage(exp, config, library, sim, out)
         if "heights" in stages:
             # a study of its own, in its own folder: the paper's protocol where the library
             # has no example, so that no method can simply return the library's gait
             lacking = config.at_lacking_heights()
-            exp = Experiment(library, model, ev, lacking, base_terrain, cache, train_config)
+            exp = PaperStudy(library, model, ev, lacking, base_terrain, cache, train_config)
             (out / "missing_heights").mkdir(exist_ok=True)
             lines = paper_stage(exp, lacking, library, sim, out / "missing_heights")
             atomic_write_text(out / "missing_heights" / "report.md", "\n".join(
@@ -139,11 +145,11 @@ def main(cfg: DictConfig) -> None:
                          f"Figs. 5-6 at {', '.join(f'{h:g}' for h in lacking.heights)} m, every "
                          "baseline, paired tests: `missing_heights/report.md`.", ""]
         if "ceiling" in stages:
-            exp = Experiment(library, model, ev, config, base_terrain, cache, train_config)
+            exp = PaperStudy(library, model, ev, config, base_terrain, cache, train_config)
             sections += ceiling_stage(exp, config, library, out / "library_ceiling",
                                       sections[:2])
         if "beyond" in stages:
-            beyond = Beyond({"gm_paper": model, "gm_expanded": expanded_graph}, library,
+            beyond = BeyondStudy({"gm_paper": model, "gm_expanded": expanded_graph}, library,
                             expanded, ev, beyond_config, base_terrain)
             # the cells depend on these settings and the bytes of these files, not their paths
             key = hashlib.sha256(json.dumps(
@@ -179,7 +185,7 @@ def context_splits(library: BehaviorLibrary, config: ExperimentConfig) -> dict[t
             if context_key(e) in validation else "test" for e in library}
 
 
-def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibrary,
+def ceiling_stage(exp: PaperStudy, config: ExperimentConfig, library: BehaviorLibrary,
                   out: Path, header: list[str]) -> list[str]:
     """Every library gait on every held-out context: what choosing among them can reach, and
     the transfer ranker chosen on the validation contexts."""
@@ -227,7 +233,7 @@ def ceiling_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLi
         line for line in lines if line.startswith("- **")] + [""]
 
 
-def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibrary, sim,
+def paper_stage(exp: PaperStudy, config: ExperimentConfig, library: BehaviorLibrary, sim,
                 out: Path) -> list[str]:
     """Figs. 5-6, ANOVA, sample efficiency, leave-one-morphology-out and the pictures."""
     rows = []
@@ -287,7 +293,7 @@ def paper_stage(exp: Experiment, config: ExperimentConfig, library: BehaviorLibr
                          generalization_tests) + held_out_report(held_rows, held_tests))
 
 
-def efficiency_stage(exp: Experiment, config: ExperimentConfig, rows: list[dict],
+def efficiency_stage(exp: PaperStudy, config: ExperimentConfig, rows: list[dict],
                      out: Path) -> list[dict]:
     """Sample efficiency (rollouts to 90 % of the GA gait's fresh median in ``rows``), its
     tables and figure; the rows of ``efficiency.csv``."""
@@ -319,7 +325,7 @@ def efficiency_stage(exp: Experiment, config: ExperimentConfig, rows: list[dict]
     return efficiency_rows
 
 
-def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path, checkpoint: Path,
+def beyond_stage(beyond: BeyondStudy, config: BeyondConfig, out: Path, checkpoint: Path,
                  key: str) -> list[str]:
     """Unseen robots and failed joints (dcgait.studies.beyond); finished cells are kept in
     ``checkpoint`` (under ``key``), so a stopped run resumes."""
@@ -335,7 +341,7 @@ def beyond_stage(beyond: Beyond, config: BeyondConfig, out: Path, checkpoint: Pa
     for case in ("unseen", "damaged"):
         if any(r["case"] == case for r in rows):
             figures.append(plot_cells(summary, rows, case, out / f"beyond_{case}.png"))
-            if config.adapt:
+            if config.screen:
                 figures.append(plot_cells(summary, rows, case, out / f"beyond_{case}_adapt.png",
                                           ADAPT_REFERENCES[case] + ADAPT_METHODS[case]))
     figures.append(plot_efficiency(traces, targets, config.efficiency_rollouts,

@@ -1,6 +1,6 @@
 """Beyond the paper (its Sec. VI): gaits for robots no library holds, and for failed joints.
 
-Two models are compared, under the protocol of Figs. 5–6 (``candidates`` proposals, each
+Two models are compared, under the protocol of Figs. 5–6 (``width`` proposals, each
 judged by ``rollouts`` seeded simulations, the best median kept):
 
 - ``gm_paper``: the factor graph trained on the paper's 27 examples with the paper's features
@@ -37,10 +37,10 @@ its kept gait is rolled out again on ``fresh_rollouts`` fresh seeds
 paired test (Wilcoxon by seed, Holm across the cells of a case,
 :func:`dcgait.studies.paper.paired_tests`) is on those.
 
-**Adapting with the same budget** (``config.adapt``): the ``adapt_*`` methods spend the
-protocol's rollouts on more, and more varied, proposals: ``adapt.candidates`` (a model's
+**Adapting with the same budget** (``config.screen``): the ``adapt_*`` methods spend the
+protocol's rollouts on more, and more varied, proposals: ``screen.proposals`` (a model's
 beams, then draws from its per-parameter distributions; uniform draws for
-``adapt_random``), each judged on ``adapt.screen_rollouts`` seeds, the ``adapt.keep`` best
+``adapt_random``), each judged on ``screen.screen_rollouts`` seeds, the ``screen.keep`` best
 confirmed on the ``rollouts`` seeds (:func:`dcgait.verify.screen`).
 
 **Sample efficiency**: the best median so far against rollouts spent, for sampling from each
@@ -48,7 +48,7 @@ model's distribution (its beams first), retrieval (nearest first) and uniform ra
 sampling; each method's final incumbent is re-rolled on the fresh seeds. The target is 90 %
 of the GA's fresh reward on unseen robots and the ``intact`` gait's on damaged ones.
 
-Every rollout is returned as a row (the keys of :meth:`dcgait.studies.paper.Experiment.figure`
+Every rollout is returned as a row (the keys of :meth:`dcgait.studies.paper.PaperStudy.figure`
 plus ``case``), so :func:`dcgait.studies.paper.summarize` and the plots apply unchanged.
 """
 
@@ -90,7 +90,7 @@ EXTRA_RIVALS = {("unseen", "gm_expanded"): ("gm_paper",),
                 ("damaged", "gm_expanded"): ("gm_expanded_blind", "gm_paper")}
 #: The reference of each case's sample-efficiency target.
 REFERENCE = {"unseen": "ga", "damaged": "intact"}
-#: The same budget spent on screening more proposals (``BeyondConfig.adapt``), per case.
+#: The same budget spent on screening more proposals (``BeyondConfig.screen``), per case.
 ADAPT_METHODS = {"unseen": ("adapt_gm_expanded", "adapt_gm_paper", "adapt_random"),
                  "damaged": ("adapt_gm_expanded", "adapt_gm_expanded_blind", "adapt_gm_paper",
                              "adapt_random")}
@@ -101,7 +101,7 @@ ADAPT_REFERENCES = {"unseen": ("retrieval", "random"),
                     "damaged": ("intact", "intact_ga", "retrieval")}
 
 
-#: Every method of the study (:meth:`Beyond.proposals`).
+#: Every method of the study (:meth:`BeyondStudy.proposals`).
 PROPOSERS = Proposers("beyond")
 
 
@@ -109,13 +109,13 @@ PROPOSERS.register("ga", "GA from scratch")(ga_proposal)
 
 
 @PROPOSERS.register("ga_snapped", "GA gait snapped to the grid")
-def _ga_snapped(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+def _ga_snapped(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     gait = study.ga_gait(cell.robot, cell.height).params_tensor()
     return study.models["gm_expanded"].discretization.snap(gait)[None].double()
 
 
 @PROPOSERS.register("intact", "intact robot's gait (expanded model)")
-def _intact(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+def _intact(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     # chosen before the damage, on the intact robot
     intact = cell.robot.intact
     beams = study.beams("gm_expanded", intact, cell.height)
@@ -124,13 +124,13 @@ def _intact(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tens
 
 
 @PROPOSERS.register("intact_ga", "intact robot's GA gait")
-def _intact_ga(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+def _intact_ga(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     best = max(study.paper.select(cell.base.name, cell.height), key=lambda ex: ex.reward)
     return best.params_tensor()[None]
 
 
 def _beams_of(model: str, blind: bool = False):
-    def propose(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    def propose(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
         return study.beams(model, cell.robot.intact if blind else cell.robot, cell.height)
     return propose
 
@@ -142,13 +142,13 @@ PROPOSERS.register("gm_paper", "graphical model, paper's library")(_beams_of("gm
 
 
 @PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")
-def _retrieval(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+def _retrieval(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     return retrieve(study.pool, study.models["gm_expanded"].spec, cell.robot, cell.height,
-                    study.config.candidates)
+                    study.config.width)
 
 
 @PROPOSERS.register("context_free", "context-free model")
-def _context_free(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+def _context_free(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     return study.context_free
 
 
@@ -157,10 +157,10 @@ PROPOSERS.register("random", "random")(random_proposal)
 
 def _screened_model(model: str, blind: bool = False):
     """Screened proposals of a model: its beams, then draws from its distributions."""
-    def propose(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    def propose(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
         seen = cell.robot.intact if blind else cell.robot
         return gm_proposals(study.models[model], seen, cell.height,
-                            _screen_budget(study)["candidates"], study.config.candidates,
+                            _screen_budget(study)["proposals"], study.config.width,
                             generator)
     return propose
 
@@ -174,16 +174,16 @@ PROPOSERS.register("adapt_gm_paper", "graphical model, paper's library, screened
 
 
 @PROPOSERS.register("adapt_random", "random, screened", screened=True)
-def _adapt_random(study: Beyond, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return random_params(_screen_budget(study)["candidates"], generator, symmetric=True,
+def _adapt_random(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return random_params(_screen_budget(study)["proposals"], generator, symmetric=True,
                          low=study.random_low, high=study.random_high)
 
 
-def _screen_budget(study: Beyond) -> dict:
-    if not study.config.adapt:
-        raise ValueError("the screened methods need a screening budget (beyond.adapt: "
-                         "candidates, screen_rollouts, keep)")
-    return study.config.adapt
+def _screen_budget(study: BeyondStudy) -> dict:
+    if not study.config.screen:
+        raise ValueError("the screened methods need a screening budget (beyond.screen: "
+                         "proposals, screen_rollouts, keep)")
+    return study.config.screen
 
 
 #: Every method's label.
@@ -204,23 +204,23 @@ class BeyondConfig:
     damaged: tuple[dict, ...] = ()
     damaged_heights: tuple[float, ...] = (0.0, 0.03)
     rollouts: int = 8
-    candidates: int = 8
+    width: int = 8
     seed: int = 2_000_000
     efficiency_budget: int = 32
     efficiency_rollouts: int = 2
     ga: dict = field(default_factory=dict)
     bootstrap_resamples: int = 2000
     fresh_rollouts: int = 8
-    #: ``{candidates, screen_rollouts, keep}``; empty: no ``adapt_*`` methods
-    adapt: dict = field(default_factory=dict)
+    #: ``{proposals, screen_rollouts, keep}``; empty: no ``adapt_*`` methods
+    screen: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        check_screen_budget(self.adapt, "beyond.adapt")
+        check_screen_budget(self.screen, "beyond.screen")
 
     def methods(self, case: str) -> tuple[str, ...]:
         """The methods run on a cell of ``case`` ("unseen" or "damaged")."""
         base = UNSEEN_METHODS if case == "unseen" else DAMAGED_METHODS
-        return base + (ADAPT_METHODS[case] if self.adapt else ())
+        return base + (ADAPT_METHODS[case] if self.screen else ())
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -251,7 +251,7 @@ class BeyondConfig:
         return robots
 
 
-class Beyond:
+class BeyondStudy:
     """The unseen-robot and damaged-robot evaluations.
 
     Args:
@@ -281,13 +281,13 @@ class Beyond:
         self.plan = SeedPlan(config.seed)
         self.seeds = self.plan.protocol(config.rollouts)
         self.fresh_seeds = self.plan.fresh(config.fresh_rollouts)
-        self.screen_seeds = self.plan.screen(config.adapt.get("screen_rollouts", 0))
+        self.screen_seeds = self.plan.screen(config.screen.get("screen_rollouts", 0))
         examples = list(paper_library) + list(expanded_library)
         # what retrieval and the context-free model answer from: every library gm_expanded
         # learned from, in its features and on its grid
         self.pool = BehaviorLibrary(examples)
         discretization = models["gm_expanded"].discretization
-        levels, _ = beam_search(marginal_table(self.pool, discretization), config.candidates)
+        levels, _ = beam_search(marginal_table(self.pool, discretization), config.width)
         self.context_free = discretization.to_values(levels).double()
         self._ga: dict[tuple, Example] = {}
         params = torch.stack([ex.params_tensor() for ex in examples])
@@ -319,8 +319,8 @@ class Beyond:
         return cells
 
     def beams(self, method: str, robot: Morphology, height: float) -> torch.Tensor:
-        """A model's ``candidates`` beams for a robot (its faults included), ``n x 48``."""
-        return self.models[method].beams(robot, height, width=self.config.candidates)[1]
+        """A model's ``width`` beams for a robot (its faults included), ``n x 48``."""
+        return self.models[method].beams(robot, height, width=self.config.width)[1]
 
     def ga_gait(self, robot: Morphology, height: float) -> Example:
         """The GA from scratch on a cell (seed 0, ``config.ga``), run once per cell."""
@@ -346,7 +346,7 @@ class Beyond:
             if PROPOSERS[method].screened:
                 results, best = screen(params, robot, self.world(height), self.evaluator,
                                        self.screen_seeds, self.seeds,
-                                       self.config.adapt["keep"])
+                                       self.config.screen["keep"])
             else:
                 results, best = verify(params, robot, self.world(height), self.evaluator,
                                        self.seeds)
@@ -374,7 +374,7 @@ class Beyond:
         recorded = {method: Recorded(fitness) for method in EFFICIENCY_METHODS}
         for method in MODELS:
             recorded[method](gm_proposals(self.models[method], robot, height,
-                                          cfg.efficiency_budget, cfg.candidates, generator))
+                                          cfg.efficiency_budget, cfg.width, generator))
         recorded["retrieval"](retrieve(self.pool, self.models["gm_expanded"].spec, robot,
                                        height, cfg.efficiency_budget))
         recorded["random"](random_params(cfg.efficiency_budget, generator, symmetric=True,
@@ -461,7 +461,7 @@ def comparisons(config: BeyondConfig, rows: list[dict]) -> list[dict]:
     out = []
     for case in ("unseen", "damaged"):
         mine = [r for r in rows if r["case"] == case]
-        adapted = [m for m in ADAPT_METHODS[case] if m != "adapt_random"] if config.adapt else []
+        adapted = [m for m in ADAPT_METHODS[case] if m != "adapt_random"] if config.screen else []
         for model in (*MODELS, *adapted):
             rivals = ADAPT_RIVALS[case] if PROPOSERS[model].screened else \
                 RIVALS[case] + EXTRA_RIVALS.get((case, model), ())

@@ -26,7 +26,7 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
     :func:`comparisons`."""
     plan = SeedPlan(config.seed)
     lines = ["## Beyond the paper: unseen robots and failed joints", "",
-             f"Each method chooses its gait on the protocol of Figs. 5-6 ({config.candidates} "
+             f"Each method chooses its gait on the protocol of Figs. 5-6 ({config.width} "
              f"candidates x {_rollouts(config.rollouts)}, seeds from {config.seed}); every "
              f"figure is that gait's {_rollouts(config.fresh_rollouts)} on seeds no choice "
              f"saw (from {plan.fresh(1)[0]}): median (95 % bootstrap CI). Paired tests: "
@@ -44,17 +44,17 @@ def report(config: BeyondConfig, rows: list[dict], summary: list[dict],
         lines += [_optimism(rows, case, base), ""]
         lines += _tests_table([t for t in mine if not PROPOSERS[t["method"]].screened])
         lines += _by_cell(mine, "gm_expanded", RIVALS[case])
-        if config.adapt:
-            a = config.adapt
-            budget = a["candidates"] * a["screen_rollouts"] + a["keep"] * config.rollouts
+        if config.screen:
+            a = config.screen
+            budget = a["proposals"] * a["screen_rollouts"] + a["keep"] * config.rollouts
             lines += [f"#### {title}: the budget on screened proposals", "",
-                      f"{a['candidates']} proposals per method (a model's {config.candidates} "
+                      f"{a['proposals']} proposals per method (a model's {config.width} "
                       "beams, then draws from its per-parameter distributions; uniform draws "
                       f"for random), each on {_rollouts(a['screen_rollouts'])} (seeds from "
                       f"{plan.screen(1)[0]}); the {a['keep']} best also on the "
                       f"{_rollouts(config.rollouts)} of the protocol, the best median over all "
                       f"of its rollouts kept: {budget} rollouts per method (the protocol: "
-                      f"{config.candidates * config.rollouts}). Fresh rollouts as above.", ""]
+                      f"{config.width * config.rollouts}). Fresh rollouts as above.", ""]
             lines += _table(rows, summary, robots, ADAPT_REFERENCES[case] + ADAPT_METHODS[case])
             lines += _tests_table([t for t in mine if PROPOSERS[t["method"]].screened])
     if tested:

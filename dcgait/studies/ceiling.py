@@ -22,7 +22,7 @@ from ..transfer import CrossEvaluation
 from ..verify import median_reward, verify
 from .stats import median_of, paired_tests
 
-#: the methods whose candidates :meth:`Experiment.library_ceiling` records, in their order
+#: the methods whose candidates :meth:`PaperStudy.library_ceiling` records, in their order
 CEILING_RANKERS = ("retrieval", "graphical_model_gaits")
 
 
@@ -31,8 +31,8 @@ CEILING_METHODS = ("ga", "best_gait_fresh", "every_gait", "graphical_model_gaits
 
 
 def ceiling_choices(rows: list[dict]) -> list[dict]:
-    """:meth:`Experiment.library_ceiling`'s rollouts as each method's kept gait: its fresh
-    rollouts, rows as :meth:`Experiment.figure`'s (``chosen`` true, ``phase`` "fresh").
+    """:meth:`PaperStudy.library_ceiling`'s rollouts as each method's kept gait: its fresh
+    rollouts, rows as :meth:`PaperStudy.figure`'s (``chosen`` true, ``phase`` "fresh").
 
     Retrieval and the model keep the candidate of highest protocol median, the first among
     equals in their own order (:func:`~dcgait.verify.verify`'s rule); ``every_gait`` the same
@@ -60,7 +60,7 @@ def ceiling_choices(rows: list[dict]) -> list[dict]:
 
 
 def _ceiling_cells(rows: list[dict]) -> dict[tuple, tuple[list[dict], dict]]:
-    """:meth:`Experiment.library_ceiling`'s rows by (robot, height): the cell's rows and its
+    """:meth:`PaperStudy.library_ceiling`'s rows by (robot, height): the cell's rows and its
     rewards by (phase, candidate) and seed."""
     cells: dict[tuple, tuple[list[dict], dict]] = {}
     for r in rows:
@@ -82,9 +82,9 @@ def transfer_choices(rows: list[dict], rankings: dict[tuple, dict[tuple, list[in
     highest protocol median kept (the first among equals), judged on its fresh rollouts.
 
     Args:
-        rows: :meth:`Experiment.library_ceiling`'s.
+        rows: :meth:`PaperStudy.library_ceiling`'s.
         rankings: design to (robot, height) to the gaits' ``candidate`` indices, best first
-            (:meth:`Experiment.transfer_ranking`).
+            (:meth:`PaperStudy.transfer_ranking`).
     """
     cells = _ceiling_cells(rows)
     out = []
@@ -115,14 +115,14 @@ def choose_transfer(rows: list[dict], designs: list[tuple], split: dict[tuple, s
     return max(designs, key=lambda d: gaps[d]), gaps
 
 
-#: the held-out kinds of the transfer study (:meth:`Experiment.transfer_cells`), as the
+#: the held-out kinds of the transfer study (:meth:`PaperStudy.transfer_cells`), as the
 #: report names them
 TRANSFER_KINDS = {"context": "contexts held out one at a time",
                   "height": "heights the library lacks",
                   "robot": "robots the library lacks (leave one morphology out)"}
 
 
-#: the transfer ranker's rivals (:meth:`Experiment.transfer_cell`)
+#: the transfer ranker's rivals (:meth:`PaperStudy.transfer_cell`)
 TRANSFER_RIVALS = ("retrieval", "random", "context_free", "ga", "ga_snapped")
 
 
@@ -133,7 +133,7 @@ def transfer_tests(judged: dict[str, list[dict]], split: dict[tuple, str]) -> li
     ``split``.
 
     Args:
-        judged: kind to :meth:`Experiment.transfer_cell`'s rows of its cells.
+        judged: kind to :meth:`PaperStudy.transfer_cell`'s rows of its cells.
         split: (robot, height) of each held-out context to "validation" or "test".
     """
     tests = []
@@ -168,7 +168,7 @@ def ceiling_tests(rows: list[dict]) -> list[dict]:
 
 
 class LibraryCeiling:
-    """The ceiling and transfer studies of one :class:`~dcgait.studies.paper.Experiment`
+    """The ceiling and transfer studies of one :class:`~dcgait.studies.paper.PaperStudy`
     (its library, model, evaluator, seeds and protocol)."""
 
     def __init__(self, exp) -> None:
@@ -178,7 +178,7 @@ class LibraryCeiling:
         """What any choice among the library's own gaits can reach on a held-out context.
 
         The context's examples are removed as in the experiment's
-        :meth:`~dcgait.studies.paper.Experiment.leave_one_context_out`, and every gait of the
+        :meth:`~dcgait.studies.paper.PaperStudy.leave_one_context_out`, and every gait of the
         rest is rolled out on the protocol's seeds and on the fresh ones (the held-out
         GA gait on the fresh ones beside them), so that retrieval, the retrained model's
         ranking of the gaits as built (the variant the validation contexts chose) and the
@@ -190,7 +190,7 @@ class LibraryCeiling:
         """
         exp = self.exp
         held, rest, model = exp._without(key)
-        robot, height, n = held[0].morphology, held[0].obstacle_height, exp.config.candidates
+        robot, height, n = held[0].morphology, held[0].obstacle_height, exp.config.width
         gaits = torch.stack([ex.params_tensor() for ex in rest])
         proposed = {"retrieval": retrieve(rest, model.spec, robot, height, n),
                     "graphical_model_gaits": model.rank(gaits, robot, height, n=n,
@@ -240,7 +240,7 @@ class LibraryCeiling:
         exp = self.exp
         c = exp.config
         return [(h, s, k) for h in c.transfer_height_scales for s in c.transfer_length_scales
-                for k in c.transfer_candidates]
+                for k in c.top_gaits]
 
     def transfer_ranking(self, cross: CrossEvaluation, key: tuple, height_scale: float,
                          length_scale: float) -> list[int]:
@@ -275,14 +275,14 @@ class LibraryCeiling:
         use (``left_out``, one bool each), and the random and GA candidates, drawn as the
         study of that kind draws them (so their rollouts are that study's).
 
-        Kinds (of the experiment :class:`~dcgait.studies.paper.Experiment`): ``"context"``
+        Kinds (of the experiment :class:`~dcgait.studies.paper.PaperStudy`): ``"context"``
         (its ``held_out_contexts``, as its ``leave_one_context_out``), ``"height"`` (every
         robot of the config at its ``lacking_heights``, as the ``heights`` stage's Figs. 5-6)
         and ``"robot"`` (every library robot at its ``generalization_heights``, as its
         ``leave_one_morphology_out``).
         """
         exp = self.exp
-        c, n = exp.config, exp.config.candidates
+        c, n = exp.config, exp.config.width
         bounds = {"low": exp.random_low, "high": exp.random_high}
         cells = []
         if kind == "context":
@@ -325,7 +325,7 @@ class LibraryCeiling:
         left-out examples were learned for."""
         exp = self.exp
         height_scale, length_scale, top = design
-        n = exp.config.candidates
+        n = exp.config.width
         rest = [ex for ex, out in zip(exp.library, left_out) if not out]
         order = self._transfer_order(cross, robot, height, height_scale, length_scale,
                                      left_out)

@@ -12,7 +12,7 @@ import torch
 
 from .stats import paired_tests
 
-#: the model's variants in :meth:`~dcgait.studies.paper.Experiment.leave_one_context_out`,
+#: the model's variants in :meth:`~dcgait.studies.paper.PaperStudy.leave_one_context_out`,
 #: each choosing among several candidates
 HELD_OUT_VARIANTS = ("graphical_model", "graphical_model_modes", "graphical_model_gaits",
                      "graphical_model_refined")

@@ -7,10 +7,10 @@ by ``rollouts`` seeded simulations (eq. 4):
    library has several); heights the library lacks are learned with the library's GA settings
    (seed 0) and cached in a side library, never in the shipped one;
 2. ``ga_flat``: the same robot's flat-ground GA gait;
-3. ``random``: ``candidates`` parameter sets uniform in the range the GA's gaits span (per
+3. ``random``: ``width`` parameter sets uniform in the range the GA's gaits span (per
    parameter, over the whole library), coupling symmetric with a zero diagonal; the one with
    the best median is kept;
-4. ``graphical_model``: the ``candidates`` beams of the factor graph; the best median is kept.
+4. ``graphical_model``: the ``width`` beams of the factor graph; the best median is kept.
 
 Beyond the paper, with ``config.screen`` set, the same budget of rollouts spent on more
 proposals (:func:`dcgait.verify.screen`): ``graphical_model_screened`` (the beams, then draws
@@ -35,7 +35,7 @@ for it, compare with random sampling under the same protocol (chosen on the prot
 rollouts, judged on fresh ones).
 
 **Which library gait transfers** (:class:`dcgait.studies.ceiling.LibraryCeiling`, on an
-:class:`Experiment`): every library gait on each held-out context, and every library gait in
+:class:`PaperStudy`): every library gait on each held-out context, and every library gait in
 every library context on seeds of their own, from which the transfer ranker
 (:mod:`dcgait.transfer`) predicts a gait's reward in a context it was not learned for.
 """
@@ -74,9 +74,9 @@ from .held_out import HELD_OUT_FIRST, level_spread
 
 METHODS = ("ga", "ga_flat", "random", "graphical_model")
 SCREENED_METHODS = ("graphical_model_screened", "random_screened")
-#: The baselines that say what the model adds over its own library (:meth:`Experiment.candidates`).
+#: The baselines that say what the model adds over its own library (:meth:`PaperStudy.candidates`).
 BASELINES = ("retrieval", "context_free", "ga_snapped")
-#: The methods of Figs. 5-6, the baselines and the screened methods (:meth:`Experiment.candidates`).
+#: The methods of Figs. 5-6, the baselines and the screened methods (:meth:`PaperStudy.candidates`).
 PROPOSERS = Proposers("paper")
 
 
@@ -87,58 +87,58 @@ def ga_proposal(study, cell: Cell, generator: torch.Generator) -> torch.Tensor:
 
 
 @PROPOSERS.register("ga_flat", "GA (flat ground)")
-def _ga_flat(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+def _ga_flat(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     return exp.ga_gait(cell.robot, 0.0).params_tensor()[None]
 
 
 @PROPOSERS.register("random", "random")
 def random_proposal(study, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    """``config.candidates`` uniform gaits with symmetric coupling in the range the study's
+    """``config.width`` uniform gaits with symmetric coupling in the range the study's
     library spans (``random_low``, ``random_high``)."""
-    return random_params(study.config.candidates, generator, symmetric=True,
+    return random_params(study.config.width, generator, symmetric=True,
                          low=study.random_low, high=study.random_high)
 
 
 @PROPOSERS.register("graphical_model", "graphical model")
-def _graphical_model(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return exp.model.beams(cell.robot, cell.height, width=exp.config.candidates)[1]
+def _graphical_model(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return exp.model.beams(cell.robot, cell.height, width=exp.config.width)[1]
 
 
 @PROPOSERS.register("graphical_model_screened", "graphical model, screened", screened=True)
-def _graphical_model_screened(exp: Experiment, cell: Cell, generator: torch.Generator
+def _graphical_model_screened(exp: PaperStudy, cell: Cell, generator: torch.Generator
                               ) -> torch.Tensor:
-    return gm_proposals(exp.model, cell.robot, cell.height, _screen_budget(exp)["candidates"],
-                        exp.config.candidates, generator)
+    return gm_proposals(exp.model, cell.robot, cell.height, _screen_budget(exp)["proposals"],
+                        exp.config.width, generator)
 
 
 @PROPOSERS.register("random_screened", "random, screened", screened=True)
-def _random_screened(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return random_params(_screen_budget(exp)["candidates"], generator, symmetric=True,
+def _random_screened(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return random_params(_screen_budget(exp)["proposals"], generator, symmetric=True,
                          low=exp.random_low, high=exp.random_high)
 
 
 @PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")
-def _retrieval(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return retrieve(exp.library, exp.model.spec, cell.robot, cell.height, exp.config.candidates)
+def _retrieval(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+    return retrieve(exp.library, exp.model.spec, cell.robot, cell.height, exp.config.width)
 
 
 @PROPOSERS.register("context_free", "context-free (marginal levels)")
-def _context_free(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+def _context_free(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     levels, _ = beam_search(marginal_table(exp.library, exp.model.discretization),
-                            exp.config.candidates)
+                            exp.config.width)
     return exp.model.discretization.to_values(levels).double()
 
 
 @PROPOSERS.register("ga_snapped", "GA gait on the 21-level grid")
-def _ga_snapped(exp: Experiment, cell: Cell, generator: torch.Generator) -> torch.Tensor:
+def _ga_snapped(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
     gait = exp.ga_gait(cell.robot, cell.height).params_tensor()
     return exp.model.discretization.snap(gait)[None]
 
 
-def _screen_budget(exp: Experiment) -> dict:
+def _screen_budget(exp: PaperStudy) -> dict:
     if not exp.config.screen:
         raise ValueError("the screened methods need a screening budget (experiment.screen: "
-                         "candidates, screen_rollouts, keep)")
+                         "proposals, screen_rollouts, keep)")
     return exp.config.screen
 
 
@@ -162,7 +162,8 @@ class ExperimentConfig:
     robots: tuple[str, ...] = ("normal", "tall")
     heights: tuple[float, ...] = (0.0, 0.005, 0.01, 0.02, 0.03, 0.04, 0.05)
     rollouts: int = 8
-    candidates: int = 8
+    #: the beam width: the model's beams, and as many gaits from every other method
+    width: int = 8
     seed: int = 1_000_000
     efficiency_heights: tuple[float, ...] = (0.0, 0.02, 0.05)
     efficiency_budget: int = 64       # candidates per method
@@ -172,7 +173,7 @@ class ExperimentConfig:
     filmstrip_height: float = 0.05
     bootstrap_resamples: int = 2000
     ga: dict = field(default_factory=dict)
-    #: ``{candidates, screen_rollouts, keep}`` of the screened methods; empty: none
+    #: ``{proposals, screen_rollouts, keep}`` of the screened methods; empty: none
     screen: dict = field(default_factory=dict)
     #: also run :data:`BASELINES`
     baselines: bool = True
@@ -191,10 +192,10 @@ class ExperimentConfig:
     #: the transfer ranker's designs (:mod:`dcgait.transfer`), every combination tried and
     #: one chosen on the validation contexts: the distance's height and length scales
     #: (metres) and how many of its top gaits the protocol's rollouts choose among (more
-    #: than ``candidates`` spends more rollouts than its rivals)
+    #: than ``width`` spends more rollouts than its rivals)
     transfer_height_scales: tuple[float, ...] = (0.005, 0.01, 0.02)
     transfer_length_scales: tuple[float, ...] = (0.05, 0.2)
-    transfer_candidates: tuple[int, ...] = (1, 3, 8)
+    top_gaits: tuple[int, ...] = (1, 3, 8)
     #: rollouts of each library gait in each library context for the cross-evaluation
     #: (None: ``rollouts``)
     transfer_rollouts: int | None = None
@@ -207,9 +208,9 @@ class ExperimentConfig:
                                      and math.isfinite(v) and v > 0 for v in values):
                 raise ValueError(f"experiment.{name}={list(values)!r}: give one or more "
                                  f"positive lengths in metres")
-        if not self.transfer_candidates or not all(
-                is_int(k) and k > 0 for k in self.transfer_candidates):
-            raise ValueError(f"experiment.transfer_candidates={list(self.transfer_candidates)!r}"
+        if not self.top_gaits or not all(
+                is_int(k) and k > 0 for k in self.top_gaits):
+            raise ValueError(f"experiment.top_gaits={list(self.top_gaits)!r}"
                              f": give one or more positive counts")
         if self.transfer_rollouts is not None and not (is_int(self.transfer_rollouts)
                                                        and self.transfer_rollouts > 0):
@@ -231,7 +232,7 @@ class ExperimentConfig:
                        generalization=False, held_out_contexts=0)
 
 
-class Experiment:
+class PaperStudy:
     """Everything one reproduction needs: the world, the library, the model, an evaluator.
 
     Args:
@@ -341,9 +342,9 @@ class Experiment:
         recorded = {method: Recorded(fitness) for method in EFFICIENCY_METHODS}
         discretization = self.model.discretization
         recorded["graphical_model"](gm_proposals(self.model, robot, height, budget,
-                                                 cfg.candidates, generator))
+                                                 cfg.width, generator))
         levels, _ = table_candidates(marginal_table(self.library, discretization),
-                                     cfg.candidates, budget, generator)
+                                     cfg.width, budget, generator)
         recorded["context_free"](discretization.to_values(levels[:budget]).double())
         recorded["random"](random_params(budget, generator))
         cma_trace(recorded["cma_es"], budget, cfg.seed)
@@ -395,7 +396,7 @@ class Experiment:
         Returns rows as :meth:`figure`'s, ``robot`` the held-out robot's name.
         """
         held, rest, model = self._without(key)
-        robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.candidates
+        robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.width
         generator = self.plan.held_out_context_generator()
         discretization = model.discretization
         levels, _ = beam_search(marginal_table(rest, discretization), n)
@@ -458,16 +459,16 @@ class Experiment:
             return []
         model = self._trained(rest)
         robot, discretization = held[0].morphology, model.discretization
-        levels, _ = beam_search(marginal_table(rest, discretization), self.config.candidates)
+        levels, _ = beam_search(marginal_table(rest, discretization), self.config.width)
         context_free = discretization.to_values(levels).double()
         rows = []
         for h_index, height in enumerate(self.config.generalization_heights):
             generator = self.plan.held_out_robot_generator(h_index)
             proposals = {
-                "graphical_model": model.beams(robot, height, width=self.config.candidates)[1],
-                "random": random_params(self.config.candidates, generator,
+                "graphical_model": model.beams(robot, height, width=self.config.width)[1],
+                "random": random_params(self.config.width, generator,
                                         low=self.random_low, high=self.random_high),
-                "retrieval": retrieve(rest, model.spec, robot, height, self.config.candidates),
+                "retrieval": retrieve(rest, model.spec, robot, height, self.config.width),
                 "context_free": context_free}
             gait = self.ga_gait(robot, height).params_tensor()
             proposals["ga"] = gait[None]
@@ -484,7 +485,7 @@ def gm_proposals(model: FactorGraph, robot: Morphology, height: float, budget: i
     return model.candidates(robot, height, "walk", width, budget, generator)[1][:budget]
 
 
-#: the rivals of the model on robots it never saw (:meth:`Experiment.leave_one_morphology_out`)
+#: the rivals of the model on robots it never saw (:meth:`PaperStudy.leave_one_morphology_out`)
 GENERALIZATION_RIVALS = ("random", "retrieval", "context_free", "ga_snapped", "ga")
 
 

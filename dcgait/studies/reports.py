@@ -112,18 +112,18 @@ def _claims_section(config: ExperimentConfig, rows: list[dict]) -> list[str]:
                          f"{found.pooled.n} rollouts {found.pooled.text()}.")
     if config.screen:
         c = config.screen
-        lines += ["", f"{LABELS[SCREENED_METHODS[0]]}: {c['candidates']} proposals (the "
-                  f"{config.candidates} beams, then draws from the model's distributions; "
+        lines += ["", f"{LABELS[SCREENED_METHODS[0]]}: {c['proposals']} proposals (the "
+                  f"{config.width} beams, then draws from the model's distributions; "
                   f"uniform draws for random) on {c['screen_rollouts']} rollout(s) each (seeds "
                   f"from {plan.screen(1)[0]}), the {c['keep']} best also on the "
                   f"{config.rollouts} protocol rollouts: "
-                  f"{c['candidates'] * c['screen_rollouts'] + c['keep'] * config.rollouts} "
-                  f"rollouts, the paper's methods {config.candidates * config.rollouts}."]
+                  f"{c['proposals'] * c['screen_rollouts'] + c['keep'] * config.rollouts} "
+                  f"rollouts, the paper's methods {config.width * config.rollouts}."]
     if config.baselines:
         lines += ["", "Baselines: retrieval = the library gaits of the "
-                  f"{config.candidates} nearest contexts (Hamming distance over the model's "
+                  f"{config.width} nearest contexts (Hamming distance over the model's "
                   "own boolean context features; ties by height, then reward); context-free ="
-                  f" the {config.candidates} most likely joint levels under each parameter's "
+                  f" the {config.width} most likely joint levels under each parameter's "
                   "level frequencies in the library; GA on the grid = the GA gait snapped to "
                   "the 21 levels (what any model on this grid can at best propose)."]
     lines += ["", "ANOVA (reward ~ method x height, type II, fresh rollouts) per robot over the "

@@ -27,7 +27,7 @@ damaged:
   - {name: tall_RM_coxa_weak, base: tall, faults: ["RM.coxa:torque:0.02"]}
 damaged_heights: [0.0, 0.03]
 rollouts: 8              # per candidate, as in Figs. 5-6
-candidates: 8            # beams / random draws per method
+width: 8                 # beams per model; as many gaits from every other method
 seed: 2000000            # evaluation seeds (no GA run nor the paper experiments use these)
 efficiency_budget: 32    # candidates per method in the sample-efficiency traces
 efficiency_rollouts: 2   # rollouts per candidate there
@@ -42,6 +42,6 @@ bootstrap_resamples: 2000
 fresh_rollouts: 12
 # The same budget on screened proposals (dcgait.verify.screen): 16 proposals (the 8 beams,
 # then 8 draws from the model's distributions) on 2 rollouts each, the 4 best on the 8
-# rollouts above: 16 x 2 + 4 x 8 = 64 rollouts, as 8 candidates x 8 rollouts. Chosen on the
+# rollouts above: 16 x 2 + 4 x 8 = 64 rollouts, as 8 gaits x 8 rollouts. Chosen on the
 # validation cells of dcgait validate (seed-2028 faults) before any test cell ran.
-adapt: {candidates: 16, screen_rollouts: 2, keep: 4}
+screen: {proposals: 16, screen_rollouts: 2, keep: 4}

@@ -4,7 +4,7 @@ defaults:
 robots: [normal]
 heights: [0.0, 0.05]
 rollouts: 2
-candidates: 2
+width: 2
 seed: 1000000
 efficiency_heights: [0.05]
 efficiency_budget: 4
@@ -17,7 +17,7 @@ bootstrap_resamples: 200
 # re-selection must fit a population of 4
 ga: {population: 4, generations: 1, offspring: 2, tournament: 2, rollouts: 1, reevaluate: 2,
      reselect: 2, reselect_rollouts: 2}
-screen: {candidates: 3, screen_rollouts: 1, keep: 2}
+screen: {proposals: 3, screen_rollouts: 1, keep: 2}
 split_seed: 0             # which held-out contexts choose the model variant (validation), which judge it (test)
 lacking_heights: [0.025]   # the heights stage: Figs. 5-6 where the library has no example
 held_out_contexts: 1
@@ -25,5 +25,5 @@ baselines: true
 fresh_rollouts: null
 transfer_height_scales: [0.01]
 transfer_length_scales: [0.05]
-transfer_candidates: [1, 2]
+top_gaits: [1, 2]
 transfer_rollouts: 1

@@ -4,7 +4,7 @@
 # rollouts is chosen. dcgait infer search=adapt 'damage=[LM.femur:locked:0.3]'
 width: 8
 retrieved: 0           # no library gaits: the draws instead
-candidates: 16
+proposals: 16
 screen_rollouts: 2
 keep: 4
 rollouts: 8

@@ -6,10 +6,10 @@
 # The paper's method: search=paper. For a failed joint: search=adapt.
 width: 8               # the model's beams (beam search over the factor graph)
 retrieved: 8           # the library's nearest gaits (dcgait.baselines.nearest_examples)
-candidates: 16         # all proposals: the beams, the library gaits, then draws from the model
-screen_rollouts: 2     # with candidates > width: first-round rollouts of every proposal ...
+proposals: 16          # all of them: the beams, the library gaits, then draws from the model
+screen_rollouts: 2     # with proposals > width: first-round rollouts of every proposal ...
 keep: 2                # ... and how many of them go on to `rollouts` more
-rollouts: 16           # rollouts per finalist (per beam when candidates = width)
+rollouts: 16           # rollouts per finalist (per beam when proposals = width)
 incumbent: true        # the nearest library gait always goes on, and is compared on those alone
 challenge: median      # how another replaces it: median (a higher median) | paired (and a one-sided
                        # Wilcoxon test of its paired differences on those seeds at 0.05)

@@ -2,8 +2,8 @@
 # chosen. dcgait infer search=paper
 width: 8
 retrieved: 0
-candidates: 8
-screen_rollouts: 2     # unused: candidates = width rolls every beam out `rollouts` times
+proposals: 8
+screen_rollouts: 2     # unused: proposals = width rolls every beam out `rollouts` times
 keep: 4
 rollouts: 8
 incumbent: false
