@@ -288,25 +288,15 @@ def _documentation(model: FactorGraph | GaitModes, record: dict, artifact: str,
                                       isinstance(model, GaitModes))}
 
 
-def _context_md(spec: FeatureSpec, artifact: str, width: int | None,
-                modes: bool = False) -> str:
-    num_behaviors, num_heights = len(spec.behaviors), len(spec.obstacle_heights)
-    per_leg = sum(len(t) for t in spec.leg_thresholds.values())
-    legs = "\n".join(f"   - `{column} >= t`, t in {list(thresholds)}"
-                      for column, thresholds in spec.leg_thresholds.items())
-    per_joint = sum(len(t) for t in spec.damage_thresholds.values())
-    damage = "".join(
-        [f"\n   - `torque fraction <= t`, t in {list(spec.damage_thresholds['torque'])}"
-         if spec.damage_thresholds["torque"] else "",
-         f"\n   - `locked at an angle >= t` rad, t in "
-         f"{list(spec.damage_thresholds['locked_angle'])}"
-         if spec.damage_thresholds["locked_angle"] else ""]) or \
-        ": none (these features do not see damage)"
+def _usage_and_outputs(spec: FeatureSpec, artifact: str, width: int | None, modes: bool,
+                       damaged: bool) -> tuple[str, str]:
+    """The README's call example and its outputs' description, for a program (``width`` None),
+    a factor graph's beam module or a gait-mode model's."""
     shape = f"B x 48 x {spec.levels}"
     if width is None:
         usage = (f'    program = torch.export.load("{artifact}").module()\n'
                  f"    log_p_true = program(lengths, obstacle_height, behavior"
-                 f"{', actuation' if per_joint else ''})  # {shape}")
+                 f"{', actuation' if damaged else ''})  # {shape}")
         outputs = (f"- `log_p_true`: {shape} float64, log p(phi = true | parameter p at level "
                    f"l, context) (eq. 8).\n  The beams are the exact top-k joint assignments "
                    f"of these independent factors\n  (robot_inference.pt's beam search); level "
@@ -335,6 +325,24 @@ def _context_md(spec: FeatureSpec, artifact: str, width: int | None,
                        f"`joint_targets.md`).\n"
                        f"- `log_likelihood`: B x {width} float64, log p(mode, levels | "
                        f"context); descending.")
+    return usage, outputs
+
+
+def _context_md(spec: FeatureSpec, artifact: str, width: int | None,
+                modes: bool = False) -> str:
+    num_behaviors, num_heights = len(spec.behaviors), len(spec.obstacle_heights)
+    per_leg = sum(len(t) for t in spec.leg_thresholds.values())
+    legs = "\n".join(f"   - `{column} >= t`, t in {list(thresholds)}"
+                      for column, thresholds in spec.leg_thresholds.items())
+    per_joint = sum(len(t) for t in spec.damage_thresholds.values())
+    damage = "".join(
+        [f"\n   - `torque fraction <= t`, t in {list(spec.damage_thresholds['torque'])}"
+         if spec.damage_thresholds["torque"] else "",
+         f"\n   - `locked at an angle >= t` rad, t in "
+         f"{list(spec.damage_thresholds['locked_angle'])}"
+         if spec.damage_thresholds["locked_angle"] else ""]) or \
+        ": none (these features do not see damage)"
+    usage, outputs = _usage_and_outputs(spec, artifact, width, modes, bool(per_joint))
     return f"""# {artifact}: context in, {"beams" if width else "factor scores"} out
 
 Needs torch only, not dcgait:

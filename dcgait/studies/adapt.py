@@ -46,13 +46,12 @@ import math
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
 import torch
 
-from .._checks import is_count, is_number
 from .._io import atomic_write_text
 from ..adapt import (
     Adaptation,
@@ -67,126 +66,20 @@ from ..adapt import (
     library_observations,
     mirror_condition,
 )
-from ..adapt.loop import RECOMMENDATIONS
 from ..robot import Morphology, damage_set
 from ..sim import Terrain
 from ._trials import CMASearch, RandomSearch, TrialLog
+from .adapt_config import (
+    ARMS,
+    CLAIM_TRIALS,
+    DESIGN_OPTIONS,
+    DESIGN_OVERRIDES,
+    FRESH_SEEDS,
+    REFERENCE_SEEDS,
+    AdaptStudyConfig,
+)
 
 __all__ = ["ARMS", "AdaptStudy", "AdaptStudyConfig", "condition_kind"]
-
-ARMS = ("dcgait", "ite", "retrieval", "random", "cma", "pre_damage")
-PRIORS = ("learned", "damage", "ite", "retrieval")
-#: Seed offsets from the study's base seed (trials: base + 100,000 cell + 10,000 arm +
-#: 1,000 run + j, so cells, arms and runs never share a seed).
-REFERENCE_SEEDS, FRESH_SEEDS = 8_000_000, 9_000_000
-#: The BO settings a design may set for itself (else the study's).
-DESIGN_OVERRIDES = ("noise_sd", "kappa", "local_weight")
-#: What else a design may set: ``unload``, the weight of :class:`~dcgait.adapt.UnloadedPrior`
-#: over a map prior where legs are missing (default 0: none); ``first``, the first trial
-#: (``prior``: the prior's pick, default; ``pre_damage``: the gait the robot walked with).
-#: ``recommend``: :class:`~dcgait.adapt.Adaptation`'s rule (``mean`` or ``lcb``).
-#: ``stride``: the prior's gaits with their stride scaled (:class:`~dcgait.adapt.StridePrior`;
-#: 1: as built).
-DESIGN_OPTIONS = {"unload": 0.0, "first": "prior", "recommend": "mean", "stride": 1.0}
-FIRSTS = ("prior", "pre_damage")
-#: The trial counts the across-cells claims are made at.
-CLAIM_TRIALS = (4, 8, 16)
-
-
-@dataclass
-class AdaptStudyConfig:
-    """What the study runs (``conf/adapt_study.yaml``); :meth:`from_dict` checks it.
-
-    Attributes:
-        damage_set: a set's name or file (:func:`dcgait.robot.damage_set`).
-        robots: the presets whose conditions are cells, in order.
-        conditions: only these conditions (empty: all).
-        validation: the conditions whose cells choose dcgait's design (per robot).
-        arms: the arms run, a subset of :data:`ARMS`.
-        designs: dcgait's candidate designs, ``name -> {prior, rollouts}``; the first is
-            taken when there are no validation cells.
-        trials: the budget, rollouts on the damaged robot.
-        checkpoints: the trial counts whose recommendation is judged (ascending, <= trials).
-        runs: independent runs of each arm per cell.
-        fresh_rollouts: rollouts judging each recommended gait.
-        reference_rollouts: selection rollouts of each reference candidate.
-        seed: the base seed.
-        noise_sd, kappa, local_weight, refine, refine_sd: the BO's settings (dcgait and
-            retrieval; IT&E keeps kappa and noise_sd, with no refinement).
-        ite_stop_ratio: IT&E's stopping rule.
-        retrieved: the nearest library contexts retrieval takes the gaits of.
-        cma_sigma: CMA-ES's initial step in the unit cube.
-    """
-
-    damage_set: str = "field"
-    robots: list = field(default_factory=lambda: ["normal"])
-    conditions: list = field(default_factory=list)
-    validation: list = field(default_factory=list)
-    arms: list = field(default_factory=lambda: list(ARMS))
-    designs: dict = field(default_factory=lambda: {"learned": {"prior": "learned",
-                                                               "rollouts": 1}})
-    trials: int = 16
-    checkpoints: list = field(default_factory=lambda: [1, 2, 4, 8, 16])
-    runs: int = 2
-    fresh_rollouts: int = 8
-    reference_rollouts: int = 8
-    seed: int = 91_000_000
-    noise_sd: float = 0.3
-    kappa: float = 0.05
-    local_weight: float = 0.25
-    refine: int = 256
-    refine_sd: float = 0.05
-    ite_stop_ratio: float = 0.9
-    retrieved: int = 8
-    cma_sigma: float = 0.2
-
-    @classmethod
-    def from_dict(cls, d: dict) -> AdaptStudyConfig:
-        """Checked; a bad value raises one line naming its key."""
-        known = {f.name for f in fields(cls)}
-        extra = sorted(set(d) - known)
-        if extra:
-            raise ValueError(f"adapt_study.{extra[0]}: unknown key; known: {sorted(known)}")
-        c = cls(**d)
-
-        def need(key: str, ok: bool, what: str) -> None:
-            if not ok:
-                raise ValueError(f"adapt_study.{key}={getattr(c, key)!r}: {what}")
-
-        for key, low in (("trials", 1), ("runs", 1), ("fresh_rollouts", 2),
-                         ("reference_rollouts", 1), ("seed", 0), ("refine", 0),
-                         ("retrieved", 1)):
-            need(key, is_count(getattr(c, key), low), f"need an integer >= {low}")
-        for key, positive in (("noise_sd", True), ("kappa", False), ("local_weight", False),
-                              ("refine_sd", True), ("cma_sigma", True)):
-            need(key, is_number(getattr(c, key), positive),
-                 "need a finite number " + ("> 0" if positive else ">= 0"))
-        need("ite_stop_ratio", is_number(c.ite_stop_ratio, True) and c.ite_stop_ratio <= 1,
-             "need a number in (0, 1]")
-        need("robots", isinstance(c.robots, list) and bool(c.robots), "need a list of presets")
-        need("arms", isinstance(c.arms, list) and bool(c.arms) and set(c.arms) <= set(ARMS)
-             and len(set(c.arms)) == len(c.arms), f"need distinct arms of {list(ARMS)}")
-        need("checkpoints", isinstance(c.checkpoints, list) and bool(c.checkpoints)
-             and all(is_count(t, 1) and t <= c.trials for t in c.checkpoints)
-             and c.checkpoints == sorted(set(c.checkpoints)),
-             f"need ascending distinct trial counts in 1..trials={c.trials}")
-        need("designs", isinstance(c.designs, dict) and bool(c.designs) and all(
-            isinstance(v, dict) and {"prior", "rollouts"} <= set(v) <= {
-                "prior", "rollouts", *DESIGN_OVERRIDES, *DESIGN_OPTIONS} and v["prior"] in PRIORS
-            and is_count(v["rollouts"], 1) and all(is_number(v[k], k == "noise_sd") for k in v
-                                                  if k in (*DESIGN_OVERRIDES, "unload"))
-            and v.get("first", "prior") in FIRSTS
-            and v.get("recommend", "mean") in RECOMMENDATIONS
-            and is_number(v.get("stride", 1.0), True) and v.get("stride", 1.0) <= 1
-            for v in c.designs.values()),
-             f"need name -> {{prior: one of {list(PRIORS)}, rollouts: integer >= 1, and "
-             f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0), first (one of "
-             f"{list(FIRSTS)}), recommend (one of {list(RECOMMENDATIONS)}) and stride (in "
-             f"(0, 1])}}")
-        need("conditions", isinstance(c.conditions, list), "need a list of condition names")
-        need("validation", isinstance(c.validation, list), "need a list of condition names")
-        return c
-
 
 def condition_kind(robot: Morphology) -> str:
     """``single leg`` / ``two legs`` (missing) or ``other`` (a short, unpowered or locked

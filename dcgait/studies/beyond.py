@@ -55,13 +55,14 @@ plus ``case``), so :func:`dcgait.studies.paper.summarize` and the plots apply un
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import ClassVar
 
 import torch
 
 from .._io import atomic_write_text
-from ..baselines import marginal_table, retrieve
+from ..baselines import retrieve
 from ..evaluators import Evaluator
 from ..factor_graph import FactorGraph
 from ..ga import GAConfig, RolloutFitness, random_params
@@ -69,12 +70,12 @@ from ..library import BehaviorLibrary, Example
 from ..plans import learn_example
 from ..proposers import Cell, Proposers
 from ..robot import JointFault, Morphology
-from ..search import beam_search
 from ..seeds import SeedPlan
 from ..sim import Terrain
 from ..verify import check_screen_budget, screen, verify
+from . import methods
 from .efficiency import Recorded, rollouts_to_reach, running_best
-from .paper import ga_proposal, gm_proposals, random_proposal
+from .paper import gm_proposals
 from .stats import median_of, paired_tests
 
 UNSEEN_METHODS = ("ga", "ga_snapped", "gm_expanded", "gm_paper", "retrieval", "context_free",
@@ -105,13 +106,8 @@ ADAPT_REFERENCES = {"unseen": ("retrieval", "random"),
 PROPOSERS = Proposers("beyond")
 
 
-PROPOSERS.register("ga", "GA from scratch")(ga_proposal)
-
-
-@PROPOSERS.register("ga_snapped", "GA gait snapped to the grid")
-def _ga_snapped(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    gait = study.ga_gait(cell.robot, cell.height).params_tensor()
-    return study.models["gm_expanded"].discretization.snap(gait)[None].double()
+PROPOSERS.register("ga", "GA from scratch")(methods.ga)
+PROPOSERS.register("ga_snapped", "GA gait snapped to the grid")(methods.ga_snapped)
 
 
 @PROPOSERS.register("intact", "intact robot's gait (expanded model)")
@@ -141,18 +137,9 @@ PROPOSERS.register("gm_expanded_blind", "expanded model, damage hidden")(
 PROPOSERS.register("gm_paper", "graphical model, paper's library")(_beams_of("gm_paper"))
 
 
-@PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")
-def _retrieval(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return retrieve(study.pool, study.models["gm_expanded"].spec, cell.robot, cell.height,
-                    study.config.width)
-
-
-@PROPOSERS.register("context_free", "context-free model")
-def _context_free(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return study.context_free
-
-
-PROPOSERS.register("random", "random")(random_proposal)
+PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")(methods.retrieval)
+PROPOSERS.register("context_free", "context-free model")(methods.context_free)
+PROPOSERS.register("random", "random")(methods.random)
 
 
 def _screened_model(model: str, blind: bool = False):
@@ -160,7 +147,7 @@ def _screened_model(model: str, blind: bool = False):
     def propose(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
         seen = cell.robot.intact if blind else cell.robot
         return gm_proposals(study.models[model], seen, cell.height,
-                            _screen_budget(study)["proposals"], study.config.width,
+                            methods.screen_budget(study)["proposals"], study.config.width,
                             generator)
     return propose
 
@@ -173,17 +160,7 @@ PROPOSERS.register("adapt_gm_paper", "graphical model, paper's library, screened
                    screened=True)(_screened_model("gm_paper"))
 
 
-@PROPOSERS.register("adapt_random", "random, screened", screened=True)
-def _adapt_random(study: BeyondStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return random_params(_screen_budget(study)["proposals"], generator, symmetric=True,
-                         low=study.random_low, high=study.random_high)
-
-
-def _screen_budget(study: BeyondStudy) -> dict:
-    if not study.config.screen:
-        raise ValueError("the screened methods need a screening budget (beyond.screen: "
-                         "proposals, screen_rollouts, keep)")
-    return study.config.screen
+PROPOSERS.register("adapt_random", "random, screened", screened=True)(methods.random_screened)
 
 
 #: Every method's label.
@@ -199,6 +176,8 @@ class BeyondConfig:
     accepts them).
     """
 
+    #: the settings' name in messages
+    group: ClassVar[str] = "beyond"
     robots: tuple[dict, ...] = ()
     heights: tuple[float, ...] = (0.005, 0.025, 0.045)
     damaged: tuple[dict, ...] = ()
@@ -215,7 +194,7 @@ class BeyondConfig:
     screen: dict = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        check_screen_budget(self.screen, "beyond.screen")
+        check_screen_budget(self.screen, f"{self.group}.screen")
 
     def methods(self, case: str) -> tuple[str, ...]:
         """The methods run on a cell of ``case`` ("unseen" or "damaged")."""
@@ -261,7 +240,8 @@ class BeyondStudy:
         expanded_library: the other libraries the expanded model learned from (merged).
         evaluator: where rollouts run.
         config: the protocol.
-        terrain: terrain settings other than the height.
+        terrain: the terrain of every cell but its obstacle height (default: the flat
+            default :class:`~dcgait.sim.Terrain`).
 
     Raises:
         ValueError: when a test cell is in a library (it would not be unseen), or a damaged
@@ -270,14 +250,14 @@ class BeyondStudy:
 
     def __init__(self, models: dict[str, FactorGraph],
                  paper_library: BehaviorLibrary, expanded_library: BehaviorLibrary,
-                 evaluator: Evaluator, config: BeyondConfig, terrain: dict | None = None,
+                 evaluator: Evaluator, config: BeyondConfig, terrain: Terrain | None = None,
                  ) -> None:
         missing = set(MODELS) - set(models)
         if missing:
             raise ValueError(f"beyond: models {sorted(missing)} are missing")
         self.models, self.paper, self.evaluator, self.config = (models, paper_library,
                                                                 evaluator, config)
-        self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
+        self.terrain = terrain or Terrain()
         self.plan = SeedPlan(config.seed)
         self.seeds = self.plan.protocol(config.rollouts)
         self.fresh_seeds = self.plan.fresh(config.fresh_rollouts)
@@ -286,9 +266,9 @@ class BeyondStudy:
         # what retrieval and the context-free model answer from: every library gm_expanded
         # learned from, in its features and on its grid
         self.pool = BehaviorLibrary(examples)
-        discretization = models["gm_expanded"].discretization
-        levels, _ = beam_search(marginal_table(self.pool, discretization), config.width)
-        self.context_free = discretization.to_values(levels).double()
+        self.baseline_model = models["gm_expanded"]
+        self.context_free = methods.context_free_beams(
+            self.pool, self.baseline_model.discretization, config.width)
         self._ga: dict[tuple, Example] = {}
         params = torch.stack([ex.params_tensor() for ex in examples])
         self.random_low, self.random_high = params.min(0).values, params.max(0).values
@@ -309,7 +289,8 @@ class BeyondStudy:
                                      f"{height} m to serve as the intact baseline")
 
     def world(self, height: float) -> Terrain:
-        return Terrain(obstacle_height=height, **self.terrain)
+        """The study's terrain at obstacle height ``height`` (metres)."""
+        return replace(self.terrain, obstacle_height=height)
 
     def cells(self) -> list[tuple[str, Morphology, Morphology | None, float]]:
         """(case, robot, intact preset or None, height) of every cell, in run order."""

@@ -45,6 +45,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
+from typing import ClassVar
 
 import torch
 
@@ -57,11 +58,12 @@ from ..library import BehaviorLibrary, Example
 from ..plans import learn_example
 from ..proposers import Cell, Proposers
 from ..robot import Morphology
-from ..search import beam_search, table_candidates
+from ..search import table_candidates
 from ..seeds import SeedPlan
 from ..sim import Terrain
 from ..training import LabelledSet, train
 from ..verify import check_screen_budget, screen, verify
+from . import methods
 from .efficiency import (
     EFFICIENCY_METHODS,
     EFFICIENCY_POINTS,
@@ -80,10 +82,7 @@ BASELINES = ("retrieval", "context_free", "ga_snapped")
 PROPOSERS = Proposers("paper")
 
 
-@PROPOSERS.register("ga", "GA (in environment)")
-def ga_proposal(study, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    """The GA gait of the cell (any study with ``ga_gait(robot, height)``), ``1 x 48``."""
-    return study.ga_gait(cell.robot, cell.height).params_tensor()[None]
+PROPOSERS.register("ga", "GA (in environment)")(methods.ga)
 
 
 @PROPOSERS.register("ga_flat", "GA (flat ground)")
@@ -91,12 +90,7 @@ def _ga_flat(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.T
     return exp.ga_gait(cell.robot, 0.0).params_tensor()[None]
 
 
-@PROPOSERS.register("random", "random")
-def random_proposal(study, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    """``config.width`` uniform gaits with symmetric coupling in the range the study's
-    library spans (``random_low``, ``random_high``)."""
-    return random_params(study.config.width, generator, symmetric=True,
-                         low=study.random_low, high=study.random_high)
+PROPOSERS.register("random", "random")(methods.random)
 
 
 @PROPOSERS.register("graphical_model", "graphical model")
@@ -107,39 +101,14 @@ def _graphical_model(exp: PaperStudy, cell: Cell, generator: torch.Generator) ->
 @PROPOSERS.register("graphical_model_screened", "graphical model, screened", screened=True)
 def _graphical_model_screened(exp: PaperStudy, cell: Cell, generator: torch.Generator
                               ) -> torch.Tensor:
-    return gm_proposals(exp.model, cell.robot, cell.height, _screen_budget(exp)["proposals"],
-                        exp.config.width, generator)
+    return gm_proposals(exp.model, cell.robot, cell.height,
+                        methods.screen_budget(exp)["proposals"], exp.config.width, generator)
 
 
-@PROPOSERS.register("random_screened", "random, screened", screened=True)
-def _random_screened(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return random_params(_screen_budget(exp)["proposals"], generator, symmetric=True,
-                         low=exp.random_low, high=exp.random_high)
-
-
-@PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")
-def _retrieval(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    return retrieve(exp.library, exp.model.spec, cell.robot, cell.height, exp.config.width)
-
-
-@PROPOSERS.register("context_free", "context-free (marginal levels)")
-def _context_free(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    levels, _ = beam_search(marginal_table(exp.library, exp.model.discretization),
-                            exp.config.width)
-    return exp.model.discretization.to_values(levels).double()
-
-
-@PROPOSERS.register("ga_snapped", "GA gait on the 21-level grid")
-def _ga_snapped(exp: PaperStudy, cell: Cell, generator: torch.Generator) -> torch.Tensor:
-    gait = exp.ga_gait(cell.robot, cell.height).params_tensor()
-    return exp.model.discretization.snap(gait)[None]
-
-
-def _screen_budget(exp: PaperStudy) -> dict:
-    if not exp.config.screen:
-        raise ValueError("the screened methods need a screening budget (experiment.screen: "
-                         "proposals, screen_rollouts, keep)")
-    return exp.config.screen
+PROPOSERS.register("random_screened", "random, screened", screened=True)(methods.random_screened)
+PROPOSERS.register("retrieval", "retrieval (nearest library gaits)")(methods.retrieval)
+PROPOSERS.register("context_free", "context-free (marginal levels)")(methods.context_free)
+PROPOSERS.register("ga_snapped", "GA gait on the 21-level grid")(methods.ga_snapped)
 
 
 #: Every method's label, the held-out contexts' variants included.
@@ -158,6 +127,9 @@ LABELS = {**PROPOSERS.labels(),
 @dataclass(frozen=True)
 class ExperimentConfig:
     """``conf/experiment/*.yaml``."""
+
+    #: the settings' name in messages
+    group: ClassVar[str] = "experiment"
 
     robots: tuple[str, ...] = ("normal", "tall")
     heights: tuple[float, ...] = (0.0, 0.005, 0.01, 0.02, 0.03, 0.04, 0.05)
@@ -201,7 +173,7 @@ class ExperimentConfig:
     transfer_rollouts: int | None = None
 
     def __post_init__(self) -> None:
-        check_screen_budget(self.screen, "experiment.screen")
+        check_screen_budget(self.screen, f"{self.group}.screen")
         for name in ("transfer_height_scales", "transfer_length_scales"):
             values = getattr(self, name)
             if not values or not all(isinstance(v, (int, float)) and not isinstance(v, bool)
@@ -240,15 +212,20 @@ class PaperStudy:
         model: the trained factor graph (its features and levels).
         evaluator: where rollouts run.
         config: the protocol.
-        terrain: the terrain settings other than the height.
+        terrain: the terrain of every cell but its obstacle height (default: the flat
+            default :class:`~dcgait.sim.Terrain`).
         cache: side library for GA gaits of heights the library lacks.
     """
 
     def __init__(self, library: BehaviorLibrary, model: FactorGraph, evaluator: Evaluator,
-                 config: ExperimentConfig, terrain: dict | None = None,
+                 config: ExperimentConfig, terrain: Terrain | None = None,
                  cache: Path | None = None, train_config: dict | None = None) -> None:
         self.library, self.model, self.evaluator, self.config = library, model, evaluator, config
-        self.terrain = {k: v for k, v in (terrain or {}).items() if k != "obstacle_height"}
+        # what retrieval and the context-free model answer from, in the model's features
+        self.pool, self.baseline_model = library, model
+        self.context_free = methods.context_free_beams(library, model.discretization,
+                                                       config.width)
+        self.terrain = terrain or Terrain()
         self.cache = cache
         self.train_config = train_config
         self.plan = SeedPlan(config.seed)
@@ -283,7 +260,8 @@ class PaperStudy:
                              f"to agree") from None
 
     def world(self, height: float) -> Terrain:
-        return Terrain(obstacle_height=height, **self.terrain)
+        """The study's terrain at obstacle height ``height`` (metres)."""
+        return replace(self.terrain, obstacle_height=height)
 
     # -- the four methods ------------------------------------------------------------
     def ga_gait(self, robot: Morphology, height: float) -> Example:
@@ -398,8 +376,6 @@ class PaperStudy:
         held, rest, model = self._without(key)
         robot, height, n = held[0].morphology, held[0].obstacle_height, self.config.width
         generator = self.plan.held_out_context_generator()
-        discretization = model.discretization
-        levels, _ = beam_search(marginal_table(rest, discretization), n)
         gaits = torch.stack([ex.params_tensor() for ex in rest])
         proposals = {
             "ga": max(held, key=lambda ex: ex.reward).params_tensor()[None],
@@ -407,13 +383,13 @@ class PaperStudy:
                                     high=self.random_high),
             "graphical_model": model.beams(robot, height, width=n)[1],
             "retrieval": retrieve(rest, model.spec, robot, height, n),
-            "context_free": discretization.to_values(levels).double(),
+            "context_free": methods.context_free_beams(rest, model.discretization, n),
             "graphical_model_modes": model.rank(gaits, robot, height, n=n)[0],
             "graphical_model_gaits": model.rank(gaits, robot, height, n=n, snap=False)[0],
             "graphical_model_refined": model.refine(gaits, robot, height, n=n)[0]}
         rows = []
         for method, params in proposals.items():
-            spread = level_spread(discretization.to_levels(params))
+            spread = level_spread(model.discretization.to_levels(params))
             rows += [r | {"spread": spread}
                      for r in self._judge(method, robot.name, robot, height, params)]
             if method in HELD_OUT_FIRST:
@@ -458,9 +434,8 @@ class PaperStudy:
         if not held or not rest:
             return []
         model = self._trained(rest)
-        robot, discretization = held[0].morphology, model.discretization
-        levels, _ = beam_search(marginal_table(rest, discretization), self.config.width)
-        context_free = discretization.to_values(levels).double()
+        robot = held[0].morphology
+        context_free = methods.context_free_beams(rest, model.discretization, self.config.width)
         rows = []
         for h_index, height in enumerate(self.config.generalization_heights):
             generator = self.plan.held_out_robot_generator(h_index)
@@ -472,7 +447,7 @@ class PaperStudy:
                 "context_free": context_free}
             gait = self.ga_gait(robot, height).params_tensor()
             proposals["ga"] = gait[None]
-            proposals["ga_snapped"] = discretization.snap(gait)[None]
+            proposals["ga_snapped"] = model.discretization.snap(gait)[None]
             for method, params in proposals.items():
                 rows += self._judge(method, robot_name, robot, height, params)
         return rows
