@@ -180,10 +180,6 @@ def train_from_config(config: Mapping, out: str | Path) -> tuple[Path, dict]:
     Returns:
         The checkpoint's path and :func:`train`'s metrics.
     """
-    if config.get("model", {}).get("kind", "paper") == "modes":
-        from .gait_modes import train_from_config as modes_from_config
-
-        return modes_from_config(config, out)
     train_cfg = TrainConfig.from_mapping(config["train"])
     spec = FeatureSpec.from_dict(config["features"])
     paths = library_paths(config)

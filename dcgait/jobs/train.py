@@ -27,6 +27,7 @@ from tqdm import tqdm
 from dcgait._io import atomic_write_text
 from dcgait.baselines import context_key, leave_one_out, split_contexts
 from dcgait.features import Discretization, FeatureSpec
+from dcgait.gait_modes import train_from_config as modes_from_config
 from dcgait.jobs._cli import exit_on_user_error
 from dcgait.library import load_libraries
 from dcgait.training import TrainConfig, library_paths, train_from_config
@@ -41,7 +42,8 @@ def main(cfg: DictConfig) -> None:
     if cfg.torch_threads:
         torch.set_num_threads(cfg.torch_threads)
     out = Path(HydraConfig.get().runtime.output_dir)
-    path, metrics = train_from_config(config, out)
+    modes = config.get("model", {}).get("kind", "paper") == "modes"
+    path, metrics = (modes_from_config if modes else train_from_config)(config, out)
     if "modes" in metrics:
         log.info(f"{metrics['modes']} gait modes ({metrics['seconds']:.1f} s): loss "
                  f"{metrics['loss']:.5f}, best gait of its context first in "
