@@ -151,7 +151,7 @@ def python_client_latency(inference: Path, lengths, repeats: int) -> list[tuple[
     return [tuple(map(float, line.split())) for line in out.stdout.splitlines()]
 
 
-def main() -> None:
+def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--checkpoint", type=Path, default=REPO / "dcgait/data/model.pt")
     parser.add_argument("--width", type=int, default=8, help="beam width")
@@ -166,15 +166,14 @@ def main() -> None:
     parser.add_argument("--modes", type=Path, default=None,
                         help="a gait-modes file (dcgait.gait_modes.save_modes); default: fit "
                              "one on the shipped library")
-    args = parser.parse_args()
+    return parser.parse_args()
 
-    default_threads = torch.get_num_threads()
-    torch.set_num_threads(args.threads)
-    model, source = paper_model(args.checkpoint, args.seed)
-    model.requires_grad_(False)
-    spec, width = model.spec, args.width
-    module = RobotInference(model, width)
-    modes, modes_source = modes_model(args.modes, spec)
+
+def export_and_run_clients(model, modes, width: int, args) -> tuple:
+    """Both models exported and loaded back (the factor graph's TorchScript module and
+    ``torch.export`` program, the gait modes' module, a beam search scripted), and the
+    robot-like Python client's and the C++ client's latencies measured on them."""
+    spec = model.spec
     with tempfile.TemporaryDirectory() as tmp:
         checkpoint = save_checkpoint(Path(tmp) / "model.pt", model, {})
         inference_path, _ = export_torchscript(checkpoint, Path(tmp) / "robot_inference.pt",
@@ -197,6 +196,21 @@ def main() -> None:
         modes_client = python_client_latency(modes_path, normal, args.repeats * 5)
         cpp = (cpp_latency(args.cpp, inference_path, inference_path.parent / "cpg.pt", normal,
                            args.repeats * 5) if args.cpp.is_file() else None)
+    return scripted, scripted_search, scripted_modes, program, client, modes_client, cpp
+
+
+def main() -> None:
+    args = parse_args()
+
+    default_threads = torch.get_num_threads()
+    torch.set_num_threads(args.threads)
+    model, source = paper_model(args.checkpoint, args.seed)
+    model.requires_grad_(False)
+    spec, width = model.spec, args.width
+    module = RobotInference(model, width)
+    modes, modes_source = modes_model(args.modes, spec)
+    scripted, scripted_search, scripted_modes, program, client, modes_client, cpp = \
+        export_and_run_clients(model, modes, width, args)
 
     robot, height = PRESETS["normal"], 0.02
     query = (robot.lengths().unsqueeze(0), torch.tensor([height], dtype=torch.float64),
@@ -246,8 +260,17 @@ def main() -> None:
                 median_seconds(lambda: scripted(*batch), args.batch_repeats, warmup=3)
             torch.set_num_threads(args.threads)
 
+    print_medians(f"{spec} ({source}); beam width {width}", args, seconds, naive_name, batched)
+    print_tails(args, scripted, scripted_modes, query, client, modes_client, cpp,
+                f"{modes_source}, {len(modes.ids)} modes")
+    print_under_load(scripted, query, args.repeats, args.threads, default_threads)
+
+
+def print_medians(what: str, args, seconds: dict, naive_name: str, batched: dict) -> None:
+    """The single query's medians against the paper's and the naive query's, then the
+    batched throughput."""
     load = ", ".join(f"{value:.1f}" for value in os.getloadavg())
-    print(f"{spec} ({source}); beam width {width}; {args.threads} thread(s), "
+    print(f"{what}; {args.threads} thread(s), "
           f"torch {torch.__version__}, {os.cpu_count()} CPUs, load average {load}")
     print(f"{'one query (normal robot, 0.02 m), median':50s} {'ms':>9s} {'paper / this':>13s} "
           f"{'naive / this':>13s}")
@@ -261,6 +284,11 @@ def main() -> None:
         print(f"  {name:48s} {value * 1e3:9.2f} ms = {value / args.batch * 1e6:.1f} us/query, "
               f"{args.batch / value:,.0f} queries/s")
 
+
+def print_tails(args, scripted, scripted_modes, query, client, modes_client, cpp,
+                modes_source: str) -> None:
+    """One query by stage, then the median and p99 of both models' modules: in this process,
+    in a robot-like one and from the C++ client."""
     with torch.inference_mode():
         table = scripted.scoring(*query)
         stages = {"input checks": lambda: scripted.check_inputs(*query),
@@ -285,29 +313,33 @@ def main() -> None:
         print(f"  {'C++ client, 1 thread, InferenceMode':48s} {cpp[0]:9.3f} {cpp[1]:9.3f}")
     else:
         print(f"  C++ client: not built ({args.cpp}); see examples/robot_client/CMakeLists.txt")
-    print(f"one query, the gait-mode model's robot_inference.pt ({modes_source}, "
-          f"{len(modes.ids)} modes), {args.repeats * 5} calls: median and p99, ms")
+    print(f"one query, the gait-mode model's robot_inference.pt ({modes_source}), "
+          f"{args.repeats * 5} calls: median and p99, ms")
     print(f"  {'Python, this process, inference_mode':48s} {np.median(quiet_modes) * 1e3:9.3f} "
           f"{np.percentile(quiet_modes, 99) * 1e3:9.3f}")
     for mode, (median, p99) in zip(("inference_mode", "no_grad"), modes_client, strict=True):
         print(f"  {'Python client process, 1 thread, ' + mode:48s} {median:9.3f} {p99:9.3f}")
+
+
+def print_under_load(scripted, query, repeats: int, threads: int, default_threads: int) -> None:
+    """The module's median and p99 while every core is kept busy by other processes."""
     busy = [multiprocessing.Process(target=_spin, args=(3600.0,), daemon=True)
             for _ in range(os.cpu_count() or 1)]
     for p in busy:
         p.start()
     try:
         loaded = {}
-        for threads in dict.fromkeys((1, default_threads)):
-            torch.set_num_threads(threads)
+        for used in dict.fromkeys((1, default_threads)):
+            torch.set_num_threads(used)
             with torch.inference_mode():
-                loaded[threads] = latencies(lambda: scripted(*query), args.repeats, warmup=20)
+                loaded[used] = latencies(lambda: scripted(*query), repeats, warmup=20)
     finally:
         for p in busy:
             p.terminate()
-        torch.set_num_threads(args.threads)
+        torch.set_num_threads(threads)
     print(f"under load ({len(busy)} busy processes, one per CPU), Python: median and p99, ms")
-    for threads, times in loaded.items():
-        label = f"{threads} thread(s)" + (" (torch's default)" if threads == default_threads
+    for used, times in loaded.items():
+        label = f"{used} thread(s)" + (" (torch's default)" if used == default_threads
                                           else "")
         print(f"  {label:48s} {np.median(times) * 1e3:9.3f} {np.percentile(times, 99) * 1e3:9.3f}")
 
