@@ -308,15 +308,15 @@ def test_the_report_tests_each_model_against_its_rivals_cell_by_cell():
     assert "can declare a significant win" in lines
 
 
-@pytest.mark.parametrize("adapt,message", [
+@pytest.mark.parametrize("budget,message", [
     ({"proposals": 16, "keep": 4},
      "beyond.screen: expected keys proposals, screen_rollouts, keep"),
     ({"proposals": 16, "screen_rollouts": 0, "keep": 4}, "beyond.screen.screen_rollouts=0"),
     ({"proposals": 4, "screen_rollouts": 2, "keep": 5}, "beyond.screen.keep=5 is more than"),
 ])
-def test_a_bad_screening_budget_names_the_key(adapt, message):
+def test_a_bad_screening_budget_names_the_key(budget, message):
     with pytest.raises(ValueError, match=message):
-        BeyondConfig(screen=adapt)
+        BeyondConfig(screen=budget)
 
 
 def test_screened_methods_run_only_with_a_screening_budget():
