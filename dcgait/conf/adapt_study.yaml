@@ -60,7 +60,7 @@ study:
     ite_x2_stride07: {prior: ite, rollouts: 2, stride: 0.7}
   trials: 16           # rollouts on the damaged robot per run
   checkpoints: [1, 2, 4, 8, 16]
-  runs: 3              # independent runs of each arm per cell
+  runs: 5              # independent runs of each arm per cell
   fresh_rollouts: 12   # judging each recommended gait, seeds seed + 9,000,000 + i
   reference_rollouts: 8  # choosing the intact reference, seeds seed + 8,000,000 + i
   seed: 91000000       # trials: seed + 100,000 cell + 10,000 arm + 1,000 run + j
