@@ -161,8 +161,10 @@ def stale(path, expect_shipped: bool) -> str | None:
         if not Path(name).is_file() or file_sha256(name) != digest:
             return f"{Path(name).name} changed"
     if expect_shipped:
-        missing = {str(p) for p in (DEFAULT_LIBRARY, EXPANDED_LIBRARY, ADAPTED_LIBRARY)} - set(
-            recorded)
+        # by content, not path: a model cached by another clone of the same data still holds
+        learned = set(recorded.values())
+        missing = [p.name for p in (DEFAULT_LIBRARY, EXPANDED_LIBRARY, ADAPTED_LIBRARY)
+                   if file_sha256(p) not in learned]
         if missing:
-            return f"it did not learn from {sorted(Path(p).name for p in missing)}"
+            return f"it did not learn from {sorted(missing)}"
     return None

@@ -10,6 +10,7 @@ import sys
 from pathlib import Path
 
 import pytest
+import torch
 import yaml
 from conftest import FAST, SAMPLED, SMALL_DAMAGE, _damaged_library, run, synthetic_library
 
@@ -146,6 +147,25 @@ def test_the_expanded_model_is_trained_on_first_use(expanded, tmp_path):
         expanded_model(tmp_path / "other.pt", f"library.path={tmp_path / 'none.json'}")
     assert not (tmp_path / "other.pt").exists()
 
+
+
+def test_a_cached_model_of_another_clone_of_the_same_libraries_is_not_stale(tmp_path):
+    from dcgait.provenance import file_sha256
+    from dcgait.registry import ADAPTED_LIBRARY, DEFAULT_LIBRARY, EXPANDED_LIBRARY, stale
+
+    clone = tmp_path / "clone"
+    clone.mkdir()
+    copies = []
+    for library in (DEFAULT_LIBRARY, EXPANDED_LIBRARY, ADAPTED_LIBRARY):
+        copies.append(clone / library.name)
+        copies[-1].write_bytes(library.read_bytes())
+    cached = tmp_path / "model_expanded.pt"
+    torch.save({"provenance": {"library_sha256": {str(c): file_sha256(c) for c in copies}}},
+               cached)
+    assert stale(cached, expect_shipped=True) is None
+    torch.save({"provenance": {"library_sha256": {str(c): file_sha256(c)
+                                                  for c in copies[:2]}}}, cached)
+    assert stale(cached, expect_shipped=True) == f"it did not learn from ['{copies[2].name}']"
 
 def test_infer_with_a_failed_joint(expanded, tmp_path):
     out = run("infer.py", f"checkpoint={expanded / 'expanded.pt'}", "search.rollouts=1",
