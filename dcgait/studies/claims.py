@@ -318,7 +318,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     reports), ``adapt`` (the adaptation study's summary), ``adapt_designs`` (its designs'
     validation scores), ``damage_prior`` (``adapt/damage_prior.md``), ``modes`` (the verdicts
     of ``modes/report.md``), ``infer`` (``dcgait infer`` against the nearest library gait,
-    ``infer/`` and ``infer/paper_model/``) and, per study folder,
+    ``infer/`` and ``infer/paper_model/``), ``adapt_job`` (``dcgait adapt``'s runs in
+    ``adapt_job/``) and, per study folder,
     ``effects:<folder>``
     (its report's section of effects per cell and across cells, with MDEs)."""
     root, paths = Path(root), layout(root)
@@ -370,17 +371,12 @@ def claims(root: Path) -> dict[str, list[str]]:
         while verdicts and not verdicts[-1]:
             verdicts.pop()
         blocks["modes"] = [*verdicts, ""]
-    infer = [(label, root / "infer" / sub / "report.md") for label, sub in (
-        ("the gait-mode model's beams (the default)", ""),
-        ("the paper's factor graph's beams", "paper_model"),
-        ("the default, on the validation heights 0.01, 0.03, 0.04 m", "validation/median"),
-        ("a challenger replacing the nearest gait only by a paired test "
-         "(`search.challenge=paired`), on the validation heights", "validation/paired"))]
-    infer = [(label, [line for line in path.read_text().splitlines()
-                      if line.startswith("**Across")]) for label, path in infer if path.is_file()]
+    infer = infer_lines(root)
     if infer:  # scripts/infer_study.py: dcgait infer against the nearest library gait
-        blocks["infer"] = [f"- With {label}: {lines[0].split(':', 1)[1].strip()}"
-                           for label, lines in infer if lines] + [""]
+        blocks["infer"] = infer
+    runs = sorted((root / "adapt_job").glob("*/adapt.json"))
+    if runs:  # dcgait adapt's committed runs
+        blocks["adapt_job"] = adapt_job_lines(runs, root / "adapt" / "checkpoint.json")
     shrunk = root / "paper_shrunk"
     if shrunk.is_dir():  # the same study with the shrunk model, beside the paper's
         blocks["shrunk"] = summary_table(studies(shrunk)) + [""]
@@ -389,6 +385,49 @@ def claims(root: Path) -> dict[str, list[str]]:
         blocks.setdefault(f"effects:{folder}", []).extend(effects_section(
             f"{s.name}: effects, CIs and minimum detectable effects", s.comparisons, NAMES))
     return blocks
+
+
+def infer_lines(root: Path) -> list[str]:
+    """``dcgait infer`` against the nearest library gait (``infer/**/report.md`` of
+    ``scripts/infer_study.py``): one line per run found."""
+    runs = [(label, root / "infer" / sub / "report.md") for label, sub in (
+        ("the gait-mode model's beams (the default)", ""),
+        ("the paper's factor graph's beams", "paper_model"),
+        ("the default, on the validation heights 0.01, 0.03, 0.04 m", "validation/median"),
+        ("a challenger replacing the nearest gait only by a paired test "
+         "(`search.challenge=paired`), on the validation heights", "validation/paired"))]
+    found = [(label, [line for line in path.read_text().splitlines()
+                      if line.startswith("**Across")]) for label, path in runs if path.is_file()]
+    lines = [f"- With {label}: {across[0].split(':', 1)[1].strip()}"
+             for label, across in found if across]
+    return lines + [""] if lines else []
+
+
+def adapt_job_lines(runs: list[Path], study: Path) -> list[str]:
+    """``dcgait adapt``'s committed runs (``adapt.json`` each): the trials it used, its first
+    trial and the chosen gait on the job's fresh rollouts, as a fraction of the adaptation
+    study's intact reference for the robot (its ``checkpoint.json``) where there is one."""
+    references = json.loads(study.read_text())["references"] if study.is_file() else {}
+    lines = ["| run | robot, faults | prior | trials used (stop) | first trial: reward, forward "
+             "| chosen | fresh median reward, forward | / intact reference |",
+             "|---|---|---|---|---|---|---|---|"]
+    for path in runs:
+        doc = json.loads(path.read_text())
+        trials, judged = doc["beams"], doc["judged"]
+        first = next(t for t in trials if t["trial"] == 1)
+        chosen = trials[doc["chosen"]]
+        faults = ", ".join(f"{f['leg']}:missing" if f.get("missing") else str(f)
+                           for f in doc["robot"]["faults"]) or "none"
+        reference = references.get(doc["robot"]["name"], {}).get("fresh_median")
+        fraction = f"{judged['median_reward'] / reference:.2f}" if reference else "—"
+        lines.append(
+            f"| `{path.parent.name}` | {doc['robot']['name']}, {faults} | "
+            f"{doc['prior'].split(':')[0]} | {len(trials)} ({doc['stop_reason']}) | "
+            f"{first['median_reward']:.3f}, {statistics.median(first['y_dist']):.2f} m | "
+            f"trial {chosen['trial']} ({chosen['label']}) | {judged['median_reward']:.3f}, "
+            f"{judged['median_forward']:.2f} m ({len(judged['rewards'])} rollouts) | "
+            f"{fraction} |")
+    return lines + [""]
 
 
 def map_lines(reports: list[dict]) -> list[str]:
