@@ -206,3 +206,22 @@ def test_designs_grow_the_choice_is_made_again_and_the_damage_prior_needs_its_da
     assert record["spec"]["prior"] == "damage"
     # the prior of a cell learns from the other damages: not LM's, nor its mirror RM's
     assert set(s._damage_prior(s.cells[0]).exclude) == {"LM_missing", "RM_missing"}
+
+
+def test_reproduce_runs_the_adaptation_study_as_its_adapt_stage(tmp_path):
+    from conftest import run
+
+    tiny = ["study.robots=[normal]", "study.conditions=[LM_missing]", "study.validation=[]",
+            "study.arms=[ite,pre_damage]", "study.runs=1", "study.trials=1",
+            "study.checkpoints=[1]", "study.fresh_rollouts=2", "study.reference_rollouts=1",
+            "sim.duration=0.5", "sim.startup=0.1", "sim.settle=0.05"]
+    done = run("reproduce.py", "stages=[adapt]",
+               "adapt_study=[" + ",".join(f"'{o}'" for o in tiny) + "]",
+               f"hydra.run.dir={tmp_path}")
+    assert done.returncode == 0, done.stderr[-2000:]
+    state = json.loads((tmp_path / "adapt" / "checkpoint.json").read_text())
+    assert sorted(state["records"]) == ["normal_LM_missing|ite|0",
+                                        "normal_LM_missing|pre_damage|0"]
+    report = (tmp_path / "report.md").read_text()
+    summary = (tmp_path / "adapt" / "readme.md").read_text().strip()
+    assert "## Adaptation to damage" in report and summary in report

@@ -20,6 +20,10 @@ cache: ${hydra:runtime.cwd}/checkpoints/experiment_ga_cache.json
 # on every held-out context: what choosing among the library's gaits can reach, into
 # library_ceiling/).
 stages: [paper, heights, beyond, ceiling]
+# The stage "adapt" (not among the default stages: its committed run took about 2.5 hours on 2
+# cores) runs the adaptation study of dcgait/conf/adapt_study.yaml into adapt/, with these
+# overrides of that config, e.g. 'adapt_study=[study.runs=1,"study.conditions=[LM_missing]"]'.
+adapt_study: []
 # the libraries the expanded model learns from besides the paper's (conf/train_expanded.yaml)
 expanded_library_files:
   - ${data:library_expanded.json}

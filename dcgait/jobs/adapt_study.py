@@ -42,6 +42,12 @@ def ceilings(paths) -> dict[str, float]:
 @hydra.main(config_path="../conf", config_name="adapt_study", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
+    run_study(cfg)
+
+
+def run_study(cfg: DictConfig) -> Path:
+    """The study of an ``adapt_study`` config (run, or its report rewritten with
+    ``report_only``) into ``cfg.out``; also ``dcgait reproduce stages=[adapt]``'s."""
     config = AdaptStudyConfig.from_dict(OmegaConf.to_container(cfg.study, resolve=True))
     repertoires = {r: Path(cfg.repertoires[r]) for r in config.robots
                    if r in cfg.repertoires}
@@ -72,6 +78,7 @@ def main(cfg: DictConfig) -> None:
             study.run(after_cell=study.write)
         study.write()
     log.info(f"wrote {out}/report.md, rollouts.csv, adapt.png, provenance.json")
+    return out
 
 
 if __name__ == "__main__":

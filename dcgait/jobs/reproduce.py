@@ -6,6 +6,7 @@
     dcgait reproduce stages=[ceiling]     # what choosing library gaits can reach,
                                                      # and the transfer ranker
     dcgait reproduce experiment=quick beyond=quick   # a smoke run of all
+    dcgait reproduce stages=[adapt]       # the adaptation study (dcgait adapt-study)
 
 Writes into the Hydra run directory: ``rollouts.csv`` (every rollout), ``fig5_normal.png`` /
 ``fig6_tall.png``, ``anova_<robot>.txt``, ``efficiency.png`` and ``efficiency.csv``,
@@ -15,9 +16,9 @@ the same Figs. 5-6 files and a ``report.md`` in ``missing_heights/``; for the ``
 ``beyond_unseen.png``, ``beyond_damaged.png``, ``beyond_efficiency.png``; for the ``ceiling``
 stage ``ceiling_rollouts.csv``, ``ceiling_tests.csv``, the cross-evaluation
 ``transfer_rollouts.csv``, the transfer ranker's ``transfer_held_out_<kind>s.csv`` and
-``transfer_tests.csv``, and a ``report.md`` in ``library_ceiling/``; and
-``provenance.json`` and ``report.md``, which sets each of the paper's claims beside what was
-measured.
+``transfer_tests.csv``, and a ``report.md`` in ``library_ceiling/``; for the ``adapt`` stage the adaptation study's files in ``adapt/``
+(:mod:`dcgait.studies.adapt`); and ``provenance.json`` and ``report.md``, which sets each of
+the paper's claims beside what was measured.
 """
 
 from __future__ import annotations
@@ -34,15 +35,16 @@ from omegaconf import DictConfig, OmegaConf
 from dcgait._io import atomic_write_text
 from dcgait.factor_graph import load_checkpoint
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
+from dcgait.jobs.adapt_study import run_study as run_adapt_study
 from dcgait.library import BehaviorLibrary, load_libraries
 from dcgait.provenance import file_sha256, provenance
-from dcgait.registry import EXPANDED_MODEL, expanded_model
+from dcgait.registry import EXPANDED_MODEL, compose, expanded_model
 from dcgait.studies.beyond import BeyondConfig, BeyondStudy
 from dcgait.studies.claims import refresh
 from dcgait.studies.paper import ExperimentConfig, PaperStudy
 from dcgait.studies.stages import EFFECTS, run_beyond, run_ceiling, run_paper
 
-STAGES = ("paper", "heights", "beyond", "ceiling")
+STAGES = ("paper", "heights", "beyond", "ceiling", "adapt")
 log = logging.getLogger("dcgait.reproduce")
 
 
@@ -116,6 +118,14 @@ def main(cfg: DictConfig) -> None:
             sections += run_beyond(beyond, beyond_config, out,
                                      Path(cfg.cache).with_name("beyond_cells.json"), key)
 
+    if "adapt" in stages:
+        # its own job's config and evaluator (one core), so its checkpoint and report are
+        # those of dcgait adapt-study; its summary joins this report
+        adapt = run_adapt_study(OmegaConf.create(compose(
+            "adapt_study", [*cfg.adapt_study, f"out={out / 'adapt'}"])))
+        sections += ["## Adaptation to damage", "", "<!-- claims:adapt -->",
+                     "<!-- /claims:adapt -->", "",
+                     f"Every cell, arm and goal: `{adapt.name}/report.md`.", ""]
     report = "\n".join(["# Reproduction of the paper's experiments, and beyond", "",
                         *sections, *EFFECTS]) + "\n"
     atomic_write_text(out / "report.md", report)
