@@ -16,9 +16,10 @@ the same Figs. 5-6 files and a ``report.md`` in ``missing_heights/``; for the ``
 ``beyond_unseen.png``, ``beyond_damaged.png``, ``beyond_efficiency.png``; for the ``ceiling``
 stage ``ceiling_rollouts.csv``, ``ceiling_tests.csv``, the cross-evaluation
 ``transfer_rollouts.csv``, the transfer ranker's ``transfer_held_out_<kind>s.csv`` and
-``transfer_tests.csv``, and a ``report.md`` in ``library_ceiling/``; for the ``adapt`` stage the adaptation study's files in ``adapt/``
-(:mod:`dcgait.studies.adapt`); and ``provenance.json`` and ``report.md``, which sets each of
-the paper's claims beside what was measured.
+``transfer_tests.csv``, and a ``report.md`` in ``library_ceiling/``; for the ``adapt`` stage
+the adaptation study's files in ``adapt/`` (:mod:`dcgait.studies.adapt`); and
+``provenance.json`` and ``report.md``, which sets each of the paper's claims beside what was
+measured.
 """
 
 from __future__ import annotations
