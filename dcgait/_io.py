@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import csv
+import io
 import os
 import tempfile
 from collections.abc import Callable
@@ -38,3 +40,14 @@ def atomic_write_bytes(path: Path | str, data: bytes) -> Path:
 def atomic_write_text(path: Path | str, text: str) -> Path:
     """:func:`atomic_write` of ``text`` (UTF-8)."""
     return atomic_write_bytes(path, text.encode())
+
+
+def atomic_write_csv(path: Path | str, rows: list[dict]) -> Path:
+    """:func:`atomic_write_text` of ``rows`` as CSV (the csv module's dialect): a column for
+    every key of any row, in order of first appearance; a row without a key leaves it empty."""
+    text = io.StringIO(newline="")
+    writer = csv.DictWriter(text, fieldnames=list(dict.fromkeys(k for r in rows for k in r)),
+                            restval="")
+    writer.writeheader()
+    writer.writerows(rows)
+    return atomic_write_text(path, text.getvalue())

@@ -157,14 +157,19 @@ def stale(path, expect_shipped: bool) -> str | None:
         return "it is unreadable"
     if not isinstance(recorded, dict):
         return "it records no library digests"
+    if expect_shipped:
+        # by content, not path: a model cached by another clone of the same data (even one
+        # deleted since) still holds; a shipped library edited since is one it did not learn
+        shipped = {p.name: file_sha256(p)
+                   for p in (DEFAULT_LIBRARY, EXPANDED_LIBRARY, ADAPTED_LIBRARY)}
+        learned = set(recorded.values())
+        missing = sorted(name for name, digest in shipped.items() if digest not in learned)
+        if missing:
+            return f"it did not learn from {missing}"
+        if learned - set(shipped.values()):
+            return "it learned from other libraries too"
+        return None
     for name, digest in recorded.items():
         if not Path(name).is_file() or file_sha256(name) != digest:
             return f"{Path(name).name} changed"
-    if expect_shipped:
-        # by content, not path: a model cached by another clone of the same data still holds
-        learned = set(recorded.values())
-        missing = [p.name for p in (DEFAULT_LIBRARY, EXPANDED_LIBRARY, ADAPTED_LIBRARY)
-                   if file_sha256(p) not in learned]
-        if missing:
-            return f"it did not learn from {sorted(missing)}"
     return None

@@ -19,7 +19,6 @@ and its CI; and the across-cells row), ``report.md`` and ``provenance.json``.
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 import statistics
@@ -31,6 +30,7 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 from scipy.stats import bootstrap, wilcoxon
 
+from dcgait._io import atomic_write_csv as write_csv
 from dcgait._io import atomic_write_text
 from dcgait.inference import ProposalPlan, judge, propose
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
@@ -101,15 +101,6 @@ def mde(sd: float, n: int) -> float:
     if n < 2 or not sd > 0:
         return float("inf")
     return sd * float(TTestPower().solve_power(nobs=n, alpha=0.05, power=0.8))
-
-
-def write_csv(path: Path, rows: list[dict]) -> None:
-    """``rows`` as CSV; a column for every key of any row, in order of appearance."""
-    with path.open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in rows for k in r)),
-                                restval="")
-        writer.writeheader()
-        writer.writerows(rows)
 
 
 def report(cfg: DictConfig, plan: ProposalPlan, cells: list[dict], across: dict,

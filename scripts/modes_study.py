@@ -40,7 +40,7 @@ import hydra
 import torch
 from omegaconf import DictConfig, OmegaConf
 
-from dcgait._io import atomic_write_text
+from dcgait._io import atomic_write_csv, atomic_write_text
 from dcgait.baselines import context_key, retrieve, split_contexts
 from dcgait.factor_graph import FactorGraph, load_checkpoint
 from dcgait.gait_modes import ModesConfig, fit_modes
@@ -277,11 +277,7 @@ def main(cfg: DictConfig) -> None:
         robot_rows = leave_one_robot_out(library, spec, designs[chosen], train_cfg, roll, seeds)
     record["fit"] = fit_check(library, spec, designs[chosen], train_cfg)
     rows = validation + test + sample_rows + robot_rows
-    with (out / "rollouts.csv").open("w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in rows for k in r)),
-                                restval="")
-        writer.writeheader()
-        writer.writerows(rows)
+    atomic_write_csv(out / "rollouts.csv", rows)
     atomic_write_text(out / "provenance.json", json.dumps(record, indent=1) + "\n")
     write_report(cfg, out)
 

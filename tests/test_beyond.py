@@ -159,13 +159,18 @@ def test_a_cached_model_of_another_clone_of_the_same_libraries_is_not_stale(tmp_
     for library in (DEFAULT_LIBRARY, EXPANDED_LIBRARY, ADAPTED_LIBRARY):
         copies.append(clone / library.name)
         copies[-1].write_bytes(library.read_bytes())
+    digests = {str(c): file_sha256(c) for c in copies}
     cached = tmp_path / "model_expanded.pt"
-    torch.save({"provenance": {"library_sha256": {str(c): file_sha256(c) for c in copies}}},
-               cached)
+    torch.save({"provenance": {"library_sha256": digests}}, cached)
     assert stale(cached, expect_shipped=True) is None
-    torch.save({"provenance": {"library_sha256": {str(c): file_sha256(c)
-                                                  for c in copies[:2]}}}, cached)
+    for copy in copies:  # the other clone deleted: the same content is still learned
+        copy.unlink()
+    assert stale(cached, expect_shipped=True) is None
+    torch.save({"provenance": {"library_sha256": dict(list(digests.items())[:2])}}, cached)
     assert stale(cached, expect_shipped=True) == f"it did not learn from ['{copies[2].name}']"
+    torch.save({"provenance": {"library_sha256": {**digests, "other.json": "0" * 64}}}, cached)
+    assert stale(cached, expect_shipped=True) == "it learned from other libraries too"
+
 
 def test_infer_with_a_failed_joint(expanded, tmp_path):
     out = run("infer.py", f"checkpoint={expanded / 'expanded.pt'}", "search.rollouts=1",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import pytest
 
 from dcgait._checks import is_int
-from dcgait._io import atomic_write, atomic_write_text
+from dcgait._io import atomic_write, atomic_write_csv, atomic_write_text
 
 
 def test_an_atomic_write_replaces_the_whole_file_and_leaves_no_temporary(tmp_path):
@@ -27,6 +27,12 @@ def test_a_failed_write_keeps_the_previous_file(tmp_path):
         atomic_write(path, half_then_fail)
     assert path.read_text() == "good" and [p.name for p in tmp_path.iterdir()] == ["model.pt"]
 
+
+
+def test_a_csv_has_a_column_for_every_key_of_any_row_in_order_of_appearance(tmp_path):
+    path = atomic_write_csv(tmp_path / "rows.csv", [{"a": 1, "b": 2.5}, {"a": 3, "c": "x"}])
+    assert path.read_bytes() == b"a,b,c\r\n1,2.5,\r\n3,,x\r\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["rows.csv"]
 
 @pytest.mark.parametrize(("value", "expected"), [
     (3, True), (0, True), (-2, True), (True, False), (False, False), (3.0, False), ("3", False),

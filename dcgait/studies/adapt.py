@@ -39,7 +39,6 @@ written atomically to ``checkpoint.json`` as it completes; a stopped run repeats
 
 from __future__ import annotations
 
-import csv
 import hashlib
 import json
 import math
@@ -52,7 +51,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .._io import atomic_write_text
+from .._io import atomic_write_csv, atomic_write_text
 from ..adapt import (
     Adaptation,
     DamagePrior,
@@ -512,13 +511,7 @@ class AdaptStudy:
         rows = self.rows()
         path = self.out / "rollouts.csv"
         if rows:
-            import io
-
-            buffer = io.StringIO()
-            writer = csv.DictWriter(buffer, fieldnames=list(rows[0]))
-            writer.writeheader()
-            writer.writerows(rows)
-            atomic_write_text(path, buffer.getvalue())
+            atomic_write_csv(path, rows)
         summary = write_report(self, rows)
         atomic_write_text(self.out / "provenance.json", json.dumps(
             {**self.provenance, "study_seconds": self.state["seconds"],

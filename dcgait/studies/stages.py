@@ -13,14 +13,13 @@ Each returns its section of the job's report as markdown lines.
 
 from __future__ import annotations
 
-import csv
-import io
 import logging
 from pathlib import Path
 
 import torch
 from tqdm import tqdm
 
+from .._io import atomic_write_csv as write_csv
 from .._io import atomic_write_text
 from ..baselines import context_key, split_contexts
 from ..library import BehaviorLibrary
@@ -45,20 +44,12 @@ from .reports import held_out_report, transfer_report
 from .reports import report as paper_report
 from .stats import anova, median_of, paired_tests, summarize
 
-__all__ = ["EFFECTS", "context_splits", "run_beyond", "run_ceiling", "run_paper", "write_csv"]
+__all__ = ["EFFECTS", "context_splits", "run_beyond", "run_ceiling", "run_paper"]
 
 #: where each report's effects section goes: filled from the run's rollouts at the end
 #: (:func:`dcgait.studies.claims.refresh`), as ``scripts/results_tables.py --write`` does
 EFFECTS = ["<!-- claims:effects -->", "<!-- /claims:effects -->", ""]
 log = logging.getLogger("dcgait.reproduce")
-
-
-def write_csv(path: Path, rows: list[dict]) -> None:
-    text = io.StringIO(newline="")
-    writer = csv.DictWriter(text, fieldnames=list(rows[0]))
-    writer.writeheader()
-    writer.writerows(rows)
-    atomic_write_text(path, text.getvalue())
 
 
 def context_splits(library: BehaviorLibrary, config: ExperimentConfig) -> dict[tuple, str]:
