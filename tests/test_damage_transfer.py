@@ -40,3 +40,6 @@ def test_the_report_holds_each_condition_out_with_its_mirror(tmp_path):
     # LM held out with RM: the LF gait (mean 0.2 on RF) against the RF gait (0.3 on LF)
     assert "| LM_missing | 0.60 | -1.00 (RF_missing) | 0.00 | 0.00 |" in report
     assert report.count("Single legs, median fraction of the intact reference") == 2
+    # first - own per condition: -0.3, -1.6, -1.2, -0.8, all below 0
+    assert ("The first transferred gait loses to the gait learned for the damage itself, "
+            "across the 4 conditions: -0.975 [") in report
