@@ -9,7 +9,7 @@ its cells out, a prior learned offline from the other conditions can offer their
 report says what the best of them, and the one a prior would pick first (the highest mean
 over the other conditions), earns there, beside the gait learned for the condition itself.
 
-    python scripts/damage_transfer.py                        # ~25 min on 2 cores, resumable
+    python scripts/damage_transfer.py                        # ~10 min on 2 free cores, resumable
     python scripts/damage_transfer.py --report-only
 
 Writes ``results/damage_transfer/`` (``state.json``: every gait and rollout median,
