@@ -25,6 +25,10 @@ JOBS = {
     "adapt-study": ("adapt_study", "adapt_study", "every adaptation arm on the damage set, "
                                                   "judged on fresh rollouts (resumable); "
                                                   "about an hour"),
+    "adapt-transfer": ("adapt_study", "adapt_transfer", "every adaptation arm on robots "
+                                                        "and heights no library holds, "
+                                                        "against the GA from scratch "
+                                                        "(resumable); hours"),
     "train": ("train", "train", "train the factor graph on a library (model.pt, TensorBoard); "
                                 "seconds"),
     "export": ("export", "export", "TorchScript and torch.export artifacts for the robot; "
@@ -163,7 +167,9 @@ def main(argv: list[str] | None = None) -> int:
         if problem:
             print(f"error: dcgait {job}: {problem}", file=sys.stderr)
             return 2
-    sys.argv = [f"dcgait {job}", *rest]
+    # a job whose config is not its module's default one is told which
+    named = [] if config == module else ["--config-name", config]
+    sys.argv = [f"dcgait {job}", *named, *rest]
     try:
         runpy.run_module(f"dcgait.jobs.{module}", run_name="__main__", alter_sys=True)
     except SystemExit as done:

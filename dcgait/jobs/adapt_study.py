@@ -4,6 +4,9 @@ budget; judged on fresh rollouts (:mod:`dcgait.studies.adapt`).
     dcgait adapt-study                                   # dcgait/conf/adapt_study.yaml
     dcgait adapt-study study.runs=1 'study.conditions=[LM_missing]' out=/tmp/a
     dcgait adapt-study report_only=true                  # rewrite the report
+    dcgait adapt-study --config-name adapt_transfer      # unseen robots and new heights
+    dcgait adapt-study part=1/2 out=/tmp/b               # every second cell, in parallel;
+    dcgait adapt-study 'merge=[/tmp/b]' report_only=true # then join /tmp/b's work
 
 Resumable: the same command continues from ``out/checkpoint.json``.
 """
@@ -23,6 +26,7 @@ from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config
 from dcgait.library import load_libraries
 from dcgait.provenance import file_sha256, provenance
 from dcgait.studies.adapt import AdaptStudy, AdaptStudyConfig
+from dcgait.studies.adapt_transfer import TransferStudy, TransferStudyConfig
 
 log = logging.getLogger("dcgait.adapt_study")
 
@@ -48,7 +52,10 @@ def main(cfg: DictConfig) -> None:
 def run_study(cfg: DictConfig) -> Path:
     """The study of an ``adapt_study`` config (run, or its report rewritten with
     ``report_only``) into ``cfg.out``; also ``dcgait reproduce stages=[adapt]``'s."""
-    config = AdaptStudyConfig.from_dict(OmegaConf.to_container(cfg.study, resolve=True))
+    transfer = cfg.get("cells", "damage") == "transfer"
+    config = (TransferStudyConfig if transfer else AdaptStudyConfig).from_dict(
+        OmegaConf.to_container(cfg.study, resolve=True))
+    part = _part(cfg.get("part"))
     repertoires = {r: Path(cfg.repertoires[r]) for r in config.robots
                    if r in cfg.repertoires}
     missing = [r for r in config.robots if r not in repertoires or not repertoires[r].is_file()]
@@ -70,15 +77,31 @@ def run_study(cfg: DictConfig) -> Path:
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     with evaluator(cfg, sim) as ev:
-        study = AdaptStudy(config, ev, libraries, maps,
-                           FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True)),
-                           out, record, log.info, cfg.behavior, damage)
-        study.ceilings = ceilings(cfg.ceilings)
+        study = (TransferStudy if transfer else AdaptStudy)(
+            config, ev, libraries, maps,
+            FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True)),
+            out, record, log.info, cfg.behavior, damage)
+        study.ceilings = ceilings(cfg.get("ceilings"))
+        for other in cfg.get("merge") or []:
+            log.info(f"merged {study.absorb(Path(other) / 'checkpoint.json')} records of {other}")
         if not cfg.report_only:
-            study.run(after_cell=study.write)
+            study.run(after_cell=study.write, part=part)
         study.write()
     log.info(f"wrote {out}/report.md, rollouts.csv, adapt.png, provenance.json")
     return out
+
+
+def _part(text) -> tuple[int, int]:
+    """``"i/n"`` (this process runs the cells of index i modulo n) or none: all cells."""
+    if text in (None, ""):
+        return 0, 1
+    try:
+        i, n = (int(v) for v in str(text).split("/"))
+    except ValueError:
+        i, n = -1, 0
+    if not 0 <= i < n:
+        raise ValueError(f"part={text!r}: need i/n with 0 <= i < n, e.g. part=0/2")
+    return i, n
 
 
 if __name__ == "__main__":

@@ -45,7 +45,7 @@ import math
 import statistics
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -65,6 +65,7 @@ from ..adapt import (
     library_observations,
     mirror_condition,
 )
+from ..adapt.priors import normalize_params
 from ..robot import Morphology, damage_set
 from ..sim import Terrain
 from ._trials import CMASearch, RandomSearch, TrialLog
@@ -101,6 +102,7 @@ class Cell:
     robot: Morphology
     split: str  # validation | test
     kind: str
+    height: float = 0.0  # the obstacle height of the cell's terrain (metres)
 
 
 class AdaptStudy:
@@ -207,19 +209,25 @@ class AdaptStudy:
     def fresh_seeds(self) -> list[int]:
         return [self.c.seed + FRESH_SEEDS + i for i in range(self.c.fresh_rollouts)]
 
-    def _evaluate(self, robot: Morphology, params: torch.Tensor, seeds: list[int]):
-        self.rollouts += len(seeds)
-        return self.ev.evaluate(robot, self.world, params, seeds)
+    def terrain(self, cell: Cell) -> Terrain:
+        """The terrain of ``cell``: the study's, at the cell's obstacle height."""
+        return replace(self.world, obstacle_height=cell.height) if cell.height else self.world
 
-    def judge(self, where: str, robot: Morphology, params: torch.Tensor) -> str:
-        """Judge ``params`` on the fresh seeds in ``where`` (a cell's name), cached; its
-        key."""
+    def _evaluate(self, robot: Morphology, params: torch.Tensor, seeds: list[int],
+                  world: Terrain | None = None):
+        self.rollouts += len(seeds)
+        return self.ev.evaluate(robot, world or self.world, params, seeds)
+
+    def judge(self, where: str, robot: Morphology, params: torch.Tensor,
+              world: Terrain | None = None) -> str:
+        """Judge ``params`` on the fresh seeds in ``where`` (a cell's name) on ``world``
+        (default: flat), cached; its key."""
         key = gait_key(params)
         self.state["gaits"].setdefault(key, params.tolist())
         slot = f"{where}|{key}"
         if slot not in self.state["judged"]:
             seeds = self.fresh_seeds()
-            results = self._evaluate(robot, params.expand(len(seeds), -1), seeds)
+            results = self._evaluate(robot, params.expand(len(seeds), -1), seeds, world)
             self.state["judged"][slot] = {"reward": [r.reward for r in results],
                                           "y_dist": [r.y_dist for r in results]}
         return key
@@ -255,13 +263,28 @@ class AdaptStudy:
                  + f"), fresh median {ref['fresh_median']:.3f}")
         return ref
 
+    def start_gait(self, cell: Cell) -> tuple[torch.Tensor, str]:
+        """The gait the robot walks with before any trial, and its label: the intact
+        robot's reference gait (what CMA-ES starts from and ``pre_damage`` keeps)."""
+        key = self.state["references"][cell.preset]["gait"]
+        return torch.tensor(self.state["gaits"][key], dtype=torch.float64), "pre-damage gait"
+
+    def _prepare_study(self) -> None:
+        """Every preset's intact reference, before any arm runs."""
+        for preset in dict.fromkeys(c.preset for c in self.cells):
+            self.reference(preset)
+
+    def prepare(self, cell: Cell) -> None:
+        """What a cell needs before its first arm runs (here: nothing; every reference is
+        made first)."""
+
     # -- arms ---------------------------------------------------------------------------
 
     def _learned_model(self, preset: str) -> KernelRewardModel:
         if preset not in self._models:
             gait_map = self.maps[preset]
             params, contexts, rewards = library_observations(self.libraries)
-            intact = next(c.robot.intact for c in self.cells if c.preset == preset)
+            intact = Morphology.preset(preset)
             ctx = context_vector(intact, 0.0).expand(len(gait_map), -1)
             self._models[preset] = KernelRewardModel.fit(
                 torch.cat([params, gait_map.params]), torch.cat([contexts, ctx]),
@@ -285,14 +308,23 @@ class AdaptStudy:
         if name == "damage":
             return self._damage_prior(cell)
         if name == "retrieval":
-            return RetrievalPrior.from_library(self.libraries, self.spec, cell.robot, 0.0,
-                                               self.c.retrieved, self.behavior)
+            return RetrievalPrior.from_library(self.libraries, self.spec, cell.robot,
+                                               cell.height, self.c.retrieved, self.behavior)
+        context = context_vector(cell.robot, cell.height)
         if name == "ite":
             prior = ITEPrior(gait_map.params, gait_map.descriptors, gait_map.rewards)
+        elif name == "learned_pool":
+            near = RetrievalPrior.from_library(self.libraries, self.spec, cell.robot,
+                                               cell.height, self.c.retrieved,
+                                               self.behavior).candidates()
+            params = torch.cat([gait_map.params.to(torch.float64), near.params])
+            prior = LearnedPrior(params, normalize_params(params),
+                                 self._learned_model(cell.preset), context,
+                                 list(gait_map.labels) + list(near.labels), lengthscale=1.0)
         else:
             prior = LearnedPrior(gait_map.params, gait_map.descriptors,
-                                 self._learned_model(cell.preset),
-                                 context_vector(cell.robot, 0.0), list(gait_map.labels))
+                                 self._learned_model(cell.preset), context,
+                                 list(gait_map.labels))
         if unload and any(cell.robot.missing_legs):
             prior = UnloadedPrior(prior, gait_map.descriptors, cell.robot.missing_legs, unload)
         return prior
@@ -326,12 +358,12 @@ class AdaptStudy:
         """One run of ``arm`` in ``cell``: its trials and, per checkpoint, the recommended
         gait's key (judged) and the trials it had used."""
         spec, seeds = self.arm_spec(arm), self.trial_seeds(cell, arm, run, self.c.trials)
-        pre = torch.tensor(self.state["gaits"][self.state["references"][cell.preset]["gait"]],
-                           dtype=torch.float64)
+        pre, pre_label = self.start_gait(cell)
+        world = self.terrain(cell)
         log = TrialLog(self.c.checkpoints, self.c.trials, spec["rollouts"])
-        if spec["kind"] == "pre_damage":
+        if spec["kind"] in ("pre_damage", "nearest"):
             for t in self.c.checkpoints:
-                log.recommended[str(t)] = {"params": pre, "label": "pre-damage gait", "used": 0}
+                log.recommended[str(t)] = {"params": pre, "label": pre_label, "used": 0}
         elif spec["kind"] == "bo":
             self._run_bo(cell, spec, seeds, pre, log)
         else:
@@ -340,7 +372,7 @@ class AdaptStudy:
             best = (-math.inf, None, "")
             for j in range(self.c.trials):
                 params = search.ask().to(torch.float64)
-                result = self._evaluate(cell.robot, params.unsqueeze(0), [seeds[j]])[0]
+                result = self._evaluate(cell.robot, params.unsqueeze(0), [seeds[j]], world)[0]
                 search.tell(result.reward)
                 log.trials.append({"reward": result.reward, "source": spec["kind"],
                                    "label": f"{spec['kind']} {j + 1}", "rollouts": 1})
@@ -349,7 +381,7 @@ class AdaptStudy:
                 log.mark(best[1], best[2])
         out = {}
         for t, rec in log.recommended.items():
-            key = self.judge(cell.name, cell.robot, rec["params"])
+            key = self.judge(cell.name, cell.robot, rec["params"], world)
             out[t] = {"gait": key, "label": rec["label"], "used": rec["used"]}
         return {"trials": log.trials, "recommended": out}
 
@@ -372,7 +404,7 @@ class AdaptStudy:
             gait = pre if first and not log.trials else loop.ask()
             params = gait if isinstance(gait, torch.Tensor) else gait.params
             at = log.used
-            rs = self.ev.evaluate_descriptors(cell.robot, self.world,
+            rs = self.ev.evaluate_descriptors(cell.robot, self.terrain(cell),
                                               params.expand(r, -1), seeds[at:at + r])
             self.rollouts += r
             reward = float(rs[0].mean())
@@ -391,6 +423,7 @@ class AdaptStudy:
         if self.state["records"].get(slot, {}).get("spec", spec) != spec:
             del self.state["records"][slot]  # its arm runs otherwise now (retrieval: the BO)
         if slot not in self.state["records"]:
+            self.prepare(cell)
             started = time.monotonic()
             before = self.rollouts
             record = self.run_arm(cell, arm, run)
@@ -449,9 +482,12 @@ class AdaptStudy:
             return f"design:{self.state['choice']['design']}"
         return arm
 
-    def run(self, after_cell: Callable[[], None] | None = None) -> dict:
+    def run(self, after_cell: Callable[[], None] | None = None,
+            part: tuple[int, int] = (0, 1)) -> dict:
         """Run what is not yet done (references, validation, every arm in every cell, in
-        cell order); ``after_cell`` is called after each cell (e.g. to rewrite the report)."""
+        cell order); ``after_cell`` is called after each cell (e.g. to rewrite the report).
+        ``part=(i, n)`` runs only the cells whose index is ``i`` modulo ``n``: ``n``
+        processes, each with its own ``out``, share the cells (:meth:`absorb` joins them)."""
         # what this invocation ran with (data files' digests, code): report_only rewrites
         # provenance.json later, and the files may change by then
         self.state.setdefault("invocations", []).append(
@@ -460,11 +496,12 @@ class AdaptStudy:
                "maps": {p: {"elites": len(m), "best": float(m.rewards.max())}
                         for p, m in self.maps.items()}})
         self._save()
-        for preset in dict.fromkeys(c.preset for c in self.cells):
-            self.reference(preset)
+        self._prepare_study()
         if "dcgait" in self.c.arms or "retrieval" in self.c.arms:
             self.choose_design()
         for cell in self.cells:
+            if cell.index % part[1] != part[0]:
+                continue
             for arm in self.c.arms:
                 for run in range(self.c.runs):
                     self._record(cell, self.record_arm(arm), run)
@@ -472,21 +509,32 @@ class AdaptStudy:
                 after_cell()
         return self.state
 
+    def absorb(self, path: Path | str) -> int:
+        """Join the work of another run of this configuration (its ``checkpoint.json``, e.g.
+        a ``part`` run in parallel) into this one's; the number of records taken."""
+        other = json.loads(Path(path).read_text())
+        if other.get("config") != self.state["config"]:
+            raise ValueError(f"merge: {path} was written by another configuration")
+        if other.get("choice") and self.state["choice"] and \
+                other["choice"]["design"] != self.state["choice"]["design"]:
+            raise ValueError(f"merge: {path} chose another design")
+        taken = sum(k not in self.state["records"] for k in other["records"])
+        for key in ("references", "gaits", "judged", "records"):
+            self.state[key] = {**other[key], **self.state[key]}
+        self.state["choice"] = self.state["choice"] or other.get("choice")
+        # the other run's study time, once however often it is absorbed
+        self.state.setdefault("absorbed", {})[Path(path).resolve().parent.name] = \
+            other["seconds"]
+        self._save()
+        return taken
+
     # -- rows ---------------------------------------------------------------------------
 
     def rows(self) -> list[dict]:
         """Every fresh rollout of every judged recommendation, in the studies' row shape
         (``method, robot, height, phase, chosen, seed, reward``) with the run and trials."""
         seeds = self.fresh_seeds()
-        rows = []
-        for preset, ref in self.state["references"].items():
-            j = self.state["judged"][f"{preset}_intact|{ref['gait']}"]
-            for s, r, y in zip(seeds, j["reward"], j["y_dist"]):
-                rows.append({"method": "intact_reference", "robot": f"{preset}_intact",
-                             "preset": preset, "condition": "intact", "kind": "intact",
-                             "split": "", "height": 0.0, "phase": "fresh", "chosen": True,
-                             "run": 0, "trials": 0, "used": 0, "gait": ref["gait"],
-                             "label": ref["label"], "seed": s, "reward": r, "y_dist": y})
+        rows = self._reference_rows(seeds)
         for cell in self.cells:
             arms = list(self.c.arms) + ([f"design:{d}" for d in self.c.designs]
                                         if cell.split == "validation" else [])
@@ -498,21 +546,38 @@ class AdaptStudy:
                             rows.append({"method": arm, "robot": cell.name,
                                          "preset": cell.preset, "condition": cell.condition,
                                          "kind": cell.kind, "split": cell.split,
-                                         "height": 0.0, "phase": "fresh", "chosen": True,
+                                         "height": cell.height, "phase": "fresh",
+                                         "chosen": True,
                                          "run": run, "trials": int(t), "used": rec["used"],
                                          "gait": rec["gait"], "label": rec["label"],
                                          "seed": s, "reward": r, "y_dist": y})
+        return rows
+
+    def _reference_rows(self, seeds: list[int]) -> list[dict]:
+        """The fresh rollouts of every preset's intact reference."""
+        rows = []
+        for preset, ref in self.state["references"].items():
+            j = self.state["judged"][f"{preset}_intact|{ref['gait']}"]
+            for s, r, y in zip(seeds, j["reward"], j["y_dist"]):
+                rows.append({"method": "intact_reference", "robot": f"{preset}_intact",
+                             "preset": preset, "condition": "intact", "kind": "intact",
+                             "split": "", "height": 0.0, "phase": "fresh", "chosen": True,
+                             "run": 0, "trials": 0, "used": 0, "gait": ref["gait"],
+                             "label": ref["label"], "seed": s, "reward": r, "y_dist": y})
         return rows
 
     def write(self) -> dict:
         """Rows CSV, report.md, adapt.png and provenance.json in ``out``; the summary."""
         from .adapt_report import write_report
 
+        return self._write(write_report)
+
+    def _write(self, report: Callable) -> dict:
         rows = self.rows()
         path = self.out / "rollouts.csv"
         if rows:
             atomic_write_csv(path, rows)
-        summary = write_report(self, rows)
+        summary = report(self, rows)
         atomic_write_text(self.out / "provenance.json", json.dumps(
             {**self.provenance, "study_seconds": self.state["seconds"],
              "records": len(self.state["records"]),
