@@ -63,7 +63,7 @@ class TransferStudyConfig(AdaptStudyConfig):
                                                   "tibia": [0.1206, 0.24]})
     symmetries: list = field(default_factory=lambda: list(SYMMETRIES))
     new_heights: dict = field(default_factory=dict)
-    validation_robots: int = 1
+    validation_robots: int = 0
     ga: dict = field(default_factory=dict)
     ga_seed: int = 5_000
 
@@ -92,10 +92,10 @@ class TransferStudyConfig(AdaptStudyConfig):
              "need {coxa, femur, tibia: [low, high]} in metres")
         need("symmetries", isinstance(c.symmetries, list) and bool(c.symmetries)
              and set(c.symmetries) <= set(SYMMETRIES), f"need a list of {list(SYMMETRIES)}")
+        need("robots", set(c.robots) <= set(PRESETS), f"need presets of {sorted(PRESETS)}")
         need("new_heights", isinstance(c.new_heights, dict) and set(c.new_heights) <= set(
             c.robots) and all(heights_ok(v) for v in c.new_heights.values()),
              "need preset (one of robots) -> a list of obstacle heights")
-        need("robots", set(c.robots) <= set(PRESETS), f"need presets of {sorted(PRESETS)}")
         try:
             GAConfig(**c.ga)
         except (TypeError, ValueError) as e:

@@ -26,6 +26,11 @@ SHARE = 0.8
 AT = (1, 4, 8, 16)
 
 
+def _nanmedian(values) -> float:
+    kept = [v for v in values if not math.isnan(v)]
+    return float(np.median(kept)) if kept else math.nan
+
+
 class _Data:
     def __init__(self, study, rows: list[dict]) -> None:
         s = summarize(rows)
@@ -36,6 +41,7 @@ class _Data:
         self.arms = list(self.c.arms)
         self.ts = list(self.c.checkpoints)
         self.at = [t for t in AT if t in self.ts] or self.ts[-1:]
+        self.effects: dict = {}  # (kind, rival, trials) -> Effect, filled by _effects
 
     def test(self, kind: str | None = None) -> list[str]:
         return [n for n, v in self.cells.items() if v["split"] == "test" and n in self.refs
@@ -63,7 +69,42 @@ def write_transfer_report(study, rows: list[dict]) -> dict:
     if figure:
         lines += [f"![fresh median against trials]({figure.name})", ""]
     atomic_write_text(study.out / "report.md", "\n".join(lines) + "\n")
+    _readme(d, summary)
     return summary
+
+
+def _readme(d: _Data, summary: dict) -> None:
+    """``readme.md``: the README's paragraph and table, generated like the report."""
+    kind = KINDS[0]
+    members = d.test(kind)
+    if not members:
+        return
+    shown = [t for t in AT if t in d.ts]
+    lines = ["| arm | " + " | ".join(f"{t} trial{'s' if t > 1 else ''}" for t in shown)
+             + " |", "|---|" + "---|" * len(shown)]
+    for a in d.arms:
+        lines.append(f"| {a} | " + " | ".join(_fmt(_nanmedian(
+            [d.fraction(n, a, t) for n in members])) for t in shown) + " |")
+    goals = []
+    for t, goal in GOALS:
+        shares = summary["goals"].get(f"{kind}|{t}|{goal}", {})
+        if shares:
+            goals.append(f"reaching {goal:.0%} of it at {t} trial{'s' if t > 1 else ''}: "
+                         + ", ".join(f"{a} {k}/{n}" for a, (k, n) in shares.items()))
+    versus = [f"at {t} trial{'s' if t > 1 else ''} {e.text()} ({e.verdict()})"
+              for t in shown if (e := d.effects.get((kind, "retrieval", t)))]
+    robots = len({n.rsplit("_h", 1)[0] for n in members})
+    paragraph = (
+        f"**Adaptation to unseen robots** (`results/adapt_transfer/`, `dcgait "
+        f"adapt-transfer`): {len(members)} test cells ({robots} robots no library holds × "
+        f"obstacle heights {', '.join(map(str, d.c.heights))} m), {d.c.runs} runs per arm, "
+        f"every recommendation judged on {d.c.fresh_rollouts} fresh rollouts; the reference "
+        f"is the GA from scratch on each cell with the library's budget. "
+        + (f"Cells {'; '.join(goals)}. " if goals else "")
+        + "dcgait against retrieval with the same BO, across the cells, "
+        + "; ".join(versus) + ". The table: each arm's median fraction of the GA reference "
+        f"over the cells (cells whose reference is under {MIN_REFERENCE} left out).")
+    atomic_write_text(d.study.out / "readme.md", paragraph + "\n\n" + "\n".join(lines) + "\n")
 
 
 def _design(d: _Data) -> list[str]:
@@ -128,8 +169,7 @@ def _cells(d: _Data) -> list[str]:
             if members:
                 lines.append(f"| **median, test {kind} ({len(members)})** | | | "
                              f"{np.median([d.refs[n] for n in members]):.3f} | " + " | ".join(
-                                 _fmt(float(np.nanmedian([d.fraction(n, a, t)
-                                                          for n in members])))
+                                 _fmt(_nanmedian([d.fraction(n, a, t) for n in members]))
                                  for a in d.arms) + " |")
         lines.append("")
     return lines
@@ -181,6 +221,7 @@ def _effects(d: _Data, summary: dict) -> list[str]:
                     continue
                 e = effect(diffs, RESAMPLES)
                 summary["effects"][f"{kind}|{rival}|{t}"] = e.to_dict()
+                d.effects[(kind, rival, t)] = e
                 lines.append(f"| {kind} ({len(diffs)}) | {rival} | {t} | {e.text()} | "
                              f"{e.higher} / {e.lower} | {e.p:.3f} | dcgait {e.verdict()} "
                              f"{rival} |")

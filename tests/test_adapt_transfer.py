@@ -1,0 +1,134 @@
+"""The adaptation study on unseen robots and new heights end to end on real PyBullet rollouts
+(tiny): its cells, its GA reference, parts run apart and joined, its one-line errors."""
+
+from __future__ import annotations
+
+import csv
+import json
+import subprocess
+import sys
+
+import pytest
+import torch
+import yaml
+
+from dcgait.adapt import GaitMap
+from dcgait.cli import CONF
+from dcgait.evaluators import make_evaluator
+from dcgait.features import FeatureSpec
+from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary
+from dcgait.sim import SimConfig
+from dcgait.studies.adapt_transfer import TransferStudy, TransferStudyConfig
+
+TINY_GA = {"population": 4, "generations": 1, "offspring": 2, "rollouts": 1, "reevaluate": 1,
+           "reselect": 1, "reselect_rollouts": 1}
+TINY = {"robots": ["normal"], "unseen_robots": 1, "heights": [0.0, 0.02],
+        "new_heights": {"normal": [0.015]}, "arms": ["dcgait", "nearest"],
+        "designs": {"learned": {"prior": "learned", "rollouts": 1}}, "runs": 1, "trials": 2,
+        "checkpoints": [1, 2], "fresh_rollouts": 2, "ga": TINY_GA, "retrieved": 2}
+
+
+@pytest.fixture(scope="module")
+def inputs():
+    library = BehaviorLibrary.load(DEFAULT_LIBRARY)
+    params = torch.stack([ex.params_tensor() for ex in library][:6]).to(torch.float64)
+    g = torch.Generator().manual_seed(0)
+    gait_map = GaitMap(params, torch.rand(6, 6, generator=g, dtype=torch.float64),
+                       torch.linspace(0.1, 0.6, 6, dtype=torch.float64))
+    spec = FeatureSpec(yaml.safe_load((CONF / "features" / "expanded.yaml").read_text()))
+    return library, {"normal": gait_map}, spec
+
+
+def evaluator():
+    return make_evaluator("serial", SimConfig(duration=0.5, startup=0.1, settle=0.05))
+
+
+def study(out, inputs, **changes):
+    library, maps, spec = inputs
+    return TransferStudy(TransferStudyConfig.from_dict({**TINY, **changes}), evaluator(),
+                         library, maps, spec, out, {"test": True}, log=lambda line: None)
+
+
+def test_cells_are_robots_no_library_holds_and_presets_at_new_heights(tmp_path, inputs):
+    s = study(tmp_path, inputs)
+    assert [(c.name, c.kind, c.height) for c in s.cells] == [
+        ("u00_h0.000", "unseen robot", 0.0), ("u00_h0.020", "unseen robot", 0.02),
+        ("normal_h0.015", "new height", 0.015)]
+    held = {tuple(ex.morphology.lengths().flatten().tolist()) for ex in inputs[0]}
+    assert tuple(s.cells[0].robot.lengths().flatten().tolist()) not in held
+    assert s.terrain(s.cells[1]).obstacle_height == 0.02
+    # the same seed draws the same robots; another seed others
+    again = study(tmp_path / "again", inputs).cells[0].robot
+    other = study(tmp_path / "other", inputs, unseen_seed=8).cells[0].robot
+    assert torch.equal(again.lengths(), s.cells[0].robot.lengths())
+    assert not torch.equal(other.lengths(), s.cells[0].robot.lengths())
+    # a preset at a height its library holds is not unseen
+    with pytest.raises(ValueError, match="normal_h0.010 is in a library"):
+        study(tmp_path / "held", inputs, new_heights={"normal": [0.01]})
+
+
+def test_parts_run_apart_and_joined_equal_one_run(tmp_path, inputs):
+    whole = study(tmp_path / "whole", inputs)
+    whole.run()
+    whole.write()
+    a, b = study(tmp_path / "a", inputs), study(tmp_path / "b", inputs)
+    a.run(part=(0, 2))
+    b.run(part=(1, 2))
+    assert {k.split("|")[0] for k in a.state["records"]} == {"u00_h0.000", "normal_h0.015"}
+    assert a.absorb(tmp_path / "b" / "checkpoint.json") == 2
+    a.write()
+    for key in ("references", "gaits", "judged"):
+        assert a.state[key].keys() == whole.state[key].keys()
+    assert a.state["judged"] == whole.state["judged"]
+    assert {k: v["recommended"] for k, v in a.state["records"].items()} == {
+        k: v["recommended"] for k, v in whole.state["records"].items()}
+    # the reference is the GA from scratch, judged on the cells' fresh seeds
+    ref = whole.state["references"]["u00_h0.020"]
+    assert ref["label"] == "GA from scratch" and (tmp_path / "whole" / "ga").is_dir()
+    rows = list(csv.DictReader((tmp_path / "whole" / "rollouts.csv").open()))
+    assert {r["method"] for r in rows} == {"ga_reference", "dcgait", "nearest"}
+    assert {r["height"] for r in rows} == {"0.0", "0.02", "0.015"}
+    labels = {r["label"] for r in rows if r["method"] == "nearest"}
+    assert all(label.startswith("nearest library ") for label in labels)
+    report = (tmp_path / "a" / "report.md").read_text()
+    tables = report[report.index("## Per cell"):report.index("## Cost")]
+    whole_report = (tmp_path / "whole" / "report.md").read_text()
+    assert tables == whole_report[whole_report.index("## Per cell"):whole_report.index(
+        "## Cost")]
+    assert "| u00_h0.020 | test | unseen robot |" in report
+    assert "| normal_h0.015 | test | new height |" in report
+    with pytest.raises(ValueError, match="another configuration"):
+        study(tmp_path / "c", inputs, runs=2).absorb(tmp_path / "b" / "checkpoint.json")
+
+
+@pytest.mark.parametrize("change, key", [
+    ({"unseen_robots": -1}, "unseen_robots"),
+    ({"validation_robots": 2}, "validation_robots"),  # more than unseen_robots
+    ({"heights": [0.5]}, "heights"),
+    ({"ranges": {"coxa": [0.1, 0.05]}}, "ranges"),
+    ({"symmetries": ["round"]}, "symmetries"),
+    ({"new_heights": {"tall": [0.015]}}, "new_heights"),
+    ({"robots": ["giant"]}, "robots"),
+    ({"ga": {"population": 0}}, "ga"),
+])
+def test_a_bad_config_is_one_line_naming_its_key(change, key):
+    with pytest.raises(ValueError, match=rf"^adapt_study\.{key}") as error:
+        TransferStudyConfig.from_dict({**TINY, **change})
+    assert "\n" not in str(error.value)
+
+
+def test_the_job_runs_a_tiny_study_and_refuses_a_bad_part(tmp_path):
+    common = [sys.executable, "-m", "dcgait", "adapt-transfer", f"out={tmp_path}",
+              "study.unseen_robots=1", "study.heights=[0.0]", "study.runs=1",
+              "study.trials=1", "study.checkpoints=[1]", "study.fresh_rollouts=2",
+              "study.arms=[nearest]", "sim.duration=0.5", "sim.startup=0.1", "sim.settle=0.05",
+              *[f"ga.{k}={v}" for k, v in TINY_GA.items()]]
+    bad = subprocess.run(common + ["part=2/2"], capture_output=True, text=True)
+    assert bad.returncode != 0
+    assert bad.stderr.strip().splitlines()[-1].endswith(
+        "part='2/2': need i/n with 0 <= i < n, e.g. part=0/2")
+    done = subprocess.run(common, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr[-2000:]
+    state = json.loads((tmp_path / "checkpoint.json").read_text())
+    assert list(state["records"]) == ["u00_h0.000|nearest|0"]
+    assert "GA from scratch" in (tmp_path / "report.md").read_text()
