@@ -4,9 +4,9 @@ budget; judged on fresh rollouts (:mod:`dcgait.studies.adapt`).
     dcgait adapt-study                                   # dcgait/conf/adapt_study.yaml
     dcgait adapt-study study.runs=1 'study.conditions=[LM_missing]' out=/tmp/a
     dcgait adapt-study report_only=true                  # rewrite the report
-    dcgait adapt-study --config-name adapt_transfer      # unseen robots and new heights
-    dcgait adapt-study part=1/2 out=/tmp/b               # every second cell, in parallel;
-    dcgait adapt-study 'merge=[/tmp/b]' report_only=true # then join /tmp/b's work
+    dcgait adapt-transfer                                # unseen robots and new heights
+    dcgait adapt-transfer part=1/2 out=/tmp/b            # every second cell, in parallel;
+    dcgait adapt-transfer 'merge=[/tmp/b]' report_only=true  # then join /tmp/b's work
 
 Resumable: the same command continues from ``out/checkpoint.json``.
 """

@@ -315,7 +315,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     section with the cross-fitted headroom) and ``headroom`` (its table alone), ``shrunk``
     (the table of
     ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps'
-    reports), ``adapt`` (the adaptation study's summary), ``adapt_designs`` (its designs'
+    reports), ``adapt`` (the adaptation study's summary), ``adapt_transfer`` (its summary on
+    unseen robots), ``adapt_designs`` (its designs'
     validation scores), ``damage_prior`` (``adapt/damage_prior.md``), ``modes`` (the verdicts
     of ``modes/report.md``), ``infer`` (``dcgait infer`` against the nearest library gait,
     ``infer/`` and ``infer/paper_model/``), ``adapt_job`` (``dcgait adapt``'s runs in
@@ -357,6 +358,9 @@ def claims(root: Path) -> dict[str, list[str]]:
     adapted = root / "adapt" / "readme.md"
     if adapted.is_file():  # the adaptation study's own summary (dcgait.studies.adapt_report)
         blocks["adapt"] = adapted.read_text().strip().splitlines() + [""]
+    transfer = root / "adapt_transfer" / "readme.md"
+    if transfer.is_file():  # the same on unseen robots (dcgait.studies.adapt_transfer_report)
+        blocks["adapt_transfer"] = transfer.read_text().strip().splitlines() + [""]
     report = root / "adapt" / "report.md"
     if report.is_file():  # its designs scored on the validation cells, quoted whole
         blocks["adapt_designs"] = section(report, "### Validation: dcgait's design")
