@@ -170,3 +170,21 @@ def damage_model():
     spec = FeatureSpec(SMALL_DAMAGE)
     data = LabelledSet.from_library(_damaged_library(), spec, Discretization(spec.levels))
     return train(FactorGraph(spec), data, {"epochs": 300, "lr": 0.05}, seed=0)[0]
+
+
+# -- the adaptation studies' inputs -------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def library_and_map():
+    """The shipped library and a map of its first 6 gaits (seeded random duty factors,
+    rewards 0.1 .. 0.6) as the normal robot's: ``(library, {"normal": map})``."""
+    from dcgait.adapt import GaitMap
+    from dcgait.library import DEFAULT_LIBRARY
+
+    library = BehaviorLibrary.load(DEFAULT_LIBRARY)
+    params = torch.stack([ex.params_tensor() for ex in library][:6]).to(torch.float64)
+    g = torch.Generator().manual_seed(0)
+    gait_map = GaitMap(params, torch.rand(6, 6, generator=g, dtype=torch.float64),
+                       torch.linspace(0.1, 0.6, 6, dtype=torch.float64))
+    return library, {"normal": gait_map}

@@ -11,9 +11,7 @@ import sys
 import pytest
 import torch
 
-from dcgait.adapt import GaitMap
 from dcgait.evaluators import make_evaluator
-from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary
 from dcgait.sim import SimConfig
 from dcgait.studies.adapt import AdaptStudy, AdaptStudyConfig
 
@@ -39,13 +37,8 @@ class Counting:
 
 
 @pytest.fixture(scope="module")
-def inputs():
-    library = BehaviorLibrary.load(DEFAULT_LIBRARY)
-    params = torch.stack([ex.params_tensor() for ex in library][:6]).to(torch.float64)
-    g = torch.Generator().manual_seed(0)
-    gait_map = GaitMap(params, torch.rand(6, 6, generator=g, dtype=torch.float64),
-                       torch.linspace(0.1, 0.6, 6, dtype=torch.float64))
-    return library, {"normal": gait_map}
+def inputs(library_and_map):
+    return library_and_map
 
 
 def study(tmp_path, inputs, ev, **changes):

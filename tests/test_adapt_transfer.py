@@ -12,11 +12,9 @@ import pytest
 import torch
 import yaml
 
-from dcgait.adapt import GaitMap
 from dcgait.cli import CONF
 from dcgait.evaluators import make_evaluator
 from dcgait.features import FeatureSpec
-from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary
 from dcgait.sim import SimConfig
 from dcgait.studies.adapt_transfer import TransferStudy, TransferStudyConfig
 
@@ -29,14 +27,9 @@ TINY = {"robots": ["normal"], "unseen_robots": 1, "heights": [0.0, 0.02],
 
 
 @pytest.fixture(scope="module")
-def inputs():
-    library = BehaviorLibrary.load(DEFAULT_LIBRARY)
-    params = torch.stack([ex.params_tensor() for ex in library][:6]).to(torch.float64)
-    g = torch.Generator().manual_seed(0)
-    gait_map = GaitMap(params, torch.rand(6, 6, generator=g, dtype=torch.float64),
-                       torch.linspace(0.1, 0.6, 6, dtype=torch.float64))
+def inputs(library_and_map):
     spec = FeatureSpec(yaml.safe_load((CONF / "features" / "expanded.yaml").read_text()))
-    return library, {"normal": gait_map}, spec
+    return (*library_and_map, spec)
 
 
 def evaluator():

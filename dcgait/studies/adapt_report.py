@@ -325,10 +325,15 @@ def _effects(r: _Report) -> list[str]:
                     continue
                 e = effect(diffs, RESAMPLES)
                 r.effects[(rival, t, group)] = e
-                lines.append(f"| {group} ({len(diffs)}) | {rival} | {t} | {e.text()} | "
-                             f"{e.higher} / {e.lower} | {e.p:.3f} | dcgait {e.verdict()} "
-                             f"{rival} |")
+                lines.append(effect_row(group, rival, t, e))
     return lines + [""]
+
+
+def effect_row(group: str, rival: str, t: int, e) -> str:
+    """A row of an effects table: ``| cells (n) | rival | trials | effect [CI], MDE |
+    higher / lower | Wilcoxon p | verdict |``."""
+    return (f"| {group} ({e.n}) | {rival} | {t} | {e.text()} | {e.higher} / {e.lower} | "
+            f"{e.p:.3f} | dcgait {e.verdict()} {rival} |")
 
 
 def _goals(r: _Report) -> list[str]:
@@ -467,6 +472,27 @@ def _plan(c, cells: int) -> str:
             "~0.35 s a rollout on one core")
 
 
+def trial_curves(ax, arms, ts, values) -> None:
+    """One line per arm on ``ax``: the mean of ``values(arm, t)`` (a list, one number per
+    cell) against trials ``ts`` (log x), with its bootstrap 95 % CI over cells as a band."""
+    for i, a in enumerate(arms):
+        pts = []
+        for t in ts:
+            v = values(a, t)
+            if v:
+                e = effect(v, 1000, test=False)
+                lo, hi = (e.mean, e.mean) if math.isnan(e.low) else (e.low, e.high)
+                pts.append((t, e.mean, lo, hi))
+        if pts:
+            t, m, lo, hi = map(list, zip(*pts))
+            ax.plot(t, m, marker="o", label=a, color=f"C{i}")
+            ax.fill_between(t, lo, hi, alpha=0.15, color=f"C{i}")
+    ax.set_xscale("log", base=2)
+    ax.set_xticks(ts)
+    ax.set_xticklabels([str(t) for t in ts])
+    ax.set_ylabel("fresh median reward (eq. 4)")
+
+
 def _figure(study, s, test, arms, ts):
     """Fresh median of the recommended gait against trials (log x): per arm the mean over
     test cells of the runs' mean, with a bootstrap 95 % CI over cells; the reference."""
@@ -481,26 +507,12 @@ def _figure(study, s, test, arms, ts):
     fig, axes = plt.subplots(1, len(presets), figsize=(6.4 * len(presets), 4), squeeze=False)
     for ax, preset in zip(axes[0], presets):
         members = [n for n in test if s["cells"][n]["preset"] == preset]
-        for i, a in enumerate(arms):
-            pts = []
-            for t in ts:
-                v = [float(np.mean(s["medians"][(n, a, t)])) for n in members
-                     if (n, a, t) in s["medians"]]
-                if v:
-                    e = effect(v, 1000, test=False)
-                    lo, hi = (e.mean, e.mean) if math.isnan(e.low) else (e.low, e.high)
-                    pts.append((t, e.mean, lo, hi))
-            if pts:
-                t, m, lo, hi = map(list, zip(*pts))
-                ax.plot(t, m, marker="o", label=a, color=f"C{i}")
-                ax.fill_between(t, lo, hi, alpha=0.15, color=f"C{i}")
+        trial_curves(ax, arms, ts, lambda a, t, members=members: [
+            float(np.mean(s["medians"][(n, a, t)])) for n in members
+            if (n, a, t) in s["medians"]])
         if preset in s["refs"]:
             ax.axhline(s["refs"][preset], ls="--", color="k", label="intact reference")
-        ax.set_xscale("log", base=2)
-        ax.set_xticks(ts)
-        ax.set_xticklabels([str(t) for t in ts])
         ax.set_xlabel("trials on the damaged robot")
-        ax.set_ylabel("fresh median reward (eq. 4)")
         ax.set_title(f"{preset}: mean over {len(members)} test cells, 95 % CI over cells",
                      fontsize=9)
         ax.legend(fontsize=7)

@@ -11,7 +11,14 @@ import math
 import numpy as np
 
 from .._io import atomic_write_text
-from .adapt_report import RESAMPLES, _design_text, _fmt, summarize
+from .adapt_report import (
+    RESAMPLES,
+    _design_text,
+    _fmt,
+    effect_row,
+    summarize,
+    trial_curves,
+)
 from .adapt_transfer import KINDS, robot_lengths
 from .stats import effect
 
@@ -222,9 +229,7 @@ def _effects(d: _Data, summary: dict) -> list[str]:
                 e = effect(diffs, RESAMPLES)
                 summary["effects"][f"{kind}|{rival}|{t}"] = e.to_dict()
                 d.effects[(kind, rival, t)] = e
-                lines.append(f"| {kind} ({len(diffs)}) | {rival} | {t} | {e.text()} | "
-                             f"{e.higher} / {e.lower} | {e.p:.3f} | dcgait {e.verdict()} "
-                             f"{rival} |")
+                lines.append(effect_row(kind, rival, t, e))
     return lines + [""]
 
 
@@ -253,25 +258,11 @@ def _figure(d: _Data):
     fig, axes = plt.subplots(1, len(kinds), figsize=(6.4 * len(kinds), 4), squeeze=False)
     for ax, kind in zip(axes[0], kinds):
         members = d.test(kind)
-        for i, a in enumerate(d.arms):
-            pts = []
-            for t in d.ts:
-                v = [d.mean(n, a, t) for n in members if not math.isnan(d.mean(n, a, t))]
-                if v:
-                    e = effect(v, 1000, test=False)
-                    lo, hi = (e.mean, e.mean) if math.isnan(e.low) else (e.low, e.high)
-                    pts.append((t, e.mean, lo, hi))
-            if pts:
-                t, m, lo, hi = map(list, zip(*pts))
-                ax.plot(t, m, marker="o", label=a, color=f"C{i}")
-                ax.fill_between(t, lo, hi, alpha=0.15, color=f"C{i}")
+        trial_curves(ax, d.arms, d.ts, lambda a, t, members=members: [
+            d.mean(n, a, t) for n in members if not math.isnan(d.mean(n, a, t))])
         ax.axhline(float(np.mean([d.refs[n] for n in members])), ls="--", color="k",
                    label="GA from scratch")
-        ax.set_xscale("log", base=2)
-        ax.set_xticks(d.ts)
-        ax.set_xticklabels([str(t) for t in d.ts])
         ax.set_xlabel("trials on the robot")
-        ax.set_ylabel("fresh median reward (eq. 4)")
         ax.set_title(f"{kind}: mean over {len(members)} test cells, 95 % CI over cells",
                      fontsize=9)
         ax.legend(fontsize=7)
