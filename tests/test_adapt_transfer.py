@@ -110,18 +110,25 @@ def test_a_bad_config_is_one_line_naming_its_key(change, key):
     assert "\n" not in str(error.value)
 
 
-def test_the_job_runs_a_tiny_study_and_refuses_a_bad_part(tmp_path):
-    common = [sys.executable, "-m", "dcgait", "adapt-transfer", f"out={tmp_path}",
-              "study.unseen_robots=1", "study.heights=[0.0]", "study.runs=1",
-              "study.trials=1", "study.checkpoints=[1]", "study.fresh_rollouts=2",
-              "study.arms=[nearest]", "sim.duration=0.5", "sim.startup=0.1", "sim.settle=0.05",
-              *[f"ga.{k}={v}" for k, v in TINY_GA.items()]]
-    bad = subprocess.run(common + ["part=2/2"], capture_output=True, text=True)
+def test_the_job_refuses_a_bad_part_and_reproduce_runs_the_study_as_a_stage(tmp_path):
+    from conftest import run
+
+    bad = subprocess.run([sys.executable, "-m", "dcgait", "adapt-transfer", "part=2/2",
+                          f"out={tmp_path / 'bad'}"], capture_output=True, text=True)
     assert bad.returncode != 0
     assert bad.stderr.strip().splitlines()[-1].endswith(
         "part='2/2': need i/n with 0 <= i < n, e.g. part=0/2")
-    done = subprocess.run(common, capture_output=True, text=True)
+    tiny = ["study.unseen_robots=1", "study.heights=[0.0]", "study.runs=1", "study.trials=1",
+            "study.checkpoints=[1]", "study.fresh_rollouts=2", "study.arms=[nearest]",
+            "sim.duration=0.5", "sim.startup=0.1", "sim.settle=0.05",
+            *[f"ga.{k}={v}" for k, v in TINY_GA.items()]]
+    done = run("reproduce.py", "stages=[adapt_transfer]",
+               "adapt_transfer=[" + ",".join(f"'{o}'" for o in tiny) + "]",
+               f"hydra.run.dir={tmp_path}")
     assert done.returncode == 0, done.stderr[-2000:]
-    state = json.loads((tmp_path / "checkpoint.json").read_text())
+    state = json.loads((tmp_path / "adapt_transfer" / "checkpoint.json").read_text())
     assert list(state["records"]) == ["u00_h0.000|nearest|0"]
-    assert "GA from scratch" in (tmp_path / "report.md").read_text()
+    assert state["references"]["u00_h0.000"]["label"] == "GA from scratch"
+    report = (tmp_path / "report.md").read_text()
+    summary = (tmp_path / "adapt_transfer" / "readme.md").read_text().strip()
+    assert "## Adaptation to unseen robots" in report and summary in report

@@ -24,6 +24,9 @@ stages: [paper, heights, beyond, ceiling]
 # cores) runs the adaptation study of dcgait/conf/adapt_study.yaml into adapt/, with these
 # overrides of that config, e.g. 'adapt_study=[study.runs=1,"study.conditions=[LM_missing]"]'.
 adapt_study: []
+# The stage "adapt_transfer" (not a default stage either: hours) runs the study on unseen
+# robots of dcgait/conf/adapt_transfer.yaml into adapt_transfer/, with these overrides.
+adapt_transfer: []
 # the libraries the expanded model learns from besides the paper's (conf/train_expanded.yaml)
 expanded_library_files:
   - ${data:library_expanded.json}

@@ -7,6 +7,7 @@
                                                      # and the transfer ranker
     dcgait reproduce experiment=quick beyond=quick   # a smoke run of all
     dcgait reproduce stages=[adapt]       # the adaptation study (dcgait adapt-study)
+    dcgait reproduce stages=[adapt_transfer]  # on unseen robots (dcgait adapt-transfer)
 
 Writes into the Hydra run directory: ``rollouts.csv`` (every rollout), ``fig5_normal.png`` /
 ``fig6_tall.png``, ``anova_<robot>.txt``, ``efficiency.png`` and ``efficiency.csv``,
@@ -17,7 +18,8 @@ the same Figs. 5-6 files and a ``report.md`` in ``missing_heights/``; for the ``
 stage ``ceiling_rollouts.csv``, ``ceiling_tests.csv``, the cross-evaluation
 ``transfer_rollouts.csv``, the transfer ranker's ``transfer_held_out_<kind>s.csv`` and
 ``transfer_tests.csv``, and a ``report.md`` in ``library_ceiling/``; for the ``adapt`` stage
-the adaptation study's files in ``adapt/`` (:mod:`dcgait.studies.adapt`); and
+the adaptation study's files in ``adapt/`` (:mod:`dcgait.studies.adapt`), for
+``adapt_transfer`` those of the study on unseen robots in ``adapt_transfer/``; and
 ``provenance.json`` and ``report.md``, which sets each of the paper's claims beside what was
 measured.
 """
@@ -45,7 +47,7 @@ from dcgait.studies.claims import refresh
 from dcgait.studies.paper import ExperimentConfig, PaperStudy
 from dcgait.studies.stages import EFFECTS, run_beyond, run_ceiling, run_paper
 
-STAGES = ("paper", "heights", "beyond", "ceiling", "adapt")
+STAGES = ("paper", "heights", "beyond", "ceiling", "adapt", "adapt_transfer")
 log = logging.getLogger("dcgait.reproduce")
 
 
@@ -119,14 +121,18 @@ def main(cfg: DictConfig) -> None:
             sections += run_beyond(beyond, beyond_config, out,
                                      Path(cfg.cache).with_name("beyond_cells.json"), key)
 
-    if "adapt" in stages:
-        # its own job's config and evaluator (one core), so its checkpoint and report are
-        # those of dcgait adapt-study; its summary joins this report
-        adapt = run_adapt_study(OmegaConf.create(compose(
-            "adapt_study", [*cfg.adapt_study, f"out={out / 'adapt'}"])))
-        sections += ["## Adaptation to damage", "", "<!-- claims:adapt -->",
-                     "<!-- /claims:adapt -->", "",
-                     f"Every cell, arm and goal: `{adapt.name}/report.md`.", ""]
+    for stage, title in (("adapt", "Adaptation to damage"),
+                         ("adapt_transfer", "Adaptation to unseen robots")):
+        if stage in stages:
+            # its own job's config and evaluator (one core), so its checkpoint and report
+            # are those of its job (dcgait adapt-study, adapt-transfer); its summary joins
+            # this report
+            name = {"adapt": "adapt_study"}.get(stage, stage)
+            done = run_adapt_study(OmegaConf.create(compose(
+                name, [*cfg[name], f"out={out / stage}"])))
+            sections += [f"## {title}", "", f"<!-- claims:{stage} -->",
+                         f"<!-- /claims:{stage} -->", "",
+                         f"Every cell, arm and goal: `{done.name}/report.md`.", ""]
     report = "\n".join(["# Reproduction of the paper's experiments, and beyond", "",
                         *sections, *EFFECTS]) + "\n"
     atomic_write_text(out / "report.md", report)
