@@ -65,7 +65,6 @@ from ..adapt import (
     library_observations,
     mirror_condition,
 )
-from ..adapt.priors import normalize_params
 from ..robot import Morphology, damage_set
 from ..sim import Terrain
 from ._trials import CMASearch, RandomSearch, TrialLog
@@ -211,7 +210,7 @@ class AdaptStudy:
 
     def terrain(self, cell: Cell) -> Terrain:
         """The terrain of ``cell``: the study's, at the cell's obstacle height."""
-        return replace(self.world, obstacle_height=cell.height) if cell.height else self.world
+        return replace(self.world, obstacle_height=cell.height)
 
     def _evaluate(self, robot: Morphology, params: torch.Tensor, seeds: list[int],
                   world: Terrain | None = None):
@@ -221,7 +220,7 @@ class AdaptStudy:
     def judge(self, where: str, robot: Morphology, params: torch.Tensor,
               world: Terrain | None = None) -> str:
         """Judge ``params`` on the fresh seeds in ``where`` (a cell's name) on ``world``
-        (default: flat), cached; its key."""
+        (default: the study's flat terrain), cached; its key."""
         key = gait_key(params)
         self.state["gaits"].setdefault(key, params.tolist())
         slot = f"{where}|{key}"
@@ -313,14 +312,6 @@ class AdaptStudy:
         context = context_vector(cell.robot, cell.height)
         if name == "ite":
             prior = ITEPrior(gait_map.params, gait_map.descriptors, gait_map.rewards)
-        elif name == "learned_pool":
-            near = RetrievalPrior.from_library(self.libraries, self.spec, cell.robot,
-                                               cell.height, self.c.retrieved,
-                                               self.behavior).candidates()
-            params = torch.cat([gait_map.params.to(torch.float64), near.params])
-            prior = LearnedPrior(params, normalize_params(params),
-                                 self._learned_model(cell.preset), context,
-                                 list(gait_map.labels) + list(near.labels), lengthscale=1.0)
         else:
             prior = LearnedPrior(gait_map.params, gait_map.descriptors,
                                  self._learned_model(cell.preset), context,

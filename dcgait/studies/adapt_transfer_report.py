@@ -119,7 +119,8 @@ def _design(d: _Data) -> list[str]:
     choice = state.get("choice") or {}
     validation = [n for n, v in d.cells.items() if v["split"] == "validation"]
     lengths = robot_lengths(d.study)
-    nearest = {c.robot.name: c.preset for c in d.study.cells if c.robot.name in lengths}
+    nearest = {cell.robot.name: cell.preset for cell in d.study.cells
+               if cell.robot.name in lengths}
     lines = ["## Design", "",
              f"- Cells: {c.unseen_robots} robots drawn with seed {c.unseen_seed} (link "
              f"lengths uniform in {c.ranges} m, symmetries {', '.join(c.symmetries)} in turn; "
@@ -143,11 +144,17 @@ def _design(d: _Data) -> list[str]:
              f"nearest preset's map (κ {c.kappa}, stop at {c.ite_stop_ratio}); retrieval = the "
              f"{c.retrieved} nearest library contexts' gaits with dcgait's BO; random = uniform "
              f"gaits; cma = CMA-ES from the nearest library gait (σ {c.cma_sigma}); nearest = "
-             f"the nearest library context's gait, unchanged.",
-             "- Robots (nearest preset; coxa, femur, tibia of leg LF, m; the 18 lengths: "
-             "provenance.json): " + "; ".join(
-                 f"{name} ({preset}; {', '.join(f'{v:.4f}' for v in lengths[name][:3])})"
-                 for name, preset in nearest.items()) + ".", ""]
+             f"the nearest library context's gait, unchanged."
+             + ("" if validation else " dcgait's design was fixed before the run (no cell "
+                "of this study chose it)."),
+             "", "| robot | symmetry | nearest preset | coxa LF..RB (m) | femur | tibia |",
+             "|---|---|---|---|---|---|"]
+    for i, (name, preset) in enumerate(nearest.items()):
+        by_link = [lengths[name][k::3] for k in range(3)]
+        lines.append(f"| {name} | {c.symmetries[i % len(c.symmetries)]} | {preset} | "
+                     + " | ".join(" ".join(f"{v:.4f}" for v in link) for link in by_link)
+                     + " |")
+    lines.append("")
     if choice.get("scores") and choice.get("cells"):
         lines += ["### Validation: dcgait's design", "",
                   f"Chosen on {', '.join(choice['cells'])} by the mean fresh median over "
