@@ -1,5 +1,7 @@
-"""The adaptation study: every arm adapts a gait to each damaged robot within the same trial
-budget; judged on fresh rollouts (:mod:`dcgait.studies.adapt`).
+"""The adaptation studies: every arm adapts a gait to each damaged robot
+(:mod:`dcgait.studies.adapt`), or to each robot no library holds
+(:mod:`dcgait.studies.adapt_transfer`, config ``adapt_transfer``), within the same trial
+budget; judged on fresh rollouts.
 
     dcgait adapt-study                                   # dcgait/conf/adapt_study.yaml
     dcgait adapt-study study.runs=1 'study.conditions=[LM_missing]' out=/tmp/a
