@@ -68,7 +68,12 @@ def test_parts_run_apart_and_joined_equal_one_run(tmp_path, inputs):
     a.run(part=(0, 2))
     b.run(part=(1, 2))
     assert {k.split("|")[0] for k in a.state["records"]} == {"u00_h0.000", "normal_h0.015"}
+    b.state["invocations"][0]["note"] = "part 1/2"
+    b._save()
     assert a.absorb(tmp_path / "b" / "checkpoint.json") == 2
+    assert [i.get("note") for i in a.state["invocations"]] == [None, "part 1/2"]
+    assert a.absorb(tmp_path / "b" / "checkpoint.json") == 0  # each part's work once
+    assert len(a.state["invocations"]) == 2
     a.write()
     for key in ("references", "gaits", "judged"):
         assert a.state[key].keys() == whole.state[key].keys()

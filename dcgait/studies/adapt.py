@@ -513,6 +513,8 @@ class AdaptStudy:
         for key in ("references", "gaits", "judged", "records"):
             self.state[key] = {**other[key], **self.state[key]}
         self.state["choice"] = self.state["choice"] or other.get("choice")
+        mine = self.state.setdefault("invocations", [])
+        mine += [i for i in other.get("invocations", []) if i not in mine]
         # the other run's study time, once however often it is absorbed
         self.state.setdefault("absorbed", {})[Path(path).resolve().parent.name] = \
             other["seconds"]
