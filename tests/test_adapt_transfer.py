@@ -99,6 +99,19 @@ def test_parts_run_apart_and_joined_equal_one_run(tmp_path, inputs):
         study(tmp_path / "c", inputs, runs=2).absorb(tmp_path / "b" / "checkpoint.json")
 
 
+def test_a_study_without_new_heights_grows_by_robots(tmp_path, inputs):
+    first = study(tmp_path, inputs, new_heights={}, heights=[0.0])
+    first.run()
+    grown = study(tmp_path, inputs, new_heights={}, heights=[0.0], unseen_robots=2)
+    assert [c.name for c in grown.cells] == ["u00_h0.000", "u01_h0.000"]
+    assert torch.equal(grown.cells[0].robot.lengths(), first.cells[0].robot.lengths())
+    assert grown.state["records"] == first.state["records"]  # kept, not redone
+    # with presets at new heights, their cells would move: refused
+    study(tmp_path / "h", inputs, heights=[0.0]).run()
+    with pytest.raises(ValueError, match="differs in unseen_robots"):
+        study(tmp_path / "h", inputs, heights=[0.0], unseen_robots=2)
+
+
 @pytest.mark.parametrize("change, key", [
     ({"unseen_robots": -1}, "unseen_robots"),
     ({"validation_robots": 2}, "validation_robots"),  # more than unseen_robots

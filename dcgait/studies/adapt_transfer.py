@@ -145,6 +145,14 @@ class TransferStudy(AdaptStudy):
             raise ValueError("adapt_study: no cell (unseen_robots is 0 and new_heights empty)")
         return cells
 
+    def _grows(self, key: str, old, new) -> bool:
+        """Besides the damage study's growth (more runs or designs), more robots: without
+        presets at new heights the new robots' cells come after every done one (the draw
+        is sequential), so no cell's index or seeds move."""
+        if key == "unseen_robots":
+            return isinstance(old, int) and new >= old and not self.c.new_heights
+        return super()._grows(key, old, new)
+
     def _prepare_study(self) -> None:
         """Nothing up front: each cell's GA reference is made before its first arm."""
 
