@@ -285,7 +285,7 @@ def test_reproduce_rejects_an_unknown_stage(tmp_path):
     out = run("reproduce.py", "stages=[paper,fig9]", f"hydra.run.dir={tmp_path}")
     assert out.returncode != 0 and "Traceback" not in out.stderr
     assert ("stages=['paper', 'fig9']: choose from ['paper', 'heights', 'beyond', 'ceiling', "
-            "'adapt']" in out.stderr)
+            "'adapt', 'adapt_transfer']" in out.stderr)
 
 
 def test_a_test_cell_inside_a_library_is_refused(expanded):

@@ -98,8 +98,8 @@ def _readme(d: _Data, summary: dict) -> None:
         if shares:
             goals.append(f"reaching {goal:.0%} of it at {t} trial{'s' if t > 1 else ''}: "
                          + ", ".join(f"{a} {k}/{n}" for a, (k, n) in shares.items()))
-    versus = [f"at {t} trial{'s' if t > 1 else ''} {e.text()} ({e.verdict()})"
-              for t in shown if (e := d.effects.get((kind, "retrieval", t)))]
+    versus = [f"at {t} trial{'s' if t > 1 else ''} dcgait {e.verdict()} retrieval, "
+              f"{e.text()}" for t in shown if (e := d.effects.get((kind, "retrieval", t)))]
     robots = len({n.rsplit("_h", 1)[0] for n in members})
     paragraph = (
         f"**Adaptation to unseen robots** (`results/adapt_transfer/`, `dcgait "
@@ -108,7 +108,7 @@ def _readme(d: _Data, summary: dict) -> None:
         f"every recommendation judged on {d.c.fresh_rollouts} fresh rollouts; the reference "
         f"is the GA from scratch on each cell with the library's budget. "
         + (f"Cells {'; '.join(goals)}. " if goals else "")
-        + "dcgait against retrieval with the same BO, across the cells, "
+        + "Across the cells, against retrieval with the same BO: "
         + "; ".join(versus) + ". The table: each arm's median fraction of the GA reference "
         f"over the cells (cells whose reference is under {MIN_REFERENCE} left out).")
     atomic_write_text(d.study.out / "readme.md", paragraph + "\n\n" + "\n".join(lines) + "\n")
