@@ -28,6 +28,8 @@ ceilings:
   tall: ${hydra:runtime.cwd}/results/repertoire/report_tall.json
 out: ${hydra:runtime.cwd}/results/adapt
 report_only: false     # rewrite the report from the checkpoint, no rollouts
+part: null             # i/n: only the cells of index i modulo n (each part its own out)
+merge: []              # outs of other parts, joined into this one's checkpoint first
 note: ""               # recorded in provenance.json (e.g. which copy of the code ran the rollouts)
 study:
   damage_set: field
