@@ -296,6 +296,10 @@ class Morphology:
         object.__setattr__(self, "faults", tuple(sorted(faults, key=lambda f: (
             order[f.leg], -1 if f.missing else LINKS.index(f.joint), FAULT_KINDS.index(f.kind)))))
 
+    def identity(self) -> tuple:
+        """What makes two robots the same robot: lengths and faults, not the name."""
+        return self.coxa, self.femur, self.tibia, self.faults
+
     @property
     def intact(self) -> Morphology:
         """The same robot with every joint working (same name)."""

@@ -28,7 +28,7 @@ from .._checks import is_count, is_number
 from ..adapt import RetrievalPrior
 from ..ga import GAConfig
 from ..plans import learn_example
-from ..robot import PRESETS, SYMMETRIES, Morphology, sample_morphology
+from ..robot import PRESETS, SYMMETRIES, sample_morphology
 from ..sim import MAX_OBSTACLE_HEIGHT
 from .adapt import AdaptStudy, Cell
 from .adapt_config import AdaptStudyConfig
@@ -103,10 +103,6 @@ class TransferStudyConfig(AdaptStudyConfig):
         return c
 
 
-def _lengths_key(robot: Morphology) -> tuple:
-    return tuple(round(v, 6) for v in robot.lengths().flatten().tolist())
-
-
 class TransferStudy(AdaptStudy):
     """The study of the module's docstring; the arguments of
     :class:`~dcgait.studies.adapt.AdaptStudy` (``maps``: one per preset of ``robots``)."""
@@ -117,14 +113,14 @@ class TransferStudy(AdaptStudy):
 
     def _cells(self) -> list[Cell]:
         c = self.c
-        known = {(_lengths_key(ex.morphology), round(ex.obstacle_height, 6))
-                 for ex in self.libraries if not ex.morphology.faults}
+        known = {(ex.morphology.identity(), round(ex.obstacle_height, 6))
+                 for ex in self.libraries}
         presets = {p: PRESETS[p] for p in c.robots}
         gen = torch.Generator().manual_seed(c.unseen_seed)
         cells: list[Cell] = []
 
         def add(name, preset, robot, height, split, kind):
-            if (_lengths_key(robot), round(height, 6)) in known:
+            if (robot.identity(), round(height, 6)) in known:
                 raise ValueError(f"adapt_study: {name} is in a library, so it is not unseen; "
                                  f"choose another unseen_seed or height")
             cells.append(Cell(len(cells), name, preset, f"h{height:.3f}", robot, split, kind,

@@ -274,15 +274,15 @@ class BeyondStudy:
         self.random_low, self.random_high = params.min(0).values, params.max(0).values
         self.unseen = config.unseen_robots()
         self.damaged = config.damaged_robots()
-        known = {(_key(ex.morphology), round(ex.obstacle_height, 6)) for ex in examples}
+        known = {(ex.morphology.identity(), round(ex.obstacle_height, 6)) for ex in examples}
         for robot in self.unseen:
             for height in config.heights:
-                if (_key(robot), round(height, 6)) in known:
+                if (robot.identity(), round(height, 6)) in known:
                     raise ValueError(f"beyond: {robot.name} at {height} m is in a library, so "
                                      f"it is not unseen; choose another robot or height")
         for robot, base in self.damaged:
             for height in config.damaged_heights:
-                if (_key(robot), round(height, 6)) in known:
+                if (robot.identity(), round(height, 6)) in known:
                     raise ValueError(f"beyond: {robot.name} at {height} m is in a library")
                 if not paper_library.select(base.name, height):
                     raise ValueError(f"beyond: the paper's library has no {base.name} gait at "
@@ -305,7 +305,7 @@ class BeyondStudy:
 
     def ga_gait(self, robot: Morphology, height: float) -> Example:
         """The GA from scratch on a cell (seed 0, ``config.ga``), run once per cell."""
-        key = (_key(robot), round(height, 6))
+        key = (robot.identity(), round(height, 6))
         if key not in self._ga:
             self._ga[key] = learn_example(robot, self.world(height), GAConfig(**self.config.ga),
                                           0, self.evaluator, progress=False)
@@ -428,11 +428,6 @@ class BeyondStudy:
 
 
 EFFICIENCY_METHODS = (*MODELS, "retrieval", "random")
-
-
-def _key(robot: Morphology) -> tuple:
-    """What makes two robots the same robot: lengths and faults, not the name."""
-    return robot.coxa, robot.femur, robot.tibia, robot.faults
 
 
 def comparisons(config: BeyondConfig, rows: list[dict]) -> list[dict]:
