@@ -41,8 +41,7 @@ def _nanmedian(values) -> float:
 class _Data:
     def __init__(self, study, rows: list[dict]) -> None:
         s = summarize(rows)
-        self.study, self.c, self.medians, self.cells = study, study.c, s["medians"], {
-            n: v for n, v in s["cells"].items()}
+        self.study, self.c, self.medians, self.cells = study, study.c, s["medians"], s["cells"]
         self.refs = {n: self.medians[(n, "ga_reference", 0)][0] for n in self.cells
                      if (n, "ga_reference", 0) in self.medians}
         self.arms = list(self.c.arms)
