@@ -5,16 +5,19 @@
 
 In every cell (a preset robot and an obstacle height) the default ``infer``
 (:mod:`dcgait.inference`: the model's beams and the library's nearest gaits, screened by the
-job's 64 rollouts) chooses a gait; its rival is the nearest library gait (retrieval's first,
-no rollouts). Both are judged on ``fresh_rollouts`` rollouts on the same fresh seeds, which no
-choice saw (``SeedPlan(search.seed).fresh``). The effect of a cell is the mean over seeds of
-the paired difference (chosen - nearest library gait) with a bootstrap 95 % CI over seeds;
+job's 64 rollouts) chooses a gait, ``runs`` times independently (the job's choice depends on
+its rollouts' seeds: run ``r`` uses ``search.seed + RUN_STRIDE r``); its rival is the nearest
+library gait (retrieval's first, no rollouts). Each run's choice and that gait are judged on
+``fresh_rollouts`` rollouts on the same fresh seeds, which no choice saw
+(``SeedPlan(seed).fresh`` of the run). The effect of a cell is the mean over runs and seeds of
+the paired difference (chosen - nearest library gait) with a bootstrap 95 % CI over them;
 across cells, the mean of the cells' effects with a bootstrap 95 % CI over cells
 (scipy.stats.bootstrap, percentile) and a Wilcoxon signed-rank test across cells (scipy).
 
 Writes into ``out`` (default ``results/infer/``): ``rollouts.csv`` (every fresh rollout),
 ``cells.csv`` (per cell: the chosen gait's source, the job's and the fresh medians, the effect
-and its CI; and the across-cells row), ``report.md`` and ``provenance.json``.
+and its CI; and the across-cells row), ``runs.csv`` (with more than one run: each run's
+choice), ``report.md`` and ``provenance.json``.
 """
 
 from __future__ import annotations
@@ -22,6 +25,8 @@ from __future__ import annotations
 import json
 import logging
 import statistics
+from collections import Counter
+from dataclasses import replace
 from pathlib import Path
 
 import hydra
@@ -43,6 +48,10 @@ from dcgait.verify import median_reward
 
 log = logging.getLogger("dcgait.infer_study")
 
+#: Job run ``r`` of a cell draws its seeds from ``SeedPlan(search.seed + RUN_STRIDE r)``: the
+#: plan's seeds span less than this, so no two runs share one.
+RUN_STRIDE = 1000
+
 
 def mean_with_ci(values, resamples: int, seed: int) -> tuple[float, float, float]:
     """``(mean, low, high)``: the mean and its percentile-bootstrap 95 % CI (the mean itself
@@ -57,40 +66,57 @@ def mean_with_ci(values, resamples: int, seed: int) -> tuple[float, float, float
 
 
 def study_cell(cfg: DictConfig, plan: ProposalPlan, model, library, ev,
-               robot: Morphology, height: float) -> tuple[dict, list[dict]]:
-    """One cell: the job's choice and the nearest library gait, both on the fresh seeds.
+               robot: Morphology, height: float) -> tuple[dict, list[dict], list[dict]]:
+    """One cell: ``cfg.runs`` independent jobs (run ``r`` on the seeds of ``search.seed +
+    RUN_STRIDE r``), each job's choice and the nearest library gait judged on that job's
+    fresh seeds.
 
     Returns:
-        the cell's summary row and its fresh rollout rows.
+        the cell's summary row, one row per job run and the fresh rollout rows.
     """
     world = terrain(cfg, obstacle_height=height)
     proposals = propose(model, library, robot, height, cfg.behavior, plan)
-    results, chosen = judge(proposals, robot, world, ev, plan)
     nearest = next(i for i, p in enumerate(proposals) if p.source == "library")
-    fresh = SeedPlan(plan.seed).fresh(cfg.fresh_rollouts)
-    n = len(fresh)
-    judged = ev.evaluate(robot, world, torch.stack([proposals[chosen].params,
-                                                    proposals[nearest].params]
-                                                   ).repeat_interleave(n, dim=0), fresh * 2)
-    ours, theirs = judged[:n], judged[n:]
-    rows = [{"robot": robot.name, "height": height, "method": method,
-             "candidate": proposals[index].label, "seed": r.seed, "reward": r.reward,
-             "x_dist": r.x_dist, "y_dist": r.y_dist, "fell": r.fell}
-            for method, index, rs in (("infer", chosen, ours), ("nearest_library", nearest,
-                                                                 theirs)) for r in rs]
+    runs, rows, ours, theirs = [], [], [], []
+    for run in range(cfg.runs):
+        job = replace(plan, seed=plan.seed + RUN_STRIDE * run)
+        results, chosen = judge(proposals, robot, world, ev, job)
+        fresh = SeedPlan(job.seed).fresh(cfg.fresh_rollouts)
+        n = len(fresh)
+        judged = ev.evaluate(robot, world, torch.stack([proposals[chosen].params,
+                                                        proposals[nearest].params]
+                                                       ).repeat_interleave(n, dim=0), fresh * 2)
+        rows += [{"robot": robot.name, "height": height, "run": run, "method": method,
+                  "candidate": proposals[index].label, "seed": r.seed, "reward": r.reward,
+                  "x_dist": r.x_dist, "y_dist": r.y_dist, "fell": r.fell}
+                 for method, index, rs in (("infer", chosen, judged[:n]),
+                                           ("nearest_library", nearest, judged[n:]))
+                 for r in rs]
+        ours += judged[:n]
+        theirs += judged[n:]
+        runs.append({"robot": robot.name, "height": height, "run": run, "seed": job.seed,
+                     "chosen": proposals[chosen].label,
+                     "chosen_source": proposals[chosen].source,
+                     "job_median_reward": median_reward(results[chosen]),
+                     "job_rollouts": len(results[chosen]),
+                     "fresh_median_reward": median_reward(judged[:n]),
+                     "nearest_fresh_median_reward": median_reward(judged[n:])})
     effect, low, high = mean_with_ci([a.reward - b.reward for a, b in zip(ours, theirs)],
                                      cfg.bootstrap_resamples, cfg.bootstrap_seed)
-    cell = {"robot": robot.name, "height": height, "chosen": proposals[chosen].label,
-            "chosen_source": proposals[chosen].source,
-            "job_median_reward": median_reward(results[chosen]),
-            "job_rollouts": len(results[chosen]),
+    chosen = Counter(r["chosen"] for r in runs)
+    cell = {"robot": robot.name, "height": height,
+            "chosen": next(iter(chosen)) if len(chosen) == 1 else
+            "; ".join(f"{label} x{k}" for label, k in chosen.most_common()),
+            "chosen_source": Counter(r["chosen_source"] for r in runs).most_common(1)[0][0],
+            "job_median_reward": statistics.mean(r["job_median_reward"] for r in runs),
+            "job_rollouts": runs[0]["job_rollouts"],
             "nearest_library": proposals[nearest].label,
             "fresh_median_reward": median_reward(ours),
             "fresh_median_forward_m": statistics.median(r.y_dist for r in ours),
             "nearest_fresh_median_reward": median_reward(theirs),
             "nearest_fresh_median_forward_m": statistics.median(r.y_dist for r in theirs),
-            "effect": effect, "effect_low": low, "effect_high": high, "seeds": n}
-    return cell, rows
+            "effect": effect, "effect_low": low, "effect_high": high, "seeds": len(ours)}
+    return cell, runs, rows
 
 
 def mde(sd: float, n: int) -> float:
@@ -103,8 +129,8 @@ def mde(sd: float, n: int) -> float:
     return sd * float(TTestPower().solve_power(nobs=n, alpha=0.05, power=0.8))
 
 
-def report(cfg: DictConfig, plan: ProposalPlan, cells: list[dict], across: dict,
-           record: dict) -> str:
+def report(cfg: DictConfig, plan: ProposalPlan, cells: list[dict], runs: list[dict],
+           across: dict, record: dict) -> str:
     """The markdown report; every number and verdict from the run's data."""
     margin = cfg.non_inferiority_margin
     verdict = ("non-inferior" if across["effect_low"] > -margin else
@@ -114,12 +140,21 @@ def report(cfg: DictConfig, plan: ProposalPlan, cells: list[dict], across: dict,
              f"{record['model_git_revision']}); library {Path(record['library']).name} (sha256 "
              f"{record['library_sha256'][:12]}); {record['date']}. Generated by "
              f"`scripts/infer_study.py`; nothing is typed by hand.", "",
-             f"The job: {plan.describe()} (seed {plan.seed}). Each cell's chosen gait and the "
-             f"nearest library gait (retrieval's first) are judged on the same "
-             f"{cfg.fresh_rollouts} fresh rollouts (seeds the job never used). Effect: the "
-             f"mean over seeds of the paired difference in reward (chosen − nearest), with a "
-             f"bootstrap 95 % CI over seeds. Forward: median y distance in m over "
-             f"the scored {record['scored_s']:.1f} s.", "",
+             f"The job: {plan.describe()} (seed {plan.seed}). " + (
+                 f"Each cell runs {cfg.runs} independent jobs (run r on the seeds of "
+                 f"{plan.seed} + {RUN_STRIDE} r, `runs.csv` has each one's choice); each "
+                 f"job's chosen gait and the nearest library gait (retrieval's first) are "
+                 f"judged on the same {cfg.fresh_rollouts} fresh rollouts of that job (seeds "
+                 f"it never used). Effect: the mean over runs and seeds of the paired "
+                 f"difference in reward (chosen − nearest), with a bootstrap 95 % CI over "
+                 f"them; the medians pool the runs' fresh rollouts. "
+                 if cfg.runs > 1 else
+                 f"Each cell's chosen gait and the nearest library gait (retrieval's first) "
+                 f"are judged on the same {cfg.fresh_rollouts} fresh rollouts (seeds the job "
+                 f"never used). Effect: the mean over seeds of the paired difference in reward "
+                 f"(chosen − nearest), with a bootstrap 95 % CI over seeds. ")
+             + f"Forward: median y distance in m over the scored {record['scored_s']:.1f} s.",
+             "",
              "| robot | obstacle (m) | chosen | job median (reward) | fresh median (reward) | "
              "fresh forward (m) | nearest library gait | its fresh median (reward) | its "
              "forward (m) | effect [95 % CI] (reward) |",
@@ -133,15 +168,18 @@ def report(cfg: DictConfig, plan: ProposalPlan, cells: list[dict], across: dict,
             f"{c['nearest_fresh_median_reward']:.3f} | "
             f"{c['nearest_fresh_median_forward_m']:.3f} | {c['effect']:+.3f} "
             f"[{c['effect_low']:+.3f}, {c['effect_high']:+.3f}] |")
-    sources = {s: sum(c["chosen_source"] == s for c in cells) for s in ("beam", "library",
-                                                                        "draw")}
+    chosen = runs if cfg.runs > 1 else cells
+    sources = {s: sum(c["chosen_source"] == s for c in chosen) for s in ("beam", "library",
+                                                                         "draw")}
+    unit = f" of the {len(runs)} job runs" if cfg.runs > 1 else " cells"
     flat = [c for c in cells if c["robot"] == "normal" and c["height"] == 0.0]
+    per = f" of {cfg.runs} job runs per cell" if cfg.runs > 1 else ""
     lines += ["", f"**Across the {len(cells)} cells**: mean effect {across['effect']:+.3f} "
-              f"[{across['effect_low']:+.3f}, {across['effect_high']:+.3f}] (bootstrap 95 % CI "
-              f"over cells), Wilcoxon signed-rank p = {across['p']:.3g}, MDE {across['mde']:.3f} "
-              f"(80 % power); {across['higher']} "
+              f"[{across['effect_low']:+.3f}, {across['effect_high']:+.3f}]{per} (bootstrap "
+              f"95 % CI over cells), Wilcoxon signed-rank p = {across['p']:.3g}, MDE "
+              f"{across['mde']:.3f} (80 % power); {across['higher']} "
               f"cells above 0, {across['lower']} below: {verdict}.",
-              f"The chosen gait came from a model beam in {sources['beam']} cells, from the "
+              f"The chosen gait came from a model beam in {sources['beam']}{unit}, from the "
               f"library in {sources['library']}"
               + (f", from a draw in {sources['draw']}" if sources["draw"] else "") + "."]
     if flat:
@@ -158,8 +196,10 @@ def main(cfg: DictConfig) -> None:
     plan = ProposalPlan.from_mapping(OmegaConf.to_container(cfg.search, resolve=True))
     if not plan.retrieved:
         raise ValueError("search.retrieved=0: the study needs the nearest library gait")
-    if not (isinstance(cfg.fresh_rollouts, int) and cfg.fresh_rollouts >= 2):
-        raise ValueError(f"fresh_rollouts={cfg.fresh_rollouts!r}: need an integer >= 2")
+    if not (isinstance(cfg.fresh_rollouts, int) and 2 <= cfg.fresh_rollouts <= 500):
+        raise ValueError(f"fresh_rollouts={cfg.fresh_rollouts!r}: need an integer in 2..500")
+    if not (isinstance(cfg.runs, int) and not isinstance(cfg.runs, bool) and cfg.runs >= 1):
+        raise ValueError(f"runs={cfg.runs!r}: need an integer >= 1 (job runs per cell)")
     robots = [Morphology.preset(name) for name in cfg.presets]
     checkpoint = cfg.checkpoint or (DEFAULT_MODES if cfg.model.kind == "modes"
                                     else DEFAULT_MODEL)
@@ -174,13 +214,14 @@ def main(cfg: DictConfig) -> None:
                         scored_s=sim.duration - sim.startup)  # the code as the run starts
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
-    cells, rows = [], []
+    cells, runs, rows = [], [], []
     with evaluator(cfg, sim) as ev:
         for robot in robots:
             for height in cfg.obstacle_heights:
-                cell, cell_rows = study_cell(cfg, plan, model, library, ev,
-                                             robot, float(height))
+                cell, cell_runs, cell_rows = study_cell(cfg, plan, model, library, ev,
+                                                        robot, float(height))
                 cells.append(cell)
+                runs += cell_runs
                 rows += cell_rows
                 log.info(f"{robot.name} {height:.2f} m: chose {cell['chosen']}, fresh median "
                          f"{cell['fresh_median_reward']:.3f} ({cell['fresh_median_forward_m']:.2f}"
@@ -196,8 +237,10 @@ def main(cfg: DictConfig) -> None:
               "lower": sum(e < 0 for e in effects), "cells": len(cells)}
     write_csv(out / "rollouts.csv", rows)
     write_csv(out / "cells.csv", [*cells, across])
+    if cfg.runs > 1:
+        write_csv(out / "runs.csv", runs)
     atomic_write_text(out / "provenance.json", json.dumps(record, indent=1) + "\n")
-    text = report(cfg, plan, cells, across, record)
+    text = report(cfg, plan, cells, runs, across, record)
     atomic_write_text(out / "report.md", text)
     log.info(f"across {len(cells)} cells: mean effect {mean:+.3f} [{low:+.3f}, {high:+.3f}], "
              f"Wilcoxon p = {p:.3g}; wrote {out}")

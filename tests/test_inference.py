@@ -140,7 +140,7 @@ def test_the_quickstart_gait_walks_forward_on_fresh_rollouts(tmp_path):
 def test_the_infer_study_writes_its_cells_and_the_across_cells_effect(tmp_path):
     out = run("infer_study.py", "evaluator=serial", "sim.duration=0.5", "sim.startup=0.1",
               "sim.settle=0.05", "presets=[normal,tall]", "obstacle_heights=[0.0]",
-              "fresh_rollouts=2", "search.screen_rollouts=1", "search.keep=2",
+              "fresh_rollouts=2", "runs=2", "search.screen_rollouts=1", "search.keep=2",
               "search.rollouts=1", "bootstrap_resamples=100", f"out={tmp_path / 'infer'}",
               f"hydra.run.dir={tmp_path / 'run'}")
     assert out.returncode == 0, out.stderr[-2000:]
@@ -148,19 +148,34 @@ def test_the_infer_study_writes_its_cells_and_the_across_cells_effect(tmp_path):
         cells = list(csv.DictReader(f))
     assert [(c["robot"], c["height"]) for c in cells] == [("normal", "0.0"), ("tall", "0.0"),
                                                          ("across cells", "")]
+    with (tmp_path / "infer" / "runs.csv").open() as f:
+        runs = list(csv.DictReader(f))
+    assert [(r["robot"], r["run"], r["seed"]) for r in runs] == [
+        (robot, str(k), str(1000000 + 1000 * k)) for robot in ("normal", "tall") for k in (0, 1)]
     with (tmp_path / "infer" / "rollouts.csv").open() as f:
         rollouts = list(csv.DictReader(f))
-    fresh = SeedPlan(1000000).fresh(2)
-    assert sorted(int(r["seed"]) for r in rollouts) == sorted(fresh * 4)
+    fresh = {k: SeedPlan(1000000 + 1000 * k).fresh(2) for k in (0, 1)}
+    assert not set(fresh[0]) & set(fresh[1])
+    assert sorted(int(r["seed"]) for r in rollouts) == sorted((fresh[0] + fresh[1]) * 4)
     for cell in cells[:2]:
-        ours = {int(r["seed"]): float(r["reward"]) for r in rollouts
-                if r["robot"] == cell["robot"] and r["method"] == "infer"}
-        theirs = {int(r["seed"]): float(r["reward"]) for r in rollouts
-                  if r["robot"] == cell["robot"] and r["method"] == "nearest_library"}
+        def rewards(method):
+            return {(r["run"], int(r["seed"])): float(r["reward"]) for r in rollouts
+                    if r["robot"] == cell["robot"] and r["method"] == method}
+        ours, theirs = rewards("infer"), rewards("nearest_library")
+        assert len(ours) == 4 and ours.keys() == theirs.keys()
         assert float(cell["effect"]) == pytest.approx(
-            statistics.mean(ours[s] - theirs[s] for s in fresh))
+            statistics.mean(ours[k] - theirs[k] for k in ours))
+        assert int(cell["seeds"]) == 4
     assert float(cells[2]["effect"]) == pytest.approx(
         statistics.mean(float(c["effect"]) for c in cells[:2]))
     record = json.loads((tmp_path / "infer" / "provenance.json").read_text())
     assert record["git_revision"] and record["seed"] == 1000000 and record["library_sha256"]
-    assert "**Across the 2 cells**" in (tmp_path / "infer" / "report.md").read_text()
+    text = (tmp_path / "infer" / "report.md").read_text()
+    assert "**Across the 2 cells**" in text and "of 2 job runs per cell" in text
+    assert "of the 4 job runs" in text
+
+
+def test_the_infer_study_refuses_a_bad_run_count(tmp_path):
+    out = run("infer_study.py", "runs=0", f"out={tmp_path / 'infer'}",
+              f"hydra.run.dir={tmp_path / 'run'}")
+    assert out.returncode != 0 and "runs=0" in out.stderr and "Traceback" not in out.stderr

@@ -14,7 +14,8 @@ checkpoint: null     # null: the shipped model of the `model` group (as dcgait i
 behavior: walk
 presets: [normal, tall, tall_short_middle, normal_long_middle, asymmetric]
 obstacle_heights: [0.0, 0.02, 0.05]
-fresh_rollouts: 24         # per gait and cell, on SeedPlan(search.seed).fresh: seeds the job never used
+runs: 4                    # independent jobs per cell (run r on the seeds of search.seed + 1000 r)
+fresh_rollouts: 24         # per gait and run, on the run's SeedPlan fresh seeds: seeds the job never used
 bootstrap_resamples: 9999  # scipy.stats.bootstrap, percentile CI
 bootstrap_seed: 0
 non_inferiority_margin: 0.05  # "non-inferior": the across-cells CI's lower end above -margin
