@@ -158,9 +158,9 @@ def test_the_infer_study_writes_its_cells_and_the_across_cells_effect(tmp_path):
     assert not set(fresh[0]) & set(fresh[1])
     assert sorted(int(r["seed"]) for r in rollouts) == sorted((fresh[0] + fresh[1]) * 4)
     for cell in cells[:2]:
-        def rewards(method):
+        def rewards(method, robot=cell["robot"]):
             return {(r["run"], int(r["seed"])): float(r["reward"]) for r in rollouts
-                    if r["robot"] == cell["robot"] and r["method"] == method}
+                    if r["robot"] == robot and r["method"] == method}
         ours, theirs = rewards("infer"), rewards("nearest_library")
         assert len(ours) == 4 and ours.keys() == theirs.keys()
         assert float(cell["effect"]) == pytest.approx(
