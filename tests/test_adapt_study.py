@@ -218,3 +218,17 @@ def test_reproduce_runs_the_adaptation_study_as_its_adapt_stage(tmp_path):
     report = (tmp_path / "report.md").read_text()
     summary = (tmp_path / "adapt" / "readme.md").read_text().strip()
     assert "## Adaptation to damage" in report and summary in report
+
+
+def test_design_seeds_sit_after_the_study_arms_whatever_arms_are_known(tmp_path, inputs):
+    s = study(tmp_path, inputs, Counting(), designs={"a": {"prior": "ite", "rollouts": 1},
+                                                     "b": {"prior": "ite", "rollouts": 2}})
+    cell, base = s.cells[0], 91_000_000
+    # the layout the committed damage study ran with: arms 0..5, designs 6, 7, ...
+    assert s.trial_seeds(cell, "ite", 1, 2) == [base + 10_000 + 1_000, base + 11_001]
+    assert s.trial_seeds(cell, "design:a", 0, 1) == [base + 60_000]
+    assert s.trial_seeds(cell, "design:b", 0, 1) == [base + 70_000]
+    trials = [a for a in ("dcgait", "ite", "retrieval", "random", "cma")]
+    blocks = {s.trial_seeds(cell, a, 0, 1)[0] for a in trials}
+    assert len(blocks) == len(trials)
+    assert not blocks & {s.trial_seeds(cell, f"design:{d}", 0, 1)[0] for d in "ab"}

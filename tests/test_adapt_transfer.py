@@ -60,6 +60,13 @@ def test_cells_are_robots_no_library_holds_and_presets_at_new_heights(tmp_path, 
         study(tmp_path / "held", inputs, new_heights={"normal": [0.01]})
 
 
+def test_its_design_seeds_sit_after_its_seven_arms(tmp_path, inputs):
+    s = study(tmp_path, inputs)
+    # the layout the committed unseen-robot study ran with
+    assert s.trial_seeds(s.cells[1], "design:learned", 2, 1) == [
+        s.c.seed + 100_000 + 70_000 + 2_000]
+
+
 def test_parts_run_apart_and_joined_equal_one_run(tmp_path, inputs):
     whole = study(tmp_path / "whole", inputs)
     whole.run()

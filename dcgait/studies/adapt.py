@@ -107,6 +107,12 @@ class Cell:
 class AdaptStudy:
     """The study (see the module's docstring).
 
+    Attributes:
+        DESIGN_SEED_INDEX: the seed block of dcgait's first design (:meth:`trial_seeds`):
+            after the arms the study runs (the damage study's six), fixed, so an arm
+            appended to :data:`ARMS` moves no design's seeds and a rerun repeats the
+            committed trials.
+
     Args:
         config: an :class:`AdaptStudyConfig`.
         evaluator: a :class:`dcgait.evaluators.Evaluator` (one core: ``serial``).
@@ -119,6 +125,8 @@ class AdaptStudy:
         provenance: recorded in ``provenance.json``.
         log: a ``print``-like callable.
     """
+
+    DESIGN_SEED_INDEX = 6
 
     def __init__(self, config: AdaptStudyConfig, evaluator, libraries, maps: dict, spec,
                  out: Path | str, provenance: dict | None = None,
@@ -338,8 +346,11 @@ class AdaptStudy:
         return {"kind": arm, "rollouts": 1}
 
     def _arm_index(self, arm: str) -> int:
-        names = list(ARMS) + [f"design:{d}" for d in self.c.designs]
-        return names.index(arm)
+        """The block of an arm's trial seeds: its place in :data:`ARMS`; design ``k``'s
+        ``DESIGN_SEED_INDEX + k``."""
+        if arm.startswith("design:"):
+            return self.DESIGN_SEED_INDEX + list(self.c.designs).index(arm.split(":", 1)[1])
+        return ARMS.index(arm)
 
     def trial_seeds(self, cell: Cell, arm: str, run: int, n: int) -> list[int]:
         base = self.c.seed + 100_000 * cell.index + 10_000 * self._arm_index(arm) + 1_000 * run

@@ -107,6 +107,9 @@ class TransferStudy(AdaptStudy):
     """The study of the module's docstring; the arguments of
     :class:`~dcgait.studies.adapt.AdaptStudy` (``maps``: one per preset of ``robots``)."""
 
+    #: after its seven arms (``nearest`` included)
+    DESIGN_SEED_INDEX = 7
+
     def __init__(self, config: TransferStudyConfig, *args, **kwargs) -> None:
         self._near: dict[str, tuple[torch.Tensor, str]] = {}
         super().__init__(config, *args, **kwargs)
