@@ -119,9 +119,46 @@ def test_a_study_without_new_heights_grows_by_robots(tmp_path, inputs):
         study(tmp_path / "h", inputs, heights=[0.0], unseen_robots=2)
 
 
+def test_validation_robots_choose_the_design_after_every_test_cell(tmp_path, inputs):
+    designs = {"learned": {"prior": "learned", "rollouts": 1},
+               "start": {"prior": "learned", "rollouts": 2, "first": "start"}}
+    plain = study(tmp_path / "plain", inputs, new_heights={}, heights=[0.0], designs=designs)
+    plain.run()
+    s = study(tmp_path / "plain", inputs, new_heights={}, heights=[0.0], designs=designs,
+              validation_robots=1)
+    # the test cell keeps its index (so its seeds) and its records; v00 comes after it
+    assert [(c.name, c.index, c.split) for c in s.cells] == [
+        ("u00_h0.000", 0, "test"), ("v00_h0.000", 1, "validation")]
+    assert not torch.equal(s.cells[1].robot.lengths(), s.cells[0].robot.lengths())
+    s.run()
+    assert {k: v for k, v in s.state["records"].items() if k.startswith("u00")}.keys() >= \
+        plain.state["records"].keys()
+    # the validation cell ran both designs, no rival and no GA; the choice is over it
+    assert {k for k in s.state["records"] if k.startswith("v00")} == {
+        "v00_h0.000|design:learned|0", "v00_h0.000|design:start|0"}
+    assert list(s.state["references"]) == ["u00_h0.000"]
+    assert s.state["choice"]["cells"] == ["v00_h0.000"] and s.state["choice"]["at"] == [1]
+    # with first: start, the nearest library gait is tried first and recommended before it
+    start = s.state["records"]["v00_h0.000|design:start|0"]
+    nearest, label = s.start_gait(s.cells[1])
+    assert label.startswith("nearest library ")
+    assert start["recommended"]["1"]["label"] == label
+    assert start["recommended"]["1"]["used"] == 0
+    assert s.state["gaits"][start["recommended"]["1"]["gait"]] == nearest.tolist()
+    assert start["trials"][0]["source"] == "user"  # the loop's name for a gait it did not propose
+    s.write()
+    assert "1 validation robots drawn so with seed 8" in (tmp_path / "plain" /
+                                                          "report.md").read_text()
+    # more test robots would move the validation cells: refused
+    with pytest.raises(ValueError, match="differs in unseen_robots"):
+        study(tmp_path / "plain", inputs, new_heights={}, heights=[0.0], designs=designs,
+              validation_robots=1, unseen_robots=2)
+
+
 @pytest.mark.parametrize("change, key", [
     ({"unseen_robots": -1}, "unseen_robots"),
-    ({"validation_robots": 2}, "validation_robots"),  # more than unseen_robots
+    ({"validation_robots": -1}, "validation_robots"),
+    ({"validation_robots": 1, "validation_seed": 7}, "validation_seed"),  # the test robots'
     ({"heights": [0.5]}, "heights"),
     ({"ranges": {"coxa": [0.1, 0.05]}}, "ranges"),
     ({"symmetries": ["round"]}, "symmetries"),

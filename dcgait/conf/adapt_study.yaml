@@ -43,7 +43,8 @@ study:
   # optionally its own noise_sd (a larger one trusts a trial less), kappa, local_weight
   # (0: no refinement around the recommended gait), unload (the weight of UnloadedPrior: a
   # map gait's prediction lowered by how much it stood on the lost legs; 0: none), first
-  # (pre_damage: the first trial is the gait the robot walked with; prior: the prior's pick),
+  # (pre_damage: the first trial is the gait the robot walked with; start: that, and it is
+  # the recommendation before any trial; prior: the prior's pick),
   # recommend (mean: the tried gait of the highest posterior mean; lcb: mean - SD) and
   # stride (the prior's gaits with every leg's horizontal semi-axis a scaled by it)
   designs:

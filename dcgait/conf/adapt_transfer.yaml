@@ -35,12 +35,19 @@ study:
   ranges: {coxa: [0.05, 0.1], femur: [0.0191, 0.03], tibia: [0.1206, 0.24]}
   symmetries: [symmetric, pairs, sides, free]
   new_heights: {}      # e.g. {normal: [0.015]}: a preset at a height its library lacks
-  validation_robots: 0 # dcgait's design is the damage study's choice (results/adapt)
+  # dcgait's design is chosen on the cells of more robots, drawn so with their own seed
+  # (v00, ...; after every test cell); they run its designs only, with no GA reference
+  validation_robots: 3
+  validation_seed: 20261224
   ga: ${ga}
   ga_seed: 5000
   arms: [dcgait, ite, retrieval, random, cma, nearest]
+  # dcgait's designs (conf/adapt_study.yaml says what each key does); first: start tries the
+  # nearest library gait first and recommends it until a trial says otherwise
   designs:
     learned_x2: {prior: learned, rollouts: 2}
+    learned_x2_start: {prior: learned, rollouts: 2, first: start}
+    learned_x2_start_lcb: {prior: learned, rollouts: 2, first: start, recommend: lcb}
   trials: 16
   checkpoints: [1, 2, 4, 8, 16]
   runs: 5

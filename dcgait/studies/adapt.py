@@ -112,6 +112,8 @@ class AdaptStudy:
             after the arms the study runs (the damage study's six), fixed, so an arm
             appended to :data:`ARMS` moves no design's seeds and a rerun repeats the
             committed trials.
+        CHOICE_TRIALS: the trial counts whose recommendations score a design on the
+            validation cells (those the study's claims are made at).
 
     Args:
         config: an :class:`AdaptStudyConfig`.
@@ -127,6 +129,7 @@ class AdaptStudy:
     """
 
     DESIGN_SEED_INDEX = 6
+    CHOICE_TRIALS = CLAIM_TRIALS
 
     def __init__(self, config: AdaptStudyConfig, evaluator, libraries, maps: dict, spec,
                  out: Path | str, provenance: dict | None = None,
@@ -367,7 +370,7 @@ class AdaptStudy:
             for t in self.c.checkpoints:
                 log.recommended[str(t)] = {"params": pre, "label": pre_label, "used": 0}
         elif spec["kind"] == "bo":
-            self._run_bo(cell, spec, seeds, pre, log)
+            self._run_bo(cell, spec, seeds, (pre, pre_label), log)
         else:
             search = RandomSearch(self.c.trials, seeds[0]) if spec["kind"] == "random" \
                 else CMASearch(pre, self.c.cma_sigma, seeds[0])
@@ -387,11 +390,12 @@ class AdaptStudy:
             out[t] = {"gait": key, "label": rec["label"], "used": rec["used"]}
         return {"trials": log.trials, "recommended": out}
 
-    def _run_bo(self, cell: Cell, spec: dict, seeds: list[int], pre: torch.Tensor,
-                log: TrialLog) -> None:
+    def _run_bo(self, cell: Cell, spec: dict, seeds: list[int],
+                start: tuple[torch.Tensor, str], log: TrialLog) -> None:
         """The BO arms' trials: :class:`~dcgait.adapt.Adaptation` over the spec's prior,
-        ``spec["rollouts"]`` rollouts a trial (the first the pre-damage gait's, if the spec
-        says so)."""
+        ``spec["rollouts"]`` rollouts a trial; the first is the start gait's (``start``:
+        :meth:`start_gait`) if the spec's ``first`` is ``pre_damage`` or ``start``, and with
+        ``start`` that gait is also the recommendation before any trial."""
         r = spec["rollouts"]
         loop = Adaptation(self._prior(spec["prior"], cell, spec["unload"], spec["stride"]),
                           noise_sd=spec["noise_sd"] / math.sqrt(r), kappa=spec["kappa"],
@@ -400,10 +404,10 @@ class AdaptStudy:
                           refine_sd=self.c.refine_sd, stop_ratio=spec["stop"],
                           max_trials=self.c.trials // r,
                           recommend=spec.get("recommend", "mean"), seed=seeds[0])
-        log.mark(loop.best().params, loop.best().label)
-        first = spec.get("first", "prior") == "pre_damage"
+        first = spec.get("first", "prior")
+        log.mark(*(start if first == "start" else (loop.best().params, loop.best().label)))
         while log.used + r <= self.c.trials and not loop.done:
-            gait = pre if first and not log.trials else loop.ask()
+            gait = start[0] if first != "prior" and not log.trials else loop.ask()
             params = gait if isinstance(gait, torch.Tensor) else gait.params
             at = log.used
             rs = self.ev.evaluate_descriptors(cell.robot, self.terrain(cell),
@@ -445,13 +449,15 @@ class AdaptStudy:
     def choose_design(self) -> dict:
         """dcgait's design: the highest mean fresh median over validation cells, runs and the
         claim trial counts (the first design without validation cells). Made again when
-        designs are appended; more runs later extend the arms, not the choice."""
+        designs or validation cells are added; more runs later extend the arms, not the
+        choice."""
         choice = self.state["choice"]
-        if choice is not None and list(choice["scores"]) == list(self.c.designs):
-            return choice
         validation = [c for c in self.cells if c.split == "validation"]
+        if choice is not None and list(choice["scores"]) == list(self.c.designs) and \
+                choice["cells"] == [c.name for c in validation]:
+            return choice
         scores = {}
-        at = [t for t in CLAIM_TRIALS if t in self.c.checkpoints] or self.c.checkpoints[-1:]
+        at = [t for t in self.CHOICE_TRIALS if t in self.c.checkpoints] or self.c.checkpoints[-1:]
         for design in self.c.designs:
             values = []
             for cell in validation:
@@ -468,6 +474,10 @@ class AdaptStudy:
         self.log(f"dcgait's design: {design} (validation scores "
                  + ", ".join(f"{k} {v:.3f}" for k, v in scores.items()) + ")")
         return self.state["choice"]
+
+    def arms_of(self, cell: Cell) -> list[str]:
+        """The arms run in ``cell``: every one."""
+        return list(self.c.arms)
 
     def median(self, where: str, key: str) -> float:
         return statistics.median(self.state["judged"][f"{where}|{key}"]["reward"])
@@ -504,7 +514,7 @@ class AdaptStudy:
         for cell in self.cells:
             if cell.index % part[1] != part[0]:
                 continue
-            for arm in self.c.arms:
+            for arm in self.arms_of(cell):
                 for run in range(self.c.runs):
                     self._record(cell, self.record_arm(arm), run)
             if after_cell:

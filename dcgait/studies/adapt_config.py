@@ -22,12 +22,14 @@ REFERENCE_SEEDS, FRESH_SEEDS = 8_000_000, 9_000_000
 DESIGN_OVERRIDES = ("noise_sd", "kappa", "local_weight")
 #: What else a design may set: ``unload``, the weight of :class:`~dcgait.adapt.UnloadedPrior`
 #: over a map prior where legs are missing (default 0: none); ``first``, the first trial
-#: (``prior``: the prior's pick, default; ``pre_damage``: the gait the robot walked with).
+#: (``prior``: the prior's pick, default; ``pre_damage``: the gait the robot starts from,
+#: :meth:`~dcgait.studies.adapt.AdaptStudy.start_gait`, the prior's pick recommended before
+#: any trial; ``start``: that gait, which is also the recommendation before any trial).
 #: ``recommend``: :class:`~dcgait.adapt.Adaptation`'s rule (``mean`` or ``lcb``).
 #: ``stride``: the prior's gaits with their stride scaled (:class:`~dcgait.adapt.StridePrior`;
 #: 1: as built).
 DESIGN_OPTIONS = {"unload": 0.0, "first": "prior", "recommend": "mean", "stride": 1.0}
-FIRSTS = ("prior", "pre_damage")
+FIRSTS = ("prior", "pre_damage", "start")
 #: The trial counts the across-cells claims are made at.
 CLAIM_TRIALS = (4, 8, 16)
 

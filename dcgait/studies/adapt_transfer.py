@@ -14,7 +14,11 @@ as there, with two changes that follow from there being no robot before the tria
 
 The map priors (IT&E, the learned prior's candidates) use the map of the preset whose link
 lengths are nearest to the robot's; the learned reward model is told the robot's own context.
-The first ``validation_robots`` robots' cells choose dcgait's design; the rest are judged once.
+dcgait's design is chosen on the cells of ``validation_robots`` more robots, drawn the same way
+with their own seed (``validation_seed``, named ``v00, v01, ...``) and indexed after every test
+cell, so adding them moves no test cell's seeds. They run dcgait's designs only, with no GA
+reference: a design is scored by its fresh medians, and the GA's budget there would tell the
+choice nothing.
 """
 
 from __future__ import annotations
@@ -51,7 +55,9 @@ class TransferStudyConfig(AdaptStudyConfig):
         ranges: per link, the uniform range of its length (metres).
         symmetries: how the legs share lengths, drawn in turn (:data:`dcgait.robot.SYMMETRIES`).
         new_heights: preset -> obstacle heights its library lacks, each a cell.
-        validation_robots: the first this many robots' cells choose dcgait's design.
+        validation_robots: robots (at every height of ``heights``) whose cells choose
+            dcgait's design, drawn with ``validation_seed``.
+        validation_seed: the seed of their draw.
         ga: the GA of the reference (:class:`dcgait.ga.GAConfig` fields).
         ga_seed: the reference GA's seed is this + the cell's index.
     """
@@ -64,6 +70,7 @@ class TransferStudyConfig(AdaptStudyConfig):
     symmetries: list = field(default_factory=lambda: list(SYMMETRIES))
     new_heights: dict = field(default_factory=dict)
     validation_robots: int = 0
+    validation_seed: int = 8
     ga: dict = field(default_factory=dict)
     ga_seed: int = 5_000
 
@@ -79,10 +86,11 @@ class TransferStudyConfig(AdaptStudyConfig):
             return isinstance(hs, list) and all(
                 is_number(h, False) and h <= MAX_OBSTACLE_HEIGHT for h in hs)
 
-        for key in ("unseen_robots", "unseen_seed", "validation_robots", "ga_seed"):
+        for key in ("unseen_robots", "unseen_seed", "validation_robots", "validation_seed",
+                    "ga_seed"):
             need(key, is_count(getattr(c, key), 0), "need an integer >= 0")
-        need("validation_robots", c.validation_robots <= c.unseen_robots,
-             f"need at most unseen_robots={c.unseen_robots}")
+        need("validation_seed", c.validation_seed != c.unseen_seed or not c.validation_robots,
+             "need a seed other than unseen_seed (validation robots are not test robots)")
         need("heights", heights_ok(c.heights) and bool(c.heights),
              f"need a list of obstacle heights in [0, {MAX_OBSTACLE_HEIGHT}] m")
         need("ranges", isinstance(c.ranges, dict) and set(c.ranges) == {
@@ -109,6 +117,8 @@ class TransferStudy(AdaptStudy):
 
     #: after its seven arms (``nearest`` included)
     DESIGN_SEED_INDEX = 7
+    #: the trial counts its claims are made at (the first trial among them)
+    CHOICE_TRIALS = (1, 4, 8, 16)
 
     def __init__(self, config: TransferStudyConfig, *args, **kwargs) -> None:
         self._near: dict[str, tuple[torch.Tensor, str]] = {}
@@ -119,7 +129,6 @@ class TransferStudy(AdaptStudy):
         known = {(ex.morphology.identity(), round(ex.obstacle_height, 6))
                  for ex in self.libraries}
         presets = {p: PRESETS[p] for p in c.robots}
-        gen = torch.Generator().manual_seed(c.unseen_seed)
         cells: list[Cell] = []
 
         def add(name, preset, robot, height, split, kind):
@@ -129,35 +138,53 @@ class TransferStudy(AdaptStudy):
             cells.append(Cell(len(cells), name, preset, f"h{height:.3f}", robot, split, kind,
                               float(height)))
 
-        for i in range(c.unseen_robots):
-            robot = sample_morphology(f"u{i:02d}", gen, c.ranges,
-                                      c.symmetries[i % len(c.symmetries)])
-            lengths = robot.lengths()
-            preset = min(presets, key=lambda p: float((presets[p].lengths() - lengths).norm()))
-            for h in c.heights:
-                add(f"{robot.name}_h{h:.3f}", preset, robot, h,
-                    "validation" if i < c.validation_robots else "test", KINDS[0])
+        def robots(prefix: str, n: int, seed: int, split: str) -> None:
+            gen = torch.Generator().manual_seed(seed)
+            for i in range(n):
+                robot = sample_morphology(f"{prefix}{i:02d}", gen, c.ranges,
+                                          c.symmetries[i % len(c.symmetries)])
+                lengths = robot.lengths()
+                preset = min(presets,
+                             key=lambda p: float((presets[p].lengths() - lengths).norm()))
+                for h in c.heights:
+                    add(f"{robot.name}_h{h:.3f}", preset, robot, h, split, KINDS[0])
+
+        robots("u", c.unseen_robots, c.unseen_seed, "test")
         for preset, heights in c.new_heights.items():
             for h in heights:
                 add(f"{preset}_h{h:.3f}", preset, PRESETS[preset], h, "test", KINDS[1])
+        robots("v", c.validation_robots, c.validation_seed, "validation")
         if not cells:
             raise ValueError("adapt_study: no cell (unseen_robots is 0 and new_heights empty)")
         return cells
 
     def _grows(self, key: str, old, new) -> bool:
-        """Besides the damage study's growth (more runs or designs), more robots: without
-        presets at new heights the new robots' cells come after every done one (the draw
-        is sequential), so no cell's index or seeds move."""
+        """Besides the damage study's growth (more runs or designs): more validation robots
+        (their cells come last), and more test robots where no cell comes after theirs (no
+        presets at new heights, no validation robots): the draw is sequential, so no cell's
+        index or seeds move."""
         if key == "unseen_robots":
-            return isinstance(old, int) and new >= old and not self.c.new_heights
+            return (isinstance(old, int) and new >= old and not self.c.new_heights
+                    and not self.c.validation_robots)
+        if key == "validation_robots":
+            return isinstance(old, int) and new >= old
+        if key == "validation_seed":  # a checkpoint without the key drew no validation robots
+            return old is None
         return super()._grows(key, old, new)
+
+    def arms_of(self, cell: Cell) -> list[str]:
+        """A validation cell runs dcgait's designs (:meth:`choose_design`) and nothing
+        else."""
+        return [a for a in self.c.arms if a == "dcgait"] if cell.split == "validation" \
+            else list(self.c.arms)
 
     def _prepare_study(self) -> None:
         """Nothing up front: each cell's GA reference is made before its first arm."""
 
     def prepare(self, cell: Cell) -> None:
-        """The cell's reference: the GA from scratch, its gait judged on the fresh seeds."""
-        if cell.name in self.state["references"]:
+        """A test cell's reference: the GA from scratch, its gait judged on the fresh
+        seeds."""
+        if cell.name in self.state["references"] or cell.split == "validation":
             return
         started = time.monotonic()
         (self.out / "ga").mkdir(parents=True, exist_ok=True)

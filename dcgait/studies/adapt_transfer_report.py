@@ -124,6 +124,9 @@ def _design(d: _Data) -> list[str]:
              f"- Cells: {c.unseen_robots} robots drawn with seed {c.unseen_seed} (link "
              f"lengths uniform in {c.ranges} m, symmetries {', '.join(c.symmetries)} in turn; "
              f"none in any library) at obstacle heights {', '.join(map(str, c.heights))} m"
+             + (f", and {c.validation_robots} validation robots drawn so with seed "
+                f"{c.validation_seed} (`v..`, cells after the test cells; they run dcgait's "
+                f"designs only, with no GA reference)" if c.validation_robots else "")
              + (", and " + "; ".join(f"{p} at {', '.join(map(str, hs))} m"
                                      for p, hs in c.new_heights.items()) if c.new_heights
                 else "")
@@ -148,9 +151,9 @@ def _design(d: _Data) -> list[str]:
                 "of this study chose it)."),
              "", "| robot | symmetry | nearest preset | coxa LF..RB (m) | femur | tibia |",
              "|---|---|---|---|---|---|"]
-    for i, (name, preset) in enumerate(nearest.items()):
+    for name, preset in nearest.items():
         by_link = [lengths[name][k::3] for k in range(3)]
-        lines.append(f"| {name} | {c.symmetries[i % len(c.symmetries)]} | {preset} | "
+        lines.append(f"| {name} | {c.symmetries[int(name[1:]) % len(c.symmetries)]} | {preset} | "
                      + " | ".join(" ".join(f"{v:.4f}" for v in link) for link in by_link)
                      + " |")
     lines.append("")
