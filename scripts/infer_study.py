@@ -2,6 +2,7 @@
 
     python scripts/infer_study.py                               # 5 presets x {0, 0.02, 0.05} m
     python scripts/infer_study.py 'presets=[normal]' 'obstacle_heights=[0.0]' fresh_rollouts=8
+    python scripts/infer_study.py report_only=true              # report.md again, no rollouts
 
 In every cell (a preset robot and an obstacle height) the default ``infer``
 (:mod:`dcgait.inference`: the model's beams and the library's nearest gaits, screened by the
@@ -22,6 +23,7 @@ choice), ``report.md`` and ``provenance.json``.
 
 from __future__ import annotations
 
+import csv
 import json
 import logging
 import statistics
@@ -183,16 +185,53 @@ def report(cfg: DictConfig, plan: ProposalPlan, cells: list[dict], runs: list[di
               f"library in {sources['library']}"
               + (f", from a draw in {sources['draw']}" if sources["draw"] else "") + "."]
     if flat:
-        lines.append(f"The Quickstart (normal robot, flat ground): `infer` chooses "
-                     f"{flat[0]['chosen']}, whose fresh median walks "
+        chose = (f"over {cfg.runs} job runs `infer` chose {flat[0]['chosen']}, whose fresh "
+                 f"rollouts walk a median" if cfg.runs > 1 else
+                 f"`infer` chooses {flat[0]['chosen']}, whose fresh median walks")
+        lines.append(f"The Quickstart (normal robot, flat ground): {chose} "
                      f"{flat[0]['fresh_median_forward_m']:.2f} m forward (median reward "
                      f"{flat[0]['fresh_median_reward']:.3f}, {flat[0]['seeds']} rollouts).")
     return "\n".join(lines) + "\n"
 
 
+def _read_csv(path: Path) -> list[dict]:
+    """A CSV this script wrote, numbers as numbers."""
+    def value(text: str):
+        for kind in (int, float):
+            try:
+                return kind(text)
+            except ValueError:
+                pass
+        return text
+
+    with path.open(newline="") as f:
+        return [{k: value(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+def rewrite_report(out: Path) -> str:
+    """``report.md`` again from ``out``'s CSVs and ``provenance.json``, with the run's own
+    configuration; no rollouts."""
+    paths = [out / name for name in ("provenance.json", "cells.csv")]
+    missing = [p for p in paths if not p.is_file()]
+    if missing:
+        raise FileNotFoundError(f"report_only: no {missing[0]}; run the study into out first")
+    record = json.loads(paths[0].read_text())
+    cfg = OmegaConf.merge({"runs": 1}, record["config"])
+    plan = ProposalPlan.from_mapping(OmegaConf.to_container(cfg.search, resolve=True))
+    *cells, across = _read_csv(paths[1])
+    runs = _read_csv(out / "runs.csv") if (out / "runs.csv").is_file() else []
+    text = report(cfg, plan, cells, runs, across, record)
+    atomic_write_text(out / "report.md", text)
+    return text
+
+
 @hydra.main(config_path="../dcgait/conf", config_name="infer_study", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
+    if cfg.report_only:
+        rewrite_report(Path(cfg.out))
+        log.info(f"rewrote {cfg.out}/report.md")
+        return
     plan = ProposalPlan.from_mapping(OmegaConf.to_container(cfg.search, resolve=True))
     if not plan.retrieved:
         raise ValueError("search.retrieved=0: the study needs the nearest library gait")

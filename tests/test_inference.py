@@ -173,6 +173,11 @@ def test_the_infer_study_writes_its_cells_and_the_across_cells_effect(tmp_path):
     text = (tmp_path / "infer" / "report.md").read_text()
     assert "**Across the 2 cells**" in text and "of 2 job runs per cell" in text
     assert "of the 4 job runs" in text
+    (tmp_path / "infer" / "report.md").unlink()
+    again = run("infer_study.py", "report_only=true", f"out={tmp_path / 'infer'}",
+                f"hydra.run.dir={tmp_path / 'run2'}")
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert (tmp_path / "infer" / "report.md").read_text() == text
 
 
 def test_the_infer_study_refuses_a_bad_run_count(tmp_path):

@@ -20,3 +20,4 @@ bootstrap_resamples: 9999  # scipy.stats.bootstrap, percentile CI
 bootstrap_seed: 0
 non_inferiority_margin: 0.05  # "non-inferior": the across-cells CI's lower end above -margin
 out: ${hydra:runtime.cwd}/results/infer
+report_only: false   # rewrite out/report.md from its CSVs and provenance.json (the run's config)

@@ -400,11 +400,20 @@ def infer_lines(root: Path) -> list[str]:
         ("the default, on the validation heights 0.01, 0.03, 0.04 m", "validation/median"),
         ("a challenger replacing the nearest gait only by a paired test "
          "(`search.challenge=paired`), on the validation heights", "validation/paired"))]
-    found = [(label, [line for line in path.read_text().splitlines()
-                      if line.startswith("**Across")]) for label, path in runs if path.is_file()]
-    lines = [f"- With {label}: {across[0].split(':', 1)[1].strip()}"
-             for label, across in found if across]
+    found = [(label, path, [line for line in path.read_text().splitlines()
+                            if line.startswith("**Across")])
+             for label, path in runs if path.is_file()]
+    lines = [f"- With {label}{_one_run(path)}: {across[0].split(':', 1)[1].strip()}"
+             for label, path, across in found if across]
     return lines + [""] if lines else []
+
+
+def _one_run(report: Path) -> str:
+    """`` (one job run per cell)`` where the study beside ``report`` ran one (its across
+    line then does not say), else nothing."""
+    record = report.parent / "provenance.json"
+    runs = json.loads(record.read_text())["config"].get("runs", 1) if record.is_file() else 1
+    return " (one job run per cell)" if runs == 1 else ""
 
 
 def adapt_job_lines(runs: list[Path], study: Path) -> list[str]:
