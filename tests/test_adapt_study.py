@@ -102,6 +102,11 @@ def test_the_report_sets_the_damage_ceiling_beside_the_arms(tmp_path, inputs):
     assert "| cell | split | kind | pre_damage | ceiling |" in report
     assert "| normal_LM_missing | test | single leg |" in report
     assert report.count(" | 0.50 |") >= 2  # the cell and its kind's median
+    s.ga_ceilings = {"normal_LM_missing": 0.25 * ref}
+    s.write()
+    report = (tmp_path / "report.md").read_text()
+    assert "| cell | split | kind | pre_damage | ceiling | GA |" in report
+    assert report.count(" | 0.50 | 0.25 |") >= 2
 
 
 def test_a_checkpoint_of_another_configuration_is_refused(tmp_path, inputs):

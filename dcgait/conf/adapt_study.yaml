@@ -26,6 +26,9 @@ damage_rollouts:
 ceilings:
   normal: ${hydra:runtime.cwd}/results/repertoire/report_normal.json
   tall: ${hydra:runtime.cwd}/results/repertoire/report_tall.json
+# The GA from scratch on damaged robots (scripts/damage_ga.py), set beside the arms where the
+# file exists.
+ga_ceilings: ${hydra:runtime.cwd}/results/damage_ga/report.json
 out: ${hydra:runtime.cwd}/results/adapt
 report_only: false     # rewrite the report from the checkpoint, no rollouts
 part: null             # i/n: only the cells of index i modulo n (each part its own out)

@@ -34,8 +34,9 @@ log = logging.getLogger("dcgait.adapt_study")
 
 
 def ceilings(paths) -> dict[str, float]:
-    """Cell name -> the damage ceiling's fresh median, from the repertoire reports that
-    exist (``scripts/repertoire_report.py``); the report sets them beside the arms."""
+    """Cell name -> a fresh median beside the arms, from the reports that exist: the damage
+    ceilings of the repertoire reports (``scripts/repertoire_report.py``), or the GA from
+    scratch on the damaged robots (``scripts/damage_ga.py``), both ``damage.conditions``."""
     found = {}
     for path in map(Path, (paths or {}).values()):
         if path.is_file():
@@ -84,6 +85,8 @@ def run_study(cfg: DictConfig) -> Path:
             FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True)),
             out, record, log.info, cfg.behavior, damage)
         study.ceilings = ceilings(cfg.get("ceilings"))
+        study.ga_ceilings = ceilings({"ga": cfg.get("ga_ceilings")} if cfg.get("ga_ceilings")
+                                     else {})
         for other in cfg.get("merge") or []:
             log.info(f"merged {study.absorb(Path(other) / 'checkpoint.json')} records of {other}")
         if not cfg.report_only:

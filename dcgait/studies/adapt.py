@@ -156,6 +156,8 @@ class AdaptStudy:
         #: cell name -> the damage ceiling's fresh median there (:mod:`.damage_ceiling`),
         #: which the report sets beside the arms; empty: none known
         self.ceilings: dict[str, float] = {}
+        #: cell name -> the GA from scratch's fresh median there (``scripts/damage_ga.py``)
+        self.ga_ceilings: dict[str, float] = {}
 
     # -- set-up -----------------------------------------------------------------------
 

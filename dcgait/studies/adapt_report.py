@@ -106,8 +106,15 @@ class _Report:
     def ceiling(self, cell) -> float:
         """The damage ceiling's fresh median in ``cell`` as a fraction of this study's
         reference (nan when the study was given none)."""
+        return self._fraction(cell, self.study.ceilings.get(cell))
+
+    def ga(self, cell) -> float:
+        """The GA from scratch on the damaged robot (``scripts/damage_ga.py``), its fresh
+        median in ``cell`` as a fraction of this study's reference (nan where it did not run)."""
+        return self._fraction(cell, getattr(self.study, "ga_ceilings", {}).get(cell))
+
+    def _fraction(self, cell, value) -> float:
         ref = self.refs.get(self.cells[cell]["preset"])
-        value = self.study.ceilings.get(cell)
         return value / ref if value is not None and ref else math.nan
 
     def recovered(self, cell, arm, t) -> float:
@@ -225,20 +232,26 @@ def _fractions(r: _Report) -> list[str]:
     ``r.kind_medians``."""
     lines = ["## Recovered fraction per condition", ""]
     arms = r.arms
-    ceiling = any(not math.isnan(r.ceiling(n)) for n in r.cells)
-    if ceiling:
-        lines += ["The last column of the last table, *ceiling*: the damage ceiling of the "
+    extra = {name: f for name, f in (("ceiling", r.ceiling), ("GA", r.ga))
+             if any(not math.isnan(f(n)) for n in r.cells)}
+    if "ceiling" in extra:
+        lines += ["The last table's column *ceiling*: the damage ceiling of the "
                   "same maps (their best gait for the damaged robot, found by rolling them out "
                   "on it, `docs/repertoire.md`) over this study's reference.", ""]
+    if "GA" in extra:
+        lines += ["The last table's column *GA*: the GA from scratch on the damaged robot "
+                  "with the library's budget (`scripts/damage_ga.py`, `results/damage_ga/`), "
+                  "judged on the same fresh seeds, over this study's reference; — where it "
+                  "did not run.", ""]
     for t in reversed(r.ts):
-        last = ceiling and t == r.ts[-1]
+        shown = extra if t == r.ts[-1] else {}
         lines += [f"### After {t} trial{'s' if t > 1 else ''}", "",
-                  "| cell | split | kind | " + " | ".join(arms) + (" | ceiling" if last else "")
-                  + " |", "|---|---|---|" + "---|" * (len(arms) + last)]
+                  "| cell | split | kind | " + " | ".join([*arms, *shown]) + " |",
+                  "|---|---|---|" + "---|" * (len(arms) + len(shown))]
         for n in r.cells:
             lines.append(f"| {n} | {r.cells[n]['split']} | {r.cells[n]['kind']} | "
-                         + " | ".join(_fmt(r.recovered(n, a, t)) for a in arms)
-                         + (f" | {_fmt(r.ceiling(n))}" if last else "") + " |")
+                         + " | ".join([_fmt(r.recovered(n, a, t)) for a in arms]
+                                      + [_fmt(f(n)) for f in shown.values()]) + " |")
         for group, group_cells in r.groups:
             for kind in KINDS:
                 members = [n for n in group_cells if r.cells[n]["kind"] == kind]
@@ -249,8 +262,8 @@ def _fractions(r: _Report) -> list[str]:
                     v = [x for x in (r.recovered(n, a, t) for n in members) if not math.isnan(x)]
                     r.kind_medians[(a, t, kind, group)] = _median(v)
                     row.append(_fmt(r.kind_medians[(a, t, kind, group)]))
-                if last:
-                    row.append(_fmt(_median([x for x in map(r.ceiling, members)
+                for f in shown.values():
+                    row.append(_fmt(_median([x for x in map(f, members)
                                              if not math.isnan(x)])))
                 lines.append(f"| **median, {group} {kind} ({len(members)})** | | | "
                              + " | ".join(row) + " |")
@@ -363,7 +376,7 @@ def _goals(r: _Report) -> list[str]:
                      f"trial count (optimistic: picked on the judging rollouts) has median "
                      f"{_fmt(reach_median)}, reaching the goal in "
                      f"{sum(v >= goal for v in reach.values())} of {len(members)} cells."
-                     + _ceiling_sentence(r, members, goal))
+                     + _ceiling_sentence(r, members, goal) + _ga_sentence(r, members, goal))
     if "dcgait" in arms and math.isfinite(r.to90.get("dcgait", math.nan)):
         met = r.to90["dcgait"] <= 8
         lines.append(f"- dcgait's median trials to 90 % of its own {final}-trial result: "
@@ -389,6 +402,20 @@ def _ceiling_sentence(r: _Report, members: list[str], goal: float) -> str:
             f"{len(values)} cells: " + ("the goal asks the trials for more than the maps hold."
                                         if median < goal else "the maps hold gaits at the "
                                         "goal that the trials did not find."))
+
+
+def _ga_sentence(r: _Report, members: list[str], goal: float) -> str:
+    """What the GA from scratch reaches on the damaged robots of ``members`` it ran on
+    (empty where it ran on none)."""
+    values = [x for x in map(r.ga, members) if not math.isnan(x)]
+    if not values:
+        return ""
+    median = _median(values)
+    return (f" The GA from scratch on the damaged robot, with the library's budget, reaches a "
+            f"median {median:.2f} in the {len(values)} of these cells it ran on, the goal in "
+            f"{sum(v >= goal for v in values)}"
+            + (": the GA itself found no gait that walks that well there." if median < goal
+               else "."))
 
 
 def _rival_goal(r: _Report, rival: str, t: int) -> str:
