@@ -237,3 +237,27 @@ def test_design_seeds_sit_after_the_study_arms_whatever_arms_are_known(tmp_path,
     blocks = {s.trial_seeds(cell, a, 0, 1)[0] for a in trials}
     assert len(blocks) == len(trials)
     assert not blocks & {s.trial_seeds(cell, f"design:{d}", 0, 1)[0] for d in "ab"}
+
+
+def test_the_learned_library_prior_offers_the_map_and_the_nearest_library_gaits(tmp_path,
+                                                                                inputs):
+    import yaml
+
+    from dcgait.cli import CONF
+    from dcgait.features import FeatureSpec
+
+    library, maps = inputs
+    spec = FeatureSpec(yaml.safe_load((CONF / "features" / "expanded.yaml").read_text()))
+    config = AdaptStudyConfig.from_dict({**TINY, "arms": ["dcgait"], "retrieved": 2, "designs": {
+        "both": {"prior": "learned_library", "rollouts": 1}}})
+    s = AdaptStudy(config, Counting(), library, maps, spec, tmp_path, log=lambda line: None)
+    s.reference("normal")
+    cell = s.cells[0]
+    c = s._prior("learned_library", cell).candidates()
+    gait_map = inputs[1]["normal"]
+    assert len(c) == len(gait_map) + 2
+    assert c.labels[-2].startswith("library ") and c.labels[0] == gait_map.labels[0]
+    assert c.features.shape == (len(c), 48) and bool((c.sd > 0).all())
+    s.run()
+    record = s.state["records"]["normal_LM_missing|design:both|0"]
+    assert len(record["trials"]) == 2 and set(record["recommended"]) == {"1", "2"}

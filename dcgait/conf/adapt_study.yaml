@@ -64,6 +64,8 @@ study:
     learned_x2_stride07: {prior: learned, rollouts: 2, stride: 0.7}
     learned_x2_stride05: {prior: learned, rollouts: 2, stride: 0.5}
     ite_x2_stride07: {prior: ite, rollouts: 2, stride: 0.7}
+    # the learned model over the map's gaits and the nearest library contexts' gaits
+    learned_library_x2: {prior: learned_library, rollouts: 2}
   trials: 16           # rollouts on the damaged robot per run
   checkpoints: [1, 2, 4, 8, 16]
   runs: 5              # independent runs of each arm per cell

@@ -48,6 +48,9 @@ study:
     learned_x2: {prior: learned, rollouts: 2}
     learned_x2_start: {prior: learned, rollouts: 2, first: start}
     learned_x2_start_lcb: {prior: learned, rollouts: 2, first: start, recommend: lcb}
+    # the learned model over the map's gaits and the nearest library contexts' gaits
+    learned_library_x2_start_lcb: {prior: learned_library, rollouts: 2, first: start,
+                                   recommend: lcb}
   trials: 16
   checkpoints: [1, 2, 4, 8, 16]
   runs: 5

@@ -12,7 +12,8 @@ dcgait      the Bayesian optimization of :class:`dcgait.adapt.Adaptation` with t
             (prior, rollouts per trial, the weight of :class:`~dcgait.adapt.UnloadedPrior`,
             the first trial) that the validation cells choose among ``designs``
             (the priors: ``learned``, a GP of reward on gait and context fitted on the
-            library and the intact map; ``damage``, :class:`~dcgait.adapt.DamagePrior`
+            library and the intact map; ``learned_library``, the same GP over the map's
+            gaits and retrieval's; ``damage``, :class:`~dcgait.adapt.DamagePrior`
             learned from the map's offline rollouts on the other damages of the set, never
             on the cell's own damage or its mirror image)
 ite         Intelligent Trial and Error: :class:`~dcgait.adapt.ITEPrior` over the repertoire,
@@ -65,6 +66,7 @@ from ..adapt import (
     library_observations,
     mirror_condition,
 )
+from ..adapt.priors import normalize_params
 from ..robot import Morphology, damage_set
 from ..sim import Terrain
 from ._trials import CMASearch, RandomSearch, TrialLog
@@ -325,6 +327,17 @@ class AdaptStudy:
         context = context_vector(cell.robot, cell.height)
         if name == "ite":
             prior = ITEPrior(gait_map.params, gait_map.descriptors, gait_map.rewards)
+        elif name == "learned_library":
+            # the map's gaits and retrieval's, all placed by their parameters (retrieval's
+            # kernel): a library gait has no duty factors measured on the intact map robot
+            near = RetrievalPrior.from_library(self.libraries, self.spec, cell.robot,
+                                               cell.height, self.c.retrieved,
+                                               self.behavior).candidates()
+            params = torch.cat([gait_map.params.to(torch.float64), near.params])
+            prior = LearnedPrior(params, normalize_params(params),
+                                 self._learned_model(cell.preset), context,
+                                 [*gait_map.labels, *near.labels],
+                                 lengthscale=RetrievalPrior.lengthscale)
         else:
             prior = LearnedPrior(gait_map.params, gait_map.descriptors,
                                  self._learned_model(cell.preset), context,

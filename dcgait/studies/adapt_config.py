@@ -14,7 +14,9 @@ __all__ = ["ARMS", "AdaptStudyConfig", "CLAIM_TRIALS", "DESIGN_OPTIONS", "DESIGN
 #: ``nearest``: the nearest library context's gait, unchanged (a robot with no pre-damage
 #: gait); appended last, so no other arm's seeds move.
 ARMS = ("dcgait", "ite", "retrieval", "random", "cma", "pre_damage", "nearest")
-PRIORS = ("learned", "damage", "ite", "retrieval")
+#: ``learned_library``: the learned reward model over the map's gaits and retrieval's (the
+#: nearest library contexts' gaits), on their normalized parameters.
+PRIORS = ("learned", "damage", "ite", "retrieval", "learned_library")
 #: Seed offsets from the study's base seed (trials: base + 100,000 cell + 10,000 arm +
 #: 1,000 run + j, so cells, arms and runs never share a seed).
 REFERENCE_SEEDS, FRESH_SEEDS = 8_000_000, 9_000_000
