@@ -317,7 +317,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps'
     reports), ``adapt`` (the adaptation study's summary), ``adapt_transfer`` (its summary on
     unseen robots), ``adapt_designs`` (its designs'
-    validation scores), ``damage_prior`` (``adapt/damage_prior.md``), ``modes`` (the verdicts
+    validation scores), ``damage_prior`` (``adapt/damage_prior.md``), ``damage_ga`` (the GA
+    from scratch on damaged robots, ``damage_ga/report.md``), ``modes`` (the verdicts
     of ``modes/report.md``), ``infer`` (``dcgait infer`` against the nearest library gait,
     ``infer/`` and ``infer/paper_model/``), ``adapt_job`` (``dcgait adapt``'s runs in
     ``adapt_job/``) and, per study folder,
@@ -364,6 +365,11 @@ def claims(root: Path) -> dict[str, list[str]]:
     report = root / "adapt" / "report.md"
     if report.is_file():  # its designs scored on the validation cells, quoted whole
         blocks["adapt_designs"] = section(report, "### Validation: dcgait's design")
+    ga = root / "damage_ga" / "report.md"
+    if ga.is_file():  # scripts/damage_ga.py: its table and summary, without title and setup
+        lines = ga.read_text().strip().splitlines()
+        blocks["damage_ga"] = lines[lines.index(next(x for x in lines if x.startswith("| cell"))):]
+        blocks["damage_ga"].append("")
     prior = root / "adapt" / "damage_prior.md"
     if prior.is_file():  # scripts/damage_prior_report.py without its title
         blocks["damage_prior"] = [f"**{line[3:]}**" if line.startswith("## ") else line
