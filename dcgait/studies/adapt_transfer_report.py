@@ -100,12 +100,19 @@ def _readme(d: _Data, summary: dict) -> None:
     versus = [f"at {t} trial{'s' if t > 1 else ''} dcgait {e.verdict()} retrieval, "
               f"{e.text()}" for t in shown if (e := d.effects.get((kind, "retrieval", t)))]
     robots = len({n.rsplit("_h", 1)[0] for n in members})
+    choice = d.study.state.get("choice") or {}
+    chosen = (f"dcgait's design `{choice['design']}` was chosen on the cells of "
+              f"{d.c.validation_robots} validation robots (mean fresh median at "
+              f"{', '.join(map(str, choice['at']))} trials: " + ", ".join(
+                  f"{k} {v:.3f}" for k, v in choice["scores"].items()) + "). "
+              if choice.get("cells") else
+              f"dcgait's design `{choice.get('design', '?')}` was fixed before the run. ")
     paragraph = (
         f"**Adaptation to unseen robots** (`results/adapt_transfer/`, `dcgait "
         f"adapt-transfer`): {len(members)} test cells ({robots} robots no library holds × "
         f"obstacle heights {', '.join(map(str, d.c.heights))} m), {d.c.runs} runs per arm, "
         f"every recommendation judged on {d.c.fresh_rollouts} fresh rollouts; the reference "
-        f"is the GA from scratch on each cell with the library's budget. "
+        f"is the GA from scratch on each cell with the library's budget. " + chosen
         + (f"Cells {'; '.join(goals)}. " if goals else "")
         + "Across the cells, against retrieval with the same BO: "
         + "; ".join(versus) + ". The table: each arm's median fraction of the GA reference "
