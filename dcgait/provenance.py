@@ -23,10 +23,16 @@ def git_revision() -> str:
 
 
 def provenance(config: dict | None = None, seed: int | None = None, **extra) -> dict:
-    """A JSON-able record: the resolved config, the seed, the git revision and the UTC date."""
+    """A JSON-able record: the resolved config, the seed, the git revision, the UTC date and
+    the CPU kernels torch ran (``cpu_capability``, e.g. ``AVX2``: the same seed gives the same
+    weights and rollouts bit for bit only on the same kernels; ``ATEN_CPU_CAPABILITY=avx2``
+    in the environment picks them on a CPU that has more)."""
+    import torch
+
     record = {"git_revision": git_revision(),
               "date": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
-              "config": config or {}}
+              "config": config or {},
+              "cpu_capability": torch.backends.cpu.get_cpu_capability()}
     if seed is not None:
         record["seed"] = int(seed)
     record.update(extra)

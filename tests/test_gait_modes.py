@@ -148,17 +148,33 @@ def test_bad_files_and_settings_are_one_line(tmp_path):
 
 
 def test_the_shipped_model_is_its_config_trained_on_the_shipped_library():
+    import os
+    import subprocess
+    import sys
+
     from dcgait.registry import DEFAULT_MODES, stale
 
     shipped, record = load_modes(DEFAULT_MODES)
     assert stale(DEFAULT_MODES, expect_shipped=False) is None
-    threads = torch.get_num_threads()
-    torch.set_num_threads(record["config"]["torch_threads"])  # as dcgait train ran
-    try:
-        again = fit_modes(BehaviorLibrary.load(),
-                          FeatureSpec.from_dict(record["config"]["features"]),
-                          ModesConfig.from_mapping({**record["config"]["model"],
-                                                    "seed": record["config"]["seed"]}))
-    finally:
-        torch.set_num_threads(threads)
-    assert torch.equal(again.U, shipped.U) and torch.equal(again.b, shipped.b)
+    # retrained on the kernels it was trained on (a record without the key: AVX2, those of
+    # the shipped models), in a process of its own: torch reads them when it starts
+    kernels = record.get("cpu_capability", "AVX2").lower()
+    code = (
+        "import sys, torch\n"
+        "from dcgait.features import FeatureSpec\n"
+        "from dcgait.gait_modes import ModesConfig, fit_modes, load_modes\n"
+        "from dcgait.library import BehaviorLibrary\n"
+        "from dcgait.registry import DEFAULT_MODES\n"
+        "shipped, record = load_modes(DEFAULT_MODES)\n"
+        "torch.set_num_threads(record['config']['torch_threads'])  # as dcgait train ran\n"
+        "again = fit_modes(BehaviorLibrary.load(),\n"
+        "                  FeatureSpec.from_dict(record['config']['features']),\n"
+        "                  ModesConfig.from_mapping({**record['config']['model'],\n"
+        "                                            'seed': record['config']['seed']}))\n"
+        "print(torch.backends.cpu.get_cpu_capability(), torch.equal(again.U, shipped.U)\n"
+        "      and torch.equal(again.b, shipped.b))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          env={**os.environ, "ATEN_CPU_CAPABILITY": kernels}, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    ran, same = done.stdout.split()
+    assert ran.lower() == kernels and same == "True"
