@@ -25,8 +25,8 @@ def git_revision() -> str:
 def provenance(config: dict | None = None, seed: int | None = None, **extra) -> dict:
     """A JSON-able record: the resolved config, the seed, the git revision, the UTC date and
     the CPU kernels torch ran (``cpu_capability``, e.g. ``AVX2``: the same seed gives the same
-    weights and rollouts bit for bit only on the same kernels; ``ATEN_CPU_CAPABILITY=avx2``
-    in the environment picks them on a CPU that has more)."""
+    trained weights bit for bit only on the same kernels; ``ATEN_CPU_CAPABILITY=avx2`` in the
+    environment picks them on a CPU that has more)."""
     import torch
 
     record = {"git_revision": git_revision(),
