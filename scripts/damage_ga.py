@@ -27,8 +27,10 @@ import time
 from pathlib import Path
 
 import hydra
+import numpy as np
 import torch
 from omegaconf import DictConfig, OmegaConf
+from scipy.stats import bootstrap
 
 from dcgait._io import atomic_write_text
 from dcgait.ga import GAConfig
@@ -41,8 +43,12 @@ from dcgait.sim import Terrain
 log = logging.getLogger("dcgait.damage_ga")
 
 
-def run_cells(cfg: DictConfig, out: Path) -> list[dict]:
-    """The GA on every cell not yet in ``out/report.json``, each judged on the fresh seeds."""
+def run_cells(cfg: DictConfig, out: Path) -> tuple[list[dict], bool]:
+    """The GA on every cell not yet in ``out/report.json``, each judged on the fresh seeds.
+
+    Returns:
+        the rows of ``cfg.cells`` and whether this call ran any.
+    """
     robots = dict(damage_set(cfg.damage_set))
     unknown = [c for c in cfg.cells if c not in robots]
     if unknown:
@@ -57,6 +63,7 @@ def run_cells(cfg: DictConfig, out: Path) -> list[dict]:
     path = out / "report.json"
     done = {r["condition"]: r for r in json.loads(path.read_text())["damage"]["conditions"]} \
         if path.is_file() else {}
+    before = len(done)
     seeds = [cfg.fresh_seed + i for i in range(cfg.fresh_rollouts)]
     world = Terrain()
     (out / "ga").mkdir(parents=True, exist_ok=True)
@@ -78,7 +85,7 @@ def run_cells(cfg: DictConfig, out: Path) -> list[dict]:
             _save(path, cfg, done)
             log.info(f"{name}: GA reward {example.reward:.3f}, fresh median "
                      f"{done[name]['fresh_median']:.3f} ({done[name]['seconds']:.0f} s)")
-    return [done[n] for n in cfg.cells if n in done]
+    return [done[n] for n in cfg.cells if n in done], len(done) > before
 
 
 def _save(path: Path, cfg: DictConfig, done: dict) -> None:
@@ -116,8 +123,13 @@ def report(cfg: DictConfig, rows: list[dict], record: dict) -> str:
                      f"{statistics.median(r['fresh_y_dist']):.3f} | "
                      + (f"{ref:.3f} | {fraction:.2f} |" if ref else "— | — |"))
     if fractions:
+        ci = (bootstrap((fractions,), np.median, confidence_level=0.95, n_resamples=9999,
+                        method="percentile", random_state=0).confidence_interval
+              if len(fractions) > 1 else None)
         lines += ["", f"Median fraction over the {len(fractions)} cells: "
-                  f"{statistics.median(fractions):.2f}; at 0.9 or more in "
+                  f"{statistics.median(fractions):.2f}"
+                  + (f" [{ci.low:.2f}, {ci.high:.2f}] (percentile bootstrap 95 % CI over cells)"
+                     if ci else "") + "; at 0.9 or more in "
                   f"{sum(f >= 0.9 for f in fractions)}, at 0.75 or more in "
                   f"{sum(f >= 0.75 for f in fractions)}. GA time: "
                   f"{sum(r['seconds'] for r in rows) / 60:.0f} min."]
@@ -138,10 +150,16 @@ def main(cfg: DictConfig) -> None:
         rows = json.loads((out / "report.json").read_text())["damage"]["conditions"]
     else:
         record = provenance(OmegaConf.to_container(cfg, resolve=True), cfg.ga_seed)
-        rows = run_cells(cfg, out)
-        atomic_write_text(record_path, json.dumps(record, indent=1) + "\n")
-    atomic_write_text(out / "report.md", report(cfg, rows, record))
-    log.info(f"wrote {out}/report.md, report.json")
+        rows, ran = run_cells(cfg, out)
+        if ran or not record_path.is_file():  # the code of the last invocation that ran cells
+            atomic_write_text(record_path, json.dumps(record, indent=1) + "\n")
+        else:
+            record = json.loads(record_path.read_text())
+    # the settings of the run that wrote the record (report_only: not the command line's), the
+    # study's references read from where this checkout keeps them
+    run = OmegaConf.merge(record["config"], {"study_checkpoint": cfg.study_checkpoint})
+    atomic_write_text(out / "report.md", report(run, rows, record))
+    log.info(f"wrote {out}/report.md" + ("" if cfg.report_only else ", report.json"))
 
 
 if __name__ == "__main__":

@@ -149,7 +149,8 @@ def report(cfg: DictConfig, plan: ProposalPlan, cells: list[dict], runs: list[di
                  f"judged on the same {cfg.fresh_rollouts} fresh rollouts of that job (seeds "
                  f"it never used). Effect: the mean over runs and seeds of the paired "
                  f"difference in reward (chosen − nearest), with a bootstrap 95 % CI over "
-                 f"them; the medians pool the runs' fresh rollouts. "
+                 f"them; the fresh medians pool the runs' fresh rollouts, the job median is "
+                 f"the mean of the runs' own. "
                  if cfg.runs > 1 else
                  f"Each cell's chosen gait and the nearest library gait (retrieval's first) "
                  f"are judged on the same {cfg.fresh_rollouts} fresh rollouts (seeds the job "

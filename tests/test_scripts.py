@@ -495,3 +495,32 @@ def test_reproduce_library_ceiling(trained, tmp_path):
     assert tables.returncode == 0, tables.stderr[-2000:]
     assert "| heights the library lacks, transfer ranker (1) | the transfer ranker | " \
            in tables.stdout
+
+
+def test_the_damage_ga_runs_resumes_and_reports_beside_the_intact_reference(tmp_path):
+    out = tmp_path / "ga"
+    args = [*FAST, "ga=tiny", "'cells=[normal_LM_missing]'", "fresh_rollouts=2",
+            f"out={out}", f"hydra.run.dir={tmp_path / 'run'}"]
+    done = run("damage_ga.py", *[a.strip("'") for a in args])
+    assert done.returncode == 0, done.stderr[-2000:]
+    report = json.loads((out / "report.json").read_text())["damage"]["conditions"]
+    assert [r["condition"] for r in report] == ["normal_LM_missing"]
+    assert len(report[0]["fresh_rewards"]) == 2 and report[0]["ga_seed"] == 6000
+    assert report[0]["fresh_median"] == pytest.approx(
+        statistics.median(report[0]["fresh_rewards"]))
+    assert (out / "ga" / "normal_LM_missing.pt").is_file()
+    text = (out / "report.md").read_text()
+    assert "| normal_LM_missing |" in text  # the committed study's intact reference beside it
+    again = run("damage_ga.py", *[a.strip("'") for a in args])  # done cells are kept
+    assert again.returncode == 0 and "GA reward" not in again.stderr
+    assert json.loads((out / "report.json").read_text())["damage"]["conditions"] == report
+    (out / "report.md").unlink()
+    assert run("damage_ga.py", "report_only=true", f"out={out}",
+               f"hydra.run.dir={tmp_path / 'run2'}").returncode == 0
+    assert (out / "report.md").read_text() == text
+    bad = run("damage_ga.py", *FAST, "cells=[normal_LM_gone]", f"out={tmp_path / 'bad'}",
+              f"hydra.run.dir={tmp_path / 'run3'}")
+    assert bad.returncode != 0 and "Traceback" not in bad.stderr
+    assert bad.stderr.strip().splitlines()[-1].endswith(
+        "cells: no cell 'normal_LM_gone' in damage set field (names are "
+        "<preset>_<condition>, e.g. normal_LM_missing)")

@@ -38,7 +38,7 @@ def ceilings(paths) -> dict[str, float]:
     ceilings of the repertoire reports (``scripts/repertoire_report.py``), or the GA from
     scratch on the damaged robots (``scripts/damage_ga.py``), both ``damage.conditions``."""
     found = {}
-    for path in map(Path, (paths or {}).values()):
+    for path in map(Path, filter(None, (paths or {}).values())):
         if path.is_file():
             report = json.loads(path.read_text())
             found.update({r["condition"]: r["fresh_median"]
@@ -85,8 +85,7 @@ def run_study(cfg: DictConfig) -> Path:
             FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True)),
             out, record, log.info, cfg.behavior, damage)
         study.ceilings = ceilings(cfg.get("ceilings"))
-        study.ga_ceilings = ceilings({"ga": cfg.get("ga_ceilings")} if cfg.get("ga_ceilings")
-                                     else {})
+        study.ga_ceilings = ceilings({"ga": cfg.get("ga_ceilings")})
         for other in cfg.get("merge") or []:
             log.info(f"merged {study.absorb(Path(other) / 'checkpoint.json')} records of {other}")
         if not cfg.report_only:

@@ -111,7 +111,7 @@ class _Report:
     def ga(self, cell) -> float:
         """The GA from scratch on the damaged robot (``scripts/damage_ga.py``), its fresh
         median in ``cell`` as a fraction of this study's reference (nan where it did not run)."""
-        return self._fraction(cell, getattr(self.study, "ga_ceilings", {}).get(cell))
+        return self._fraction(cell, self.study.ga_ceilings.get(cell))
 
     def _fraction(self, cell, value) -> float:
         ref = self.refs.get(self.cells[cell]["preset"])

@@ -368,8 +368,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     ga = root / "damage_ga" / "report.md"
     if ga.is_file():  # scripts/damage_ga.py: its table and summary, without title and setup
         lines = ga.read_text().strip().splitlines()
-        blocks["damage_ga"] = lines[lines.index(next(x for x in lines if x.startswith("| cell"))):]
-        blocks["damage_ga"].append("")
+        table = next(i for i, line in enumerate(lines) if line.startswith("| cell"))
+        blocks["damage_ga"] = [*lines[table:], ""]
     prior = root / "adapt" / "damage_prior.md"
     if prior.is_file():  # scripts/damage_prior_report.py without its title
         blocks["damage_prior"] = [f"**{line[3:]}**" if line.startswith("## ") else line
