@@ -102,8 +102,30 @@ def test_parts_run_apart_and_joined_equal_one_run(tmp_path, inputs):
         "## Cost")]
     assert "| u00_h0.020 | test | unseen robot |" in report
     assert "| normal_h0.015 | test | new height |" in report
+    # the README's block: a paragraph and a table per kind of cell
+    readme = (tmp_path / "whole" / "readme.md").read_text()
+    assert readme.count("| arm | 1 trial |") == 2, readme
+    assert "**Adaptation to unseen robots** (`results/whole/`" in readme
+    assert "**Adaptation at heights the library lacks** (`results/whole/`, `dcgait " \
+           "adapt-transfer` with `study.new_heights`): 1 test cells (normal at 0.015 m)" in readme
     with pytest.raises(ValueError, match="another configuration"):
         study(tmp_path / "c", inputs, runs=2).absorb(tmp_path / "b" / "checkpoint.json")
+
+
+def test_a_study_of_new_heights_alone_says_so(tmp_path, inputs):
+    s = study(tmp_path, inputs, unseen_robots=0, checkpoints=[1], trials=1)
+    s.run()
+    s.write()
+    assert [c.name for c in s.cells] == ["normal_h0.015"]
+    report = (tmp_path / "report.md").read_text()
+    assert "- Cells: presets at obstacle heights their library lacks, normal at 0.015 m;" \
+           in report
+    assert "| robot | symmetry |" not in report
+    assert "dcgait's design was fixed before the run (no cell of this study chose it)." \
+           in report
+    readme = (tmp_path / "readme.md").read_text()
+    assert readme.startswith("**Adaptation at heights the library lacks**")
+    assert "Adaptation to unseen robots" not in readme
 
 
 def test_a_study_without_new_heights_grows_by_robots(tmp_path, inputs):

@@ -80,11 +80,15 @@ def write_transfer_report(study, rows: list[dict]) -> dict:
 
 
 def _readme(d: _Data, summary: dict) -> None:
-    """``readme.md``: the README's paragraph and table, generated like the report."""
-    kind = KINDS[0]
+    """``readme.md``: the README's paragraph and table per kind of cell, generated like the
+    report."""
+    blocks = [_readme_kind(d, summary, kind) for kind in KINDS if d.test(kind)]
+    if blocks:
+        atomic_write_text(d.study.out / "readme.md", "\n\n".join(blocks) + "\n")
+
+
+def _readme_kind(d: _Data, summary: dict, kind: str) -> str:
     members = d.test(kind)
-    if not members:
-        return
     shown = [t for t in AT if t in d.ts]
     lines = ["| arm | " + " | ".join(f"{t} trial{'s' if t > 1 else ''}" for t in shown)
              + " |", "|---|" + "---|" * len(shown)]
@@ -99,25 +103,35 @@ def _readme(d: _Data, summary: dict) -> None:
                          + ", ".join(f"{a} {k}/{n}" for a, (k, n) in shares.items()))
     versus = [f"at {t} trial{'s' if t > 1 else ''} dcgait {e.verdict()} retrieval, "
               f"{e.text()}" for t in shown if (e := d.effects.get((kind, "retrieval", t)))]
-    robots = len({n.rsplit("_h", 1)[0] for n in members})
     choice = d.study.state.get("choice") or {}
+    note = d.study.provenance.get("config", {}).get("note")
     chosen = (f"dcgait's design `{choice['design']}` was chosen on the cells of "
               f"{d.c.validation_robots} validation robots (mean fresh median at "
               f"{', '.join(map(str, choice['at']))} trials: " + ", ".join(
                   f"{k} {v:.3f}" for k, v in choice["scores"].items()) + "). "
               if choice.get("cells") else
-              f"dcgait's design `{choice.get('design', '?')}` was fixed before the run. ")
+              f"dcgait's design `{choice.get('design', '?')}` was fixed before the run"
+              + (f" ({note})" if note else "") + ". ")
+    where = f"`results/{d.study.out.name}/`"
+    if kind == KINDS[0]:
+        robots = len({n.rsplit("_h", 1)[0] for n in members})
+        head = (f"**Adaptation to unseen robots** ({where}, `dcgait adapt-transfer`): "
+                f"{len(members)} test cells ({robots} robots no library holds × obstacle "
+                f"heights {', '.join(map(str, d.c.heights))} m)")
+    else:
+        head = (f"**Adaptation at heights the library lacks** ({where}, `dcgait "
+                f"adapt-transfer` with `study.new_heights`): {len(members)} test cells ("
+                + "; ".join(f"{p} at {', '.join(map(str, hs))} m"
+                            for p, hs in d.c.new_heights.items()) + ")")
     paragraph = (
-        f"**Adaptation to unseen robots** (`results/adapt_transfer/`, `dcgait "
-        f"adapt-transfer`): {len(members)} test cells ({robots} robots no library holds × "
-        f"obstacle heights {', '.join(map(str, d.c.heights))} m), {d.c.runs} runs per arm, "
-        f"every recommendation judged on {d.c.fresh_rollouts} fresh rollouts; the reference "
-        f"is the GA from scratch on each cell with the library's budget. " + chosen
+        head + f", {d.c.runs} runs per arm, every recommendation judged on "
+        f"{d.c.fresh_rollouts} fresh rollouts; the reference is the GA from scratch on each "
+        f"cell with the library's budget. " + chosen
         + (f"Cells {'; '.join(goals)}. " if goals else "")
         + "Across the cells, against retrieval with the same BO: "
         + "; ".join(versus) + ". The table: each arm's median fraction of the GA reference "
         f"over the cells (cells whose reference is under {MIN_REFERENCE} left out).")
-    atomic_write_text(d.study.out / "readme.md", paragraph + "\n\n" + "\n".join(lines) + "\n")
+    return paragraph + "\n\n" + "\n".join(lines)
 
 
 def _design(d: _Data) -> list[str]:
@@ -127,16 +141,19 @@ def _design(d: _Data) -> list[str]:
     lengths = robot_lengths(d.study)
     nearest = {cell.robot.name: cell.preset for cell in d.study.cells
                if cell.robot.name in lengths}
+    note = d.study.provenance.get("config", {}).get("note")
+    heights = "; ".join(f"{p} at {', '.join(map(str, hs))} m"
+                        for p, hs in c.new_heights.items())
     lines = ["## Design", "",
-             f"- Cells: {c.unseen_robots} robots drawn with seed {c.unseen_seed} (link "
-             f"lengths uniform in {c.ranges} m, symmetries {', '.join(c.symmetries)} in turn; "
-             f"none in any library) at obstacle heights {', '.join(map(str, c.heights))} m"
-             + (f", and {c.validation_robots} validation robots drawn so with seed "
-                f"{c.validation_seed} (`v..`, cells after the test cells; they run dcgait's "
-                f"designs only, with no GA reference)" if c.validation_robots else "")
-             + (", and " + "; ".join(f"{p} at {', '.join(map(str, hs))} m"
-                                     for p, hs in c.new_heights.items()) if c.new_heights
-                else "")
+             (f"- Cells: {c.unseen_robots} robots drawn with seed {c.unseen_seed} (link "
+              f"lengths uniform in {c.ranges} m, symmetries {', '.join(c.symmetries)} in turn; "
+              f"none in any library) at obstacle heights {', '.join(map(str, c.heights))} m"
+              + (f", and {c.validation_robots} validation robots drawn so with seed "
+                 f"{c.validation_seed} (`v..`, cells after the test cells; they run dcgait's "
+                 f"designs only, with no GA reference)" if c.validation_robots else "")
+              + (", and " + heights if c.new_heights else "")
+              if c.unseen_robots or c.validation_robots else
+              f"- Cells: presets at obstacle heights their library lacks, {heights}")
              + f"; {len(d.cells)} cells judged so far ({len(validation)} validation: "
              f"{', '.join(validation) or 'none'}; {len(d.test())} test).",
              f"- Budget: {c.trials} trials (rollouts on the robot) per run; {c.runs} "
@@ -155,15 +172,17 @@ def _design(d: _Data) -> list[str]:
              f"gaits; cma = CMA-ES from the nearest library gait (σ {c.cma_sigma}); nearest = "
              f"the nearest library context's gait, unchanged."
              + ("" if validation else " dcgait's design was fixed before the run (no cell "
-                "of this study chose it)."),
-             "", "| robot | symmetry | nearest preset | coxa LF..RB (m) | femur | tibia |",
-             "|---|---|---|---|---|---|"]
+                "of this study chose it" + (f"; {note}" if note else "") + ")."), ""]
+    if nearest:
+        lines += ["| robot | symmetry | nearest preset | coxa LF..RB (m) | femur | tibia |",
+                  "|---|---|---|---|---|---|"]
     for name, preset in nearest.items():
         by_link = [lengths[name][k::3] for k in range(3)]
         lines.append(f"| {name} | {c.symmetries[int(name[1:]) % len(c.symmetries)]} | {preset} | "
                      + " | ".join(" ".join(f"{v:.4f}" for v in link) for link in by_link)
                      + " |")
-    lines.append("")
+    if nearest:
+        lines.append("")
     if choice.get("scores") and choice.get("cells"):
         lines += ["### Validation: dcgait's design", "",
                   f"Chosen on {', '.join(choice['cells'])} by the mean fresh median over "
