@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import csv
 import json
+import statistics
 import subprocess
 import sys
 
@@ -216,3 +217,49 @@ def test_the_job_refuses_a_bad_part_and_reproduce_runs_the_study_as_a_stage(tmp_
     report = (tmp_path / "report.md").read_text()
     summary = (tmp_path / "adapt_transfer" / "readme.md").read_text().strip()
     assert "## Adaptation to unseen robots" in report and summary in report
+
+
+def test_runs_of_other_robots_pool_into_one_claim(tmp_path, inputs):
+    from dcgait.studies.adapt_transfer_report import write_pooled_report
+
+    small = {"new_heights": {}, "heights": [0.0], "checkpoints": [1], "trials": 1}
+    for name, seed in (("a", 7), ("b", 9), ("same", 7)):
+        s = study(tmp_path / name, inputs, unseen_seed=seed, **small)
+        s.run()
+        s.write()
+    a, b, pooled = tmp_path / "a", tmp_path / "b", tmp_path / "pooled"
+    summary = write_pooled_report([a, b], pooled, {"test": True})
+    report = (pooled / "report.md").read_text()
+    assert "| `a` | 1 | 1 robots, seed 7 | – | `learned` | fixed before the run |" in report
+    assert "| `b` | 1 | 1 robots, seed 9 |" in report
+    assert summary["effects"]["unseen robot|nearest|1"]["n"] == 2
+    # the per-cell differences pooled are each run's own
+    own = [json.loads((p / "checkpoint.json").read_text()) for p in (a, b)]
+    assert summary["effects"]["unseen robot|ga_reference|1"]["mean"] == pytest.approx(
+        sum(statistics.mean(
+            statistics.median(s["judged"][f"u00_h0.000|{r['recommended']['1']['gait']}"]
+                              ["reward"]) for k, r in s["records"].items()
+            if k.startswith("u00_h0.000|design:learned|"))
+            - s["references"]["u00_h0.000"]["fresh_median"] for s in own) / 2)
+    readme = (pooled / "readme.md").read_text()
+    assert readme.startswith("**Adaptation to unseen robots, the runs `a` and `b` pooled** "
+                             "(`results/pooled/`, `python scripts/pool_transfer.py`): 2 test "
+                             "cells (2 robots no library holds")
+    assert json.loads((pooled / "provenance.json").read_text())["studies"].keys() == {"a", "b"}
+    with pytest.raises(ValueError, match="same unseen_seed"):
+        write_pooled_report([a, tmp_path / "same"], pooled, {})
+    state = json.loads((b / "checkpoint.json").read_text())
+    state["config"]["runs"] = 2
+    (tmp_path / "other").mkdir()
+    (tmp_path / "other" / "checkpoint.json").write_text(json.dumps(state))
+    (tmp_path / "other" / "rollouts.csv").write_text((b / "rollouts.csv").read_text())
+    with pytest.raises(ValueError, match="has runs=2"):
+        write_pooled_report([a, tmp_path / "other"], pooled, {})
+    with pytest.raises(FileNotFoundError, match="checkpoint.json is missing"):
+        write_pooled_report([a, tmp_path / "none"], pooled, {})
+    from conftest import run
+
+    done = run("pool_transfer.py", f"studies=[{a}]", f"out={tmp_path / 'x'}",
+               f"hydra.run.dir={tmp_path}")
+    assert done.returncode != 0
+    assert done.stderr.strip().splitlines()[-1].endswith("need two runs or more to pool")

@@ -6,11 +6,16 @@ figure of fresh medians against trials per kind of cell."""
 
 from __future__ import annotations
 
+import csv
+import json
 import math
+from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 
 from .._io import atomic_write_text
+from ..provenance import file_sha256
 from .adapt_report import (
     RESAMPLES,
     _design_text,
@@ -22,7 +27,7 @@ from .adapt_report import (
 from .adapt_transfer import KINDS, robot_lengths
 from .stats import effect
 
-__all__ = ["write_transfer_report"]
+__all__ = ["write_pooled_report", "write_transfer_report"]
 
 #: A fraction of the reference means little where the reference itself barely walks.
 MIN_REFERENCE = 0.1
@@ -87,7 +92,10 @@ def _readme(d: _Data, summary: dict) -> None:
         atomic_write_text(d.study.out / "readme.md", "\n\n".join(blocks) + "\n")
 
 
-def _readme_kind(d: _Data, summary: dict, kind: str) -> str:
+def _readme_kind(d: _Data, summary: dict, kind: str, command: str = "dcgait adapt-transfer",
+                 pooled: str = "") -> str:
+    """One kind's paragraph and table; ``pooled`` says, in the paragraph's head, which runs a
+    pooled report joins."""
     members = d.test(kind)
     shown = [t for t in AT if t in d.ts]
     lines = ["| arm | " + " | ".join(f"{t} trial{'s' if t > 1 else ''}" for t in shown)
@@ -115,12 +123,13 @@ def _readme_kind(d: _Data, summary: dict, kind: str) -> str:
     where = f"`results/{d.study.out.name}/`"
     if kind == KINDS[0]:
         robots = len({n.rsplit("_h", 1)[0] for n in members})
-        head = (f"**Adaptation to unseen robots** ({where}, `dcgait adapt-transfer`): "
+        head = (f"**Adaptation to unseen robots{pooled}** ({where}, `{command}`): "
                 f"{len(members)} test cells ({robots} robots no library holds × obstacle "
                 f"heights {', '.join(map(str, d.c.heights))} m)")
     else:
-        head = (f"**Adaptation at heights the library lacks** ({where}, `dcgait "
-                f"adapt-transfer` with `study.new_heights`): {len(members)} test cells ("
+        head = (f"**Adaptation at heights the library lacks{pooled}** ({where}, `{command}`"
+                + (" with `study.new_heights`" if command == "dcgait adapt-transfer" else "")
+                + f"): {len(members)} test cells ("
                 + "; ".join(f"{p} at {', '.join(map(str, hs))} m"
                             for p, hs in d.c.new_heights.items()) + ")")
     paragraph = (
@@ -306,3 +315,91 @@ def _figure(d: _Data):
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path
+
+
+#: What runs must share to be pooled: their arms, budget, judging and dcgait's design.
+POOLED_KEYS = ("arms", "trials", "checkpoints", "runs", "fresh_rollouts")
+
+
+def write_pooled_report(outs: list, out, record: dict) -> dict:
+    """One report over the test cells of several runs of the study, each in its own out
+    (cells named ``<out's name>/<cell>``): ``report.md`` (the runs, the goals, dcgait against
+    every arm across all their cells), ``readme.md`` (the README's block), ``adapt.png`` and
+    ``provenance.json`` (``record`` and the runs' files' sha256) in ``out``.
+
+    The runs must share :data:`POOLED_KEYS` and dcgait's design, and draw their robots with
+    different seeds (their presets at new heights must differ too). Returns the summary."""
+    out, runs, rows = Path(out), [], []
+    for path in map(Path, outs):
+        files = [path / f for f in ("checkpoint.json", "rollouts.csv")]
+        missing = [f for f in files if not f.is_file()]
+        if missing:
+            raise FileNotFoundError(f"studies: {missing[0]} is missing; run dcgait "
+                                    f"adapt-transfer out={path} first")
+        state = json.loads(files[0].read_text())
+        config, choice = state["config"], state.get("choice") or {}
+        design = choice.get("design")
+        runs.append({"out": path, "config": config, "choice": choice,
+                     "design": {design: config["designs"].get(design)}})
+        for r in csv.DictReader(files[1].open()):
+            if r["split"] == "test":
+                rows.append({**r, "robot": f"{path.name}/{r['robot']}"})
+    if len({r["out"].name for r in runs}) < len(runs):
+        raise ValueError("studies: two runs' folders share a name (their cells would merge)")
+    first = runs[0]
+    for run in runs[1:]:
+        for key in POOLED_KEYS:
+            if run["config"][key] != first["config"][key]:
+                raise ValueError(f"studies: {run['out']} has {key}={run['config'][key]!r}, "
+                                 f"{first['out']} {first['config'][key]!r}; pool runs that "
+                                 f"share it")
+        if run["design"] != first["design"]:
+            raise ValueError(f"studies: {run['out']} ran dcgait's design {run['design']}, "
+                             f"{first['out']} {first['design']}; pool runs of one design")
+    drawn = [(r["config"]["unseen_seed"]) for r in runs if r["config"]["unseen_robots"]]
+    heights = [(p, h) for r in runs for p, hs in r["config"]["new_heights"].items() for h in hs]
+    if len(set(drawn)) < len(drawn) or len(set(heights)) < len(heights):
+        raise ValueError("studies: two runs hold the same robots (the same unseen_seed) or the "
+                         "same preset at a new height; pool runs of different cells")
+    chooser = next((r for r in runs if r["choice"].get("cells")), first)
+    config = SimpleNamespace(**{k: first["config"][k] for k in POOLED_KEYS},
+                             heights=sorted({h for r in runs for h in r["config"]["heights"]
+                                             if r["config"]["unseen_robots"]}),
+                             new_heights={p: sorted({h for q, h in heights if q == p})
+                                          for p, _ in heights},
+                             validation_robots=chooser["config"]["validation_robots"])
+    study = SimpleNamespace(c=config, state={"choice": chooser["choice"]}, out=out,
+                            provenance={"config": {"note": None}})
+    out.mkdir(parents=True, exist_ok=True)
+    d = _Data(study, rows)
+    summary = {"goals": {}, "effects": {}}
+    lines = ["# Adaptation to unseen robots and new heights, runs pooled: fractions of the GA "
+             "from scratch, and effects", "", "Generated by `scripts/pool_transfer.py` from "
+             "the runs' `rollouts.csv`; numbers here are never typed. Each run's own report "
+             "has its cells one by one.", "", "## The runs", "",
+             "| run | test cells | robots drawn with seed | new heights | dcgait's design | "
+             "chosen on |", "|---|---|---|---|---|---|"]
+    for r in runs:
+        c, name = r["config"], r["out"].name
+        cells = len({row["robot"] for row in rows if row["robot"].startswith(f"{name}/")})
+        lines.append(f"| `{name}` | {cells} | "
+                     + (f"{c['unseen_robots']} robots, seed {c['unseen_seed']}"
+                        if c["unseen_robots"] else "–") + " | "
+                     + ("; ".join(f"{p} {hs}" for p, hs in c["new_heights"].items()) or "–")
+                     + f" | `{r['choice'].get('design')}` | "
+                     + (", ".join(r["choice"]["cells"]) if r["choice"].get("cells")
+                        else "fixed before the run") + " |")
+    lines.append("")
+    lines += _goals(d, summary) + _effects(d, summary)
+    figure = _figure(d)
+    if figure:
+        lines += [f"![fresh median against trials]({figure.name})", ""]
+    atomic_write_text(out / "report.md", "\n".join(lines) + "\n")
+    names = " and ".join(f"`{r['out'].name}`" for r in runs)
+    blocks = [_readme_kind(d, summary, kind, "python scripts/pool_transfer.py",
+                           f", the runs {names} pooled") for kind in KINDS if d.test(kind)]
+    atomic_write_text(out / "readme.md", "\n\n".join(blocks) + "\n")
+    atomic_write_text(out / "provenance.json", json.dumps({
+        **record, "studies": {r["out"].name: {f: file_sha256(r["out"] / f) for f in (
+            "checkpoint.json", "rollouts.csv")} for r in runs}}, indent=2))
+    return summary

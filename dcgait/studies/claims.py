@@ -316,7 +316,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     (the table of
     ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps'
     reports), ``adapt`` (the adaptation study's summary), ``adapt_transfer`` (its summary on
-    unseen robots), ``adapt_designs`` (its designs'
+    unseen robots), ``adapt_heights`` (on presets at heights the library lacks),
+    ``adapt_designs`` (its designs'
     validation scores), ``damage_prior`` (``adapt/damage_prior.md``), ``damage_ga`` (the GA
     from scratch on damaged robots, ``damage_ga/report.md``), ``modes`` (the verdicts
     of ``modes/report.md``), ``infer`` (``dcgait infer`` against the nearest library gait,
@@ -362,6 +363,9 @@ def claims(root: Path) -> dict[str, list[str]]:
     transfer = root / "adapt_transfer" / "readme.md"
     if transfer.is_file():  # the same on unseen robots (dcgait.studies.adapt_transfer_report)
         blocks["adapt_transfer"] = transfer.read_text().strip().splitlines() + [""]
+    heights = root / "adapt_heights" / "readme.md"
+    if heights.is_file():  # the same at heights the library lacks
+        blocks["adapt_heights"] = heights.read_text().strip().splitlines() + [""]
     report = root / "adapt" / "report.md"
     if report.is_file():  # its designs scored on the validation cells, quoted whole
         blocks["adapt_designs"] = section(report, "### Validation: dcgait's design")
