@@ -329,38 +329,10 @@ def write_pooled_report(outs: list, out, record: dict) -> dict:
 
     The runs must share :data:`POOLED_KEYS` and dcgait's design, and draw their robots with
     different seeds (their presets at new heights must differ too). Returns the summary."""
-    out, runs, rows = Path(out), [], []
-    for path in map(Path, outs):
-        files = [path / f for f in ("checkpoint.json", "rollouts.csv")]
-        missing = [f for f in files if not f.is_file()]
-        if missing:
-            raise FileNotFoundError(f"studies: {missing[0]} is missing; run dcgait "
-                                    f"adapt-transfer out={path} first")
-        state = json.loads(files[0].read_text())
-        config, choice = state["config"], state.get("choice") or {}
-        design = choice.get("design")
-        runs.append({"out": path, "config": config, "choice": choice,
-                     "design": {design: config["designs"].get(design)}})
-        for r in csv.DictReader(files[1].open()):
-            if r["split"] == "test":
-                rows.append({**r, "robot": f"{path.name}/{r['robot']}"})
-    if len({r["out"].name for r in runs}) < len(runs):
-        raise ValueError("studies: two runs' folders share a name (their cells would merge)")
-    first = runs[0]
-    for run in runs[1:]:
-        for key in POOLED_KEYS:
-            if run["config"][key] != first["config"][key]:
-                raise ValueError(f"studies: {run['out']} has {key}={run['config'][key]!r}, "
-                                 f"{first['out']} {first['config'][key]!r}; pool runs that "
-                                 f"share it")
-        if run["design"] != first["design"]:
-            raise ValueError(f"studies: {run['out']} ran dcgait's design {run['design']}, "
-                             f"{first['out']} {first['design']}; pool runs of one design")
-    drawn = [(r["config"]["unseen_seed"]) for r in runs if r["config"]["unseen_robots"]]
+    out = Path(out)
+    runs, rows = _pooled_runs(outs)
     heights = [(p, h) for r in runs for p, hs in r["config"]["new_heights"].items() for h in hs]
-    if len(set(drawn)) < len(drawn) or len(set(heights)) < len(heights):
-        raise ValueError("studies: two runs hold the same robots (the same unseen_seed) or the "
-                         "same preset at a new height; pool runs of different cells")
+    first = runs[0]
     chooser = next((r for r in runs if r["choice"].get("cells")), first)
     config = SimpleNamespace(**{k: first["config"][k] for k in POOLED_KEYS},
                              heights=sorted({h for r in runs for h in r["config"]["heights"]
@@ -403,3 +375,41 @@ def write_pooled_report(outs: list, out, record: dict) -> dict:
         **record, "studies": {r["out"].name: {f: file_sha256(r["out"] / f) for f in (
             "checkpoint.json", "rollouts.csv")} for r in runs}}, indent=2))
     return summary
+
+
+def _pooled_runs(outs: list) -> tuple[list[dict], list[dict]]:
+    """Each run's config, choice and design, and the test rows of all (cells renamed
+    ``<out's name>/<cell>``), once the runs are checked poolable."""
+    runs, rows = [], []
+    for path in map(Path, outs):
+        files = [path / f for f in ("checkpoint.json", "rollouts.csv")]
+        missing = [f for f in files if not f.is_file()]
+        if missing:
+            raise FileNotFoundError(f"studies: {missing[0]} is missing; run dcgait "
+                                    f"adapt-transfer out={path} first")
+        state = json.loads(files[0].read_text())
+        config, choice = state["config"], state.get("choice") or {}
+        design = choice.get("design")
+        runs.append({"out": path, "config": config, "choice": choice,
+                     "design": {design: config["designs"].get(design)}})
+        for r in csv.DictReader(files[1].open()):
+            if r["split"] == "test":
+                rows.append({**r, "robot": f"{path.name}/{r['robot']}"})
+    if len({r["out"].name for r in runs}) < len(runs):
+        raise ValueError("studies: two runs' folders share a name (their cells would merge)")
+    first = runs[0]
+    for run in runs[1:]:
+        for key in POOLED_KEYS:
+            if run["config"][key] != first["config"][key]:
+                raise ValueError(f"studies: {run['out']} has {key}={run['config'][key]!r}, "
+                                 f"{first['out']} {first['config'][key]!r}; pool runs that "
+                                 f"share it")
+        if run["design"] != first["design"]:
+            raise ValueError(f"studies: {run['out']} ran dcgait's design {run['design']}, "
+                             f"{first['out']} {first['design']}; pool runs of one design")
+    drawn = [r["config"]["unseen_seed"] for r in runs if r["config"]["unseen_robots"]]
+    heights = [(p, h) for r in runs for p, hs in r["config"]["new_heights"].items() for h in hs]
+    if len(set(drawn)) < len(drawn) or len(set(heights)) < len(heights):
+        raise ValueError("studies: two runs hold the same robots (the same unseen_seed) or the "
+                         "same preset at a new height; pool runs of different cells")
+    return runs, rows
