@@ -2,7 +2,8 @@
 (:mod:`dcgait.studies.adapt_transfer`), generated from its rows: each arm's fresh median as a
 fraction of the GA from scratch per cell and trial count, the zero-shot and 8-trial goals,
 dcgait against every other arm across the test cells with the one effect statistic, and a
-figure of fresh medians against trials per kind of cell."""
+figure of fresh medians against trials per kind of cell; and the same claims over several
+runs of the study pooled (:func:`write_pooled_report`)."""
 
 from __future__ import annotations
 
