@@ -317,7 +317,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     ``paper_shrunk/``, the shrunk model's run), ``repertoire`` (the MAP-Elites maps'
     reports), ``adapt`` (the adaptation study's summary), ``adapt_transfer`` (its summary on
     unseen robots), ``adapt_heights`` (on presets at heights the library lacks),
-    ``adapt_transfer_pooled`` (its runs pooled, ``scripts/pool_transfer.py``),
+    ``adapt_transfer_more`` (its second run, more robots), ``adapt_transfer_pooled`` (its
+    runs pooled, ``scripts/pool_transfer.py``),
     ``adapt_designs`` (its designs'
     validation scores), ``damage_prior`` (``adapt/damage_prior.md``), ``damage_ga`` (the GA
     from scratch on damaged robots, ``damage_ga/report.md``), ``modes`` (the verdicts
@@ -364,7 +365,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     transfer = root / "adapt_transfer" / "readme.md"
     if transfer.is_file():  # the same on unseen robots (dcgait.studies.adapt_transfer_report)
         blocks["adapt_transfer"] = transfer.read_text().strip().splitlines() + [""]
-    for name in ("adapt_heights", "adapt_transfer_pooled"):  # new heights; runs pooled
+    # new heights; a second run of unseen robots; the runs pooled
+    for name in ("adapt_heights", "adapt_transfer_more", "adapt_transfer_pooled"):
         if (root / name / "readme.md").is_file():
             blocks[name] = (root / name / "readme.md").read_text().strip().splitlines() + [""]
     report = root / "adapt" / "report.md"
