@@ -255,6 +255,11 @@ def test_runs_of_other_robots_pool_into_one_claim(tmp_path, inputs):
     (tmp_path / "other" / "rollouts.csv").write_text((b / "rollouts.csv").read_text())
     with pytest.raises(ValueError, match="has runs=2"):
         write_pooled_report([a, tmp_path / "other"], pooled, {})
+    state["config"]["runs"] = s.c.runs
+    state["config"]["ga"] = {**state["config"]["ga"], "generations": 2}  # another reference
+    (tmp_path / "other" / "checkpoint.json").write_text(json.dumps(state))
+    with pytest.raises(ValueError, match="has ga="):
+        write_pooled_report([a, tmp_path / "other"], pooled, {})
     with pytest.raises(FileNotFoundError, match="checkpoint.json is missing"):
         write_pooled_report([a, tmp_path / "none"], pooled, {})
     from conftest import run

@@ -318,8 +318,11 @@ def _figure(d: _Data):
     return path
 
 
-#: What runs must share to be pooled: their arms, budget, judging and dcgait's design.
-POOLED_KEYS = ("arms", "trials", "checkpoints", "runs", "fresh_rollouts")
+#: What runs must share to be pooled (with dcgait's design): their arms and the arms'
+#: settings, budget, judging and the GA reference's budget.
+POOLED_KEYS = ("arms", "trials", "checkpoints", "runs", "fresh_rollouts", "ga", "noise_sd",
+               "kappa", "local_weight", "refine", "refine_sd", "ite_stop_ratio", "retrieved",
+               "cma_sigma")
 
 
 def write_pooled_report(outs: list, out, record: dict) -> dict:
@@ -331,8 +334,7 @@ def write_pooled_report(outs: list, out, record: dict) -> dict:
     The runs must share :data:`POOLED_KEYS` and dcgait's design, and draw their robots with
     different seeds (their presets at new heights must differ too). Returns the summary."""
     out = Path(out)
-    runs, rows = _pooled_runs(outs)
-    heights = [(p, h) for r in runs for p, hs in r["config"]["new_heights"].items() for h in hs]
+    runs, rows, heights = _pooled_runs(outs)
     first = runs[0]
     chooser = next((r for r in runs if r["choice"].get("cells")), first)
     config = SimpleNamespace(**{k: first["config"][k] for k in POOLED_KEYS},
@@ -378,9 +380,10 @@ def write_pooled_report(outs: list, out, record: dict) -> dict:
     return summary
 
 
-def _pooled_runs(outs: list) -> tuple[list[dict], list[dict]]:
-    """Each run's config, choice and design, and the test rows of all (cells renamed
-    ``<out's name>/<cell>``), once the runs are checked poolable."""
+def _pooled_runs(outs: list) -> tuple[list[dict], list[dict], list[tuple]]:
+    """Each run's config, choice and design, the test rows of all (cells renamed
+    ``<out's name>/<cell>``) and their (preset, new height) pairs, once the runs are checked
+    poolable."""
     runs, rows = [], []
     for path in map(Path, outs):
         files = [path / f for f in ("checkpoint.json", "rollouts.csv")]
@@ -393,9 +396,9 @@ def _pooled_runs(outs: list) -> tuple[list[dict], list[dict]]:
         design = choice.get("design")
         runs.append({"out": path, "config": config, "choice": choice,
                      "design": {design: config["designs"].get(design)}})
-        for r in csv.DictReader(files[1].open()):
-            if r["split"] == "test":
-                rows.append({**r, "robot": f"{path.name}/{r['robot']}"})
+        with files[1].open() as f:
+            rows += [{**r, "robot": f"{path.name}/{r['robot']}"} for r in csv.DictReader(f)
+                     if r["split"] == "test"]
     if len({r["out"].name for r in runs}) < len(runs):
         raise ValueError("studies: two runs' folders share a name (their cells would merge)")
     first = runs[0]
@@ -413,4 +416,4 @@ def _pooled_runs(outs: list) -> tuple[list[dict], list[dict]]:
     if len(set(drawn)) < len(drawn) or len(set(heights)) < len(heights):
         raise ValueError("studies: two runs hold the same robots (the same unseen_seed) or the "
                          "same preset at a new height; pool runs of different cells")
-    return runs, rows
+    return runs, rows, heights
