@@ -131,6 +131,27 @@ def test_the_lcb_rule_recommends_the_gait_tried_more_over_one_lucky_trial():
         Adaptation(prior, recommend="max")
 
 
+def test_hold_keeps_the_first_gait_until_a_challenger_beats_it_by_its_noise():
+    descriptors = torch.tensor([[0.0] * 6, [1.0] * 6], dtype=torch.float64)  # uncorrelated
+    params = random_gaits(2)
+    prior = ITEPrior(params, descriptors, torch.zeros(2, dtype=torch.float64), sd=0.3)
+
+    def loop_after(hold: float, rewards: tuple[float, float]) -> Adaptation:
+        loop = Adaptation(prior, noise_sd=0.3, local_weight=0.0, hold=hold)
+        loop.tell(params[0], rewards[0])
+        loop.tell(params[1], rewards[1])
+        return loop
+
+    # posterior means 0.2 and 0.45 (prior 0 with SD 0.3, one trial each of noise SD 0.3):
+    # 0.25 apart, less than the difference's SD from the marginals, 0.3
+    assert loop_after(0.0, (0.4, 0.9)).best().label == "map 1"
+    assert loop_after(1.0, (0.4, 0.9)).best().label == "map 0"
+    assert loop_after(1.0, (0.4, 1.4)).best().label == "map 1"  # 0.5 apart: it switches
+    assert loop_after(1.0, (1.0, 0.4)).best().label == "map 0"  # the first is ahead anyway
+    with pytest.raises(ValueError, match="hold=-1"):
+        Adaptation(prior, hold=-1.0)
+
+
 def test_the_stopping_rule():
     params = random_gaits(3)
     prior = ITEPrior(params, torch.tensor([[0.1] * 6, [0.5] * 6, [0.9] * 6],

@@ -160,6 +160,17 @@ def test_a_design_may_start_from_the_pre_damage_gait_and_unload_the_lost_leg(tmp
                                                               "first": "oracle"}}})
 
 
+def test_hold_is_in_the_specs_of_the_designs_that_set_it_only(tmp_path, inputs):
+    designs = {"plain": {"prior": "ite", "rollouts": 1},
+               "held": {"prior": "ite", "rollouts": 1, "hold": 1.0}}
+    s = study(tmp_path, inputs, Counting(), arms=["dcgait"], designs=designs)
+    assert "hold" not in s.arm_spec("design:plain")  # its committed records stay valid
+    assert s.arm_spec("design:held")["hold"] == 1.0
+    with pytest.raises(ValueError, match="hold \\(>= 0\\)"):
+        AdaptStudyConfig.from_dict({**TINY, "designs": {"x": {"prior": "ite", "rollouts": 1,
+                                                              "hold": -1.0}}})
+
+
 def test_a_study_grows_by_runs_without_redoing_any(tmp_path, inputs):
     ev = Counting()
     study(tmp_path, inputs, ev, arms=["random"]).run()

@@ -235,6 +235,10 @@ class Adaptation:
         recommend: ``mean`` (the tried gait of the highest posterior mean) or ``lcb`` (of
             the highest mean minus one posterior SD: a gait one lucky trial put on top has
             a wide posterior, one tried more, or near other good trials, a narrow one).
+        hold: if > 0, the first trial's gait stays recommended until the rule's pick has a
+            posterior mean above it by ``hold`` SDs of their difference (from the marginal
+            SDs, so wider than the joint posterior's): with two noisy trials a challenger
+            the prior favours must win by more than their noise.
         seed: seeds the perturbations and qLogNEI's samples (the loop is repeatable).
         dtype: of the GP's tensors.
     """
@@ -243,7 +247,7 @@ class Adaptation:
                  kappa: float = 0.05, local_weight: float = 0.25,
                  local_lengthscale: float = 0.5, refine: int = 256, refine_sd: float = 0.05,
                  stop_ratio: float | None = 0.9, max_trials: int = 20,
-                 recommend: str = "mean", seed: int = 0,
+                 recommend: str = "mean", hold: float = 0.0, seed: int = 0,
                  dtype: torch.dtype = torch.float64) -> None:
         if acquisition not in ACQUISITIONS:
             raise ValueError(f"acquisition={acquisition!r}: choose one of {list(ACQUISITIONS)}")
@@ -252,7 +256,7 @@ class Adaptation:
         for name, value, positive in (("noise_sd", noise_sd, True), ("kappa", kappa, False),
                                       ("local_weight", local_weight, False),
                                       ("local_lengthscale", local_lengthscale, True),
-                                      ("refine_sd", refine_sd, True)):
+                                      ("refine_sd", refine_sd, True), ("hold", hold, False)):
             if isinstance(value, bool) or not isinstance(value, (int, float)) \
                     or not math.isfinite(value) or value < 0 or (positive and value == 0):
                 raise ValueError(f"{name}={value!r}: need a finite number "
@@ -270,6 +274,7 @@ class Adaptation:
         self.refine = refine if local_weight > 0 else 0
         self.refine_sd, self.stop_ratio, self.max_trials = refine_sd, stop_ratio, max_trials
         self.seed, self.dtype, self.recommend = int(seed), dtype, recommend
+        self.hold = float(hold)
         self.trials: list[Trial] = []
         c = prior.candidates()
         self._gaits: list[Gait] = []  # row -> gait
@@ -344,13 +349,17 @@ class Adaptation:
 
     def best(self) -> Gait:
         """The recommended gait: the tried gait with the highest posterior mean (``lcb``:
-        mean minus SD), not the luckiest trial; before any trial, the candidate with the
-        highest prediction."""
+        mean minus SD), not the luckiest trial, unless ``hold`` keeps the first trial's;
+        before any trial, the candidate with the highest prediction."""
         if not self.trials:
             return self._gaits[int(self.table.rows[:self._num_prior, 0].argmax())]
         mean, sd = self._posterior(self._train_x())
         score = mean - sd if self.recommend == "lcb" else mean
-        return self._gaits[self._trial_rows[int(score.argmax())]]
+        pick = int(score.argmax())
+        if self.hold > 0 and mean[pick] - mean[0] <= self.hold * (sd[pick] ** 2
+                                                                   + sd[0] ** 2).sqrt():
+            pick = 0
+        return self._gaits[self._trial_rows[pick]]
 
     def predict(self, gaits: list[Gait]) -> tuple[Tensor, Tensor]:
         """Posterior mean and standard deviation of each gait's expected reward (each

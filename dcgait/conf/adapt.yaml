@@ -38,6 +38,7 @@ adapt:
   retrieved: 8         # retrieval: the gaits of this many nearest contexts
   acquisition: ucb     # ucb (IT&E's) | qlognei (qLogNoisyExpectedImprovement, ~30x slower)
   recommend: mean      # the tried gait of the highest posterior mean | lcb: mean - SD
+  hold: 0.0            # > 0: the first trial's gait stays recommended until the rule's pick is ahead by hold SDs
   # ite/learned with legs missing: each map gait's prediction lowered by unload x the best
   # prediction x its duty factor on the lost legs (dcgait.adapt.UnloadedPrior; 0: not)
   unload: 0.0

@@ -81,7 +81,8 @@ def settings(cfg: DictConfig) -> dict:
                      ("refine", 0), ("fresh_rollouts", 0)):
         need(key, is_count(s[key], low), f"need an integer >= {low}")
     for key, positive in (("kappa", False), ("noise_sd", True), ("local_weight", False),
-                          ("local_lengthscale", True), ("refine_sd", True), ("unload", False)):
+                          ("local_lengthscale", True), ("refine_sd", True), ("unload", False),
+                          ("hold", False)):
         need(key, is_number(s[key], positive), "need a finite number " + (
             "> 0" if positive else ">= 0"))
     need("stop_ratio", s["stop_ratio"] is None or (is_number(s["stop_ratio"], True)
@@ -217,7 +218,8 @@ def main(cfg: DictConfig) -> None:
                           local_weight=s["local_weight"],
                           local_lengthscale=s["local_lengthscale"], refine=s["refine"],
                           refine_sd=s["refine_sd"], stop_ratio=s["stop_ratio"],
-                          max_trials=s["trials"], recommend=s["recommend"], seed=cfg.seed)
+                          max_trials=s["trials"], recommend=s["recommend"], hold=s["hold"],
+                          seed=cfg.seed)
         ev.progress = None
         trials: list[dict] = []
         log.info("trial  source   reward  forward y (m)  best trial  recommended (posterior "

@@ -352,7 +352,8 @@ class AdaptStudy:
             d = self.c.designs[arm.split(":", 1)[1]]
             return {"kind": "bo", "prior": d["prior"], "rollouts": d["rollouts"],
                     "stop": None, **{k: d.get(k, getattr(self.c, k)) for k in DESIGN_OVERRIDES},
-                    **{k: d.get(k, default) for k, default in DESIGN_OPTIONS.items()}}
+                    **{k: d.get(k, default) for k, default in DESIGN_OPTIONS.items()},
+                    **({"hold": d["hold"]} if "hold" in d else {})}
         if arm == "dcgait":
             return self.arm_spec(f"design:{self.state['choice']['design']}")
         if arm == "retrieval":
@@ -418,7 +419,8 @@ class AdaptStudy:
                           refine=self.c.refine if spec["local_weight"] > 0 else 0,
                           refine_sd=self.c.refine_sd, stop_ratio=spec["stop"],
                           max_trials=self.c.trials // r,
-                          recommend=spec.get("recommend", "mean"), seed=seeds[0])
+                          recommend=spec.get("recommend", "mean"),
+                          hold=spec.get("hold", 0.0), seed=seeds[0])
         first = spec.get("first", "prior")
         log.mark(*(start if first == "start" else (loop.best().params, loop.best().label)))
         while log.used + r <= self.c.trials and not loop.done:

@@ -27,7 +27,8 @@ DESIGN_OVERRIDES = ("noise_sd", "kappa", "local_weight")
 #: (``prior``: the prior's pick, default; ``pre_damage``: the gait the robot starts from,
 #: :meth:`~dcgait.studies.adapt.AdaptStudy.start_gait`, the prior's pick recommended before
 #: any trial; ``start``: that gait, which is also the recommendation before any trial).
-#: ``recommend``: :class:`~dcgait.adapt.Adaptation`'s rule (``mean`` or ``lcb``).
+#: ``recommend``: :class:`~dcgait.adapt.Adaptation`'s rule (``mean`` or ``lcb``); ``hold``
+#: (only where a design sets it, so that no earlier design's records change): its ``hold``.
 #: ``stride``: the prior's gaits with their stride scaled (:class:`~dcgait.adapt.StridePrior`;
 #: 1: as built).
 DESIGN_OPTIONS = {"unload": 0.0, "first": "prior", "recommend": "mean", "stride": 1.0}
@@ -115,15 +116,16 @@ class AdaptStudyConfig:
              f"need ascending distinct trial counts in 1..trials={c.trials}")
         need("designs", isinstance(c.designs, dict) and bool(c.designs) and all(
             isinstance(v, dict) and {"prior", "rollouts"} <= set(v) <= {
-                "prior", "rollouts", *DESIGN_OVERRIDES, *DESIGN_OPTIONS} and v["prior"] in PRIORS
+                "prior", "rollouts", *DESIGN_OVERRIDES, *DESIGN_OPTIONS, "hold"}
+            and v["prior"] in PRIORS
             and is_count(v["rollouts"], 1) and all(is_number(v[k], k == "noise_sd") for k in v
-                                                  if k in (*DESIGN_OVERRIDES, "unload"))
+                                                  if k in (*DESIGN_OVERRIDES, "unload", "hold"))
             and v.get("first", "prior") in FIRSTS
             and v.get("recommend", "mean") in RECOMMENDATIONS
             and is_number(v.get("stride", 1.0), True) and v.get("stride", 1.0) <= 1
             for v in c.designs.values()),
              f"need name -> {{prior: one of {list(PRIORS)}, rollouts: integer >= 1, and "
-             f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0), first (one of "
+             f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0), hold (>= 0), first (one of "
              f"{list(FIRSTS)}), recommend (one of {list(RECOMMENDATIONS)}) and stride (in "
              f"(0, 1])}}")
         need("conditions", isinstance(c.conditions, list), "need a list of condition names")
