@@ -272,3 +272,25 @@ def test_the_learned_library_prior_offers_the_map_and_the_nearest_library_gaits(
     s.run()
     record = s.state["records"]["normal_LM_missing|design:both|0"]
     assert len(record["trials"]) == 2 and set(record["recommended"]) == {"1", "2"}
+
+
+def test_a_fixed_design_is_dcgaits_without_validation_cells_and_may_change(tmp_path, inputs):
+    designs = {"ite": {"prior": "ite", "rollouts": 1},
+               "ite_held": {"prior": "ite", "rollouts": 1, "hold": 1.0}}
+    s = study(tmp_path, inputs, Counting(), arms=["dcgait", "random"], designs=designs)
+    s.run()
+    assert s.state["choice"]["design"] == "ite"
+    kept = s.state["records"]["normal_LM_missing|random|0"]
+    more = Counting()
+    s = study(tmp_path, inputs, more, arms=["dcgait", "random"], designs=designs,
+              fixed_design="ite_held")
+    s.run()
+    assert s.state["choice"]["design"] == "ite_held"
+    assert "normal_LM_missing|design:ite_held|0" in s.state["records"]
+    assert s.state["records"]["normal_LM_missing|random|0"] == kept  # not run again
+    assert 0 < more.rollouts <= 2 + 2 * 2  # only the fixed design's trials and judgements
+    with pytest.raises(ValueError, match="adapt_study.fixed_design='other': need null or one"):
+        AdaptStudyConfig.from_dict({**TINY, "designs": designs, "fixed_design": "other"})
+    with pytest.raises(ValueError, match="fixed_design='ite_held': the study has validation"):
+        study(tmp_path / "v", inputs, Counting(), arms=["dcgait"], designs=designs,
+              validation=["LM_missing"], fixed_design="ite_held").run()

@@ -48,8 +48,11 @@ study:
   # map gait's prediction lowered by how much it stood on the lost legs; 0: none), first
   # (pre_damage: the first trial is the gait the robot walked with; start: that, and it is
   # the recommendation before any trial; prior: the prior's pick),
-  # recommend (mean: the tried gait of the highest posterior mean; lcb: mean - SD) and
-  # stride (the prior's gaits with every leg's horizontal semi-axis a scaled by it)
+  # recommend (mean: the tried gait of the highest posterior mean; lcb: mean - SD), hold
+  # (> 0: the first trial's gait stays recommended until the rule's pick is ahead of it by
+  # hold SDs of their difference) and stride (the prior's gaits with every leg's horizontal
+  # semi-axis a scaled by it)
+  fixed_design: null   # without validation cells: dcgait's design (null: the first of designs)
   designs:
     learned_x2: {prior: learned, rollouts: 2}
     learned_x2_pre_lcb: {prior: learned, rollouts: 2, first: pre_damage, recommend: lcb}

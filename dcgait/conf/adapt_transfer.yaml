@@ -51,6 +51,13 @@ study:
     # the learned model over the map's gaits and the nearest library contexts' gaits
     learned_library_x2_start_lcb: {prior: learned_library, rollouts: 2, first: start,
                                    recommend: lcb}
+    # and the start gait held until a challenger is ahead of it by half or one SD
+    learned_library_x2_start_lcb_hold05: {prior: learned_library, rollouts: 2, first: start,
+                                          recommend: lcb, hold: 0.5}
+    learned_library_x2_start_lcb_hold1: {prior: learned_library, rollouts: 2, first: start,
+                                         recommend: lcb, hold: 1.0}
+  # without validation robots (study.validation_robots=0): dcgait's design (null: the first)
+  fixed_design: null
   trials: 16
   checkpoints: [1, 2, 4, 8, 16]
   runs: 5

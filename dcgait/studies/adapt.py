@@ -207,7 +207,10 @@ class AdaptStudy:
     def _grows(key: str, old, new) -> bool:
         """A study may be extended: robots appended (their cells come after the done ones,
         so no cell's seeds move), more runs, or designs appended (dcgait's design is then
-        chosen again, over all of them)."""
+        chosen again, over all of them); ``fixed_design`` may change (dcgait's records are
+        kept per design, and retrieval's are redone where its BO's spec changed)."""
+        if key == "fixed_design":
+            return True
         if key == "robots":
             return isinstance(old, list) and new[:len(old)] == old
         if key == "designs":
@@ -465,13 +468,18 @@ class AdaptStudy:
 
     def choose_design(self) -> dict:
         """dcgait's design: the highest mean fresh median over validation cells, runs and the
-        claim trial counts (the first design without validation cells). Made again when
-        designs or validation cells are added; more runs later extend the arms, not the
-        choice."""
+        claim trial counts (without validation cells: ``fixed_design``, else the first
+        design). Made again when designs, validation cells or the fixed design change; more
+        runs later extend the arms, not the choice."""
         choice = self.state["choice"]
         validation = [c for c in self.cells if c.split == "validation"]
+        if validation and self.c.fixed_design is not None:
+            raise ValueError(f"adapt_study.fixed_design={self.c.fixed_design!r}: the study has "
+                             f"validation cells, which choose the design; set it to null")
+        fixed = self.c.fixed_design or next(iter(self.c.designs))
         if choice is not None and list(choice["scores"]) == list(self.c.designs) and \
-                choice["cells"] == [c.name for c in validation]:
+                choice["cells"] == [c.name for c in validation] and (
+                    validation or choice["design"] == fixed):
             return choice
         scores = {}
         at = [t for t in self.CHOICE_TRIALS if t in self.c.checkpoints] or self.c.checkpoints[-1:]
@@ -483,8 +491,7 @@ class AdaptStudy:
                     values += [self.median(cell.name, rec["recommended"][str(t)]["gait"])
                                for t in at]
             scores[design] = float(np.mean(values)) if values else math.nan
-        design = max(scores, key=lambda d: scores[d]) if validation else next(iter(
-            self.c.designs))
+        design = max(scores, key=lambda d: scores[d]) if validation else fixed
         self.state["choice"] = {"design": design, "scores": scores, "at": at,
                                 "cells": [c.name for c in validation], "runs": self.c.runs}
         self._save()

@@ -48,7 +48,9 @@ class AdaptStudyConfig:
         validation: the conditions whose cells choose dcgait's design (per robot).
         arms: the arms run, a subset of :data:`ARMS`.
         designs: dcgait's candidate designs, ``name -> {prior, rollouts}``; the first is
-            taken when there are no validation cells.
+            taken when there are no validation cells, unless ``fixed_design`` names another.
+        fixed_design: dcgait's design in a study without validation cells (one of
+            ``designs``; null: the first), e.g. another study's choice.
         trials: the budget, rollouts on the damaged robot.
         checkpoints: the trial counts whose recommendation is judged (ascending, <= trials).
         runs: independent runs of each arm per cell.
@@ -69,6 +71,7 @@ class AdaptStudyConfig:
     arms: list = field(default_factory=lambda: list(ARMS))
     designs: dict = field(default_factory=lambda: {"learned": {"prior": "learned",
                                                                "rollouts": 1}})
+    fixed_design: str | None = None
     trials: int = 16
     checkpoints: list = field(default_factory=lambda: [1, 2, 4, 8, 16])
     runs: int = 2
@@ -128,6 +131,8 @@ class AdaptStudyConfig:
              f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0), hold (>= 0), first (one of "
              f"{list(FIRSTS)}), recommend (one of {list(RECOMMENDATIONS)}) and stride (in "
              f"(0, 1])}}")
+        need("fixed_design", c.fixed_design is None or c.fixed_design in c.designs,
+             f"need null or one of designs {list(c.designs)}")
         need("conditions", isinstance(c.conditions, list), "need a list of condition names")
         need("validation", isinstance(c.validation, list), "need a list of condition names")
         return c
