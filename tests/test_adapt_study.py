@@ -294,3 +294,32 @@ def test_a_fixed_design_is_dcgaits_without_validation_cells_and_may_change(tmp_p
     with pytest.raises(ValueError, match="fixed_design='ite_held': the study has validation"):
         study(tmp_path / "v", inputs, Counting(), arms=["dcgait"], designs=designs,
               validation=["LM_missing"], fixed_design="ite_held").run()
+
+
+def test_the_paper_arm_tries_the_factor_graphs_beams_in_turn_and_may_be_appended(tmp_path,
+                                                                                 inputs):
+    from dcgait.factor_graph import load_checkpoint
+    from dcgait.registry import DEFAULT_MODEL
+
+    model, _ = load_checkpoint(DEFAULT_MODEL)
+    first = study(tmp_path, inputs, Counting(), arms=["ite"])
+    first.run()
+    kept = first.state["records"]["normal_LM_missing|ite|0"]
+    with pytest.raises(ValueError, match="the paper arm needs a factor graph"):
+        study(tmp_path, inputs, Counting(), arms=["ite", "paper"])
+    library, maps = inputs
+    more = Counting()
+    s = AdaptStudy(AdaptStudyConfig.from_dict({**TINY, "arms": ["ite", "paper"]}), more,
+                   library, maps, None, tmp_path, log=lambda line: None, paper_model=model)
+    s.run()
+    assert s.state["records"]["normal_LM_missing|ite|0"] == kept  # not run again
+    record = s.state["records"]["normal_LM_missing|paper|0"]
+    assert [t["label"] for t in record["trials"]] == ["beam 1", "beam 2"]  # 2 trials, 8 beams
+    beams = model.beams(s.cells[0].robot, 0.0, width=8)[1].to(torch.float64)
+    better = 1 + int(record["trials"][1]["reward"] > record["trials"][0]["reward"])
+    assert record["recommended"]["1"]["label"] == "paper beam 1"
+    assert record["recommended"]["2"]["label"] == f"paper beam {better}"
+    gait = s.state["gaits"][record["recommended"]["2"]["gait"]]
+    assert torch.equal(torch.tensor(gait, dtype=torch.float64), beams[better - 1])
+    judged = len({v["gait"] for v in record["recommended"].values()})
+    assert more.rollouts == 2 + 2 * judged  # its two trials; each gait judged on 2 fresh

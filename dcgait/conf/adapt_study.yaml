@@ -41,7 +41,7 @@ study:
   # Cells that choose dcgait's design (one single leg, two legs apart, a short tibia);
   # the rest are test cells, judged once.
   validation: [LM_missing, LF_LB_missing, RM_tibia_short]
-  arms: [dcgait, ite, retrieval, random, cma, pre_damage]
+  arms: [dcgait, ite, retrieval, random, cma, pre_damage, paper]
   # dcgait's designs, run on the validation cells: a prior, rollouts per trial, and
   # optionally its own noise_sd (a larger one trusts a trial less), kappa, local_weight
   # (0: no refinement around the recommended gait), unload (the weight of UnloadedPrior: a

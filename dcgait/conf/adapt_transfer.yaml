@@ -41,7 +41,7 @@ study:
   validation_seed: 20261224
   ga: ${ga}
   ga_seed: 5000
-  arms: [dcgait, ite, retrieval, random, cma, nearest]
+  arms: [dcgait, ite, retrieval, random, cma, nearest, paper]
   # dcgait's designs (conf/adapt_study.yaml says what each key does); first: start tries the
   # nearest library gait first and recommends it until a trial says otherwise
   designs:

@@ -23,10 +23,12 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from dcgait.adapt import load_damage_rollouts, load_map
+from dcgait.factor_graph import load_checkpoint
 from dcgait.features import FeatureSpec
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config
 from dcgait.library import load_libraries
 from dcgait.provenance import file_sha256, provenance
+from dcgait.registry import EXPANDED_MODEL, expanded_model
 from dcgait.studies.adapt import AdaptStudy, AdaptStudyConfig
 from dcgait.studies.adapt_transfer import TransferStudy, TransferStudyConfig
 
@@ -77,13 +79,19 @@ def run_study(cfg: DictConfig) -> Path:
                         libraries={str(p): file_sha256(p) for p in cfg.libraries},
                         repertoires={r: file_sha256(p) for r, p in repertoires.items()},
                         damage_rollouts={r: file_sha256(p) for r, p in damage_paths.items()})
+    paper_model = None
+    if "paper" in config.arms:  # the paper's protocol searches the expanded model
+        path = expanded_model(EXPANDED_MODEL)
+        paper_model, trained = load_checkpoint(path)
+        record["paper_model"] = {"path": str(path), "sha256": file_sha256(path),
+                                 "git_revision": trained.get("git_revision")}
     out = Path(cfg.out)
     out.mkdir(parents=True, exist_ok=True)
     with evaluator(cfg, sim) as ev:
         study = (TransferStudy if transfer else AdaptStudy)(
             config, ev, libraries, maps,
             FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True)),
-            out, record, log.info, cfg.behavior, damage)
+            out, record, log.info, cfg.behavior, damage, paper_model)
         study.ceilings = ceilings(cfg.get("ceilings"))
         study.ga_ceilings = ceilings({"ga": cfg.get("ga_ceilings")})
         for other in cfg.get("merge") or []:

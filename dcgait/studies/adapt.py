@@ -22,6 +22,9 @@ retrieval   :class:`~dcgait.adapt.RetrievalPrior` (nearest library contexts) + d
 random      uniform gaits (:func:`dcgait.ga.random_params`); the best trial is recommended
 cma         CMA-ES (``cma``) from the pre-damage gait in the unit cube of the parameters
 pre_damage  the intact robot's best gait, unchanged (no trial changes it)
+paper       the paper's protocol in the same budget: the factor graph's first 8 beams for the
+            robot's context (damage included), each rolled out ``trials // 8`` times in
+            turn; the beam of the best median so far is recommended
 ========== =================================================================================
 
 The reference of a robot is its intact best gait: the best (by median on ``reference_rollouts``
@@ -76,6 +79,7 @@ from .adapt_config import (
     DESIGN_OPTIONS,
     DESIGN_OVERRIDES,
     FRESH_SEEDS,
+    PAPER_BEAMS,
     REFERENCE_SEEDS,
     AdaptStudyConfig,
 )
@@ -128,6 +132,8 @@ class AdaptStudy:
         out: the output folder (checkpoint, rows, report, figure).
         provenance: recorded in ``provenance.json``.
         log: a ``print``-like callable.
+        paper_model: the :class:`~dcgait.factor_graph.FactorGraph` the ``paper`` arm
+            searches (the expanded model: its features hold the damage).
     """
 
     DESIGN_SEED_INDEX = 6
@@ -136,7 +142,7 @@ class AdaptStudy:
     def __init__(self, config: AdaptStudyConfig, evaluator, libraries, maps: dict, spec,
                  out: Path | str, provenance: dict | None = None,
                  log: Callable[[str], None] = print, behavior: str = "walk",
-                 damage_rollouts: dict | None = None) -> None:
+                 damage_rollouts: dict | None = None, paper_model=None) -> None:
         self.c, self.ev, self.libraries, self.maps, self.spec = config, evaluator, libraries, \
             maps, spec
         self.out, self.log, self.behavior = Path(out), log, behavior
@@ -154,6 +160,11 @@ class AdaptStudy:
             raise ValueError(f"damage_rollouts.{needs[0]}: a design's prior is damage but no "
                              f"damage rollouts of {needs[0]}'s map were given; dcgait "
                              f"damage-rollouts preset={needs[0]}")
+        if "paper" in self.c.arms and paper_model is None:
+            raise ValueError("adapt_study.arms: the paper arm needs a factor graph to search "
+                             "(paper_model); drop paper from the arms or give one")
+        self.paper_model = paper_model
+        self._paper_beams: dict[str, torch.Tensor] = {}
         self.rollouts = 0  # done by this process
         #: cell name -> the damage ceiling's fresh median there (:mod:`.damage_ceiling`),
         #: which the report sets beside the arms; empty: none known
@@ -206,12 +217,13 @@ class AdaptStudy:
     @staticmethod
     def _grows(key: str, old, new) -> bool:
         """A study may be extended: robots appended (their cells come after the done ones,
-        so no cell's seeds move), more runs, or designs appended (dcgait's design is then
-        chosen again, over all of them); ``fixed_design`` may change (dcgait's records are
-        kept per design, and retrieval's are redone where its BO's spec changed)."""
+        so no cell's seeds move), arms appended, more runs, or designs appended (dcgait's
+        design is then chosen again, over all of them); ``fixed_design`` may change
+        (dcgait's records are kept per design, and retrieval's are redone where its BO's
+        spec changed)."""
         if key == "fixed_design":
             return True
-        if key == "robots":
+        if key in ("robots", "arms"):
             return isinstance(old, list) and new[:len(old)] == old
         if key == "designs":
             return isinstance(old, dict) and list(new)[:len(old)] == list(old) and all(
@@ -365,6 +377,8 @@ class AdaptStudy:
             return {"kind": "bo", "prior": "ite", "rollouts": 1, "stop": self.c.ite_stop_ratio,
                     "noise_sd": self.c.noise_sd, "kappa": self.c.kappa, "local_weight": 0.0,
                     **DESIGN_OPTIONS}
+        if arm == "paper":
+            return {"kind": "paper", "rollouts": 1, "beams": PAPER_BEAMS}
         return {"kind": arm, "rollouts": 1}
 
     def _arm_index(self, arm: str) -> int:
@@ -390,6 +404,8 @@ class AdaptStudy:
                 log.recommended[str(t)] = {"params": pre, "label": pre_label, "used": 0}
         elif spec["kind"] == "bo":
             self._run_bo(cell, spec, seeds, (pre, pre_label), log)
+        elif spec["kind"] == "paper":
+            self._run_paper(cell, spec["beams"], seeds, log)
         else:
             search = RandomSearch(self.c.trials, seeds[0]) if spec["kind"] == "random" \
                 else CMASearch(pre, self.c.cma_sigma, seeds[0])
@@ -440,6 +456,28 @@ class AdaptStudy:
             log.stopped = loop.done
             best = loop.best()
             log.mark(best.params, best.label)
+
+    def _run_paper(self, cell: Cell, width: int, seeds: list[int], log: TrialLog) -> None:
+        """The paper's protocol within the budget: the ``width`` first beams of
+        :attr:`paper_model` for the cell's robot and height, each rolled out ``trials //
+        width`` times (at least once) in beam order; the beam of the best median so far is the
+        recommendation (the paper's 8 x 8 keeps the best median of 8)."""
+        if cell.name not in self._paper_beams:
+            self._paper_beams[cell.name] = self.paper_model.beams(
+                cell.robot, cell.height, self.behavior, width=width)[1].to(torch.float64)
+        beams = self._paper_beams[cell.name]
+        per = max(self.c.trials // len(beams), 1)
+        rewards: list[list[float]] = [[] for _ in beams]
+        world = self.terrain(cell)
+        for j in range(min(len(beams) * per, self.c.trials)):
+            b = j // per
+            reward = self._evaluate(cell.robot, beams[b].unsqueeze(0), [seeds[j]], world)[0].reward
+            rewards[b].append(reward)
+            log.trials.append({"reward": reward, "source": "paper", "label": f"beam {b + 1}",
+                               "rollouts": 1})
+            best = max((k for k in range(len(beams)) if rewards[k]),
+                       key=lambda k: statistics.median(rewards[k]))
+            log.mark(beams[best], f"paper beam {best + 1}")
 
     # -- the study ----------------------------------------------------------------------
 

@@ -9,11 +9,16 @@ from .._checks import is_count, is_number
 from ..adapt.loop import RECOMMENDATIONS
 
 __all__ = ["ARMS", "AdaptStudyConfig", "CLAIM_TRIALS", "DESIGN_OPTIONS", "DESIGN_OVERRIDES",
-           "FRESH_SEEDS", "REFERENCE_SEEDS"]
+           "FRESH_SEEDS", "PAPER_BEAMS", "REFERENCE_SEEDS"]
 
 #: ``nearest``: the nearest library context's gait, unchanged (a robot with no pre-damage
-#: gait); appended last, so no other arm's seeds move.
-ARMS = ("dcgait", "ite", "retrieval", "random", "cma", "pre_damage", "nearest")
+#: gait); ``paper``: the paper's protocol within the budget (the factor graph's first
+#: :data:`PAPER_BEAMS` beams for the robot's context, each rolled out ``trials //
+#: PAPER_BEAMS`` times in turn, the best median so far recommended). Each was appended last,
+#: so no other arm's seeds move.
+ARMS = ("dcgait", "ite", "retrieval", "random", "cma", "pre_damage", "nearest", "paper")
+#: The paper's protocol: this many of the factor graph's beams, each rolled out in turn.
+PAPER_BEAMS = 8
 #: ``learned_library``: the learned reward model over the map's gaits and retrieval's (the
 #: nearest library contexts' gaits), on their normalized parameters.
 PRIORS = ("learned", "damage", "ite", "retrieval", "learned_library")

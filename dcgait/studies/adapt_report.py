@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._io import atomic_write_text
+from .adapt_config import PAPER_BEAMS
 from .stats import effect
 
 __all__ = ["summarize", "write_report"]
@@ -181,7 +182,11 @@ def _design(r: _Report) -> list[str]:
             f"library contexts' gaits with dcgait's BO; random = uniform gaits, the best "
             f"trial recommended; cma = CMA-ES from the pre-damage gait (σ {c.cma_sigma} "
             f"in the unit cube, default population), the best trial recommended; "
-            f"pre_damage = the reference gait, unchanged.", ""]
+            f"pre_damage = the reference gait, unchanged"
+            + ("; paper = the paper's protocol in the budget: the expanded factor graph's "
+               f"first {PAPER_BEAMS} beams for the damaged robot, each rolled out "
+               f"{max(c.trials // PAPER_BEAMS, 1)} time(s) in turn, the best median so far "
+               "recommended" if "paper" in c.arms else "") + ".", ""]
 
 
 def _maps(r: _Report) -> str:
