@@ -81,6 +81,12 @@ def test_parts_run_apart_and_joined_equal_one_run(tmp_path, inputs):
     assert a.absorb(tmp_path / "b" / "checkpoint.json") == 2
     assert [i.get("note") for i in a.state["invocations"]] == [None, "part 1/2"]
     assert a.absorb(tmp_path / "b" / "checkpoint.json") == 0  # each part's work once
+    # a record of b's cell that a holds as its arm ran before (a design changed, b redid it)
+    slot = next(k for k in b.state["records"] if "|nearest|" in k)
+    fresh = a.state["records"][slot]
+    a.state["records"][slot] = {**fresh, "spec": {"kind": "nearest", "rollouts": 2}}
+    assert a.absorb(tmp_path / "b" / "checkpoint.json") == 1
+    assert a.state["records"][slot] == fresh
     assert len(a.state["invocations"]) == 2
     a.write()
     for key in ("references", "gaits", "judged"):

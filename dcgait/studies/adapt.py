@@ -481,6 +481,15 @@ class AdaptStudy:
 
     # -- the study ----------------------------------------------------------------------
 
+    def _current_spec(self, slot: str) -> dict | None:
+        """What the arm of a record's slot (``cell|arm|run``) runs now; None if it is not
+        one of this study's."""
+        arm = slot.split("|")[1]
+        try:
+            return self.arm_spec(arm)
+        except (KeyError, TypeError):
+            return None
+
     def _record(self, cell: Cell, arm: str, run: int) -> dict:
         slot = f"{cell.name}|{arm}|{run}"
         spec = self.arm_spec(arm)
@@ -592,10 +601,17 @@ class AdaptStudy:
         if other.get("choice") and self.state["choice"] and \
                 other["choice"]["design"] != self.state["choice"]["design"]:
             raise ValueError(f"merge: {path} chose another design")
-        taken = sum(k not in self.state["records"] for k in other["records"])
-        for key in ("references", "gaits", "judged", "records"):
+        for key in ("references", "gaits", "judged"):
             self.state[key] = {**other[key], **self.state[key]}
         self.state["choice"] = self.state["choice"] or other.get("choice")
+        # a record both hold is this run's, unless only the other's was run as its arm runs
+        # now (a part that redid its cells' records after a design change)
+        records, taken = self.state["records"], 0
+        for slot, record in other["records"].items():
+            mine = records.get(slot)
+            if mine is None or (mine.get("spec") != record.get("spec")
+                                and record.get("spec") == self._current_spec(slot)):
+                records[slot], taken = record, taken + 1
         mine = self.state.setdefault("invocations", [])
         mine += [i for i in other.get("invocations", []) if i not in mine]
         # the other run's study time, once however often it is absorbed
