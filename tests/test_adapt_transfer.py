@@ -128,7 +128,7 @@ def test_a_study_of_new_heights_alone_says_so(tmp_path, inputs):
     assert "- Cells: presets at obstacle heights their library lacks, normal at 0.015 m;" \
            in report
     assert "| robot | symmetry |" not in report
-    assert "dcgait's design was fixed before the run (no cell of this study chose it)." \
+    assert "dcgait's design was fixed (no cell of this study chose it)." \
            in report
     readme = (tmp_path / "readme.md").read_text()
     assert readme.startswith("**Adaptation at heights the library lacks**")
@@ -236,7 +236,7 @@ def test_runs_of_other_robots_pool_into_one_claim(tmp_path, inputs):
     a, b, pooled = tmp_path / "a", tmp_path / "b", tmp_path / "pooled"
     summary = write_pooled_report([a, b], pooled, {"test": True})
     report = (pooled / "report.md").read_text()
-    assert "| `a` | 1 | 1 robots, seed 7 | – | `learned` | fixed before the run |" in report
+    assert "| `a` | 1 | 1 robots, seed 7 | – | `learned` | fixed |" in report
     assert "| `b` | 1 | 1 robots, seed 9 |" in report
     assert summary["effects"]["unseen robot|nearest|1"]["n"] == 2
     # the per-cell differences pooled are each run's own

@@ -120,7 +120,8 @@ def _readme_kind(d: _Data, summary: dict, kind: str, command: str = "dcgait adap
               f"{', '.join(map(str, choice['at']))} trials: " + ", ".join(
                   f"{k} {v:.3f}" for k, v in choice["scores"].items()) + "). "
               if choice.get("cells") else
-              f"dcgait's design `{choice.get('design', '?')}` was fixed before the run"
+              f"dcgait's design `{choice.get('design', '?')}` was fixed, not chosen on this "
+              f"study's cells"
               + (f" ({note})" if note else "") + ". ")
     where = f"`results/{d.study.out.name}/`"
     if kind == KINDS[0]:
@@ -186,7 +187,7 @@ def _design(d: _Data) -> list[str]:
                 f"first {PAPER_BEAMS} beams for the robot and height, each rolled out "
                 f"{max(c.trials // PAPER_BEAMS, 1)} time(s) in turn, the best median so far "
                 "recommended" if "paper" in c.arms else "") + "."
-             + ("" if validation else " dcgait's design was fixed before the run (no cell "
+             + ("" if validation else " dcgait's design was fixed (no cell "
                 "of this study chose it" + (f"; {note}" if note else "") + ")."), ""]
     if nearest:
         lines += ["| robot | symmetry | nearest preset | coxa LF..RB (m) | femur | tibia |",
@@ -368,7 +369,7 @@ def write_pooled_report(outs: list, out, record: dict) -> dict:
                      + ("; ".join(f"{p} {hs}" for p, hs in c["new_heights"].items()) or "–")
                      + f" | `{r['choice'].get('design')}` | "
                      + (", ".join(r["choice"]["cells"]) if r["choice"].get("cells")
-                        else "fixed before the run") + " |")
+                        else "fixed") + " |")
     lines.append("")
     lines += _goals(d, summary) + _effects(d, summary)
     figure = _figure(d)
