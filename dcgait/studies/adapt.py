@@ -608,8 +608,8 @@ class AdaptStudy:
         # now (a part that redid its cells' records after a design change)
         records, taken = self.state["records"], 0
         for slot, record in other["records"].items():
-            mine = records.get(slot)
-            if mine is None or (mine.get("spec") != record.get("spec")
+            held = records.get(slot)
+            if held is None or (held.get("spec") != record.get("spec")
                                 and record.get("spec") == self._current_spec(slot)):
                 records[slot], taken = record, taken + 1
         mine = self.state.setdefault("invocations", [])
