@@ -469,7 +469,7 @@ def _readme(study, kind_medians, effects, test, arms, ts, at) -> None:
             _fmt(kind_medians.get((a, t, k, "test"), math.nan))
             for k in ("single leg", "two legs") for t in shown) + " |")
     sentences = []
-    for rival in ("ite", "retrieval", "random", "pre_damage"):
+    for rival in ("ite", "retrieval", "random", "pre_damage", "paper"):
         e = effects.get((rival, at[-1], "test"))
         if e is not None:
             sentences.append(f"{e.verdict()} {rival} ({e.text()})")
