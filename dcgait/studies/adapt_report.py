@@ -182,11 +182,8 @@ def _design(r: _Report) -> list[str]:
             f"library contexts' gaits with dcgait's BO; random = uniform gaits, the best "
             f"trial recommended; cma = CMA-ES from the pre-damage gait (σ {c.cma_sigma} "
             f"in the unit cube, default population), the best trial recommended; "
-            f"pre_damage = the reference gait, unchanged"
-            + ("; paper = the paper's protocol in the budget: the expanded factor graph's "
-               f"first {PAPER_BEAMS} beams for the damaged robot, each rolled out "
-               f"{max(c.trials // PAPER_BEAMS, 1)} time(s) in turn, the best median so far "
-               "recommended" if "paper" in c.arms else "") + ".", ""]
+            f"pre_damage = the reference gait, unchanged" + _paper_text(c, "the damaged robot")
+            + ".", ""]
 
 
 def _maps(r: _Report) -> str:
@@ -490,6 +487,16 @@ def _design_text(c, design) -> str:
     d = c.designs[design]
     return f"prior {d['prior']}, {d['rollouts']} rollout(s) per trial" + "".join(
         f", {k} {v}" for k, v in d.items() if k not in ("prior", "rollouts"))
+
+
+def _paper_text(c, subject: str) -> str:
+    """The paper arm's entry in a report's list of arms (empty when it did not run)."""
+    if "paper" not in c.arms:
+        return ""
+    return (f"; paper = the paper's protocol in the budget: the expanded factor graph's first "
+            f"{PAPER_BEAMS} beams for {subject}, each rolled out "
+            f"{max(c.trials // PAPER_BEAMS, 1)} time(s) in turn, the best median so far "
+            f"recommended")
 
 
 def _plan(c, cells: int) -> str:

@@ -17,11 +17,11 @@ import numpy as np
 
 from .._io import atomic_write_text
 from ..provenance import file_sha256
-from .adapt_config import PAPER_BEAMS
 from .adapt_report import (
     RESAMPLES,
     _design_text,
     _fmt,
+    _paper_text,
     effect_row,
     summarize,
     trial_curves,
@@ -183,10 +183,7 @@ def _design(d: _Data) -> list[str]:
              f"{c.retrieved} nearest library contexts' gaits with dcgait's BO; random = uniform "
              f"gaits; cma = CMA-ES from the nearest library gait (σ {c.cma_sigma}); nearest = "
              f"the nearest library context's gait, unchanged"
-             + ("; paper = the paper's protocol in the budget: the expanded factor graph's "
-                f"first {PAPER_BEAMS} beams for the robot and height, each rolled out "
-                f"{max(c.trials // PAPER_BEAMS, 1)} time(s) in turn, the best median so far "
-                "recommended" if "paper" in c.arms else "") + "."
+             + _paper_text(c, "the robot and height") + "."
              + ("" if validation else " dcgait's design was fixed (no cell "
                 "of this study chose it" + (f"; {note}" if note else "") + ")."), ""]
     if nearest:
