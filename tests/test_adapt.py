@@ -30,7 +30,7 @@ from dcgait.adapt.loop import ResidualGP
 from dcgait.cpg import param_bounds, tripod_params
 from dcgait.evaluators import SerialEvaluator
 from dcgait.features import FeatureSpec
-from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary
+from dcgait.library import DEFAULT_LIBRARY, BehaviorLibrary, load_libraries
 from dcgait.robot import Morphology
 from dcgait.sim import SimConfig, Terrain
 
@@ -308,7 +308,7 @@ def test_a_tiny_adaptation_on_pybullet_rollouts(real_map):
 
 def test_the_job_writes_trials_render_reads(real_map, tmp_path):
     _, path = real_map
-    out = run("adapt.py", "damage=[LM:missing]", f"adapt.map={path}",
+    out = run("adapt.py", "damage=[LM:missing]", "design=ite", f"adapt.map={path}",
               "adapt.trials=3", "adapt.fresh_rollouts=2", "adapt.refine=8",
               "adapt.unload=1.0", "adapt.recommend=lcb", f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -330,9 +330,56 @@ def test_the_job_writes_trials_render_reads(real_map, tmp_path):
     assert params.tolist() == chosen["params"]
 
 
+def test_the_unseen_design_starts_from_the_nearest_library_gait_and_holds_it(real_map,
+                                                                              tmp_path):
+    _, path = real_map
+    out = run("adapt.py", "robot.tibia=[0.2,0.2,0.2,0.2,0.2,0.2]", "design=unseen", f"adapt.map={path}",
+              "adapt.trials=2", "adapt.rollouts=1", "adapt.fresh_rollouts=1", "adapt.refine=8",
+              "adapt.retrieved=2", f"hydra.run.dir={tmp_path}", *FAST)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "design unseen: 2 trials of 1 rollout(s)" in out.stdout
+    assert "prior learned_library: " in out.stdout
+    assert "and the 2 library gaits of the nearest contexts" in out.stdout
+    doc = json.loads((tmp_path / "adapt.json").read_text())
+    first = doc["beams"][0]
+    assert doc["design"] == "unseen" and first["source"] == "start"
+    # the start gait is a library gait, tried as it is in its library
+    assert first["label"].startswith("start: nearest library ")
+    example = load_libraries(doc["provenance"]["config"]["adapt"]["libraries"])[
+        first["label"].removeprefix("start: nearest library ")]
+    assert first["params"] == example.params_tensor().tolist()
+    # one trial of the start gait and one other: hold 1 keeps the start gait recommended
+    # unless the other's lower bound is a whole SD ahead
+    assert doc["beams"][1]["source"] != "start"
+
+
+def test_the_designs_are_the_ones_the_studies_chose():
+    """conf/design/damage.yaml and unseen.yaml are the committed studies' chosen designs,
+    with the studies' budget of rollouts."""
+    from omegaconf import OmegaConf
+
+    conf = REPO / "dcgait" / "conf"
+    for design, study, config in (("damage", "adapt", "adapt_study"),
+                                  ("unseen", "adapt_transfer", "adapt_transfer")):
+        job = OmegaConf.load(conf / "design" / f"{design}.yaml")
+        studied = OmegaConf.load(conf / f"{config}.yaml").study
+        chosen = json.loads((REPO / "results" / study / "checkpoint.json").read_text())
+        spec = studied.designs[chosen["choice"]["design"]]
+        for key, default in (("prior", None), ("rollouts", None), ("first", "prior"),
+                             ("recommend", "mean"), ("hold", 0.0)):
+            want = spec.get(key, default)
+            assert job[key] == want or (key == "first" and want == "pre_damage"
+                                        and job[key] == "prior"), (design, key)
+        assert job.trials * job.rollouts == studied.trials
+        assert job.local_weight == studied.local_weight and job.refine == studied.refine
+        assert job.stop_ratio is None
+
+
 @pytest.mark.parametrize("override, message", [
     ("adapt.trials=0", "error: adapt.trials=0: need an integer >= 1"),
-    ("adapt.prior=oracle", "error: adapt.prior='oracle': choose one of ite, retrieval, learned"),
+    ("adapt.prior=oracle", "error: adapt.prior='oracle': choose one of ite, retrieval, learned, "
+                           "learned_library"),
+    ("adapt.first=best", "error: adapt.first='best': choose one of prior, start"),
     ("adapt.stop_ratio=2", "error: adapt.stop_ratio=2"),
     ("adapt.map=/nonexistent/map.npz", "error: map /nonexistent/map.npz: no such file"),
     ("adapt.recommend=max", "error: adapt.recommend='max': choose one of mean, lcb"),

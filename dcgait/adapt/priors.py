@@ -373,6 +373,17 @@ class KernelRewardModel:
         fit_gpytorch_mll(ExactMarginalLogLikelihood(model.likelihood, model))
         return cls(model.eval())
 
+    @classmethod
+    def offline(cls, library: BehaviorLibrary, gait_map, map_context: Tensor,
+                seed: int = 0) -> KernelRewardModel:
+        """Fitted on what was learned offline: every library gait in its own context and
+        every gait of ``gait_map`` (a :class:`~dcgait.adapt.GaitMap`) in ``map_context``
+        (``k``, :func:`context_vector` of the robot and terrain the map was measured on)."""
+        params, contexts, rewards = library_observations(library)
+        return cls.fit(torch.cat([params, gait_map.params]),
+                       torch.cat([contexts, map_context.expand(len(gait_map), -1)]),
+                       torch.cat([rewards, gait_map.rewards]), seed=seed)
+
     def predict(self, params: Tensor, context: Tensor) -> tuple[Tensor, Tensor]:
         params = torch.as_tensor(params, dtype=torch.float64)
         x = torch.cat([normalize_params(params),
@@ -410,6 +421,21 @@ class LearnedPrior(Prior):
         self._candidates = Candidates(params, torch.as_tensor(features, dtype=torch.float64),
                                       mean.to(torch.float64),
                                       sd.to(torch.float64).clamp_min(MIN_SD), tuple(labels))
+
+    @classmethod
+    def over_map(cls, gait_map, model: RewardModel, context: Tensor,
+                 library: Candidates | None = None) -> LearnedPrior:
+        """The model's predictions over the gaits of ``gait_map``, placed by their duty
+        factors on the map's robot (length scale 0.4); with ``library`` (e.g. the candidates
+        of a :class:`RetrievalPrior`), over the map's gaits and those, all placed by their
+        normalized parameters with retrieval's length scale, since a library gait has no duty
+        factors measured on the map's robot."""
+        if library is None:
+            return cls(gait_map.params, gait_map.descriptors, model, context,
+                       list(gait_map.labels))
+        params = torch.cat([gait_map.params.to(torch.float64), library.params])
+        return cls(params, normalize_params(params), model, context,
+                   [*gait_map.labels, *library.labels], lengthscale=RetrievalPrior.lengthscale)
 
     def candidates(self) -> Candidates:
         return self._candidates

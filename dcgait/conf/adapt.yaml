@@ -1,7 +1,8 @@
 # dcgait adapt: few-trial adaptation of a gait on one robot and terrain (dcgait.adapt).
-#   dcgait adapt robot=normal 'damage=[LM:missing]' adapt.trials=16
+#   dcgait adapt robot=normal 'damage=[LM:missing]'          # the damage study's design
+#   dcgait adapt 'robot.tibia=[0.2,0.2,0.2,0.2,0.2,0.2]' design=unseen  # the unseen-robot study's
+#   dcgait adapt 'damage=[LF:missing,LM:missing]' design=ite  # Intelligent Trial and Error
 #   dcgait adapt robot=tall 'damage=[RM.tibia:short:0.5]' adapt.prior=retrieval
-#   dcgait adapt 'damage=[LF:missing,LM:missing]' adapt.map=~/.dcgait/repertoire_normal.npz
 defaults:
   - robot: normal
   - terrain: flat
@@ -10,8 +11,11 @@ defaults:
   - evaluator: pool
   - library: paper     # library.path: the first of adapt.libraries
   - features: expanded # the context distance of the retrieval prior (with damage features)
-  - override hydra/job_logging: dcgait
   - _self_
+  # The design: the settings of adapt below that a study chose (conf/design/*.yaml) —
+  # damage (the damage study's), unseen (the unseen-robot study's), ite (IT&E, faithfully).
+  - design: damage
+  - override hydra/job_logging: dcgait
 # Faults, as for infer: <leg>:missing, <leg>.<link>:short:<factor>, <leg>.<joint>:passive,
 # <leg>.<joint>:locked:<rad>, <leg>.<joint>:torque:<fraction>; e.g. 'damage=[LM:missing]'.
 damage: []
@@ -20,10 +24,15 @@ behavior: walk
 # the chosen gait's judgement on fresh rollouts seed + 900000 + i (apart from the GA's, the
 # studies' and the repertoire's ranges).
 seed: 90000000
+# The generic settings; the design (above) overrides some of them, and so may the command line.
 adapt:
   prior: ite           # ite (a map of gaits, IT&E) | retrieval (nearest library gaits) | learned
-  trials: 16           # the trial budget
+                       # (a GP reward model of (gait, context) over the map's gaits) |
+                       # learned_library (the same over the map's and the retrieved gaits)
+  trials: 16           # the trial budget: gaits tried, each on `rollouts` rollouts
   rollouts: 1          # per trial, each on its own seed; the trial's reward is their mean
+  first: prior         # prior: the first trial is the prior's pick | start: the library gait
+                       # of the context nearest to the intact robot (the studies' start gait)
   # The IT&E map: a file with params, descriptors and rewards (a repertoire .npz, or a
   # map.json from map_cache). null: the first of `repertoires` that exists, else the
   # library gaits of `libraries` rolled out map_rollouts times each on the intact robot

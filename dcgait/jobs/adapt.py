@@ -46,7 +46,6 @@ from dcgait.adapt import (
     RetrievalPrior,
     UnloadedPrior,
     context_vector,
-    library_observations,
     load_map,
     map_from_gaits,
     save_map,
@@ -60,7 +59,8 @@ from dcgait.robot import LEG_NAMES, JointFault, Morphology
 
 log = logging.getLogger("dcgait.adapt")
 
-PRIORS = ("ite", "retrieval", "learned")
+PRIORS = ("ite", "retrieval", "learned", "learned_library")
+FIRSTS = ("prior", "start")
 MAP_SEEDS, FRESH_SEEDS = 500_000, 900_000
 
 
@@ -73,6 +73,7 @@ def settings(cfg: DictConfig) -> dict:
             raise ValueError(f"adapt.{key}={s[key]!r}: {what}")
 
     need("prior", s["prior"] in PRIORS, f"choose one of {', '.join(PRIORS)}")
+    need("first", s["first"] in FIRSTS, f"choose one of {', '.join(FIRSTS)}")
     need("acquisition", s["acquisition"] in ACQUISITIONS,
          f"choose one of {', '.join(ACQUISITIONS)}")
     need("recommend", s["recommend"] in RECOMMENDATIONS,
@@ -127,13 +128,12 @@ def gait_map(s: dict, robot: Morphology, world, sim, ev, libraries, seed: int):
     return built, f"{note} (now cached in {cache})"
 
 
-def make_prior(s: dict, cfg: DictConfig, robot: Morphology, world, sim, ev):
+def make_prior(s: dict, cfg: DictConfig, robot: Morphology, world, sim, ev, libraries):
     """The prior ``adapt.prior`` names, and a line saying what it rests on."""
-    libraries = load_libraries(s["libraries"])
     if s["prior"] == "retrieval":
-        spec = FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True))
-        prior = RetrievalPrior.from_library(libraries, spec, robot, world.obstacle_height,
-                                            s["retrieved"], cfg.behavior)
+        prior = RetrievalPrior.from_library(libraries, feature_spec(cfg), robot,
+                                            world.obstacle_height, s["retrieved"],
+                                            cfg.behavior)
         return prior, (f"retrieval: the {len(prior.candidates())} library gaits of the "
                        f"nearest contexts ({len(libraries)} in {len(s['libraries'])} files)")
     elites, where = gait_map(s, robot, world, sim, ev, libraries, cfg.seed)
@@ -148,19 +148,37 @@ def make_prior(s: dict, cfg: DictConfig, robot: Morphology, world, sim, ev):
 
 def map_prior(s: dict, cfg: DictConfig, robot: Morphology, world, elites, where: str,
               libraries):
-    """IT&E's prior over the map, or the learned one over its gaits."""
+    """IT&E's prior over the map, or the learned one over its gaits (and, for
+    ``learned_library``, the nearest contexts' library gaits)."""
     if s["prior"] == "ite":
         return ITEPrior(elites.params, elites.descriptors, elites.rewards), \
             f"ite: {where}; {len(elites)} gaits"
-    params, contexts, rewards = library_observations(libraries)
-    intact = context_vector(robot.intact, world.obstacle_height).expand(len(elites), -1)
-    model = KernelRewardModel.fit(torch.cat([params, elites.params]),
-                                  torch.cat([contexts, intact]),
-                                  torch.cat([rewards, elites.rewards]), seed=cfg.seed)
-    prior = LearnedPrior(elites.params, elites.descriptors, model,
-                         context_vector(robot, world.obstacle_height), list(elites.labels))
-    return prior, (f"learned: a GP reward model of (gait, context) on {len(libraries)} "
-                   f"library gaits and {len(elites)} map gaits, over the {where}")
+    model = KernelRewardModel.offline(
+        libraries, elites, context_vector(robot.intact, world.obstacle_height), seed=cfg.seed)
+    near = None
+    if s["prior"] == "learned_library":
+        near = RetrievalPrior.from_library(libraries, feature_spec(cfg), robot,
+                                           world.obstacle_height, s["retrieved"],
+                                           cfg.behavior).candidates()
+    prior = LearnedPrior.over_map(elites, model, context_vector(robot, world.obstacle_height),
+                                  near)
+    return prior, (f"{s['prior']}: a GP reward model of (gait, context) on {len(libraries)} "
+                   f"library gaits and {len(elites)} map gaits, over the {where}"
+                   + (f" and the {len(near)} library gaits of the nearest contexts"
+                      if near is not None else ""))
+
+
+def feature_spec(cfg: DictConfig) -> FeatureSpec:
+    """The context features of the retrieval distance (``cfg.features``)."""
+    return FeatureSpec(OmegaConf.to_container(cfg.features, resolve=True))
+
+
+def start_gait(libraries, cfg: DictConfig, robot: Morphology, world) -> tuple[torch.Tensor, str]:
+    """The gait the robot walks with before any trial: the library gait of the context nearest
+    to the intact robot at this obstacle height (the studies' start gait), and its label."""
+    near = RetrievalPrior.from_library(libraries, feature_spec(cfg), robot.intact,
+                                       world.obstacle_height, 1, cfg.behavior).candidates()
+    return near.params[0], f"start: nearest {near.labels[0]}"
 
 
 def trial_of(loop: Adaptation, gait) -> int:
@@ -207,12 +225,15 @@ def main(cfg: DictConfig) -> None:
                                                  else f) for f in damage])
     world, sim = terrain(cfg), sim_config(cfg)
     out = Path(HydraConfig.get().runtime.output_dir)
+    design = HydraConfig.get().runtime.choices.get("design")
     log.info(f"{robot.name} robot, faults: {', '.join(map(str, robot.faults)) or 'none'}; "
-             f"obstacles {world.obstacle_height:.3f} m; {s['trials']} trials of "
-             f"{s['rollouts']} rollout(s)")
+             f"obstacles {world.obstacle_height:.3f} m; design {design}: {s['trials']} trials "
+             f"of {s['rollouts']} rollout(s)")
+    libraries = load_libraries(s["libraries"])
+    start = start_gait(libraries, cfg, robot, world) if s["first"] == "start" else None
     with evaluator(cfg, sim) as ev:
-        prior, what = make_prior(s, cfg, robot, world, sim, ev)
-        log.info(f"prior {what}")
+        prior, what = make_prior(s, cfg, robot, world, sim, ev, libraries)
+        log.info(f"prior {what}" + (f"; the first trial: the {start[1][7:]}" if start else ""))
         loop = Adaptation(prior, noise_sd=s["noise_sd"] / math.sqrt(s["rollouts"]),
                           acquisition=s["acquisition"], kappa=s["kappa"],
                           local_weight=s["local_weight"],
@@ -225,20 +246,23 @@ def main(cfg: DictConfig) -> None:
         log.info("trial  source   reward  forward y (m)  best trial  recommended (posterior "
                  "mean)  highest prediction  gait")
         while not loop.done:
-            gait = loop.ask()
+            gait = start[0] if start is not None and not trials else loop.ask()
             r = s["rollouts"]
             seeds = [cfg.seed + r * len(trials) + j for j in range(r)]
-            results = ev.evaluate(robot, world, gait.params.expand(r, -1), seeds)
+            params = gait if isinstance(gait, torch.Tensor) else gait.params
+            results = ev.evaluate(robot, world, params.expand(r, -1), seeds)
             reward = statistics.fmean(x.reward for x in results)
             duty = torch.tensor([x.duty_factors for x in results]).mean(0)
-            loop.tell(gait, reward, duty)
+            gait = loop.tell(gait, reward, duty).gait
+            source, label = (("start", start[1]) if start is not None and not trials
+                             else (gait.source, gait.label))
             best = loop.best()
             best_mean = float(loop.predict([best])[0])
             highest = loop.highest_prediction()
             recommended = 1 + trial_of(loop, best)
             trials.append({
-                "rank": len(trials), "trial": len(trials) + 1, "source": gait.source,
-                "label": gait.label, "params": gait.params.tolist(), "seeds": seeds,
+                "rank": len(trials), "trial": len(trials) + 1, "source": source,
+                "label": label, "params": params.tolist(), "seeds": seeds,
                 "rewards": [x.reward for x in results], "x_dist": [x.x_dist for x in results],
                 "y_dist": [x.y_dist for x in results], "fell": [x.fell for x in results],
                 "duty_factors": duty.tolist(), "reward": reward,
@@ -248,7 +272,7 @@ def main(cfg: DictConfig) -> None:
                 "recommended": recommended, "recommended_mean": best_mean,
                 "highest_prediction": highest})
             d = trials[-1]
-            log.info(f"{d['trial']:5d}  {gait.source:7s}  {reward:6.3f}  "
+            log.info(f"{d['trial']:5d}  {source:7s}  {reward:6.3f}  "
                      f"{statistics.median(d['y_dist']):13.3f}  {d['best_trial']:10.3f}  "
                      f"#{recommended:<3d} {best_mean:22.3f}  {highest:18.3f}  {gait.label}")
         chosen = trials[trial_of(loop, loop.best())]
@@ -263,7 +287,7 @@ def main(cfg: DictConfig) -> None:
                       "median_reward": statistics.median(x.reward for x in results),
                       "median_forward": statistics.median(x.y_dist for x in results)}
     doc = {"robot": robot.to_dict(), "terrain": world.to_dict(), "behavior": cfg.behavior,
-           "prior": what, "stop_reason": loop.stop_reason, "chosen": chosen["rank"],
+           "design": design, "prior": what, "stop_reason": loop.stop_reason, "chosen": chosen["rank"],
            "judged": judged,
            # "beams": the trials, in the shape of infer's beams.json, so dcgait render reads it
            "beams": trials,

@@ -66,10 +66,8 @@ from ..adapt import (
     StridePrior,
     UnloadedPrior,
     context_vector,
-    library_observations,
     mirror_condition,
 )
-from ..adapt.priors import normalize_params
 from ..robot import Morphology, damage_set
 from ..sim import Terrain
 from ._trials import CMASearch, RandomSearch, TrialLog
@@ -311,13 +309,9 @@ class AdaptStudy:
 
     def _learned_model(self, preset: str) -> KernelRewardModel:
         if preset not in self._models:
-            gait_map = self.maps[preset]
-            params, contexts, rewards = library_observations(self.libraries)
-            intact = Morphology.preset(preset)
-            ctx = context_vector(intact, 0.0).expand(len(gait_map), -1)
-            self._models[preset] = KernelRewardModel.fit(
-                torch.cat([params, gait_map.params]), torch.cat([contexts, ctx]),
-                torch.cat([rewards, gait_map.rewards]), seed=self.c.seed)
+            self._models[preset] = KernelRewardModel.offline(
+                self.libraries, self.maps[preset],
+                context_vector(Morphology.preset(preset), 0.0), seed=self.c.seed)
         return self._models[preset]
 
     def _damage_prior(self, cell: Cell) -> DamagePrior:
@@ -342,21 +336,12 @@ class AdaptStudy:
         context = context_vector(cell.robot, cell.height)
         if name == "ite":
             prior = ITEPrior(gait_map.params, gait_map.descriptors, gait_map.rewards)
-        elif name == "learned_library":
-            # the map's gaits and retrieval's, all placed by their parameters (retrieval's
-            # kernel): a library gait has no duty factors measured on the intact map robot
-            near = RetrievalPrior.from_library(self.libraries, self.spec, cell.robot,
-                                               cell.height, self.c.retrieved,
-                                               self.behavior).candidates()
-            params = torch.cat([gait_map.params.to(torch.float64), near.params])
-            prior = LearnedPrior(params, normalize_params(params),
-                                 self._learned_model(cell.preset), context,
-                                 [*gait_map.labels, *near.labels],
-                                 lengthscale=RetrievalPrior.lengthscale)
         else:
-            prior = LearnedPrior(gait_map.params, gait_map.descriptors,
-                                 self._learned_model(cell.preset), context,
-                                 list(gait_map.labels))
+            near = RetrievalPrior.from_library(
+                self.libraries, self.spec, cell.robot, cell.height, self.c.retrieved,
+                self.behavior).candidates() if name == "learned_library" else None
+            prior = LearnedPrior.over_map(gait_map, self._learned_model(cell.preset), context,
+                                          near)
         if unload and any(cell.robot.missing_legs):
             prior = UnloadedPrior(prior, gait_map.descriptors, cell.robot.missing_legs, unload)
         return prior

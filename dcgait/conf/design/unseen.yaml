@@ -1,0 +1,15 @@
+# @package adapt
+# The unseen-robot study's design (results/adapt_transfer/report.md, chosen on its validation
+# robots, design learned_library_x2_start_lcb_hold1): the learned reward model over the map's
+# gaits and the nearest contexts' library gaits; the first trial is the nearest library gait,
+# which stays recommended until a gait's lower confidence bound is ahead of it by one SD of
+# their difference; 8 trials of 2 rollouts are that study's 16 trials.
+prior: learned_library
+trials: 8
+rollouts: 2
+first: start
+recommend: lcb
+hold: 1.0
+local_weight: 0.25
+refine: 256
+stop_ratio: null
