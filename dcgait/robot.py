@@ -406,6 +406,13 @@ PRESETS: dict[str, Morphology] = {
 }
 
 
+def nearest_preset(robot: Morphology, among) -> str:
+    """The name among ``among`` (names of :data:`PRESETS`) of the preset whose link lengths
+    are nearest to ``robot``'s (Euclidean, over the 18 lengths as designed)."""
+    lengths = robot.lengths()
+    return min(among, key=lambda p: float((PRESETS[p].lengths() - lengths).norm()))
+
+
 #: The damage sets of :func:`damage_set`, ``<name>.yaml`` each.
 DAMAGE_SET_DIR = XACRO_TEMPLATE.parent.parent / "conf" / "damage_set"
 

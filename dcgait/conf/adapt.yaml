@@ -33,14 +33,18 @@ adapt:
   rollouts: 1          # per trial, each on its own seed; the trial's reward is their mean
   first: prior         # prior: the first trial is the prior's pick | start: the library gait
                        # of the context nearest to the intact robot (the studies' start gait)
-  # The IT&E map: a file with params, descriptors and rewards (a repertoire .npz, or a
-  # map.json from map_cache). null: the first of `repertoires` that exists, else the
-  # library gaits of `libraries` rolled out map_rollouts times each on the intact robot
-  # (cached in map_cache; the run says which in one line).
+  # The map (IT&E's prior, the learned priors' candidates): a file with params, descriptors
+  # and rewards (a repertoire .npz, or a map.json from map_cache). null: the first of
+  # `repertoires` that exists (the robot's own), else the map of the preset in
+  # `preset_repertoires` nearest to the robot by link lengths (as the unseen-robot study
+  # does), else the library gaits of `libraries` rolled out map_rollouts times each on the
+  # intact robot (cached in map_cache). The run says which in one line.
   map: null
   repertoires:
     - ${oc.env:DCGAIT_HOME,${oc.env:HOME}/.dcgait}/repertoire_${robot.name}.npz  # dcgait build-repertoire
-    - ${data:repertoire_${robot.name}.npz}                                       # shipped
+  preset_repertoires:  # shipped
+    normal: ${data:repertoire_normal.npz}
+    tall: ${data:repertoire_tall.npz}
   map_rollouts: 2
   map_cache: ${oc.env:DCGAIT_HOME,${oc.env:HOME}/.dcgait}/adapt_maps
   libraries: ["${library.path}", "${data:library_expanded.json}", "${data:library_adapted.json}"]

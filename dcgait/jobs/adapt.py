@@ -55,7 +55,7 @@ from dcgait.features import FeatureSpec
 from dcgait.jobs._cli import evaluator, exit_on_user_error, sim_config, terrain
 from dcgait.library import load_libraries
 from dcgait.provenance import file_sha256, provenance
-from dcgait.robot import LEG_NAMES, JointFault, Morphology
+from dcgait.robot import LEG_NAMES, PRESETS, JointFault, Morphology, nearest_preset
 
 log = logging.getLogger("dcgait.adapt")
 
@@ -92,6 +92,9 @@ def settings(cfg: DictConfig) -> dict:
     need("libraries", isinstance(s["libraries"], list) and bool(s["libraries"]),
          "need a non-empty list of library files")
     need("repertoires", isinstance(s["repertoires"], list), "need a list of files")
+    need("preset_repertoires", isinstance(s["preset_repertoires"], dict)
+         and set(s["preset_repertoires"]) <= set(PRESETS), f"need a mapping of presets "
+         f"({', '.join(PRESETS)}) to files")
     if s["map"] and not Path(s["map"]).expanduser().is_file():
         raise FileNotFoundError(f"map {s['map']}: no such file (adapt.map: a repertoire "
                                 f".npz or a map .json with params, descriptors, rewards)")
@@ -99,14 +102,23 @@ def settings(cfg: DictConfig) -> dict:
 
 
 def gait_map(s: dict, robot: Morphology, world, sim, ev, libraries, seed: int):
-    """The IT&E map: ``adapt.map``, the robot's repertoire, or the library's gaits measured on
-    the intact robot (cached); with the line that says which."""
+    """The IT&E map: ``adapt.map``, the robot's own repertoire, the repertoire of the preset
+    nearest to it, or the library's gaits measured on the intact robot (cached); with the
+    line that says which and the context (:func:`context_vector`) the map was measured in."""
+    here = context_vector(robot.intact, world.obstacle_height)
     if s["map"]:
-        return load_map(Path(s["map"]).expanduser()), f"map {s['map']}"
+        return load_map(Path(s["map"]).expanduser()), f"map {s['map']}", here
     name = robot.name
     found = [Path(p).expanduser() for p in s["repertoires"] if Path(p).expanduser().is_file()]
     if found:
-        return load_map(found[0]), f"map: the repertoire {found[0]}"
+        return load_map(found[0]), f"map: the repertoire {found[0]}", \
+            context_vector(robot.intact, 0.0)
+    presets = {k: Path(v).expanduser() for k, v in s["preset_repertoires"].items()
+               if Path(v).expanduser().is_file()}
+    if presets:
+        near = nearest_preset(robot, list(presets))
+        return load_map(presets[near]), f"map: the repertoire of the nearest preset, {near}, " \
+            f"{presets[near]}", context_vector(Morphology.preset(near), 0.0)
     params = torch.stack([ex.params_tensor() for ex in libraries])
     seeds = [seed + MAP_SEEDS + j for j in range(s["map_rollouts"])]
     # keyed by the gaits themselves: a library file rewritten with the same gaits (new
@@ -120,12 +132,12 @@ def gait_map(s: dict, robot: Morphology, world, sim, ev, libraries, seed: int):
             f"{len(params)} library gaits rolled out {len(seeds)} times each on the intact "
             f"robot")
     if cache.is_file():
-        return load_map(cache), f"{note}, cached in {cache}"
+        return load_map(cache), f"{note}, cached in {cache}", here
     ev.progress = "map rollouts"
     built = map_from_gaits(ev, robot.intact, world, params, seeds,
                            [f"library {ex.id}" for ex in libraries], {"key": json.loads(key)})
     save_map(built, cache)
-    return built, f"{note} (now cached in {cache})"
+    return built, f"{note} (now cached in {cache})", here
 
 
 def make_prior(s: dict, cfg: DictConfig, robot: Morphology, world, sim, ev, libraries):
@@ -136,8 +148,8 @@ def make_prior(s: dict, cfg: DictConfig, robot: Morphology, world, sim, ev, libr
                                             cfg.behavior)
         return prior, (f"retrieval: the {len(prior.candidates())} library gaits of the "
                        f"nearest contexts ({len(libraries)} in {len(s['libraries'])} files)")
-    elites, where = gait_map(s, robot, world, sim, ev, libraries, cfg.seed)
-    prior, what = map_prior(s, cfg, robot, world, elites, where, libraries)
+    elites, where, measured = gait_map(s, robot, world, sim, ev, libraries, cfg.seed)
+    prior, what = map_prior(s, cfg, robot, world, elites, where, measured, libraries)
     if s["unload"] and any(robot.missing_legs):
         lost = [leg for leg, gone in zip(LEG_NAMES, robot.missing_legs) if gone]
         prior = UnloadedPrior(prior, elites.descriptors, robot.missing_legs, s["unload"])
@@ -147,14 +159,13 @@ def make_prior(s: dict, cfg: DictConfig, robot: Morphology, world, sim, ev, libr
 
 
 def map_prior(s: dict, cfg: DictConfig, robot: Morphology, world, elites, where: str,
-              libraries):
+              measured: torch.Tensor, libraries):
     """IT&E's prior over the map, or the learned one over its gaits (and, for
     ``learned_library``, the nearest contexts' library gaits)."""
     if s["prior"] == "ite":
         return ITEPrior(elites.params, elites.descriptors, elites.rewards), \
             f"ite: {where}; {len(elites)} gaits"
-    model = KernelRewardModel.offline(
-        libraries, elites, context_vector(robot.intact, world.obstacle_height), seed=cfg.seed)
+    model = KernelRewardModel.offline(libraries, elites, measured, seed=cfg.seed)
     near = None
     if s["prior"] == "learned_library":
         near = RetrievalPrior.from_library(libraries, feature_spec(cfg), robot,
@@ -287,8 +298,8 @@ def main(cfg: DictConfig) -> None:
                       "median_reward": statistics.median(x.reward for x in results),
                       "median_forward": statistics.median(x.y_dist for x in results)}
     doc = {"robot": robot.to_dict(), "terrain": world.to_dict(), "behavior": cfg.behavior,
-           "design": design, "prior": what, "stop_reason": loop.stop_reason, "chosen": chosen["rank"],
-           "judged": judged,
+           "design": design, "prior": what, "stop_reason": loop.stop_reason,
+           "chosen": chosen["rank"], "judged": judged,
            # "beams": the trials, in the shape of infer's beams.json, so dcgait render reads it
            "beams": trials,
            "provenance": provenance(OmegaConf.to_container(cfg, resolve=True), cfg.seed,

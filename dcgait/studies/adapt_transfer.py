@@ -32,7 +32,7 @@ from .._checks import is_count, is_number
 from ..adapt import RetrievalPrior
 from ..ga import GAConfig
 from ..plans import learn_example
-from ..robot import PRESETS, SYMMETRIES, sample_morphology
+from ..robot import PRESETS, SYMMETRIES, nearest_preset, sample_morphology
 from ..sim import MAX_OBSTACLE_HEIGHT
 from .adapt import AdaptStudy, Cell
 from .adapt_config import AdaptStudyConfig
@@ -128,7 +128,6 @@ class TransferStudy(AdaptStudy):
         c = self.c
         known = {(ex.morphology.identity(), round(ex.obstacle_height, 6))
                  for ex in self.libraries}
-        presets = {p: PRESETS[p] for p in c.robots}
         cells: list[Cell] = []
 
         def add(name, preset, robot, height, split, kind):
@@ -143,11 +142,9 @@ class TransferStudy(AdaptStudy):
             for i in range(n):
                 robot = sample_morphology(f"{prefix}{i:02d}", gen, c.ranges,
                                           c.symmetries[i % len(c.symmetries)])
-                lengths = robot.lengths()
-                preset = min(presets,
-                             key=lambda p: float((presets[p].lengths() - lengths).norm()))
                 for h in c.heights:
-                    add(f"{robot.name}_h{h:.3f}", preset, robot, h, split, KINDS[0])
+                    add(f"{robot.name}_h{h:.3f}", nearest_preset(robot, c.robots), robot, h,
+                        split, KINDS[0])
 
         robots("u", c.unseen_robots, c.unseen_seed, "test")
         for preset, heights in c.new_heights.items():
