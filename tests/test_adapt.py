@@ -334,8 +334,9 @@ def test_the_unseen_design_starts_from_the_nearest_library_gait_and_holds_it(tmp
     # the normal robot's name, the tall robot's tibiae: no repertoire of its own, so the
     # nearest preset's map
     out = run("adapt.py", "robot.tibia=[0.2,0.2,0.2,0.2,0.2,0.2]", "design=unseen",
-              "adapt.repertoires=[]", "adapt.trials=2", "adapt.rollouts=1", "adapt.fresh_rollouts=1", "adapt.refine=8",
-              "adapt.retrieved=2", f"hydra.run.dir={tmp_path}", *FAST)
+              "adapt.repertoires=[]", "adapt.trials=2", "adapt.rollouts=1",
+              "adapt.fresh_rollouts=1", "adapt.refine=8", "adapt.retrieved=2",
+              f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]
     assert "design unseen: 2 trials of 1 rollout(s)" in out.stdout
     assert "prior learned_library: " in out.stdout

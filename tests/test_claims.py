@@ -21,6 +21,7 @@ from dcgait.studies.claims import (
     claims,
     crossfit_ceiling,
     fill,
+    job_reference,
     marked,
     studies,
 )
@@ -201,3 +202,28 @@ def test_section_quotes_one_markdown_section(tmp_path):
     assert section(path, "### A.1") == ["", "y", ""]
     assert section(path, "## B") == ["", "z", ""]
     assert section(path, "## C") == []
+
+
+def test_a_job_run_is_set_against_the_study_reference_of_the_same_robot():
+    """A damaged preset against the damage study's intact reference; an unseen robot against
+    the GA from scratch on the transfer study's robot of the same lengths and height; a robot
+    neither study holds against nothing."""
+    import json
+
+    from dcgait.robot import Morphology
+
+    root = REPO / "results"
+    damage = json.loads((root / "adapt" / "checkpoint.json").read_text())["references"]
+    transfer = json.loads((root / "adapt_transfer" / "checkpoint.json").read_text())
+    flat = {"obstacle_height": 0.0}
+    normal = Morphology.preset("normal")
+    hurt = {"robot": normal.with_faults(["LM:missing"]).to_dict(), "terrain": flat}
+    assert job_reference(hurt, root) == (damage["normal"]["fresh_median"], "intact reference")
+    lengths = {"coxa": [0.0765] * 6, "femur": [0.0218] * 6, "tibia": [0.1486] * 6}
+    u04 = {"robot": {"name": "mine", **lengths}, "terrain": flat}
+    assert job_reference(u04, root) == (
+        transfer["references"]["u04_h0.000"]["fresh_median"], "GA from scratch on u04")
+    assert job_reference({**u04, "terrain": {"obstacle_height": 0.01}}, root) == (None, "")
+    other = {"robot": {**u04["robot"], "tibia": [0.15] * 6}, "terrain": flat}
+    assert job_reference(other, root) == (None, "")
+    assert job_reference({"robot": normal.to_dict(), "terrain": flat}, root) == (None, "")

@@ -1,20 +1,23 @@
 """Adapt a gait in a few trials: Bayesian optimization on the robot, a prior from offline data.
 
-    dcgait adapt robot=normal 'damage=[LM:missing]' adapt.trials=16
-    dcgait adapt 'damage=[LM:missing]' adapt.prior=retrieval
-    dcgait adapt 'damage=[LM:missing]' adapt.prior=learned adapt.rollouts=2
-    dcgait adapt 'damage=[RF.femur:passive]' adapt.map=path/to/repertoire.npz
+    dcgait adapt robot=normal 'damage=[LM:missing]'                 # the damage study's design
+    dcgait adapt 'robot.tibia=[0.2,0.2,0.2,0.2,0.2,0.2]' design=unseen
+    dcgait adapt 'damage=[LM:missing]' design=ite                   # Intelligent Trial and Error
+    dcgait adapt 'damage=[RF.femur:passive]' adapt.prior=retrieval adapt.map=path/to/map.npz
 
-Each trial rolls out the gait the loop asks for (dcgait.adapt.Adaptation) on
-``adapt.rollouts`` seeds of its own and tells it the mean reward and duty factors; it stops
-after ``adapt.trials`` trials or once IT&E's rule holds (``adapt.stop_ratio``). The prior:
-``ite`` is a map of gaits with their rewards on the intact robot (a repertoire file, or the
-library's gaits rolled out ``adapt.map_rollouts`` times on the intact robot when there is
-none, cached); ``retrieval`` the library gaits of the nearest contexts; ``learned`` a GP
-reward model of (gait, context) fitted on every library gait and the map, predicting each map
-gait's reward on this robot.
-The chosen gait (the tried one with the highest posterior mean) is then judged on
-``adapt.fresh_rollouts`` rollouts no trial used.
+``design`` (``conf/design/``) sets the loop as a study chose it; ``adapt.*`` overrides. Each
+trial rolls out the gait the loop asks for (dcgait.adapt.Adaptation) on ``adapt.rollouts``
+seeds of its own and tells it the mean reward and duty factors; it stops after
+``adapt.trials`` trials or once IT&E's rule holds (``adapt.stop_ratio``). The prior:
+``ite`` is a map of gaits with their rewards on the intact robot (the robot's repertoire, the
+nearest preset's, or the library's gaits rolled out ``adapt.map_rollouts`` times on the
+intact robot when there is none, cached); ``retrieval`` the library gaits of the nearest
+contexts; ``learned`` a GP reward model of (gait, context) fitted on every library gait and
+the map, predicting each map gait's reward on this robot; ``learned_library`` the same over
+the map's gaits and the nearest contexts' library gaits. ``adapt.first=start`` makes the
+first trial the library gait of the context nearest to the intact robot.
+The chosen gait (the tried one with the highest posterior mean, or lower bound) is then
+judged on ``adapt.fresh_rollouts`` rollouts no trial used.
 
 Writes ``adapt.json`` (every trial: source, label, parameters, seeds, rewards, distances,
 duty factors, predictions; the chosen one; the judgement; provenance), which ``dcgait render

@@ -32,7 +32,7 @@ from .._checks import is_count, is_number
 from ..adapt import RetrievalPrior
 from ..ga import GAConfig
 from ..plans import learn_example
-from ..robot import PRESETS, SYMMETRIES, nearest_preset, sample_morphology
+from ..robot import PRESETS, SYMMETRIES, Morphology, nearest_preset, sample_morphology
 from ..sim import MAX_OBSTACLE_HEIGHT
 from .adapt import AdaptStudy, Cell
 from .adapt_config import AdaptStudyConfig
@@ -138,10 +138,7 @@ class TransferStudy(AdaptStudy):
                               float(height)))
 
         def robots(prefix: str, n: int, seed: int, split: str) -> None:
-            gen = torch.Generator().manual_seed(seed)
-            for i in range(n):
-                robot = sample_morphology(f"{prefix}{i:02d}", gen, c.ranges,
-                                          c.symmetries[i % len(c.symmetries)])
+            for robot in drawn_robots(c, prefix, n, seed):
                 for h in c.heights:
                     add(f"{robot.name}_h{h:.3f}", nearest_preset(robot, c.robots), robot, h,
                         split, KINDS[0])
@@ -228,6 +225,16 @@ class TransferStudy(AdaptStudy):
         from .adapt_transfer_report import write_transfer_report
 
         return self._write(write_transfer_report)
+
+
+def drawn_robots(c: TransferStudyConfig, prefix: str = "u", n: int | None = None,
+                 seed: int | None = None) -> list[Morphology]:
+    """The study's unseen robots (``u00``, ...; with ``prefix`` ``v``, ``n`` and ``seed``
+    its validation robots), drawn in turn from one generator as the expanded library's."""
+    n, seed = (c.unseen_robots, c.unseen_seed) if n is None else (n, seed)
+    gen = torch.Generator().manual_seed(seed)
+    return [sample_morphology(f"{prefix}{i:02d}", gen, c.ranges,
+                              c.symmetries[i % len(c.symmetries)]) for i in range(n)]
 
 
 def robot_lengths(study: TransferStudy) -> dict[str, list[float]]:

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..robot import PRESETS, Morphology
 from .held_out import HELD_OUT_VARIANTS
 from .stats import Comparison, Effect, compare, effect, effects_section
 
@@ -393,7 +394,7 @@ def claims(root: Path) -> dict[str, list[str]]:
         blocks["infer"] = infer
     runs = sorted((root / "adapt_job").glob("*/adapt.json"))
     if runs:  # dcgait adapt's committed runs
-        blocks["adapt_job"] = adapt_job_lines(runs, root / "adapt" / "checkpoint.json")
+        blocks["adapt_job"] = adapt_job_lines(runs, root)
     shrunk = root / "paper_shrunk"
     if shrunk.is_dir():  # the same study with the shrunk model, beside the paper's
         blocks["shrunk"] = summary_table(studies(shrunk)) + [""]
@@ -429,13 +430,12 @@ def _one_run(report: Path) -> str:
     return " (one job run per cell)" if runs == 1 else ""
 
 
-def adapt_job_lines(runs: list[Path], study: Path) -> list[str]:
-    """``dcgait adapt``'s committed runs (``adapt.json`` each): the trials it used, its first
-    trial and the chosen gait on the job's fresh rollouts, as a fraction of the adaptation
-    study's intact reference for the robot (its ``checkpoint.json``) where there is one."""
-    references = json.loads(study.read_text())["references"] if study.is_file() else {}
-    lines = ["| run | robot, faults | prior | trials used (stop) | first trial: reward, forward "
-             "| chosen | fresh median reward, forward | / intact reference |",
+def adapt_job_lines(runs: list[Path], root: Path) -> list[str]:
+    """``dcgait adapt``'s committed runs (``adapt.json`` each): the design, the trials it used,
+    its first trial and the chosen gait on the job's fresh rollouts, as a fraction of a study's
+    reference for the robot where there is one (:func:`job_reference`)."""
+    lines = ["| run | robot, faults | design (prior) | trials × rollouts used (stop) | first "
+             "trial: reward, forward | chosen | fresh median reward, forward | / reference |",
              "|---|---|---|---|---|---|---|---|"]
     for path in runs:
         doc = json.loads(path.read_text())
@@ -443,17 +443,43 @@ def adapt_job_lines(runs: list[Path], study: Path) -> list[str]:
         first = next(t for t in trials if t["trial"] == 1)
         chosen = trials[doc["chosen"]]
         faults = ", ".join(f"{f['leg']}:missing" if f.get("missing") else str(f)
-                           for f in doc["robot"]["faults"]) or "none"
-        reference = references.get(doc["robot"]["name"], {}).get("fresh_median")
-        fraction = f"{judged['median_reward'] / reference:.2f}" if reference else "—"
+                           for f in doc["robot"].get("faults", [])) or "none"
+        reference, what = job_reference(doc, root)
+        fraction = f"{judged['median_reward'] / reference:.2f} ({what})" if reference else "—"
+        rollouts = sum(len(t["rewards"]) for t in trials)
         lines.append(
             f"| `{path.parent.name}` | {doc['robot']['name']}, {faults} | "
-            f"{doc['prior'].split(':')[0]} | {len(trials)} ({doc['stop_reason']}) | "
+            f"{doc.get('design', '—')} ({doc['prior'].split(':')[0]}) | {len(trials)} × "
+            f"{len(first['rewards'])} = {rollouts} ({doc['stop_reason']}) | "
             f"{first['median_reward']:.3f}, {statistics.median(first['y_dist']):.2f} m | "
             f"trial {chosen['trial']} ({chosen['label']}) | {judged['median_reward']:.3f}, "
             f"{judged['median_forward']:.2f} m ({len(judged['rewards'])} rollouts) | "
             f"{fraction} |")
     return lines + [""]
+
+
+def job_reference(doc: dict, root: Path) -> tuple[float | None, str]:
+    """The reference a job run's gait is a fraction of: for a damaged preset, the damage
+    study's intact reference (``adapt/``); for an unseen robot of the unseen-robot study
+    (``adapt_transfer/``, the same link lengths and obstacle height), its GA from scratch."""
+    robot = Morphology(**doc["robot"])
+    damage = root / "adapt" / "checkpoint.json"
+    if robot.faults and robot.name in PRESETS and damage.is_file() and \
+            robot.intact.identity() == PRESETS[robot.name].identity():
+        ref = json.loads(damage.read_text())["references"].get(robot.name)
+        if ref:
+            return ref["fresh_median"], "intact reference"
+    transfer = root / "adapt_transfer" / "checkpoint.json"
+    if not robot.faults and transfer.is_file():
+        from .adapt_transfer import TransferStudyConfig, drawn_robots
+
+        state = json.loads(transfer.read_text())
+        height = doc["terrain"]["obstacle_height"]
+        for drawn in drawn_robots(TransferStudyConfig.from_dict(state["config"])):
+            ref = state["references"].get(f"{drawn.name}_h{height:.3f}")
+            if drawn.identity() == robot.identity() and ref:
+                return ref["fresh_median"], f"GA from scratch on {drawn.name}"
+    return None, ""
 
 
 def map_lines(reports: list[dict]) -> list[str]:
