@@ -289,6 +289,12 @@ def test_a_fixed_design_is_dcgaits_without_validation_cells_and_may_change(tmp_p
     assert "normal_LM_missing|design:ite_held|0" in s.state["records"]
     assert s.state["records"]["normal_LM_missing|random|0"] == kept  # not run again
     assert 0 < more.rollouts <= 2 + 2 * 2  # only the fixed design's trials and judgements
+    s.write()
+    report, readme = (tmp_path / "report.md").read_text(), (tmp_path / "readme.md").read_text()
+    assert "Fixed, not chosen on this study's cells (it has no validation cells): " \
+           "`ite_held`" in report and "Chosen on the validation cells" not in report
+    assert f"(`results/{tmp_path.name}/`" in readme
+    assert "design `ite_held`, fixed, not chosen on this study's cells) after 2 trials" in readme
     with pytest.raises(ValueError, match="adapt_study.fixed_design='other': need null or one"):
         AdaptStudyConfig.from_dict({**TINY, "designs": designs, "fixed_design": "other"})
     with pytest.raises(ValueError, match="fixed_design='ite_held': the study has validation"):

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._io import atomic_write_text
-from .adapt_config import PAPER_BEAMS
+from .adapt_config import CLAIM_TRIALS, PAPER_BEAMS
 from .stats import effect
 
 __all__ = ["summarize", "write_report"]
@@ -99,7 +99,13 @@ class _Report:
     @property
     def at(self) -> list[int]:
         """The trial counts the claims are made at."""
-        return [t for t in self.ts if t in (4, 8, 16)] or self.ts[-1:]
+        return [t for t in self.ts if t in (*CLAIM_TRIALS, 32)] or self.ts[-1:]
+
+    @property
+    def goal_trials(self) -> int:
+        """The trial count the recovered-fraction goals are read at: 16 (the issue's budget)
+        where it was judged, else the last."""
+        return 16 if 16 in self.ts else self.ts[-1]
 
     def runs(self, cell, arm, t) -> list[float]:
         return self.medians.get((cell, arm, t), [])
@@ -205,6 +211,10 @@ def _validation(r: _Report) -> list[str]:
     choice = r.study.state.get("choice") or {}
     if not choice.get("scores"):
         return []
+    if not choice["cells"]:
+        return ["### dcgait's design", "", f"Fixed, not chosen on this study's cells (it has no "
+                f"validation cells): `{choice['design']}`, {_design_text(c, choice['design'])}.",
+                ""]
     unused = [n for n in r.validation if n not in choice["cells"]]
     validation = [n for n in r.validation if n in choice["cells"]]
     lines = ["### Validation: dcgait's design", "",
@@ -354,7 +364,7 @@ def effect_row(group: str, rival: str, t: int, e) -> str:
 def _goals(r: _Report) -> list[str]:
     """The issue's goals, met or not, by how much and in which cells; fills ``r.goals``."""
     lines = ["## The issue's goals", ""]
-    arms, ts, test, final = r.arms, r.ts, r.test, r.ts[-1]
+    arms, ts, test, final = r.arms, r.ts, r.test, r.goal_trials
     for kind, goal in GOALS.items():
         value = r.kind_medians.get(("dcgait", final, kind, "test"))
         if value is None or math.isnan(value):
@@ -381,7 +391,7 @@ def _goals(r: _Report) -> list[str]:
                      + _ceiling_sentence(r, members, goal) + _ga_sentence(r, members, goal))
     if "dcgait" in arms and math.isfinite(r.to90.get("dcgait", math.nan)):
         met = r.to90["dcgait"] <= 8
-        lines.append(f"- dcgait's median trials to 90 % of its own {final}-trial result: "
+        lines.append(f"- dcgait's median trials to 90 % of its own {ts[-1]}-trial result: "
                      f"{r.to90['dcgait']:.1f} (goal ≤ 8) — " + ("**met**" if met else
                                                              "**not met**") + ".")
     for rival in arms:
@@ -457,7 +467,7 @@ def _cost(r: _Report) -> list[str]:
 def _readme(study, kind_medians, effects, test, arms, ts, at) -> None:
     """``readme.md``: the README's paragraph and table, generated like the report."""
     c, choice = study.c, study.state.get("choice") or {}
-    shown = [t for t in ts if t in (1, 4, 8, 16)] or ts
+    shown = [t for t in ts if t in (1, 4, 8, 16, 32)] or ts
     lines = ["| arm | " + " | ".join(f"{k}, {t} trials" for k in ("single leg", "two legs")
                                      for t in shown) + " |",
              "|---|" + "---|" * (2 * len(shown))]
@@ -470,13 +480,18 @@ def _readme(study, kind_medians, effects, test, arms, ts, at) -> None:
         e = effects.get((rival, at[-1], "test"))
         if e is not None:
             sentences.append(f"{e.verdict()} {rival} ({e.text()})")
-    paragraph = (f"**Adaptation to damage** (`results/adapt/`, `dcgait adapt-study`): "
+    how = ("chosen on validation cells" if choice.get("cells") else
+           "fixed, not chosen on this study's cells"
+           + (f": {study.provenance['config']['note']}"
+              if study.provenance.get("config", {}).get("note") else ""))
+    paragraph = (f"**Adaptation to damage** (`results/{study.out.name}/`, `dcgait "
+                 f"adapt-study`): "
                  f"{len(test)} test cells of the field damage set "
                  f"({', '.join(c.robots)}), {c.runs} runs per arm, every recommendation judged on "
                  f"{c.fresh_rollouts} fresh rollouts; the median recovered fraction (fresh median "
                  f"on the damaged robot / the intact robot's best gait on the intact robot) over "
                  f"the single-leg and two-leg test cells. dcgait (design "
-                 f"`{choice.get('design', '?')}`, chosen on validation cells) after "
+                 f"`{choice.get('design', '?')}`, {how}) after "
                  f"{at[-1]} trials, across the test cells: " + "; ".join(sentences) + ".")
     atomic_write_text(study.out / "readme.md", paragraph + "\n\n" + "\n".join(lines) + "\n")
 
