@@ -386,9 +386,10 @@ def test_the_designs_are_the_ones_the_studies_chose():
     ("adapt.map=/nonexistent/map.npz", "error: map /nonexistent/map.npz: no such file"),
     ("adapt.recommend=max", "error: adapt.recommend='max': choose one of mean, lcb"),
     ("adapt.unload=-1", "error: adapt.unload=-1: need a finite number >= 0"),
+    ("design=unseen adapt.unload=1", "error: adapt.unload=1: needs adapt.prior ite or learned"),
 ])
 def test_the_job_rejects_bad_settings_with_one_line(tmp_path, override, message):
-    out = run("adapt.py", override, f"hydra.run.dir={tmp_path}/run", *FAST)
+    out = run("adapt.py", *override.split(), f"hydra.run.dir={tmp_path}/run", *FAST)
     assert out.returncode == 2
     assert message in out.stderr and "Traceback" not in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1

@@ -89,6 +89,9 @@ def settings(cfg: DictConfig) -> dict:
                           ("hold", False)):
         need(key, is_number(s[key], positive), "need a finite number " + (
             "> 0" if positive else ">= 0"))
+    need("unload", not s["unload"] or s["prior"] in ("ite", "learned"),
+         f"needs adapt.prior ite or learned (it weighs the map's duty factors, which "
+         f"{s['prior']}'s library gaits lack); set it to 0")
     need("stop_ratio", s["stop_ratio"] is None or (is_number(s["stop_ratio"], True)
                                                    and s["stop_ratio"] <= 1),
          "need a number in (0, 1], or null (only the trial budget stops)")

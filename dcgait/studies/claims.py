@@ -366,8 +366,8 @@ def claims(root: Path) -> dict[str, list[str]]:
     transfer = root / "adapt_transfer" / "readme.md"
     if transfer.is_file():  # the same on unseen robots (dcgait.studies.adapt_transfer_report)
         blocks["adapt_transfer"] = transfer.read_text().strip().splitlines() + [""]
-    # new heights; a second run of unseen robots; the runs pooled
-    for name in ("adapt_heights", "adapt_transfer_more", "adapt_transfer_pooled"):
+    # new heights; a second run of unseen robots; the runs pooled; the damage set at 32 trials
+    for name in ("adapt_heights", "adapt_transfer_more", "adapt_transfer_pooled", "adapt_long"):
         if (root / name / "readme.md").is_file():
             blocks[name] = (root / name / "readme.md").read_text().strip().splitlines() + [""]
     report = root / "adapt" / "report.md"
