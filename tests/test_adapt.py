@@ -310,8 +310,15 @@ def test_the_job_writes_trials_render_reads(real_map, tmp_path):
     _, path = real_map
     out = run("adapt.py", "damage=[LM:missing]", "design=ite", f"adapt.map={path}",
               "adapt.trials=3", "adapt.fresh_rollouts=2", "adapt.refine=8",
-              "adapt.unload=1.0", "adapt.recommend=lcb", f"hydra.run.dir={tmp_path}", *FAST)
+              "adapt.unload=1.0", "adapt.recommend=lcb", "render=true",
+              f"hydra.run.dir={tmp_path}", *FAST)
     assert out.returncode == 0, out.stderr[-2000:]
+    from PIL import Image
+
+    for name in ("recovery.png", "gait.gif"):
+        assert f"wrote {tmp_path / name}" in out.stdout
+        with Image.open(tmp_path / name) as image:
+            assert image.size[0] > 100 and image.size[1] > 100
     assert "prior ite: map " in out.stdout and "trial  source" in out.stdout
     assert "stood on LM (adapt.unload)" in out.stdout
     doc = json.loads((tmp_path / "adapt.json").read_text())

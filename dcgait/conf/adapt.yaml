@@ -20,6 +20,7 @@ defaults:
 # <leg>.<joint>:locked:<rad>, <leg>.<joint>:torque:<fraction>; e.g. 'damage=[LM:missing]'.
 damage: []
 behavior: walk
+render: false   # also recovery.png (the first trial's gait beside the chosen one) and gait.gif
 # Rollout seeds: trial t's rollouts seed + rollouts * t + j; the fallback map's seed + 500000 + j;
 # the chosen gait's judgement on fresh rollouts seed + 900000 + i (apart from the GA's, the
 # studies' and the repertoire's ranges).

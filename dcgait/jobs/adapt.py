@@ -232,6 +232,22 @@ def plot(trials: list[dict], judged: dict | None, path: Path) -> Path:
     return path
 
 
+def render(robot: Morphology, world, sim, trials: list[dict], chosen: dict, judged, out: Path,
+           ) -> list[Path]:
+    """``recovery.png``: the first trial's gait and the chosen one on the robot, frame by
+    frame, on one seed (the judgement's first, else the chosen trial's); ``gait.gif``: the
+    chosen gait's rollout."""
+    from dcgait.pictures import animate, filmstrip
+
+    seed = judged["seeds"][0] if judged else chosen["seeds"][0]
+    first = trials[0]
+    gaits = {f"trial 1: {first['label']}": torch.tensor(first["params"])}
+    if chosen is not first:
+        gaits[f"chosen, trial {chosen['trial']}"] = torch.tensor(chosen["params"])
+    return [filmstrip(robot, world, gaits, out / "recovery.png", sim, seed),
+            animate(robot, world, torch.tensor(chosen["params"]), out / "gait.gif", sim, seed)]
+
+
 @hydra.main(config_path="../conf", config_name="adapt", version_base=None)
 @exit_on_user_error
 def main(cfg: DictConfig) -> None:
@@ -314,6 +330,9 @@ def main(cfg: DictConfig) -> None:
     path = out / "adapt.json"
     atomic_write_text(path, json.dumps(doc, indent=1) + "\n")
     picture = plot(trials, judged, out / "adapt.png")
+    if cfg.render:
+        for written in render(robot, world, sim, trials, chosen, judged, out):
+            log.info(f"wrote {written}")
     log.info(f"stopped after {len(trials)} trials ({loop.stop_reason}); chosen: trial "
              f"#{chosen['trial']} ({chosen['label']}), posterior mean "
              f"{trials[-1]['recommended_mean']:.3f}"
