@@ -79,7 +79,9 @@ def filmstrip(morphology: Morphology, terrain: Terrain, gaits: dict[str, torch.T
         for ax in axes[row, col + 1:]:  # the rollout ended early: the robot fell
             ax.axis("off")
             ax.text(0.5, 0.5, "fell", ha="center", va="center", fontsize=11)
-    fig.suptitle(f"{morphology.name}, {terrain.obstacle_height:.3f} m obstacles", fontsize=10)
+    faults = ", ".join(map(str, morphology.faults))
+    fig.suptitle(f"{morphology.name}{f' ({faults})' if faults else ''}, "
+                 f"{terrain.obstacle_height:.3f} m obstacles", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -241,9 +241,10 @@ def render(robot: Morphology, world, sim, trials: list[dict], chosen: dict, judg
 
     seed = judged["seeds"][0] if judged else chosen["seeds"][0]
     first = trials[0]
-    gaits = {f"trial 1: {first['label']}": torch.tensor(first["params"])}
+    gaits = {f"trial 1 ({first['reward']:.2f})": torch.tensor(first["params"])}
     if chosen is not first:
-        gaits[f"chosen, trial {chosen['trial']}"] = torch.tensor(chosen["params"])
+        fresh = f"{judged['median_reward']:.2f} fresh" if judged else f"{chosen['reward']:.2f}"
+        gaits[f"chosen: trial {chosen['trial']} ({fresh})"] = torch.tensor(chosen["params"])
     return [filmstrip(robot, world, gaits, out / "recovery.png", sim, seed),
             animate(robot, world, torch.tensor(chosen["params"]), out / "gait.gif", sim, seed)]
 
