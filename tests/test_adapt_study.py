@@ -121,6 +121,8 @@ def test_a_checkpoint_of_another_configuration_is_refused(tmp_path, inputs):
     ({"arms": ["ite", "bandit"]}, "adapt_study.arms="),
     ({"checkpoints": [1, 32]}, "adapt_study.checkpoints="),
     ({"designs": {"x": {"prior": "oracle", "rollouts": 1}}}, "adapt_study.designs="),
+    ({"designs": {"x": {"prior": "learned_library", "rollouts": 1, "unload": 1.0}}},
+     "adapt_study.designs="),
     ({"trails": 16}, "adapt_study.trails: unknown key"),
 ])
 def test_a_bad_config_is_one_line_naming_its_key(change, key):

@@ -131,9 +131,11 @@ class AdaptStudyConfig:
             and v.get("first", "prior") in FIRSTS
             and v.get("recommend", "mean") in RECOMMENDATIONS
             and is_number(v.get("stride", 1.0), True) and v.get("stride", 1.0) <= 1
+            and (not v.get("unload") or v["prior"] in ("ite", "learned"))
             for v in c.designs.values()),
              f"need name -> {{prior: one of {list(PRIORS)}, rollouts: integer >= 1, and "
-             f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0), hold (>= 0), first (one of "
+             f"optionally {', '.join(DESIGN_OVERRIDES)}, unload (>= 0; with prior ite or "
+             f"learned, whose gaits have map duty factors), hold (>= 0), first (one of "
              f"{list(FIRSTS)}), recommend (one of {list(RECOMMENDATIONS)}) and stride (in "
              f"(0, 1])}}")
         need("fixed_design", c.fixed_design is None or c.fixed_design in c.designs,
