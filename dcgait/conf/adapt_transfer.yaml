@@ -56,6 +56,12 @@ study:
                                           recommend: lcb, hold: 0.5}
     learned_library_x2_start_lcb_hold1: {prior: learned_library, rollouts: 2, first: start,
                                          recommend: lcb, hold: 1.0}
+    # the same held start with one rollout a trial (twice the gaits tried), or with the
+    # posterior mean as the rule (a gait tried once is not marked down by its SD)
+    learned_library_x1_start_lcb_hold1: {prior: learned_library, rollouts: 1, first: start,
+                                         recommend: lcb, hold: 1.0}
+    learned_library_x2_start_hold1: {prior: learned_library, rollouts: 2, first: start,
+                                     hold: 1.0}
   # without validation robots (study.validation_robots=0): dcgait's design (null: the first)
   fixed_design: null
   trials: 16
