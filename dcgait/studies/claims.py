@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..robot import PRESETS, Morphology
+from .adapt_transfer import TransferStudyConfig, drawn_robots
 from .held_out import HELD_OUT_VARIANTS
 from .stats import Comparison, Effect, compare, effect, effects_section
 
@@ -471,8 +472,6 @@ def job_reference(doc: dict, root: Path) -> tuple[float | None, str]:
             return ref["fresh_median"], "intact reference"
     transfer = root / "adapt_transfer" / "checkpoint.json"
     if not robot.faults and transfer.is_file():
-        from .adapt_transfer import TransferStudyConfig, drawn_robots
-
         state = json.loads(transfer.read_text())
         height = doc["terrain"]["obstacle_height"]
         for drawn in drawn_robots(TransferStudyConfig.from_dict(state["config"])):
