@@ -195,7 +195,7 @@ def start_gait(libraries, cfg: DictConfig, robot: Morphology, world) -> tuple[to
     to the intact robot at this obstacle height (the studies' start gait), and its label."""
     near = RetrievalPrior.from_library(libraries, feature_spec(cfg), robot.intact,
                                        world.obstacle_height, 1, cfg.behavior).candidates()
-    return near.params[0], f"start: nearest {near.labels[0]}"
+    return near.params[0], f"nearest {near.labels[0]}"
 
 
 def trial_of(loop: Adaptation, gait) -> int:
@@ -267,7 +267,7 @@ def main(cfg: DictConfig) -> None:
     start = start_gait(libraries, cfg, robot, world) if s["first"] == "start" else None
     with evaluator(cfg, sim) as ev:
         prior, what = make_prior(s, cfg, robot, world, sim, ev, libraries)
-        log.info(f"prior {what}" + (f"; the first trial: the {start[1][7:]}" if start else ""))
+        log.info(f"prior {what}" + (f"; the first trial: the {start[1]}" if start else ""))
         loop = Adaptation(prior, noise_sd=s["noise_sd"] / math.sqrt(s["rollouts"]),
                           acquisition=s["acquisition"], kappa=s["kappa"],
                           local_weight=s["local_weight"],
@@ -288,7 +288,7 @@ def main(cfg: DictConfig) -> None:
             reward = statistics.fmean(x.reward for x in results)
             duty = torch.tensor([x.duty_factors for x in results]).mean(0)
             gait = loop.tell(gait, reward, duty).gait
-            source, label = (("start", start[1]) if start is not None and not trials
+            source, label = (("start", f"start: {start[1]}") if start is not None and not trials
                              else (gait.source, gait.label))
             best = loop.best()
             best_mean = float(loop.predict([best])[0])
@@ -308,7 +308,7 @@ def main(cfg: DictConfig) -> None:
             d = trials[-1]
             log.info(f"{d['trial']:5d}  {source:7s}  {reward:6.3f}  "
                      f"{statistics.median(d['y_dist']):13.3f}  {d['best_trial']:10.3f}  "
-                     f"#{recommended:<3d} {best_mean:22.3f}  {highest:18.3f}  {gait.label}")
+                     f"#{recommended:<3d} {best_mean:22.3f}  {highest:18.3f}  {label}")
         chosen = trials[trial_of(loop, loop.best())]
         judged = None
         if s["fresh_rollouts"]:
