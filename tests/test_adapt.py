@@ -357,8 +357,7 @@ def test_the_unseen_design_starts_from_the_nearest_library_gait_and_holds_it(tmp
     example = load_libraries(doc["provenance"]["config"]["adapt"]["libraries"])[
         first["label"].removeprefix("start: nearest library ")]
     assert first["params"] == example.params_tensor().tolist()
-    # one trial of the start gait and one other: hold 1 keeps the start gait recommended
-    # unless the other's lower bound is a whole SD ahead
+    # the start gait is tried once; the second trial is the loop's own pick
     assert doc["beams"][1]["source"] != "start"
 
 
